@@ -1,0 +1,365 @@
+//! The fixed-size samples the components exchange, one type per service.
+//!
+//! Every type is `#[repr(C)]`, `Copy`, made only of `u64`, `f64` and byte arrays (no padding, so
+//! the bytes of a sample are fully determined by its values and repeat run after run), and
+//! derives [`ZeroCopySend`] so iceoryx2 can hand it across processes without copying. Each sample
+//! starts with a [`Header`] that names the lockstep step it belongs to and the instance that sent
+//! it. Wall-clock measurements never go into these samples: they live on [`StepTiming`], a
+//! channel of its own, so that all other samples are bit-identical between runs.
+//!
+//! [`Record`] describes a sample's fields by name so that loggers (MCAP schemas) and viewers can
+//! treat every type generically.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Common prefix of every sample.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Header {
+    /// Lockstep step `k` this sample belongs to.
+    pub step: u64,
+    /// Simulated time of step `k` \[s\] (`k * control_period`).
+    pub sim_time: f64,
+    /// Instance id of the sending process (unique per process start within a run).
+    pub sender: u64,
+}
+
+/// Supervisor -> plant, planner: step `k` begins; apply `tau_v` over `[t_{k-1}, t_k]`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Tick {
+    /// Step and sender (the supervisor).
+    pub header: Header,
+    /// Approved virtual torques `[tau_x, tau_y, tau_z]` for the interval ending at this step \[N m\].
+    pub tau_v: [f64; 3],
+    /// Instance id of the controller whose command this is (0: the supervisor's fallback).
+    pub source: u64,
+    /// Instance id of the controller that must answer this step.
+    pub active_controller: u64,
+}
+
+/// Plant -> estimator: the sensor reading at step `k`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Measurement {
+    /// Step and sender (the plant).
+    pub header: Header,
+    /// Measured `[x, y, phi_x, phi_y, phi_z]` \[m, rad\] (with noise and quantisation if set).
+    pub y: [f64; 5],
+    /// Virtual torques the plant applied over the last interval \[N m\].
+    pub applied_tau_v: [f64; 3],
+}
+
+/// Plant -> supervisor (log, viewer, metrics): the true state at step `k`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct PlantTruth {
+    /// Step and sender (the plant).
+    pub header: Header,
+    /// True `q = [x, y, phi_x, phi_y, phi_z]`.
+    pub q: [f64; 5],
+    /// True `q'`.
+    pub dq: [f64; 5],
+    /// Wheel torques applied over the last interval \[N m\].
+    pub tau: [f64; 3],
+    /// External push force on the body during the last interval (world axes) \[N\].
+    pub push: [f64; 3],
+    /// Total mechanical energy \[J\].
+    pub energy: f64,
+    /// True total disturbance of the planes `[f_x, f_phi_y, f_y, f_phi_x]`, the quantity the
+    /// ESO estimates: the plane's acceleration minus `g u` (SPEC section 4).
+    pub disturbance: [f64; 4],
+}
+
+/// Estimator -> controller: the estimated state at step `k`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Estimate {
+    /// Step and sender (the estimator).
+    pub header: Header,
+    /// Estimated `q`.
+    pub q: [f64; 5],
+    /// Estimated `q'`.
+    pub dq: [f64; 5],
+    /// Estimated total disturbances `[f_x, f_phi_y, f_y, f_phi_x]` (ESO third states).
+    pub disturbance: [f64; 4],
+}
+
+/// Planner -> controller: the reference at step `k`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Reference {
+    /// Step and sender (the planner).
+    pub header: Header,
+    /// Reference `q_r`.
+    pub q: [f64; 5],
+    /// Reference `q_r'`.
+    pub dq: [f64; 5],
+    /// Reference `q_r''`.
+    pub ddq: [f64; 5],
+    /// Feedforward virtual torques `[tau_x, tau_y, tau_z]` (Eq. 92) \[N m\].
+    pub tau_ff: [f64; 3],
+}
+
+/// Bits of [`Command::flags`].
+pub mod command_flags {
+    /// The safety filter's QP was solved and changed the nominal command.
+    pub const QP_ACTIVE: u64 = 1;
+    /// The QP was infeasible or the solver failed; the documented fallback was used.
+    pub const QP_FALLBACK: u64 = 1 << 1;
+    /// At least one wheel torque was clipped to the torque limit.
+    pub const SATURATED: u64 = 1 << 2;
+}
+
+/// Controller -> supervisor: the command for step `k`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Command {
+    /// Step and sender (the controller instance).
+    pub header: Header,
+    /// Commanded virtual torques `[tau_x, tau_y, tau_z]` \[N m\].
+    pub tau_v: [f64; 3],
+    /// The corresponding wheel torques `Omega tau_v` \[N m\].
+    pub tau: [f64; 3],
+    /// The nominal virtual torques before the safety filter \[N m\].
+    pub nominal_tau_v: [f64; 3],
+    /// Barrier value `h = theta_max^2 - phi_x^2 - phi_y^2` at the estimate.
+    pub barrier: f64,
+    /// [`command_flags`] bits.
+    pub flags: u64,
+}
+
+/// Kinds of [`Event`].
+#[repr(u64)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventKind {
+    /// A stage missed its deadline.
+    DeadlineMiss = 1,
+    /// A command was refused (non-finite, over the limit, or from an inactive instance).
+    CommandRefused = 2,
+    /// The supervisor's fallback controller produced the step's command.
+    Fallback = 3,
+    /// The active controller changed.
+    Swap = 4,
+    /// A component process died or hung.
+    ComponentFault = 5,
+    /// A component process was (re)started.
+    ComponentStart = 6,
+    /// The log writer's queue was full (a sample could not be queued in time).
+    LogBackpressure = 7,
+    /// Informational text.
+    Info = 8,
+}
+
+/// Supervisor: something happened at step `k` (also written to the log).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+pub struct Event {
+    /// Step and sender.
+    pub header: Header,
+    /// [`EventKind`] as its number.
+    pub kind: u64,
+    /// Instance id the event is about (0 if none).
+    pub subject: u64,
+    /// UTF-8 text, NUL padded.
+    pub text: [u8; TEXT_LEN],
+}
+
+impl Default for Event {
+    fn default() -> Self {
+        Self { header: Header::default(), kind: 0, subject: 0, text: [0; TEXT_LEN] }
+    }
+}
+
+impl Event {
+    /// An event with its text truncated (at a char boundary) to fit.
+    pub fn new(header: Header, kind: EventKind, subject: u64, text: &str) -> Self {
+        Self { header, kind: kind as u64, subject, text: encode_text(text) }
+    }
+
+    /// The event's text.
+    pub fn text(&self) -> &str {
+        decode_text(&self.text)
+    }
+}
+
+/// Capacity of the fixed text fields of [`Event`] and [`ControlRequest`] \[bytes\].
+pub const TEXT_LEN: usize = 112;
+
+/// `text` as NUL-padded UTF-8, truncated at a char boundary to fit [`TEXT_LEN`] bytes.
+fn encode_text(text: &str) -> [u8; TEXT_LEN] {
+    let mut buf = [0u8; TEXT_LEN];
+    let mut end = text.len().min(buf.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    buf[..end].copy_from_slice(&text.as_bytes()[..end]);
+    buf
+}
+
+/// The text of a NUL-padded UTF-8 field.
+fn decode_text(buf: &[u8; TEXT_LEN]) -> &str {
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+    std::str::from_utf8(&buf[..end]).unwrap_or("<invalid utf-8>")
+}
+
+/// Supervisor -> every node of the run: leave the node loop cleanly.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Stop {
+    /// Step and sender (the supervisor); the last step of the run.
+    pub header: Header,
+    /// Instance id of the node that must stop, or [`Stop::ALL`] for every node.
+    pub target: u64,
+}
+
+impl Stop {
+    /// [`Stop::target`] value addressing every node of the run.
+    pub const ALL: u64 = 0;
+
+    /// Whether this stop request addresses the node with instance id `instance`.
+    pub fn applies_to(&self, instance: u64) -> bool {
+        self.target == Self::ALL || self.target == instance
+    }
+}
+
+/// Kinds of [`ControlRequest`].
+#[repr(u64)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlKind {
+    /// Replace the active controller by the one named in the request's text.
+    Swap = 1,
+}
+
+/// Any process (e.g. `ballbot swap`) -> supervisor: a request about the live run. The supervisor
+/// answers with an [`Event`] (e.g. [`EventKind::Swap`]) on the event service.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+pub struct ControlRequest {
+    /// Step (0 when unknown to the requester) and sender.
+    pub header: Header,
+    /// [`ControlKind`] as its number.
+    pub kind: u64,
+    /// UTF-8 argument (for [`ControlKind::Swap`]: the new controller), NUL padded.
+    pub text: [u8; TEXT_LEN],
+}
+
+impl Default for ControlRequest {
+    fn default() -> Self {
+        Self { header: Header::default(), kind: 0, text: [0; TEXT_LEN] }
+    }
+}
+
+impl ControlRequest {
+    /// A request with its text truncated (at a char boundary) to fit.
+    pub fn new(header: Header, kind: ControlKind, text: &str) -> Self {
+        Self { header, kind: kind as u64, text: encode_text(text) }
+    }
+
+    /// The request's argument text.
+    pub fn text(&self) -> &str {
+        decode_text(&self.text)
+    }
+}
+
+/// Supervisor: wall-clock timings of one step (nanoseconds). Not deterministic by nature, so kept
+/// apart from every other sample.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct StepTiming {
+    /// Step and sender (the supervisor).
+    pub header: Header,
+    /// Wall time from the tick to the measurement, estimate, reference and command \[ns\].
+    pub stage_ns: [u64; 4],
+    /// Wall time of the whole step \[ns\].
+    pub step_ns: u64,
+}
+
+/// One field value of a sample, as seen by [`Record::visit`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value<'a> {
+    /// An unsigned integer.
+    U64(u64),
+    /// A float.
+    F64(f64),
+    /// A fixed-length float array.
+    F64s(&'a [f64]),
+    /// A fixed-length integer array.
+    U64s(&'a [u64]),
+    /// Text.
+    Text(&'a str),
+}
+
+/// A sample type that can describe its fields by name (in declaration order, header flattened
+/// as `step`, `sim_time`, `sender`). Loggers derive their schema from a default sample.
+pub trait Record: Copy + Default + 'static {
+    /// Type name used for schemas, e.g. `ballbot.Measurement`.
+    const TYPE_NAME: &'static str;
+    /// The header of this sample.
+    fn header(&self) -> &Header;
+    /// Calls `f` with each field's name and value.
+    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>));
+}
+
+fn visit_header(h: &Header, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+    f("step", Value::U64(h.step));
+    f("sim_time", Value::F64(h.sim_time));
+    f("sender", Value::U64(h.sender));
+}
+
+macro_rules! record {
+    ($ty:ident, $name:literal, { $($field:ident : $kind:ident),* $(,)? }) => {
+        impl Record for $ty {
+            const TYPE_NAME: &'static str = $name;
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+                visit_header(&self.header, f);
+                $( f(stringify!($field), record!(@value $kind, self.$field)); )*
+            }
+        }
+    };
+    (@value U64, $e:expr) => { Value::U64($e) };
+    (@value F64, $e:expr) => { Value::F64($e) };
+    (@value F64s, $e:expr) => { Value::F64s(&$e) };
+    (@value U64s, $e:expr) => { Value::U64s(&$e) };
+}
+
+record!(Tick, "ballbot.Tick", { tau_v: F64s, source: U64, active_controller: U64 });
+record!(Measurement, "ballbot.Measurement", { y: F64s, applied_tau_v: F64s });
+record!(PlantTruth, "ballbot.PlantTruth", {
+    q: F64s, dq: F64s, tau: F64s, push: F64s, energy: F64, disturbance: F64s
+});
+record!(Estimate, "ballbot.Estimate", { q: F64s, dq: F64s, disturbance: F64s });
+record!(Reference, "ballbot.Reference", { q: F64s, dq: F64s, ddq: F64s, tau_ff: F64s });
+record!(Command, "ballbot.Command", {
+    tau_v: F64s, tau: F64s, nominal_tau_v: F64s, barrier: F64, flags: U64
+});
+record!(StepTiming, "ballbot.StepTiming", { stage_ns: U64s, step_ns: U64 });
+record!(Stop, "ballbot.Stop", { target: U64 });
+
+impl Record for Event {
+    const TYPE_NAME: &'static str = "ballbot.Event";
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+        visit_header(&self.header, f);
+        f("kind", Value::U64(self.kind));
+        f("subject", Value::U64(self.subject));
+        f("text", Value::Text(self.text()));
+    }
+}
+
+impl Record for ControlRequest {
+    const TYPE_NAME: &'static str = "ballbot.ControlRequest";
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+        visit_header(&self.header, f);
+        f("kind", Value::U64(self.kind));
+        f("text", Value::Text(self.text()));
+    }
+}

@@ -1,0 +1,1 @@
+//! Extended state observers per tilt plane and the yaw Kalman filter.

@@ -1,0 +1,1 @@
+//! Certified time-optimal flat trajectories, obstacles, RRT* and Algorithm 2.

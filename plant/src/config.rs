@@ -1,0 +1,136 @@
+//! The plant's scenario settings (the `[plant]` table of a scenario file).
+
+use crate::PlantError;
+use serde::{Deserialize, Serialize};
+
+/// Plant settings: integration, initial state, sensor and disturbances.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantConfig {
+    /// RK4 steps per control period.
+    pub substeps: u32,
+    /// Initial `q = [x, y, phi_x, phi_y, phi_z]`.
+    pub initial_q: [f64; 5],
+    /// Initial `q'`.
+    pub initial_dq: [f64; 5],
+    /// Gaussian measurement noise; none when absent.
+    pub noise: Option<NoiseConfig>,
+    /// Quantisation step per measured output (0 = none).
+    pub quantization: [f64; 5],
+    /// Pushes on the body.
+    pub pushes: Vec<Push>,
+    /// Viscous friction (0 by default, as in the paper).
+    pub friction: Friction,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            substeps: 1,
+            initial_q: [0.0; 5],
+            initial_dq: [0.0; 5],
+            noise: None,
+            quantization: [0.0; 5],
+            pushes: Vec::new(),
+            friction: Friction::default(),
+        }
+    }
+}
+
+/// Seeded Gaussian measurement noise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Standard deviation per output `[x, y, phi_x, phi_y, phi_z]` \[m, rad\].
+    pub std_dev: [f64; 5],
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+/// A force on the body, constant over a time window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Push {
+    /// Force in world axes \[N\].
+    pub force: [f64; 3],
+    /// Height above the ball centre along the body's axis where it acts \[m\].
+    pub height: f64,
+    /// Start time \[s\].
+    pub start: f64,
+    /// Duration \[s\].
+    pub duration: f64,
+}
+
+impl Push {
+    /// Whether the push acts at time `t` (start inclusive, end exclusive).
+    pub fn is_active(&self, t: f64) -> bool {
+        t >= self.start && t < self.start + self.duration
+    }
+}
+
+/// Viscous friction coefficients.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Friction {
+    /// Ball translation \[N s/m\].
+    pub ball: f64,
+    /// Body rotation \[N m s/rad\].
+    pub body: f64,
+}
+
+impl PlantConfig {
+    /// The push force acting at time `t` (zero if none).
+    pub fn push_force_at(&self, t: f64) -> nalgebra::Vector3<f64> {
+        self.pushes
+            .iter()
+            .find(|p| p.is_active(t))
+            .map_or(nalgebra::Vector3::zeros(), |p| nalgebra::Vector3::from(p.force))
+    }
+
+    /// Checks every value, naming the offending field.
+    pub fn validate(&self, control_period: f64) -> Result<(), PlantError> {
+        let bad = |what: String| Err(PlantError::Config(what));
+        if !(control_period.is_finite() && control_period > 0.0) {
+            return bad(format!("control period {control_period} s must be finite and > 0"));
+        }
+        if self.substeps == 0 {
+            return bad("plant.substeps must be at least 1".into());
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(&self.initial_q) || !finite(&self.initial_dq) {
+            return bad("plant.initial_q / plant.initial_dq must be finite".into());
+        }
+        if self.initial_q[2].abs() >= std::f64::consts::FRAC_PI_2
+            || self.initial_q[3].abs() >= std::f64::consts::FRAC_PI_2
+        {
+            return bad("plant.initial_q tilt angles must be within (-90, 90) degrees".into());
+        }
+        if let Some(noise) = &self.noise {
+            if noise.std_dev.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+                return bad(format!(
+                    "plant.noise.std_dev {:?} must be finite and >= 0",
+                    noise.std_dev
+                ));
+            }
+        }
+        if self.quantization.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+            return bad(format!(
+                "plant.quantization {:?} must be finite and >= 0",
+                self.quantization
+            ));
+        }
+        for (i, push) in self.pushes.iter().enumerate() {
+            if !finite(&push.force) || !push.height.is_finite() || !push.start.is_finite() {
+                return bad(format!("plant.pushes[{i}] must have finite force, height and start"));
+            }
+            if !(push.duration.is_finite() && push.duration > 0.0) {
+                return bad(format!("plant.pushes[{i}].duration {} must be > 0", push.duration));
+            }
+        }
+        let f = self.friction;
+        if !(f.ball.is_finite() && f.ball >= 0.0 && f.body.is_finite() && f.body >= 0.0) {
+            return bad(format!("plant.friction {f:?} must be finite and >= 0"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,3 @@
+//! The subcommands of the `ballbot` CLI, one module each.
+
+pub mod model;

@@ -1,0 +1,6 @@
+//! The `ballbot` supervisor: scenario files, process launch, the lockstep clock, deadlines,
+//! hot-swap, faults, MCAP recording, Rerun visualisation, metrics and replay.
+
+pub mod commands;
+pub mod recording;
+pub mod viz;
