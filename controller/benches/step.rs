@@ -1,0 +1,132 @@
+//! Per-step cost of each law, with and without an active QP, of the estimator, and of the
+//! whole closed loop (plant + estimator + controller) at 1 kHz.
+//!
+//! First prints median and p99 of individually timed steps (criterion reports means and
+//! medians but no tail), then runs the criterion benchmarks.
+//! Run: `cargo bench -p controller --bench step`.
+
+use controller::{Controller, ControllerConfig, Estimate, Law, Reference, flags};
+use criterion::Criterion;
+use estimator::{Estimator, EstimatorConfig};
+use model::Params;
+use plant::{NoiseConfig, Plant, PlantConfig};
+use std::hint::black_box;
+use std::time::Instant;
+
+const PERIOD: f64 = 1e-3;
+
+/// Upright-ish: every constraint holds, the filter passes the nominal without a solve. (Yaw at
+/// its reference, so the yaw integral does not wind up over the repeated steps.)
+fn calm() -> Estimate {
+    Estimate {
+        q: [0.01, -0.02, 0.01, 0.02, 0.0],
+        dq: [0.05, 0.02, 0.05, -0.05, 0.0],
+        disturbance: [0.1, 0.5, -0.1, 0.4],
+    }
+}
+
+/// Near the cone's boundary and tilting outwards: the ECBF row is violated, the QP runs.
+fn leaning() -> Estimate {
+    Estimate {
+        q: [0.0, 0.0, 0.08, 0.05, 0.0],
+        dq: [0.0, 0.0, 0.6, 0.5, 0.0],
+        disturbance: [0.0, 4.0, 0.0, 4.0],
+    }
+}
+
+fn controller(law: Law, ecbf: Option<bool>) -> Controller {
+    let mut cfg = ControllerConfig { law, ..ControllerConfig::default() };
+    cfg.ecbf.enabled = ecbf;
+    Controller::new(&Params::default(), &cfg, PERIOD).expect("config")
+}
+
+fn cases() -> Vec<(&'static str, Controller, Estimate)> {
+    vec![
+        ("hsmc-eso, ECBF idle", controller(Law::HsmcEso, None), calm()),
+        ("hsmc-eso, QP active", controller(Law::HsmcEso, None), leaning()),
+        ("hsmc-eso, no ECBF", controller(Law::HsmcEso, Some(false)), calm()),
+        ("pd-eso", controller(Law::PdEso, None), calm()),
+        ("lqr-3d", controller(Law::Lqr3d, None), calm()),
+    ]
+}
+
+fn percentiles(name: &str, mut f: impl FnMut()) {
+    let n = 100_000;
+    for _ in 0..1000 {
+        f();
+    }
+    let mut ns: Vec<u128> = (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_nanos()
+        })
+        .collect();
+    ns.sort_unstable();
+    println!("{name:<28} median {:>7} ns   p99 {:>7} ns", ns[n / 2], ns[n * 99 / 100]);
+}
+
+fn closed_loop() -> (Plant, Estimator, Controller) {
+    let params = Params::default();
+    // Measurement noise keeps the state from decaying into subnormal floats over the millions
+    // of benchmark steps (which would time the FPU's slow path, not the code).
+    let plant_cfg = PlantConfig {
+        initial_q: [0.0, 0.0, 0.05, 0.05, 0.1],
+        noise: Some(NoiseConfig { std_dev: [1e-4; 5], seed: 1 }),
+        ..Default::default()
+    };
+    (
+        Plant::new(&params, plant_cfg, PERIOD).expect("plant"),
+        Estimator::new(&params, &EstimatorConfig::default(), PERIOD).expect("estimator"),
+        controller(Law::HsmcEso, None),
+    )
+}
+
+fn loop_step(plant: &mut Plant, est: &mut Estimator, ctl: &mut Controller, applied: &mut [f64; 3]) {
+    let e = est.step(&plant.measurement(), applied).expect("estimate");
+    let e = Estimate { q: e.q, dq: e.dq, disturbance: e.disturbance };
+    let cmd = ctl.step(&e, &Reference::default()).expect("command");
+    plant.step(&cmd.tau_v).expect("plant");
+    *applied = cmd.tau_v;
+}
+
+fn main() {
+    let reference = Reference::default();
+    for (name, mut c, e) in cases() {
+        let cmd = c.step(&e, &reference).expect("command");
+        let active = cmd.flags & flags::QP_ACTIVE != 0;
+        assert_eq!(active, name.contains("QP active"), "{name}: flags {}", cmd.flags);
+        percentiles(name, || {
+            black_box(c.step(black_box(&e), &reference).expect("command"));
+        });
+    }
+    let mut est = Estimator::new(&Params::default(), &EstimatorConfig::default(), PERIOD).unwrap();
+    percentiles("estimator", || {
+        black_box(est.step(black_box(&[0.01, 0.02, 0.03, 0.04, 0.05]), &[0.1, 0.2, 0.0]).unwrap());
+    });
+    let (mut plant, mut est, mut ctl) = closed_loop();
+    let mut applied = [0.0; 3];
+    let steps = 20_000;
+    let t = Instant::now();
+    for _ in 0..steps {
+        loop_step(&mut plant, &mut est, &mut ctl, &mut applied);
+    }
+    let wall = t.elapsed().as_secs_f64();
+    println!(
+        "closed loop at 1 kHz (plant 1 RK4 substep, noise + estimator + hsmc-eso/ECBF): \
+         {:.2} us/step, real-time factor {:.0}",
+        wall / steps as f64 * 1e6,
+        steps as f64 * PERIOD / wall
+    );
+
+    let mut crit = Criterion::default().configure_from_args();
+    for (name, mut c, e) in cases() {
+        crit.bench_function(name, |b| b.iter(|| c.step(black_box(&e), &reference).unwrap()));
+    }
+    let (mut plant, mut est, mut ctl) = closed_loop();
+    let mut applied = [0.0; 3];
+    crit.bench_function("closed loop step", |b| {
+        b.iter(|| loop_step(&mut plant, &mut est, &mut ctl, &mut applied))
+    });
+    crit.final_summary();
+}
