@@ -1,3 +1,59 @@
-//! Zero-copy sample types, per-run service names and the generic iceoryx2 node loop.
+//! Zero-copy sample types, per-run service names and the generic iceoryx2 node loop that turns
+//! any component's `step` into a process.
+//!
+//! - [`RunId`] namespaces every service (`ballbot/<run_id>/<topic>`, one per [`Topic`]) and
+//!   node (`ballbot/<run_id>/<role>`), so two runs never see each other.
+//! - [`Bus`] is a process's membership in a run; it makes [`Publisher`]s (zero-copy send, then
+//!   a wake-up on the topic's event service) and [`Subscriber`]s (whose listeners a [`Waiter`]
+//!   sleeps on).
+//! - [`run_node`] runs a [`Component`] in lockstep: all inputs of step k, step, publish.
+//! - [`cleanup_stale_nodes`] removes what SIGKILLed processes left behind.
+//!
+//! ```no_run
+//! use bus::samples::{Command, Estimate, Reference};
+//! use bus::{Bus, Component, RunId, run_node};
+//!
+//! struct Controller;
+//!
+//! impl Component for Controller {
+//!     type Inputs = (Estimate, Reference);
+//!     type Outputs = (Command,);
+//!     type Error = std::convert::Infallible;
+//!     fn step(&mut self, (est, r): (Estimate, Reference)) -> Result<(Command,), Self::Error> {
+//!         let tau_v = [0.0, 0.0, -(est.q[4] - r.q[4])];
+//!         Ok((Command { tau_v, ..Command::default() },))
+//!     }
+//! }
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let bus = Bus::open(&RunId::new("demo")?, "controller", 3)?;
+//! let exit = run_node(&bus, &mut Controller)?; // Stopped, Terminated or SupervisorGone
+//! # Ok(())
+//! # }
+//! ```
 
+pub mod any;
+pub mod bus;
+pub mod cleanup;
+pub mod error;
+pub mod members;
+pub mod node;
+pub mod ports;
+pub mod run_id;
 pub mod samples;
+pub mod step_buffer;
+pub mod topic;
+pub mod waiter;
+
+pub use any::AnySample;
+pub use bus::{Bus, SUPERVISOR_ROLE};
+pub use cleanup::{CleanupReport, cleanup_stale_nodes};
+pub use error::BusError;
+pub use members::{Member, members};
+pub use node::{
+    Component, Inputs, LIVENESS_PERIOD, NodeError, NodeExit, Outputs, run_node, step_stamped,
+};
+pub use ports::{Publisher, Subscriber, Wakeable, qos};
+pub use run_id::RunId;
+pub use topic::{Sample, Topic};
+pub use waiter::{Waiter, Wake, with_waiter};

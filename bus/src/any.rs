@@ -1,0 +1,59 @@
+//! [`AnySample`]: a sample of any topic, for code that handles every topic alike (loggers,
+//! viewers, the lockstep runners' sinks).
+
+use crate::samples::{
+    Command, ControlRequest, Estimate, Event, Header, Measurement, PlantTruth, Record, Reference,
+    StepTiming, Stop, Tick, Value,
+};
+use crate::topic::Topic;
+
+macro_rules! any_sample {
+    ($($variant:ident($ty:ty)),* $(,)?) => {
+        /// A sample of any topic.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum AnySample {
+            $(#[doc = concat!("A [`", stringify!($ty), "`].")] $variant($ty),)*
+        }
+
+        impl AnySample {
+            /// The topic this sample belongs to.
+            pub fn topic(&self) -> Topic {
+                match self { $(AnySample::$variant(_) => Topic::$variant,)* }
+            }
+
+            /// The sample's header.
+            pub fn header(&self) -> &Header {
+                match self { $(AnySample::$variant(s) => s.header(),)* }
+            }
+
+            /// Calls `f` with each field's name and value (see [`Record::visit`]).
+            pub fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+                match self { $(AnySample::$variant(s) => s.visit(f),)* }
+            }
+
+            /// The schema name of the sample's type.
+            pub fn type_name(&self) -> &'static str {
+                match self { $(AnySample::$variant(_) => <$ty as Record>::TYPE_NAME,)* }
+            }
+        }
+
+        $(impl From<$ty> for AnySample {
+            fn from(sample: $ty) -> Self {
+                AnySample::$variant(sample)
+            }
+        })*
+    };
+}
+
+any_sample!(
+    Tick(Tick),
+    Measurement(Measurement),
+    Truth(PlantTruth),
+    Estimate(Estimate),
+    Reference(Reference),
+    Command(Command),
+    Event(Event),
+    Timing(StepTiming),
+    Control(ControlRequest),
+    Stop(Stop),
+);

@@ -1,0 +1,112 @@
+//! [`Bus`]: one process's membership in one run: its iceoryx2 node (named
+//! `ballbot/<run_id>/<role>`), its instance id, and the factory of its ports.
+
+use std::sync::Once;
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+
+use crate::error::{BusError, ipc};
+use crate::members::members;
+use crate::ports::{Publisher, Subscriber};
+use crate::run_id::RunId;
+use crate::topic::Sample;
+
+/// Role name of the supervisor's node; nodes exit when no live node of their run has it.
+pub const SUPERVISOR_ROLE: &str = "supervisor";
+
+/// Longest accepted role name.
+pub const MAX_ROLE_LEN: usize = 32;
+
+/// A process's connection to the services of one run.
+#[derive(Debug)]
+pub struct Bus {
+    node: Node<ipc::Service>,
+    run: RunId,
+    role: String,
+    instance: u64,
+}
+
+impl Bus {
+    /// Joins run `run` as `role` (1 to [`MAX_ROLE_LEN`] of `a-z`, `0-9`, `-`, `_`; e.g. `plant`,
+    /// or [`SUPERVISOR_ROLE`]) with instance id `instance` (unique per process start within
+    /// the run; the node loop stamps it into every sample's header).
+    ///
+    /// iceoryx2's own log is set to errors only unless `IOX2_LOG_LEVEL` says otherwise.
+    pub fn open(run: &RunId, role: &str, instance: u64) -> Result<Self, BusError> {
+        validate_role(role)?;
+        static LOG_LEVEL: Once = Once::new();
+        LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+        let node_name = run.scoped(role);
+        let name = NodeName::new(&node_name).map_err(ipc("name a node", &node_name))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(ipc("create node", &node_name))?;
+        Ok(Self { node, run: run.clone(), role: role.to_owned(), instance })
+    }
+
+    /// The run this bus belongs to.
+    pub fn run_id(&self) -> &RunId {
+        &self.run
+    }
+
+    /// This process's role.
+    pub fn role(&self) -> &str {
+        &self.role
+    }
+
+    /// This process's instance id.
+    pub fn instance(&self) -> u64 {
+        self.instance
+    }
+
+    /// A publisher on `T`'s topic of this run.
+    pub fn publisher<T: Sample>(&self) -> Result<Publisher<T>, BusError> {
+        Publisher::create(&self.node, &self.run.scoped(T::TOPIC.name()))
+    }
+
+    /// A subscriber to `T`'s topic of this run. It receives what is published after its
+    /// creation (there is no history), so create it before the first sample is due.
+    pub fn subscriber<T: Sample>(&self) -> Result<Subscriber<T>, BusError> {
+        Subscriber::create(&self.node, &self.run.scoped(T::TOPIC.name()))
+    }
+
+    /// Whether a live process of this run has joined it as `role`.
+    pub fn is_alive(&self, role: &str) -> Result<bool, BusError> {
+        Ok(members(&self.run)?.iter().any(|m| m.alive && m.role == role))
+    }
+}
+
+fn validate_role(role: &str) -> Result<(), BusError> {
+    let reason = if role.is_empty() {
+        Some("it is empty")
+    } else if role.len() > MAX_ROLE_LEN {
+        Some("it is longer than 32 bytes")
+    } else if !role
+        .bytes()
+        .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_')
+    {
+        Some("only a-z, 0-9, '-' and '_' are allowed")
+    } else {
+        None
+    };
+    match reason {
+        Some(reason) => Err(BusError::InvalidRole { role: role.to_owned(), reason }),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roles_are_validated() {
+        assert!(validate_role("controller-2").is_ok());
+        for bad in ["", "Plant", "a/b", "a b", &"x".repeat(33)] {
+            assert!(matches!(validate_role(bad), Err(BusError::InvalidRole { .. })), "{bad:?}");
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! Removing what SIGKILLed processes left in shared memory, so that a new run (or a restarted
+//! component) starts cleanly.
+
+use std::collections::HashSet;
+use std::time::Duration;
+
+use iceoryx2::node::{Node, NodeCleanupFailure, NodeState, NodeView};
+use iceoryx2::prelude::*;
+use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
+
+use crate::error::{BusError, ipc};
+use crate::run_id::{NAME_ROOT, run_prefix_of};
+
+/// How long [`cleanup_stale_nodes`] waits for another process already cleaning up a dead node.
+const CLEANUP_WAIT: Duration = Duration::from_secs(2);
+
+/// What [`cleanup_stale_nodes`] removed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Dead nodes (of any iceoryx2 user) whose ports, node files and service memberships are
+    /// removed (by this call, or by another process while this call waited).
+    pub dead_nodes: usize,
+    /// Dead nodes that could not be removed (no permission, other iceoryx2 version, or another
+    /// process still cleaning them up after the wait).
+    pub failed_nodes: usize,
+    /// Services of this project's runs that no live process uses any more but whose static
+    /// config survived (a process killed while creating a service: iceoryx2 issue 1584).
+    pub orphan_services: usize,
+}
+
+/// Removes the stale resources of every dead iceoryx2 node, then every orphaned service of a
+/// run that has no live process. The supervisor calls it before a run and before restarting a
+/// crashed component. Safe while other runs start or go on: a run's node exists before its
+/// services, and services of runs with a live node are never touched.
+pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
+    let mut report = CleanupReport::default();
+    let config = Config::global_config();
+
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ipc("list nodes", "all"))?;
+    for view in dead {
+        // Blocking: a node another process (or thread) is cleaning up is gone when this returns.
+        match view.blocking_remove_stale_resources(CLEANUP_WAIT) {
+            Ok(()) | Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => report.dead_nodes += 1,
+            Err(_) => report.failed_nodes += 1,
+        }
+    }
+
+    // Services first, live runs second: a service seen here was created after its run's node,
+    // so that node shows up in the later listing unless its process has died since.
+    let candidates = unused_services(config)?;
+    let live = live_runs(config)?;
+    let orphans: Vec<_> = candidates
+        .into_iter()
+        .filter(|(name, _)| run_prefix_of(name.as_str()).is_some_and(|p| !live.contains(p)))
+        .collect();
+    if !orphans.is_empty() {
+        let node =
+            NodeBuilder::new().create::<ipc::Service>().map_err(ipc("create node", "cleanup"))?;
+        for (name, pattern) in orphans {
+            // SAFETY: no live process of this service's run exists and no live node is
+            // registered at the service, so no one uses it.
+            if unsafe { node.force_remove_service(&name, pattern) }
+                .map_err(ipc("remove orphaned service", name.as_str()))?
+            {
+                report.orphan_services += 1;
+            }
+        }
+    }
+    Ok(report)
+}
+
+/// This project's services (publish-subscribe and event, the only kinds it creates) with no
+/// live node registered.
+fn unused_services(config: &Config) -> Result<Vec<(ServiceName, MessagingPattern)>, BusError> {
+    let mut found = Vec::new();
+    ipc::Service::list(config, |service| {
+        let name = service.static_details.name();
+        let unused = service
+            .dynamic_details
+            .as_ref()
+            .is_none_or(|d| d.nodes.iter().all(|n| !matches!(n, NodeState::Alive(_))));
+        let pattern = match service.static_details.messaging_pattern() {
+            StaticPattern::PublishSubscribe(_) => Some(MessagingPattern::PublishSubscribe),
+            StaticPattern::Event(_) => Some(MessagingPattern::Event),
+            _ => None,
+        };
+        if let Some(pattern) = pattern.filter(|_| unused && name.as_str().starts_with(NAME_ROOT)) {
+            found.push((*name, pattern));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ipc("list services", "all"))?;
+    Ok(found)
+}
+
+/// The name prefixes (`ballbot/<run_id>/`) of runs with at least one live node.
+fn live_runs(config: &Config) -> Result<HashSet<String>, BusError> {
+    let mut live = HashSet::new();
+    Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Alive(view) = &state
+            && let Some(prefix) =
+                view.details().as_ref().and_then(|d| run_prefix_of(d.name().as_str()))
+        {
+            live.insert(prefix.to_owned());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ipc("list nodes", "all"))?;
+    Ok(live)
+}

@@ -1,0 +1,300 @@
+//! The generic node loop that turns any component's `step` into a process: wait (asleep) until
+//! every input of step k is there, step, publish the outputs stamped with step k, repeat; leave
+//! on a [`Stop`], on SIGINT/SIGTERM, or when the run's supervisor process is gone.
+
+use std::time::{Duration, Instant};
+
+use crate::bus::{Bus, SUPERVISOR_ROLE};
+use crate::error::BusError;
+use crate::ports::{Publisher, Subscriber, Wakeable};
+use crate::samples::{Event, EventKind, Header, Stop};
+use crate::step_buffer::{StepBuffer, ready_step};
+use crate::topic::Sample;
+use crate::waiter::{Wake, with_waiter};
+
+/// How long the loop sleeps at most between checks that the supervisor is alive; a node of a
+/// SIGKILLed supervisor exits within about twice this.
+pub const LIVENESS_PERIOD: Duration = Duration::from_millis(100);
+
+/// A component's computation of one lockstep step, free of any IPC.
+pub trait Component {
+    /// The samples of step k it needs, a tuple such as `(Estimate, Reference)`.
+    type Inputs: Inputs;
+    /// The samples of step k it produces, a tuple such as `(Measurement, PlantTruth)`.
+    type Outputs: Outputs;
+    /// Its failure.
+    type Error: std::error::Error + Send + Sync + 'static;
+    /// Computes step k from the inputs of step k. The loop overwrites the outputs' headers
+    /// with step k, the inputs' simulated time and this node's instance id.
+    fn step(&mut self, inputs: Self::Inputs) -> Result<Self::Outputs, Self::Error>;
+}
+
+/// Why [`run_node`] returned normally.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeExit {
+    /// The supervisor published a [`Stop`] for this node (or all nodes).
+    Stopped,
+    /// SIGINT or SIGTERM.
+    Terminated,
+    /// No live supervisor process is left in the run.
+    SupervisorGone,
+}
+
+/// A failure of [`run_node`].
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError<E: std::error::Error + 'static> {
+    /// The bus failed.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// The component's `step` failed.
+    #[error("step {step} failed: {source}")]
+    Component {
+        /// The step whose computation failed.
+        step: u64,
+        /// The component's error.
+        source: E,
+    },
+}
+
+/// Runs `component` as a node of `bus`'s run until it is stopped. After its ports exist it
+/// publishes an [`Event`] of kind [`EventKind::ComponentStart`] whose `subject` is its
+/// instance id: the supervisor's signal that the node is ready for its first step.
+pub fn run_node<C: Component>(
+    bus: &Bus,
+    component: &mut C,
+) -> Result<NodeExit, NodeError<C::Error>> {
+    let inputs = C::Inputs::subscribe(bus)?;
+    let stop = bus.subscriber::<Stop>()?;
+    let outputs = C::Outputs::advertise(bus)?;
+    let events = bus.publisher::<Event>()?;
+    let mut sources = C::Inputs::sources(&inputs);
+    sources.push(&stop);
+
+    with_waiter(&sources, |waiter| {
+        // A first poll installs iceoryx2's SIGINT/SIGTERM handlers before the node announces
+        // itself, so a signal from then on always ends the loop cleanly.
+        if waiter.wait(Duration::ZERO)? == Wake::Terminate {
+            return Ok(NodeExit::Terminated);
+        }
+        let ready = format!("{} ready", bus.role());
+        let header = Header { sender: bus.instance(), ..Header::default() };
+        events.publish(&Event::new(header, EventKind::ComponentStart, bus.instance(), &ready))?;
+
+        let mut buffers = <C::Inputs as Inputs>::Buffers::default();
+        let mut next = None;
+        let mut watch = SupervisorWatch::new();
+        loop {
+            let mut stopped = false;
+            stop.drain(|s| stopped |= s.applies_to(bus.instance()))?;
+            if stopped {
+                return Ok(NodeExit::Stopped);
+            }
+            C::Inputs::receive(&inputs, &mut buffers, next)?;
+            while let Some(set) = C::Inputs::take_ready(&mut buffers) {
+                let step = set.header().step;
+                step_stamped(component, bus.instance(), set)?.publish(&outputs)?;
+                next = Some(step + 1);
+            }
+            if waiter.wait(LIVENESS_PERIOD)? == Wake::Terminate {
+                return Ok(NodeExit::Terminated);
+            }
+            if watch.supervisor_gone(bus)? {
+                return Ok(NodeExit::SupervisorGone);
+            }
+        }
+    })?
+}
+
+/// Checks, at most every [`LIVENESS_PERIOD`], that the run's supervisor is alive. A failed
+/// check (node files changing under a concurrent cleanup) is retried; only
+/// [`WATCH_RETRIES`] failures in a row are an error.
+struct SupervisorWatch {
+    checked: Instant,
+    failures: u32,
+}
+
+/// Consecutive failed liveness checks after which the node gives up with the error.
+const WATCH_RETRIES: u32 = 10;
+
+impl SupervisorWatch {
+    fn new() -> Self {
+        Self { checked: Instant::now(), failures: 0 }
+    }
+
+    fn supervisor_gone(&mut self, bus: &Bus) -> Result<bool, BusError> {
+        if self.checked.elapsed() < LIVENESS_PERIOD {
+            return Ok(false);
+        }
+        self.checked = Instant::now();
+        match bus.is_alive(SUPERVISOR_ROLE) {
+            Ok(alive) => {
+                self.failures = 0;
+                Ok(!alive)
+            }
+            Err(_) if self.failures + 1 < WATCH_RETRIES => {
+                self.failures += 1;
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// Runs one step of `component` exactly as [`run_node`] does: the outputs' headers become
+/// `(step, sim_time)` of the inputs' first element and `instance` as sender. An in-process
+/// runner that calls this gets bit-identical samples to the multi-process run.
+pub fn step_stamped<C: Component>(
+    component: &mut C,
+    instance: u64,
+    inputs: C::Inputs,
+) -> Result<C::Outputs, NodeError<C::Error>> {
+    let header = Header { sender: instance, ..inputs.header() };
+    let mut out = component
+        .step(inputs)
+        .map_err(|source| NodeError::Component { step: header.step, source })?;
+    out.stamp(header);
+    Ok(out)
+}
+
+/// A tuple of sample types that a component needs, all of the same step.
+pub trait Inputs: Sized {
+    /// One subscriber per element.
+    type Subscribers;
+    /// One [`StepBuffer`] per element.
+    type Buffers: Default;
+    /// Creates the subscribers.
+    fn subscribe(bus: &Bus) -> Result<Self::Subscribers, BusError>;
+    /// The subscribers as wait-set sources.
+    fn sources(subs: &Self::Subscribers) -> Vec<&dyn Wakeable>;
+    /// Moves every waiting sample into its buffer, dropping those older than step `next`.
+    fn receive(
+        subs: &Self::Subscribers,
+        bufs: &mut Self::Buffers,
+        next: Option<u64>,
+    ) -> Result<(), BusError>;
+    /// The earliest step every buffer holds, taken out.
+    fn take_ready(bufs: &mut Self::Buffers) -> Option<Self>;
+    /// The header of the first element.
+    fn header(&self) -> Header;
+}
+
+/// A tuple of sample types that a component produces each step.
+pub trait Outputs {
+    /// One publisher per element.
+    type Publishers;
+    /// Creates the publishers.
+    fn advertise(bus: &Bus) -> Result<Self::Publishers, BusError>;
+    /// Sets every element's header to `header`.
+    fn stamp(&mut self, header: Header);
+    /// Publishes every element, in tuple order.
+    fn publish(&self, pubs: &Self::Publishers) -> Result<(), BusError>;
+}
+
+macro_rules! tuples {
+    ($(($($t:ident $i:tt),+))*) => {$(
+        impl<$($t: Sample),+> Inputs for ($($t,)+) {
+            type Subscribers = ($(Subscriber<$t>,)+);
+            type Buffers = ($(StepBuffer<$t>,)+);
+            fn subscribe(bus: &Bus) -> Result<Self::Subscribers, BusError> {
+                Ok(($(bus.subscriber::<$t>()?,)+))
+            }
+            fn sources(subs: &Self::Subscribers) -> Vec<&dyn Wakeable> {
+                vec![$(&subs.$i as &dyn Wakeable),+]
+            }
+            fn receive(
+                subs: &Self::Subscribers,
+                bufs: &mut Self::Buffers,
+                next: Option<u64>,
+            ) -> Result<(), BusError> {
+                $(subs.$i.drain(|s| bufs.$i.push(s, next))?;)+
+                Ok(())
+            }
+            fn take_ready(bufs: &mut Self::Buffers) -> Option<Self> {
+                let k = ready_step(&[$(bufs.$i.first_step()),+], |k| true $(&& bufs.$i.has(k))+)?;
+                Some(($(bufs.$i.take(k)?,)+))
+            }
+            fn header(&self) -> Header {
+                *self.0.header()
+            }
+        }
+
+        impl<$($t: Sample),+> Outputs for ($($t,)+) {
+            type Publishers = ($(Publisher<$t>,)+);
+            fn advertise(bus: &Bus) -> Result<Self::Publishers, BusError> {
+                Ok(($(bus.publisher::<$t>()?,)+))
+            }
+            fn stamp(&mut self, header: Header) {
+                $(*self.$i.header_mut() = header;)+
+            }
+            fn publish(&self, pubs: &Self::Publishers) -> Result<(), BusError> {
+                $(pubs.$i.publish(&self.$i)?;)+
+                Ok(())
+            }
+        }
+    )*};
+}
+
+tuples! {
+    (A 0)
+    (A 0, B 1)
+    (A 0, B 1, C 2)
+    (A 0, B 1, C 2, D 3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::samples::{Estimate, Measurement, PlantTruth, Reference, Tick};
+    use std::convert::Infallible;
+
+    fn est(step: u64) -> Estimate {
+        Estimate { header: Header { step, sim_time: step as f64, sender: 4 }, ..Default::default() }
+    }
+
+    fn refer(step: u64) -> Reference {
+        Reference {
+            header: Header { step, sim_time: step as f64, sender: 5 },
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_step_is_taken_only_when_every_input_has_it() {
+        type In = (Estimate, Reference);
+        let mut bufs = <In as Inputs>::Buffers::default();
+        bufs.1.push(refer(0), None);
+        bufs.1.push(refer(1), None);
+        assert!(In::take_ready(&mut bufs).is_none(), "no estimate yet");
+        bufs.0.push(est(0), None);
+        let (e, r) = In::take_ready(&mut bufs).expect("step 0 complete");
+        assert_eq!((e.header.step, r.header.step), (0, 0));
+        assert!(In::take_ready(&mut bufs).is_none(), "reference 1 waits for estimate 1");
+        bufs.0.push(est(0), Some(1));
+        bufs.0.push(est(1), Some(1));
+        let (e, r) = In::take_ready(&mut bufs).expect("step 1 complete");
+        assert_eq!((e.header.step, r.header.step), (1, 1));
+        assert_eq!(bufs.0.stale(), 1);
+    }
+
+    struct Plant;
+
+    impl Component for Plant {
+        type Inputs = (Tick,);
+        type Outputs = (Measurement, PlantTruth);
+        type Error = Infallible;
+        fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, Infallible> {
+            let m = Measurement { applied_tau_v: tick.tau_v, ..Default::default() };
+            Ok((m, PlantTruth { energy: 2.0, ..Default::default() }))
+        }
+    }
+
+    #[test]
+    fn outputs_are_stamped_with_the_inputs_step_and_time_and_the_instance() {
+        let header = Header { step: 42, sim_time: 0.042, sender: 1 };
+        let tick = Tick { header, tau_v: [1.0, 2.0, 3.0], ..Default::default() };
+        let (m, t) = step_stamped(&mut Plant, 7, (tick,)).unwrap();
+        let stamped = Header { step: 42, sim_time: 0.042, sender: 7 };
+        assert_eq!((m.header, t.header), (stamped, stamped));
+        assert_eq!((m.applied_tau_v, t.energy), ([1.0, 2.0, 3.0], 2.0));
+    }
+}

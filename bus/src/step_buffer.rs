@@ -1,0 +1,118 @@
+//! Samples held by step number until every input of a step is there: stale ones (older than
+//! the step being waited for) are discarded, future ones kept.
+
+use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
+
+use crate::samples::Record;
+
+/// The pending samples of one input, keyed by their header's step. The first sample of a step
+/// wins; later ones of the same step are counted as duplicates and dropped.
+#[derive(Debug)]
+pub struct StepBuffer<T> {
+    pending: BTreeMap<u64, T>,
+    duplicates: u64,
+    stale: u64,
+}
+
+impl<T> Default for StepBuffer<T> {
+    fn default() -> Self {
+        Self { pending: BTreeMap::new(), duplicates: 0, stale: 0 }
+    }
+}
+
+impl<T: Record> StepBuffer<T> {
+    /// Holds `sample` unless its step is before `next` (then it is counted as stale) or already
+    /// held (counted as a duplicate).
+    pub fn push(&mut self, sample: T, next: Option<u64>) {
+        let step = sample.header().step;
+        if next.is_some_and(|n| step < n) {
+            self.stale += 1;
+            return;
+        }
+        match self.pending.entry(step) {
+            Entry::Occupied(_) => self.duplicates += 1,
+            Entry::Vacant(slot) => {
+                slot.insert(sample);
+            }
+        }
+    }
+
+    /// The earliest step held.
+    pub fn first_step(&self) -> Option<u64> {
+        self.pending.keys().next().copied()
+    }
+
+    /// Whether a sample of `step` is held.
+    pub fn has(&self, step: u64) -> bool {
+        self.pending.contains_key(&step)
+    }
+
+    /// Removes and returns the sample of `step`, discarding every older one.
+    pub fn take(&mut self, step: u64) -> Option<T> {
+        let sample = self.pending.remove(&step);
+        let older = self.pending.range(..step).count() as u64;
+        self.stale += older;
+        self.pending = self.pending.split_off(&step);
+        sample
+    }
+
+    /// Samples dropped for being older than the step waited for.
+    pub fn stale(&self) -> u64 {
+        self.stale
+    }
+
+    /// Samples dropped for repeating a step already held.
+    pub fn duplicates(&self) -> u64 {
+        self.duplicates
+    }
+}
+
+/// The step all inputs can serve next: the latest of their earliest held steps (no input
+/// holds anything older that could still be completed), if every input holds it.
+pub fn ready_step(firsts: &[Option<u64>], has: impl Fn(u64) -> bool) -> Option<u64> {
+    let candidate = firsts.iter().copied().collect::<Option<Vec<u64>>>()?.into_iter().max()?;
+    has(candidate).then_some(candidate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::samples::{Header, Tick};
+
+    fn tick(step: u64) -> Tick {
+        Tick { header: Header { step, ..Header::default() }, ..Tick::default() }
+    }
+
+    #[test]
+    fn stale_samples_are_dropped_and_future_ones_kept() {
+        let mut b = StepBuffer::default();
+        b.push(tick(5), Some(6));
+        b.push(tick(8), Some(6));
+        b.push(tick(7), Some(6));
+        b.push(tick(7), Some(6));
+        assert_eq!((b.stale(), b.duplicates()), (1, 1));
+        assert_eq!(b.first_step(), Some(7));
+        assert_eq!(b.take(8).map(|t| t.header.step), Some(8));
+        assert_eq!(b.stale(), 2, "step 7 is older than the step taken");
+        assert_eq!(b.first_step(), None);
+    }
+
+    #[test]
+    fn ready_step_needs_every_input() {
+        let mut a = StepBuffer::default();
+        let mut b = StepBuffer::default();
+        a.push(tick(3), None);
+        a.push(tick(4), None);
+        b.push(tick(4), None);
+        let firsts = [a.first_step(), b.first_step()];
+        assert_eq!(ready_step(&firsts, |k| a.has(k) && b.has(k)), Some(4));
+        let empty = StepBuffer::<Tick>::default();
+        let firsts = [a.first_step(), empty.first_step()];
+        assert_eq!(ready_step(&firsts, |k| a.has(k) && empty.has(k)), None);
+        b.take(4);
+        b.push(tick(5), None);
+        let firsts = [a.first_step(), b.first_step()];
+        assert_eq!(ready_step(&firsts, |k| a.has(k) && b.has(k)), None, "a lacks step 5");
+    }
+}

@@ -1,0 +1,120 @@
+//! One service per sample type: the [`Topic`] names, and the [`Sample`] trait that ties each
+//! sample type to its topic.
+
+use std::fmt::Debug;
+
+use crate::any::AnySample;
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::samples::{
+    Command, ControlRequest, Estimate, Event, Header, Measurement, PlantTruth, Record, Reference,
+    StepTiming, Stop, Tick,
+};
+
+/// The services of a run; each carries one sample type (see [`Sample::TOPIC`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Topic {
+    /// [`Tick`]: supervisor -> plant, planner.
+    Tick,
+    /// [`Measurement`]: plant -> estimator.
+    Measurement,
+    /// [`PlantTruth`]: plant -> supervisor.
+    Truth,
+    /// [`Estimate`]: estimator -> controller.
+    Estimate,
+    /// [`Reference`]: planner -> controller.
+    Reference,
+    /// [`Command`]: controller -> supervisor.
+    Command,
+    /// [`Event`]: any node -> supervisor (and the supervisor's own log).
+    Event,
+    /// [`StepTiming`]: supervisor's wall-clock timings.
+    Timing,
+    /// [`ControlRequest`]: any process -> supervisor (hot-swap requests).
+    Control,
+    /// [`Stop`]: supervisor -> nodes.
+    Stop,
+}
+
+impl Topic {
+    /// Every topic, in a fixed order.
+    pub const ALL: [Topic; 10] = [
+        Topic::Tick,
+        Topic::Measurement,
+        Topic::Truth,
+        Topic::Estimate,
+        Topic::Reference,
+        Topic::Command,
+        Topic::Event,
+        Topic::Timing,
+        Topic::Control,
+        Topic::Stop,
+    ];
+
+    /// The last segment of the topic's service name (`ballbot/<run_id>/<name>`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::Tick => "tick",
+            Topic::Measurement => "measurement",
+            Topic::Truth => "truth",
+            Topic::Estimate => "estimate",
+            Topic::Reference => "reference",
+            Topic::Command => "command",
+            Topic::Event => "event",
+            Topic::Timing => "timing",
+            Topic::Control => "control",
+            Topic::Stop => "stop",
+        }
+    }
+}
+
+/// A sample type that travels on the bus: fixed-size, `#[repr(C)]`, zero-copy sendable, with a
+/// [`Header`] and a topic of its own.
+pub trait Sample: Record + ZeroCopySend + Debug {
+    /// The service this type is published on.
+    const TOPIC: Topic;
+    /// The header, for stamping step, simulated time and sender.
+    fn header_mut(&mut self) -> &mut Header;
+    /// The sample wrapped as an [`AnySample`].
+    fn to_any(&self) -> AnySample;
+}
+
+macro_rules! sample {
+    ($($ty:ident => $topic:ident),* $(,)?) => {
+        $(impl Sample for $ty {
+            const TOPIC: Topic = Topic::$topic;
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+            fn to_any(&self) -> AnySample {
+                AnySample::from(*self)
+            }
+        })*
+    };
+}
+
+sample!(
+    Tick => Tick,
+    Measurement => Measurement,
+    PlantTruth => Truth,
+    Estimate => Estimate,
+    Reference => Reference,
+    Command => Command,
+    Event => Event,
+    StepTiming => Timing,
+    ControlRequest => Control,
+    Stop => Stop,
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn topic_names_are_distinct() {
+        let names: HashSet<_> = Topic::ALL.iter().map(|t| t.name()).collect();
+        assert_eq!(names.len(), Topic::ALL.len());
+    }
+}
