@@ -31,6 +31,11 @@ macro_rules! any_sample {
                 match self { $(AnySample::$variant(s) => s.visit(f),)* }
             }
 
+            /// A default sample of a topic's type (its field list defines the topic's schema).
+            pub fn default_of(topic: Topic) -> Self {
+                match topic { $(Topic::$variant => AnySample::$variant(<$ty>::default()),)* }
+            }
+
             /// The schema name of the sample's type.
             pub fn type_name(&self) -> &'static str {
                 match self { $(AnySample::$variant(_) => <$ty as Record>::TYPE_NAME,)* }

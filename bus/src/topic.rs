@@ -13,7 +13,7 @@ use crate::samples::{
 };
 
 /// The services of a run; each carries one sample type (see [`Sample::TOPIC`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
     /// [`Tick`]: supervisor -> plant, planner.
     Tick,
@@ -66,6 +66,33 @@ impl Topic {
             Topic::Control => "control",
             Topic::Stop => "stop",
         }
+    }
+
+    /// The topic's channel name in run logs (MCAP), e.g. `/truth`; wall-clock timings are
+    /// `/timing/wall`, named as such because they alone are not deterministic.
+    pub fn log_channel(self) -> &'static str {
+        match self {
+            Topic::Tick => "/tick",
+            Topic::Measurement => "/measurement",
+            Topic::Truth => "/truth",
+            Topic::Estimate => "/estimate",
+            Topic::Reference => "/reference",
+            Topic::Command => "/command",
+            Topic::Event => "/event",
+            Topic::Timing => "/timing/wall",
+            Topic::Control => "/control",
+            Topic::Stop => "/stop",
+        }
+    }
+
+    /// The topic whose log channel is `name`.
+    pub fn from_log_channel(name: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.log_channel() == name)
+    }
+
+    /// The schema name of the topic's sample type, e.g. `ballbot.PlantTruth`.
+    pub fn type_name(self) -> &'static str {
+        AnySample::default_of(self).type_name()
     }
 }
 

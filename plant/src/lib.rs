@@ -84,6 +84,11 @@ impl Plant {
         self.step as f64 * self.period
     }
 
+    /// The plant's configuration.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
     /// The model the plant integrates.
     pub fn dynamics(&self) -> &Dynamics {
         &self.dynamics

@@ -2,5 +2,7 @@
 //! hot-swap, faults, MCAP recording, Rerun visualisation, metrics and replay.
 
 pub mod commands;
+pub mod cosim;
 pub mod recording;
+pub mod roles;
 pub mod viz;

@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
-use supervisor::commands;
+use supervisor::{commands, roles};
 
 /// Ballbot co-simulation: plant, estimator, controller and planner as separate processes in
 /// lockstep, recorded to MCAP and shown in Rerun.
@@ -10,19 +10,41 @@ use supervisor::commands;
 #[command(name = "ballbot", version, about)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a scenario (default: scenarios/rest_to_rest.toml as separate processes).
+    Run(commands::run::RunArgs),
+    /// Plan a scenario's time-optimal reference; print the time and its optimality certificate.
+    Plan(commands::plan::PlanArgs),
+    /// Show a recorded run in Rerun (or save the view as .rrd) from its MCAP file.
+    Replay(commands::replay::ReplayArgs),
     /// Print the model (M, N, J, q'', energy, planar models, S1, S2, LQR gain) at a state as JSON.
     Model(commands::model::ModelArgs),
+    /// Run one component process of a run (started by `ballbot run`).
+    #[command(hide = true)]
+    Node(roles::NodeArgs),
+}
+
+/// `ballbot` without a subcommand is `ballbot run` with its defaults.
+#[derive(Debug, Parser)]
+struct DefaultRun {
+    #[command(flatten)]
+    args: commands::run::RunArgs,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match &cli.command {
+    let command =
+        cli.command.unwrap_or_else(|| Command::Run(DefaultRun::parse_from(["ballbot"]).args));
+    let result = match &command {
+        Command::Run(args) => commands::run::run(args).map(|_| ()),
+        Command::Plan(args) => commands::plan::run(args),
+        Command::Replay(args) => commands::replay::run(args).map(|_| ()),
         Command::Model(args) => commands::model::run(args),
+        Command::Node(args) => roles::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,3 +1,6 @@
 //! The subcommands of the `ballbot` CLI, one module each.
 
 pub mod model;
+pub mod plan;
+pub mod replay;
+pub mod run;

@@ -1,0 +1,140 @@
+//! The supervisor's gate: every command is checked before the plant sees it, and a fallback
+//! controller that lives in the supervisor (so it cannot die with the components) commands any
+//! step whose command is missing or refused.
+
+use crate::scenario::{MissPolicy, Scenario};
+use crate::stages::{ControllerStage, StageError, instance};
+use bus::samples::{Command, Estimate, EventKind, Reference};
+
+/// Why a command was refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Refusal {
+    /// No command arrived in time (deadline miss or dead process).
+    Missing,
+    /// The command came from an instance that is not active for this step.
+    WrongSender(u64),
+    /// The command is for another step.
+    WrongStep(u64),
+    /// A torque is NaN or infinite.
+    NonFinite,
+    /// A wheel torque exceeds the limit.
+    OverLimit(f64),
+}
+
+impl Refusal {
+    /// The event kind to log for this refusal.
+    pub fn event_kind(&self) -> EventKind {
+        match self {
+            Refusal::Missing => EventKind::DeadlineMiss,
+            _ => EventKind::CommandRefused,
+        }
+    }
+
+    /// A one-line description.
+    pub fn describe(&self) -> String {
+        match self {
+            Refusal::Missing => "no command before the deadline".into(),
+            Refusal::WrongSender(s) => format!("command from inactive instance {s}"),
+            Refusal::WrongStep(k) => format!("command for step {k}"),
+            Refusal::NonFinite => "non-finite torque".into(),
+            Refusal::OverLimit(t) => format!("wheel torque {t:.3} N m over the limit"),
+        }
+    }
+}
+
+/// The approved actuation of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Approved {
+    /// Virtual torques to apply.
+    pub tau_v: [f64; 3],
+    /// Who produced them (a controller instance, or the supervisor's fallback).
+    pub source: u64,
+    /// Why the active controller's command was not used, if it was not.
+    pub refusal: Option<Refusal>,
+}
+
+/// Checks commands and holds the fallback controller.
+#[derive(Clone, Debug)]
+pub struct Gate {
+    tau_max: f64,
+    policy: MissPolicy,
+    fallback: ControllerStage,
+    last: [f64; 3],
+}
+
+impl Gate {
+    /// The gate of a scenario.
+    pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
+        Ok(Self {
+            tau_max: scenario.controller.tau_max,
+            policy: scenario.timing.policy,
+            fallback: ControllerStage::new(
+                scenario,
+                scenario.timing.fallback_law,
+                instance::SUPERVISOR,
+            )?,
+            last: [0.0; 3],
+        })
+    }
+
+    /// The policy applied to missing or refused commands.
+    pub fn policy(&self) -> MissPolicy {
+        self.policy
+    }
+
+    /// Checks `command` (if any) against step `step` and the active instance.
+    pub fn check(&self, step: u64, active: u64, command: Option<&Command>) -> Result<(), Refusal> {
+        let c = command.ok_or(Refusal::Missing)?;
+        if c.header.sender != active {
+            return Err(Refusal::WrongSender(c.header.sender));
+        }
+        if c.header.step != step {
+            return Err(Refusal::WrongStep(c.header.step));
+        }
+        if c.tau_v.iter().chain(c.tau.iter()).any(|v| !v.is_finite()) {
+            return Err(Refusal::NonFinite);
+        }
+        let peak = c.tau.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+        if peak > self.tau_max * (1.0 + 1e-9) {
+            return Err(Refusal::OverLimit(peak));
+        }
+        Ok(())
+    }
+
+    /// Decides the actuation of a step. The fallback controller runs every step (so its
+    /// internal states stay warm and a takeover is smooth); its output is used only when the
+    /// active command is refused and the policy says so. `Err` means the policy is abort.
+    pub fn approve(
+        &mut self,
+        active: u64,
+        command: Option<&Command>,
+        estimate: &Estimate,
+        reference: &Reference,
+    ) -> Result<Approved, (Refusal, Option<StageError>)> {
+        let fallback = self.fallback.on_inputs(estimate, reference);
+        let approved = match self.check(estimate.header.step, active, command) {
+            Ok(()) => {
+                let c = command.expect("checked");
+                Approved { tau_v: c.tau_v, source: active, refusal: None }
+            }
+            Err(refusal) => match self.policy {
+                MissPolicy::Abort => return Err((refusal, None)),
+                MissPolicy::Hold => Approved {
+                    tau_v: self.last,
+                    source: instance::SUPERVISOR,
+                    refusal: Some(refusal),
+                },
+                MissPolicy::Fallback => match fallback {
+                    Ok(c) => Approved {
+                        tau_v: c.tau_v,
+                        source: instance::SUPERVISOR,
+                        refusal: Some(refusal),
+                    },
+                    Err(e) => return Err((refusal, Some(e))),
+                },
+            },
+        };
+        self.last = approved.tau_v;
+        Ok(approved)
+    }
+}

@@ -1,0 +1,18 @@
+//! What a run is, independent of how its components are hosted.
+//!
+//! - [`scenario`]: the scenario file (TOML), validated before anything starts;
+//! - [`stages`]: each component wrapped as a function from its input samples to its output
+//!   samples (no IPC), the single definition that both the in-process runner and the processes
+//!   of the co-simulation execute;
+//! - [`gate`]: the supervisor's check of every command and its fallback controller;
+//! - [`lockstep`]: the in-process runner of the lockstep schedule;
+//! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary.
+
+pub mod gate;
+pub mod lockstep;
+pub mod metrics;
+pub mod reference;
+pub mod scenario;
+pub mod stages;
+
+pub use scenario::{Scenario, ScenarioError};

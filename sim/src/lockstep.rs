@@ -1,0 +1,178 @@
+//! The in-process runner: every component in one process, the same stages and the same lockstep
+//! schedule as the co-simulation (DESIGN.md), so that both give bit-identical samples.
+
+use crate::gate::{Approved, Gate};
+use crate::metrics::{MetricsAccumulator, Summary};
+use crate::reference::ReferenceSource;
+use crate::scenario::Scenario;
+use crate::stages::{
+    ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
+};
+use bus::Sample;
+use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
+use std::time::Instant;
+
+/// Receives every sample of a run, in lockstep order.
+pub trait SampleSink {
+    /// Called once per sample.
+    fn record<T: Sample>(&mut self, sample: &T);
+}
+
+/// A sink that drops everything (benchmarks, sweeps).
+pub struct Discard;
+
+impl SampleSink for Discard {
+    fn record<T: Sample>(&mut self, _sample: &T) {}
+}
+
+/// A run could not complete.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A stage failed.
+    #[error("step {step}: {source}")]
+    Stage {
+        /// The step.
+        step: u64,
+        /// The failure.
+        source: StageError,
+    },
+    /// The miss policy is abort and a command was refused.
+    #[error("step {step}: aborted: {reason}")]
+    Aborted {
+        /// The step.
+        step: u64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Tolerance on the ball's distance to the goal for `time_to_goal_s` \[m\].
+pub const GOAL_TOLERANCE: f64 = 0.05;
+
+/// The next tick: step `k` carrying the actuation approved for step `k - 1`.
+pub fn tick(step: u64, period: f64, approved: &Approved, active: u64) -> Tick {
+    Tick {
+        header: Header { step, sim_time: step as f64 * period, sender: instance::SUPERVISOR },
+        tau_v: approved.tau_v,
+        source: approved.source,
+        active_controller: active,
+    }
+}
+
+/// An event sample from the supervisor.
+pub fn event(step: u64, period: f64, kind: EventKind, subject: u64, text: &str) -> Event {
+    let h = Header { step, sim_time: step as f64 * period, sender: instance::SUPERVISOR };
+    Event::new(h, kind, subject, text)
+}
+
+/// Runs a scenario in one process, sending every sample to `sink`.
+pub fn run_in_process<S: SampleSink>(
+    scenario: &Scenario,
+    sink: &mut S,
+) -> Result<Summary, RunError> {
+    let source =
+        ReferenceSource::plan(scenario).map_err(|source| RunError::Stage { step: 0, source })?;
+    run_in_process_with(scenario, source, sink)
+}
+
+/// Runs a scenario in one process on an already planned reference.
+pub fn run_in_process_with<S: SampleSink>(
+    scenario: &Scenario,
+    source: ReferenceSource,
+    sink: &mut S,
+) -> Result<Summary, RunError> {
+    let start = Instant::now();
+    let period = scenario.control_period_s;
+    let at = |step| move |source| RunError::Stage { step, source };
+    let mut plant = PlantStage::new(scenario).map_err(at(0))?;
+    let mut estimator = EstimatorStage::new(scenario).map_err(at(0))?;
+    let planner = PlannerStage::with_source(source, period);
+    let mut gate = Gate::new(scenario).map_err(at(0))?;
+    let mut controllers_started = 0;
+    let mut controller =
+        ControllerStage::new(scenario, scenario.controller.law, instance::CONTROLLER)
+            .map_err(at(0))?;
+    let mut swaps = scenario.events.clone();
+    swaps.sort_by(|a, b| a.at.total_cmp(&b.at));
+    let mut swaps = swaps.into_iter().peekable();
+    let mut metrics = MetricsAccumulator::new(period, planner.source().goal(), GOAL_TOLERANCE);
+    let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
+    summary.controller = format!("{:?}", scenario.controller.law);
+    let steps = scenario.steps();
+    let mut approved = Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None };
+    for k in 0..=steps {
+        let t = tick(k, period, &approved, controller.instance());
+        sink.record(&t);
+        let (measurement, truth) = plant.on_tick(&t).map_err(at(k))?;
+        sink.record(&measurement);
+        sink.record(&truth);
+        let estimate: Estimate = estimator.on_measurement(&measurement).map_err(at(k))?;
+        sink.record(&estimate);
+        let reference: Reference = planner.on_tick(&t);
+        sink.record(&reference);
+        metrics.add(&truth, &reference);
+        if k == steps {
+            break;
+        }
+        if swaps.peek().is_some_and(|s| s.at <= k as f64 * period + 1e-12) {
+            let swap = swaps.next().expect("peeked");
+            controllers_started += 1;
+            let id = instance::CONTROLLER + controllers_started;
+            let mut next = ControllerStage::new(scenario, swap.controller, id).map_err(at(k))?;
+            next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
+            let text =
+                format!("controller {} -> {} ({:?})", controller.instance(), id, swap.controller);
+            sink.record(&event(k, period, EventKind::Swap, id, &text));
+            controller = next;
+        }
+        let command: Option<Command> = match controller.on_inputs(&estimate, &reference) {
+            Ok(c) => {
+                sink.record(&c);
+                Some(c)
+            }
+            Err(e) => {
+                let text = format!("controller error: {e}");
+                sink.record(&event(
+                    k,
+                    period,
+                    EventKind::ComponentFault,
+                    controller.instance(),
+                    &text,
+                ));
+                None
+            }
+        };
+        approved =
+            match gate.approve(controller.instance(), command.as_ref(), &estimate, &reference) {
+                Ok(a) => a,
+                Err((refusal, cause)) => {
+                    let reason = cause.map_or(refusal.describe(), |e| {
+                        format!("{}; fallback: {e}", refusal.describe())
+                    });
+                    return Err(RunError::Aborted { step: k, reason });
+                }
+            };
+        if let Some(refusal) = approved.refusal {
+            summary.faults += 1;
+            let subject = command.map_or(controller.instance(), |c| c.header.sender);
+            sink.record(&event(k, period, refusal.event_kind(), subject, &refusal.describe()));
+            sink.record(&event(
+                k,
+                period,
+                EventKind::Fallback,
+                instance::SUPERVISOR,
+                "fallback commands this step",
+            ));
+        }
+        summary.steps = k + 1;
+    }
+    summary.sim_time_s = steps as f64 * period;
+    summary.wall_time_s = start.elapsed().as_secs_f64();
+    summary.real_time_factor = summary.sim_time_s / summary.wall_time_s.max(1e-9);
+    summary.max_tilt_rad = metrics.max_tilt();
+    summary.time_to_goal_s = metrics.time_to_goal();
+    summary.peak_torque_nm = metrics.peak_torque();
+    summary.rms_torque_nm = metrics.rms_torque();
+    summary.metrics = metrics.criteria();
+    Ok(summary)
+}

@@ -1,0 +1,70 @@
+//! Where the controller's reference comes from: a planned trajectory, or the start pose held.
+
+use crate::scenario::Scenario;
+use crate::stages::StageError;
+
+/// One reference sample in the model's coordinates.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReferencePoint {
+    /// `q_r`.
+    pub q: [f64; 5],
+    /// `q_r'`.
+    pub dq: [f64; 5],
+    /// `q_r''`.
+    pub ddq: [f64; 5],
+    /// Feedforward virtual torques.
+    pub tau_ff: [f64; 3],
+}
+
+/// The reference of a run.
+#[derive(Clone, Debug)]
+pub enum ReferenceSource {
+    /// No planner: hold the initial pose (balancing in place).
+    Hold([f64; 5]),
+    /// A planned trajectory (it holds the goal after its end).
+    Planned(Box<planner::Plan>),
+}
+
+impl ReferenceSource {
+    /// Plans the scenario's reference (or holds the start pose when it has no `[planner]`).
+    pub fn plan(scenario: &Scenario) -> Result<Self, StageError> {
+        match &scenario.planner {
+            None => {
+                let mut q = scenario.plant.initial_q;
+                q[2] = 0.0;
+                q[3] = 0.0;
+                Ok(Self::Hold(q))
+            }
+            Some(config) => planner::plan(config, &scenario.params, scenario.control_period_s)
+                .map(|plan| Self::Planned(Box::new(plan)))
+                .map_err(|e| StageError::Planner(e.to_string())),
+        }
+    }
+
+    /// The reference at time `t`.
+    pub fn at(&self, t: f64) -> ReferencePoint {
+        match self {
+            Self::Hold(q) => ReferencePoint { q: *q, ..ReferencePoint::default() },
+            Self::Planned(plan) => {
+                let s = plan.trajectory.sample(t);
+                ReferencePoint {
+                    q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
+                    dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
+                    ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
+                    tau_ff: [s.tau_x, s.tau_y, 0.0],
+                }
+            }
+        }
+    }
+
+    /// The final position the reference comes to rest at, `[x, y]`.
+    pub fn goal(&self) -> [f64; 2] {
+        match self {
+            Self::Hold(q) => [q[0], q[1]],
+            Self::Planned(plan) => {
+                let end = plan.trajectory.sample(f64::INFINITY);
+                [end.x, end.y]
+            }
+        }
+    }
+}

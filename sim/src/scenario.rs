@@ -1,0 +1,207 @@
+//! Scenario files: everything a run needs, in one TOML document.
+//!
+//! ```toml
+//! name = "rest_to_rest"
+//! duration_s = 20.0
+//! control_period_s = 0.001
+//! [params]        # Table 1 overrides (model::Params)
+//! [plant]         # plant::PlantConfig
+//! [estimator]     # estimator::EstimatorConfig
+//! [controller]    # controller::ControllerConfig
+//! [planner]       # planner::PlannerConfig; without it the reference holds the start pose
+//! [timing]        # deadlines and the policy on a miss
+//! [[events]]      # scheduled controller swaps
+//! ```
+
+use controller::{ControllerConfig, Law};
+use estimator::EstimatorConfig;
+use model::Params;
+use plant::PlantConfig;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A whole run: robot, components, timing and scheduled events.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name used for output files and logs.
+    pub name: String,
+    /// Simulated duration \[s\].
+    pub duration_s: f64,
+    /// Control period: one lockstep step \[s\].
+    #[serde(default = "default_period")]
+    pub control_period_s: f64,
+    /// Robot parameters (Table 1 unless overridden).
+    #[serde(default)]
+    pub params: Params,
+    /// Plant settings.
+    #[serde(default)]
+    pub plant: PlantConfig,
+    /// Estimator settings.
+    #[serde(default)]
+    pub estimator: EstimatorConfig,
+    /// Controller settings.
+    #[serde(default)]
+    pub controller: ControllerConfig,
+    /// Planning problem; `None` holds the start pose as the reference.
+    #[serde(default)]
+    pub planner: Option<planner::PlannerConfig>,
+    /// Deadlines and what to do on a miss.
+    #[serde(default)]
+    pub timing: TimingConfig,
+    /// Scheduled controller swaps.
+    #[serde(default)]
+    pub events: Vec<ScheduledSwap>,
+}
+
+fn default_period() -> f64 {
+    0.001
+}
+
+/// What the supervisor does when a stage misses its deadline or a command is refused.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MissPolicy {
+    /// Stop the run with an error.
+    Abort,
+    /// Apply the last accepted command again.
+    Hold,
+    /// Let the supervisor's own fallback controller command the step.
+    #[default]
+    Fallback,
+}
+
+/// Deadlines (wall time) of each step and the policy on a miss.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimingConfig {
+    /// Wall-time budget from a step's tick to its command \[ms\].
+    pub step_deadline_ms: f64,
+    /// Wall-time budget for a component to start and join the run \[ms\].
+    pub startup_deadline_ms: f64,
+    /// What to do on a miss.
+    pub policy: MissPolicy,
+    /// The law of the supervisor's fallback controller.
+    pub fallback_law: Law,
+    /// Restarts of a dying component before the run gives up.
+    pub max_restarts: u32,
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        Self {
+            step_deadline_ms: 100.0,
+            startup_deadline_ms: 10_000.0,
+            policy: MissPolicy::Fallback,
+            fallback_law: Law::Lqr3d,
+            max_restarts: 3,
+        }
+    }
+}
+
+/// A controller swap at a scheduled time.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduledSwap {
+    /// Simulated time of the switch \[s\].
+    pub at: f64,
+    /// The law of the new controller (other settings as in `[controller]`).
+    pub controller: Law,
+}
+
+/// A scenario file that cannot be used, with where and why.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("cannot read scenario {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// TOML syntax or schema error, with line and column.
+    #[error("{path}:{line}:{column}: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser said.
+        message: String,
+    },
+    /// A value is out of its physical or logical range.
+    #[error("{path}: invalid value: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates scenario text; `path` is only used in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| {
+            let (line, column) =
+                e.span().map(|span| line_column(text, span.start)).unwrap_or((1, 1));
+            ScenarioError::Syntax {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: e.message().to_string(),
+            }
+        })?;
+        scenario
+            .validate()
+            .map_err(|message| ScenarioError::Invalid { path: path.to_path_buf(), message })?;
+        Ok(scenario)
+    }
+
+    /// Checks every section, naming the offending field.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{name} = {v} must be > 0")) }
+        };
+        positive("duration_s", self.duration_s)?;
+        positive("control_period_s", self.control_period_s)?;
+        positive("timing.step_deadline_ms", self.timing.step_deadline_ms)?;
+        positive("timing.startup_deadline_ms", self.timing.startup_deadline_ms)?;
+        self.params.validate().map_err(|e| format!("params: {e}"))?;
+        self.plant.validate(self.control_period_s).map_err(|e| e.to_string())?;
+        self.estimator.validate().map_err(|e| format!("estimator: {e}"))?;
+        self.controller.validate().map_err(|e| format!("controller: {e}"))?;
+        if let Some(planner) = &self.planner {
+            planner.validate().map_err(|e| format!("planner: {e}"))?;
+        }
+        for (i, swap) in self.events.iter().enumerate() {
+            if !(swap.at.is_finite() && swap.at >= 0.0 && swap.at < self.duration_s) {
+                return Err(format!("events[{i}].at = {} must lie in [0, duration_s)", swap.at));
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of lockstep steps.
+    pub fn steps(&self) -> u64 {
+        (self.duration_s / self.control_period_s).round() as u64
+    }
+}
+
+/// 1-based line and column of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}

@@ -1,0 +1,253 @@
+//! Each component as a pure function of its input samples (DESIGN.md: components with declared
+//! inputs and outputs). The in-process runner and the co-simulation's processes both call these,
+//! which is what makes their samples bit-identical.
+//!
+//! Step `k` of the lockstep: the [`Tick`] carries the command approved for step `k - 1`; the
+//! plant integrates it (for `k > 0`) and publishes measurement and truth of step `k`; the
+//! estimator turns the measurement into the estimate of step `k`; the planner publishes the
+//! reference of step `k` on the tick; the controller answers with the command of step `k`.
+
+use crate::reference::ReferenceSource;
+use crate::scenario::Scenario;
+use bus::samples::{Command, Estimate, Header, Measurement, PlantTruth, Reference, Tick};
+use controller::{Controller, ControllerConfig, Law};
+use estimator::Estimator;
+use model::planar::{PlanarModel, Plane};
+use nalgebra::{Vector3, Vector5};
+use plant::Plant;
+
+/// Deterministic instance ids of the roles (a sample's `sender`): the same in every run and in
+/// both hostings, so samples repeat bit for bit.
+pub mod instance {
+    /// The supervisor (and its fallback controller).
+    pub const SUPERVISOR: u64 = 1;
+    /// The plant.
+    pub const PLANT: u64 = 2;
+    /// The estimator.
+    pub const ESTIMATOR: u64 = 3;
+    /// The planner.
+    pub const PLANNER: u64 = 4;
+    /// The first controller; the n-th controller started in a run is `CONTROLLER + n`.
+    pub const CONTROLLER: u64 = 100;
+}
+
+/// A stage could not produce its output.
+#[derive(Debug, thiserror::Error)]
+pub enum StageError {
+    /// The plant refused the command or diverged.
+    #[error("plant: {0}")]
+    Plant(#[from] plant::PlantError),
+    /// The estimator refused its input.
+    #[error("estimator: {0}")]
+    Estimator(#[from] estimator::EstimatorError),
+    /// The controller refused its input.
+    #[error("controller: {0}")]
+    Controller(#[from] controller::ControlError),
+    /// The planner could not plan.
+    #[error("planner: {0}")]
+    Planner(String),
+    /// A sample arrived for the wrong step.
+    #[error("expected step {expected}, got {got}")]
+    OutOfStep {
+        /// The step the stage expected.
+        expected: u64,
+        /// The step it received.
+        got: u64,
+    },
+}
+
+fn header(step: u64, period: f64, sender: u64) -> Header {
+    Header { step, sim_time: step as f64 * period, sender }
+}
+
+/// The plant: tick in, measurement and truth out.
+#[derive(Clone, Debug)]
+pub struct PlantStage {
+    plant: Plant,
+    period: f64,
+}
+
+impl PlantStage {
+    /// The plant of a scenario at its initial state.
+    pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
+        let plant =
+            Plant::new(&scenario.params, scenario.plant.clone(), scenario.control_period_s)?;
+        Ok(Self { plant, period: scenario.control_period_s })
+    }
+
+    /// Step `k`: integrates the tick's command over `[t_{k-1}, t_k]` (for `k > 0`) and returns
+    /// the measurement and the truth at `t_k`.
+    pub fn on_tick(&mut self, tick: &Tick) -> Result<(Measurement, PlantTruth), StageError> {
+        let k = tick.header.step;
+        if k != self.plant.step_count() + u64::from(k > 0) {
+            return Err(StageError::OutOfStep { expected: self.plant.step_count() + 1, got: k });
+        }
+        if k > 0 {
+            self.plant.step(&tick.tau_v)?;
+        }
+        let h = header(k, self.period, instance::PLANT);
+        let applied = if k > 0 { tick.tau_v } else { [0.0; 3] };
+        let measurement =
+            Measurement { header: h, y: self.plant.measurement(), applied_tau_v: applied };
+        let truth = self.truth(h, &applied);
+        Ok((measurement, truth))
+    }
+
+    fn truth(&self, h: Header, applied: &[f64; 3]) -> PlantTruth {
+        let state = *self.plant.state();
+        let dynamics = self.plant.dynamics();
+        let tau = self.plant.last_wheel_torques();
+        let config_push = self.plant.last_push();
+        let f_ext = plant::generalized_disturbance(
+            dynamics,
+            self.plant.config(),
+            &state,
+            self.plant.time(),
+        );
+        let qdd: Vector5<f64> = dynamics.acceleration(&state, &tau, &f_ext);
+        // Total disturbance of each plane as the ESO defines it: q'' - g u, with g = M^-1 J of
+        // the plane at the true tilt.
+        let plane_f = |plane, ip: usize, it: usize, u: f64| {
+            let g =
+                PlanarModel::at(dynamics.params(), plane, state.q[it], state.dq[it]).input_gain();
+            [qdd[ip] - g[0] * u, qdd[it] - g[1] * u]
+        };
+        let [fx, fpy] = plane_f(Plane::Xz, 0, 3, applied[1]);
+        let [fy, fpx] = plane_f(Plane::Yz, 1, 2, applied[0]);
+        PlantTruth {
+            header: h,
+            q: state.q.into(),
+            dq: state.dq.into(),
+            tau: tau.into(),
+            push: Vector3::from(config_push).into(),
+            energy: self.plant.energy(),
+            disturbance: [fx, fpy, fy, fpx],
+        }
+    }
+}
+
+/// The estimator: measurement in, estimate out.
+#[derive(Clone, Debug)]
+pub struct EstimatorStage {
+    estimator: Estimator,
+    period: f64,
+}
+
+impl EstimatorStage {
+    /// The estimator of a scenario.
+    pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
+        let estimator =
+            Estimator::new(&scenario.params, &scenario.estimator, scenario.control_period_s)?;
+        Ok(Self { estimator, period: scenario.control_period_s })
+    }
+
+    /// The estimate of the measurement's step.
+    pub fn on_measurement(&mut self, m: &Measurement) -> Result<Estimate, StageError> {
+        let out = self.estimator.step(&m.y, &m.applied_tau_v)?;
+        Ok(Estimate {
+            header: header(m.header.step, self.period, instance::ESTIMATOR),
+            q: out.q,
+            dq: out.dq,
+            disturbance: out.disturbance,
+        })
+    }
+}
+
+/// The planner: tick in, reference out (the plan itself is made once, at construction).
+#[derive(Clone, Debug)]
+pub struct PlannerStage {
+    source: ReferenceSource,
+    period: f64,
+}
+
+impl PlannerStage {
+    /// Plans the scenario's reference.
+    pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
+        Ok(Self::with_source(ReferenceSource::plan(scenario)?, scenario.control_period_s))
+    }
+
+    /// A planner stage publishing an already planned reference.
+    pub fn with_source(source: ReferenceSource, period: f64) -> Self {
+        Self { source, period }
+    }
+
+    /// The reference source (for viewers: obstacles, tree, waypoints).
+    pub fn source(&self) -> &ReferenceSource {
+        &self.source
+    }
+
+    /// The reference of the tick's step.
+    pub fn on_tick(&self, tick: &Tick) -> Reference {
+        let k = tick.header.step;
+        let r = self.source.at(k as f64 * self.period);
+        Reference {
+            header: header(k, self.period, instance::PLANNER),
+            q: r.q,
+            dq: r.dq,
+            ddq: r.ddq,
+            tau_ff: r.tau_ff,
+        }
+    }
+}
+
+/// Converts bus samples into the controller's inputs.
+pub fn controller_inputs(
+    e: &Estimate,
+    r: &Reference,
+) -> (controller::Estimate, controller::Reference) {
+    (
+        controller::Estimate { q: e.q, dq: e.dq, disturbance: e.disturbance },
+        controller::Reference { q: r.q, dq: r.dq, ddq: r.ddq, tau_ff: r.tau_ff },
+    )
+}
+
+/// A controller instance: estimate and reference in, command out.
+#[derive(Clone, Debug)]
+pub struct ControllerStage {
+    controller: Controller,
+    instance: u64,
+    period: f64,
+}
+
+impl ControllerStage {
+    /// A controller with the scenario's settings and the given law, answering as `instance`.
+    pub fn new(scenario: &Scenario, law: Law, instance: u64) -> Result<Self, StageError> {
+        let config = ControllerConfig { law, ..scenario.controller };
+        let controller = Controller::new(&scenario.params, &config, scenario.control_period_s)?;
+        Ok(Self { controller, instance, period: scenario.control_period_s })
+    }
+
+    /// This instance's id.
+    pub fn instance(&self) -> u64 {
+        self.instance
+    }
+
+    /// Initialises internal states (integrators) from the current estimate, so that taking over
+    /// mid-run causes no jump beyond what the law itself commands.
+    pub fn take_over(
+        &mut self,
+        e: &Estimate,
+        r: &Reference,
+        applied: &[f64; 3],
+    ) -> Result<(), StageError> {
+        let (est, reference) = controller_inputs(e, r);
+        Ok(self.controller.reset(&est, &reference, applied)?)
+    }
+
+    /// The command of the estimate's step.
+    pub fn on_inputs(&mut self, e: &Estimate, r: &Reference) -> Result<Command, StageError> {
+        if e.header.step != r.header.step {
+            return Err(StageError::OutOfStep { expected: e.header.step, got: r.header.step });
+        }
+        let (est, reference) = controller_inputs(e, r);
+        let c = self.controller.step(&est, &reference)?;
+        Ok(Command {
+            header: header(e.header.step, self.period, self.instance),
+            tau_v: c.tau_v,
+            tau: c.tau,
+            nominal_tau_v: c.nominal_tau_v,
+            barrier: c.barrier,
+            flags: c.flags,
+        })
+    }
+}

@@ -1,0 +1,55 @@
+//! The in-process runner: balancing and tracking work, and a run repeats bit for bit.
+
+use bus::Sample;
+use bus::samples::Value;
+use sim::Scenario;
+use sim::lockstep::{SampleSink, run_in_process};
+use std::path::Path;
+
+/// Collects every sample as (type, field bits).
+#[derive(Default)]
+struct Collect(Vec<(&'static str, Vec<u64>)>);
+
+impl SampleSink for Collect {
+    fn record<T: Sample>(&mut self, sample: &T) {
+        let mut bits = Vec::new();
+        sample.visit(&mut |_, v| match v {
+            Value::U64(x) => bits.push(x),
+            Value::F64(x) => bits.push(x.to_bits()),
+            Value::F64s(xs) => bits.extend(xs.iter().map(|x| x.to_bits())),
+            Value::U64s(xs) => bits.extend_from_slice(xs),
+            Value::Text(t) => bits.extend(t.bytes().map(u64::from)),
+        });
+        self.0.push((T::TYPE_NAME, bits));
+    }
+}
+
+fn scenario(name: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name);
+    Scenario::load(&path).unwrap()
+}
+
+#[test]
+fn balance_scenario_settles_upright_in_place() {
+    let mut s = scenario("balance.toml");
+    s.duration_s = 10.0;
+    let summary = run_in_process(&s, &mut sim::lockstep::Discard).unwrap();
+    assert_eq!(summary.steps, 10_000);
+    assert!(summary.max_tilt_rad < 0.08, "max tilt {}", summary.max_tilt_rad);
+    assert_eq!(summary.faults, 0);
+}
+
+#[test]
+fn two_in_process_runs_are_bit_identical() {
+    let mut s = scenario("balance.toml");
+    s.duration_s = 1.0;
+    let (mut a, mut b) = (Collect::default(), Collect::default());
+    run_in_process(&s, &mut a).unwrap();
+    run_in_process(&s, &mut b).unwrap();
+    assert_eq!(a.0.len(), b.0.len());
+    assert!(a.0 == b.0, "samples differ");
+    // One tick, measurement, truth, estimate, reference per step, one command per step but the last.
+    let count = |name| a.0.iter().filter(|(n, _)| *n == name).count();
+    assert_eq!(count("ballbot.Tick"), 1001);
+    assert_eq!(count("ballbot.Command"), 1000);
+}

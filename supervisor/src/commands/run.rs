@@ -1,0 +1,177 @@
+//! `ballbot run <scenario.toml>`: one run, as separate processes (default) or in one process,
+//! recorded to MCAP, shown in Rerun, summarised on the terminal and in `summary.json`.
+
+use crate::cosim::{CoSimOptions, run_multi_process};
+use crate::recording::{Recorder, RecorderConfig};
+use crate::viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
+use anyhow::{Context, Result};
+use bus::Sample as BusSample;
+use sim::Scenario;
+use sim::lockstep::{SampleSink, run_in_process_with};
+use sim::metrics::Summary;
+use sim::reference::ReferenceSource;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `ballbot run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// The scenario file.
+    #[arg(default_value = "scenarios/rest_to_rest.toml")]
+    pub scenario: PathBuf,
+    /// Output folder for `run.mcap`, `summary.json` (and `run.rrd` when saving).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run every component in this process (same components, same schedule).
+    #[arg(long)]
+    pub in_process: bool,
+    /// Pace steps to the wall clock, at this factor of real time (default 1).
+    #[arg(long, num_args = 0..=1, default_missing_value = "1.0")]
+    pub realtime: Option<f64>,
+    /// Rerun: off, auto (spawn the viewer if `rerun` is installed, else save), spawn, save,
+    /// or `connect ADDR`.
+    #[arg(long, num_args = 1..=2, value_names = ["MODE", "ADDR"], default_value = "auto")]
+    pub rerun: Vec<String>,
+    /// Override the scenario's duration [s].
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Override the scenario's controller law (hsmc-eso, pd-eso, lqr-3d).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Do not write the MCAP file (for measuring the cost of logging).
+    #[arg(long)]
+    pub no_mcap: bool,
+}
+
+/// Every sample of a run goes to the MCAP recorder and the Rerun sink.
+pub struct RunSinks {
+    recorder: Option<Recorder>,
+    viz: Option<VizSink>,
+    error: Option<anyhow::Error>,
+}
+
+impl SampleSink for RunSinks {
+    fn record<T: BusSample>(&mut self, sample: &T) {
+        if self.error.is_some() {
+            return;
+        }
+        let sample = sample.to_any();
+        if let Some(rec) = &mut self.recorder {
+            match rec.log(sample) {
+                Ok(Some(backpressure)) => {
+                    if let Some(viz) = &mut self.viz {
+                        let _ = viz.consume_sample(&backpressure.into());
+                    }
+                }
+                Ok(None) => {}
+                Err(e) => self.error = Some(e.into()),
+            }
+        }
+        if let Some(viz) = &mut self.viz
+            && let Err(e) = viz.consume_sample(&sample)
+        {
+            self.error = Some(e.into());
+        }
+    }
+}
+
+/// Loads the scenario and applies the command-line overrides.
+pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> Result<Scenario> {
+    let mut scenario = Scenario::load(path)?;
+    if let Some(d) = duration {
+        scenario.duration_s = d;
+    }
+    if let Some(name) = law {
+        scenario.controller.law = crate::roles::parse_law(name)?;
+    }
+    scenario.validate().map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
+    Ok(scenario)
+}
+
+/// The viewer's static scene: robot, tilt bound, obstacles, and the RRT* tree and waypoints.
+pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> {
+    let mut scene = Scene::new(scenario.params);
+    scene.tilt_bound_rad = Some(scenario.controller.theta_max);
+    if let Some(config) = &scenario.planner {
+        scene.obstacles = config.polygons()?.iter().map(|p| p.vertices().to_vec()).collect();
+    }
+    if let ReferenceSource::Planned(plan) = source {
+        if let Some(tree) = &plan.tree {
+            scene.tree_edges = tree
+                .parents
+                .iter()
+                .enumerate()
+                .filter_map(|(i, parent)| parent.map(|p| [tree.nodes[p], tree.nodes[i]]))
+                .collect();
+        }
+        scene.waypoints = plan.waypoints.clone().unwrap_or_default();
+    }
+    Ok(scene)
+}
+
+/// Runs `ballbot run`.
+pub fn run(args: &RunArgs) -> Result<Summary> {
+    let scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let scenario_text = std::fs::read_to_string(&args.scenario)?;
+    let source = ReferenceSource::plan(&scenario).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = scene_of(&scenario, &source)?;
+    let recorder = if args.no_mcap {
+        None
+    } else {
+        let config = RecorderConfig { scenario_text, ..Default::default() };
+        let mut recorder = Recorder::create(&out.join("run.mcap"), config)?;
+        recorder.write_metadata(SCENE_METADATA, scene.to_metadata()?)?;
+        Some(recorder)
+    };
+    let mode = RerunMode::parse(&args.rerun[0], args.rerun.get(1).map(String::as_str))?;
+    let target: VizTarget = mode.open(&scenario.name, &out.join("run.rrd"))?;
+    eprintln!("{target}");
+    let viz = match target.stream() {
+        Some(stream) => Some(VizSink::new(stream.clone(), scene, VizConfig::default())?),
+        None => None,
+    };
+    let mut sinks = RunSinks { recorder, viz, error: None };
+    let summary = if args.in_process {
+        run_in_process_with(&scenario, source, &mut sinks)?
+    } else {
+        let options = CoSimOptions { realtime: args.realtime, ..CoSimOptions::default() };
+        run_multi_process(&args.scenario, &scenario, &mut sinks, &options)?
+    };
+    if let Some(e) = sinks.error.take() {
+        return Err(e.context("recording the run"));
+    }
+    if let Some(viz) = sinks.viz.take() {
+        viz.finish()?;
+    }
+    if let Some(rec) = sinks.recorder.take() {
+        rec.finish()?;
+    }
+    drop(target);
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    print_summary(&summary, &out);
+    Ok(summary)
+}
+
+fn print_summary(s: &Summary, out: &Path) {
+    println!(
+        "{}: {} steps, {:.3} s simulated in {:.3} s ({:.1}x real time), {} deadline misses, {} faults",
+        s.scenario,
+        s.steps,
+        s.sim_time_s,
+        s.wall_time_s,
+        s.real_time_factor,
+        s.deadline_misses,
+        s.faults
+    );
+    let goal = s.time_to_goal_s.map_or("not reached".to_string(), |t| format!("{t:.2} s"));
+    println!(
+        "max tilt {:.4} rad, time to goal {goal}, peak wheel torque {:.3} N m",
+        s.max_tilt_rad, s.peak_torque_nm
+    );
+    println!("{:<6} {:>12} {:>12} {:>12} {:>12}", "output", "ISE", "ITSE", "IAE", "ITAE");
+    for (name, c) in &s.metrics {
+        println!("{name:<6} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e}", c.ise, c.itse, c.iae, c.itae);
+    }
+    println!("wrote {}", out.display());
+}

@@ -1,0 +1,401 @@
+//! Tests of the MCAP recording: wire format, round trip, truncation, backpressure, and decoding
+//! by readers that are not ours (PyPI `mcap-protobuf-support`, the `rerun` CLI).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command as Process;
+
+use bus::samples::{
+    Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header, Measurement,
+    PlantTruth, Reference, StepTiming, Stop, Tick,
+};
+
+use super::codec::{decode, encode};
+use super::schema::MessageLayout;
+use super::*;
+
+/// A fresh directory for one test's files, removed when the test passes (kept on failure).
+pub(crate) struct TestDir(PathBuf);
+
+impl TestDir {
+    /// Creates `$TMPDIR/ballbot-<name>-<pid>`.
+    pub(crate) fn new(name: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("ballbot-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("create test dir");
+        Self(dir)
+    }
+
+    /// A path inside the directory.
+    pub(crate) fn join(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn header(step: u64, sender: u64) -> Header {
+    Header { step, sim_time: step as f64 * 1e-3, sender }
+}
+
+/// One sample of every channel for step `k`, with values that differ per field and step.
+pub(crate) fn samples_of_step(k: u64) -> Vec<Sample> {
+    let f = |i: usize| k as f64 * 0.01 + i as f64 * 0.1 + 1.0 / 3.0;
+    let arr = |n: usize, o: usize| -> Vec<f64> { (0..n).map(|i| f(i + o)).collect() };
+    let a3 = |o| <[f64; 3]>::try_from(arr(3, o)).unwrap();
+    let a4 = |o| <[f64; 4]>::try_from(arr(4, o)).unwrap();
+    let a5 = |o| <[f64; 5]>::try_from(arr(5, o)).unwrap();
+    let mut samples = vec![
+        Sample::from(Tick { header: header(k, 1), tau_v: a3(0), source: 3, active_controller: 3 }),
+        Measurement { header: header(k, 2), y: a5(1), applied_tau_v: a3(2) }.into(),
+        PlantTruth {
+            header: header(k, 2),
+            q: a5(3),
+            dq: a5(4),
+            tau: a3(5),
+            push: a3(6),
+            energy: f(7),
+            disturbance: a4(8),
+        }
+        .into(),
+        Estimate { header: header(k, 4), q: a5(9), dq: a5(10), disturbance: a4(11) }.into(),
+        Reference { header: header(k, 5), q: a5(12), dq: a5(13), ddq: a5(14), tau_ff: a3(15) }
+            .into(),
+        Command {
+            header: header(k, 3),
+            tau_v: a3(16),
+            tau: a3(17),
+            nominal_tau_v: a3(18),
+            barrier: -f(19),
+            flags: k % 8,
+        }
+        .into(),
+        StepTiming { header: header(k, 1), stage_ns: [k, 2 * k, 3 * k, u64::MAX - k], step_ns: 7 }
+            .into(),
+    ];
+    if k.is_multiple_of(10) {
+        let text = format!("step {k}: deadline missed by the estimator (ä)");
+        samples.push(Event::new(header(k, 1), EventKind::DeadlineMiss, 4, &text).into());
+    }
+    if k % 10 == 5 {
+        let swap = ControlRequest::new(header(k, 9), ControlKind::Swap, "pd-eso");
+        samples.push(swap.into());
+        samples.push(Stop { header: header(k, 1), target: 3 }.into());
+    }
+    samples
+}
+
+fn record(path: &Path, steps: u64, config: RecorderConfig) -> (Vec<Message>, RecorderStats) {
+    let mut recorder = Recorder::create(path, config).expect("create recorder");
+    let mut written = Vec::new();
+    for k in 0..steps {
+        for sample in samples_of_step(k) {
+            written.push(Message::from_sample(&sample).unwrap());
+            if let Some(event) = recorder.log(sample).expect("log") {
+                written.push(Message::from_sample(&event.into()).unwrap());
+            }
+        }
+    }
+    (written, recorder.finish().expect("finish"))
+}
+
+fn scenario_config() -> RecorderConfig {
+    RecorderConfig {
+        scenario_text: "name = \"test\"\n[plant]\ndt = 0.001\n".to_owned(),
+        metadata: BTreeMap::from([("seed".to_owned(), "42".to_owned())]),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn wire_format_matches_the_protobuf_specification() {
+    // Hand-encoded per https://protobuf.dev/programming-guides/encoding/: field 1 (uint64 step
+    // = 300) is key 0x08 + varint AC 02; field 2 (double) key 0x11 + 8 LE bytes; field 3 (uint64
+    // sender = 1) 0x18 01; field 4 (kind = 7) 0x20 07; field 5 (subject = 0) 0x28 00; field 6
+    // (string "hi") key 0x32, length 2, bytes.
+    let event = Event::new(
+        Header { step: 300, sim_time: 0.5, sender: 1 },
+        EventKind::LogBackpressure,
+        0,
+        "hi",
+    );
+    let mut bytes = Vec::new();
+    encode(&event.into(), &mut bytes);
+    let mut expected = vec![0x08, 0xAC, 0x02, 0x11];
+    expected.extend_from_slice(&0.5f64.to_le_bytes());
+    expected.extend_from_slice(&[0x18, 0x01, 0x20, 0x07, 0x28, 0x00, 0x32, 0x02, b'h', b'i']);
+    assert_eq!(bytes, expected);
+
+    // Packed repeated double: tau_v is field 4 of Tick, key (4 << 3) | 2 = 0x22, length 24.
+    let tick = Tick { header: Header::default(), tau_v: [1.0, 2.0, 3.0], ..Default::default() };
+    let mut bytes = Vec::new();
+    encode(&tick.into(), &mut bytes);
+    let mut expected = vec![0x08, 0x00, 0x11];
+    expected.extend_from_slice(&0.0f64.to_le_bytes());
+    expected.extend_from_slice(&[0x18, 0x00, 0x22, 24]);
+    for v in [1.0f64, 2.0, 3.0] {
+        expected.extend_from_slice(&v.to_le_bytes());
+    }
+    expected.extend_from_slice(&[0x28, 0x00, 0x30, 0x00]);
+    assert_eq!(bytes, expected);
+}
+
+#[test]
+fn decoder_accepts_unpacked_repeated_and_skips_unknown_fields() {
+    let layout = MessageLayout::of(Topic::Tick);
+    let mut bytes = Vec::new();
+    for v in [1.5f64, -2.0, 4.25] {
+        bytes.push((4 << 3) | 1); // tau_v, unpacked: one 64-bit field per element
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    bytes.extend_from_slice(&[(99 << 3) as u8 | 0x80, 0x06, 0x05]); // field 99, varint 5
+    bytes.extend_from_slice(&[0x28, 0x09]); // field 5 = source = 9
+    let fields = decode(&layout, &bytes).expect("decode");
+    let message = Message { topic: "/tick".into(), log_time_ns: 0, fields };
+    assert_eq!(message.f64s::<3>("tau_v").unwrap(), [1.5, -2.0, 4.25]);
+    assert_eq!(message.u64("source").unwrap(), 9);
+    assert_eq!(message.u64("step").unwrap(), 0, "absent field takes its proto3 default");
+    assert!(decode(&layout, &[0x08]).is_err(), "truncated varint is an error");
+    assert!(decode(&layout, &[0x21, 0, 0]).is_err(), "truncated double is an error");
+}
+
+#[test]
+fn schemas_parse_back_to_the_field_lists() {
+    for topic in Topic::ALL {
+        let layout = MessageLayout::of(topic);
+        let parsed = MessageLayout::from_schema(topic.type_name(), &layout.schema_data())
+            .expect("parse own schema");
+        assert_eq!(parsed, layout, "{topic:?}");
+        assert_eq!(&layout.fields[0].name, "step");
+    }
+    assert!(
+        MessageLayout::from_schema("ballbot.Nope", &MessageLayout::of(Topic::Tick).schema_data())
+            .is_err()
+    );
+    assert!(MessageLayout::from_schema("ballbot.Tick", b"\xff\xff").is_err());
+}
+
+#[test]
+fn round_trip_returns_every_sample_in_order_with_metadata() {
+    let dir = TestDir::new("roundtrip");
+    let path = dir.join("run.mcap");
+    let (written, stats) = record(&path, 50, scenario_config());
+    let mut reader = read_records(&path).expect("open");
+    let meta = reader.run_metadata().expect("run metadata before any message").clone();
+    assert_eq!(meta["scenario"], scenario_config().scenario_text);
+    assert_eq!(meta["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(meta["seed"], "42");
+    let read: Vec<Message> = reader.by_ref().collect();
+    assert_eq!(reader.warning(), None);
+    assert_eq!(read.len(), written.len());
+    for (r, w) in read.iter().zip(&written) {
+        assert_eq!(r, w);
+        assert_eq!(r.log_time_ns, (r.sim_time().unwrap() * 1e9).round() as u64);
+    }
+    let per_step = |t: Topic| stats.messages.get(&t).copied().unwrap_or(0);
+    assert_eq!(per_step(Topic::Truth), 50);
+    assert_eq!(per_step(Topic::Event), 5 + stats.backpressure_events);
+    assert!(stats.file_bytes > 0);
+}
+
+#[test]
+fn truncated_file_reads_a_prefix_up_to_the_last_complete_chunk() {
+    let dir = TestDir::new("truncated");
+    let path = dir.join("run.mcap");
+    let config = RecorderConfig { chunk_size: 8 * 1024, ..scenario_config() };
+    let (written, _) = record(&path, 2000, config);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut previous = 0;
+    for fraction in [0.3, 0.6, 0.9] {
+        let cut = dir.join(&format!("cut-{fraction}.mcap"));
+        std::fs::write(&cut, &bytes[..(bytes.len() as f64 * fraction) as usize]).unwrap();
+        let mut reader = read_records(&cut).expect("open truncated");
+        assert!(reader.run_metadata().is_some());
+        let read: Vec<Message> = reader.by_ref().collect();
+        let warning = reader.warning().expect("a truncated file gives a warning").to_owned();
+        assert!(warning.contains("stopped after"), "{warning}");
+        assert!(read.len() > previous, "more of the file gives more messages");
+        assert!(read.len() < written.len());
+        assert_eq!(read[..], written[..read.len()], "a prefix of what was written");
+        // Each chunk holds about 8 KiB of messages; the loss is at most about one chunk.
+        let expected = written.len() as f64 * fraction;
+        assert!(read.len() as f64 > expected - 200.0, "{} of ~{expected}", read.len());
+        previous = read.len();
+    }
+    let (_, warning) = read_metadata(&dir.join("cut-0.6.mcap")).unwrap();
+    assert!(warning.is_some());
+    assert!(matches!(read_records(&dir.join("missing.mcap")), Err(ReadError::Io { .. })));
+    std::fs::write(dir.join("text.mcap"), "not mcap").unwrap();
+    assert!(matches!(read_records(&dir.join("text.mcap")), Err(ReadError::NotMcap { .. })));
+}
+
+#[test]
+fn full_queue_waits_counts_and_logs_backpressure_never_drops() {
+    let dir = TestDir::new("backpressure");
+    let path = dir.join("run.mcap");
+    let config = RecorderConfig { queue_capacity: 1, sender: 77, ..scenario_config() };
+    let (written, stats) = record(&path, 3000, config);
+    let read: Vec<Message> = read_records(&path).unwrap().collect();
+    assert_eq!(read, written, "nothing dropped, events in place");
+    let backpressure: Vec<&Message> = read
+        .iter()
+        .filter(|m| m.topic == "/event")
+        .filter(|m| m.u64("kind").unwrap() == EventKind::LogBackpressure as u64)
+        .collect();
+    assert_eq!(backpressure.len() as u64, stats.backpressure_events);
+    assert!(stats.backpressure_events > 0, "a one-slot queue fills up over 24k samples");
+    assert!(backpressure.iter().all(|m| m.u64("sender").unwrap() == 77));
+    assert!(backpressure[0].text("text").unwrap().starts_with("log queue full"));
+    assert!(stats.backpressure_wait > std::time::Duration::ZERO);
+}
+
+#[test]
+fn invalid_simulated_time_is_refused() {
+    let dir = TestDir::new("badtime");
+    let mut recorder = Recorder::create(&dir.join("run.mcap"), RecorderConfig::default()).unwrap();
+    let bad =
+        Tick { header: Header { step: 4, sim_time: f64::NAN, sender: 1 }, ..Default::default() };
+    let error = recorder.log(bad).unwrap_err().to_string();
+    assert!(error.contains("step 4"), "{error}");
+    let negative =
+        Tick { header: Header { step: 5, sim_time: -1.0, sender: 1 }, ..Default::default() };
+    assert!(recorder.log(negative).is_err());
+    recorder.finish().unwrap();
+    assert!(Recorder::create(&dir.join("x/y/z.mcap"), RecorderConfig::default()).is_err());
+}
+
+/// Whether `program` runs (`program --version` succeeds).
+pub(crate) fn have(program: &str) -> bool {
+    Process::new(program).arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+const PY_DECODE: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+out = {"counts": {}, "messages": [], "metadata": {}}
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, proto in reader.iter_decoded_messages(log_time_order=False):
+        assert schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
+        out["counts"][channel.topic] = out["counts"].get(channel.topic, 0) + 1
+        fields = {}
+        for fd in proto.DESCRIPTOR.fields:
+            v = getattr(proto, fd.name)
+            if isinstance(v, str):
+                fields[fd.name] = v
+            elif isinstance(v, (int, float)):
+                fields[fd.name] = repr(v)
+            else:
+                fields[fd.name] = [repr(x) for x in v]
+        out["messages"].append({"topic": channel.topic, "log_time": message.log_time,
+                                "schema": schema.name, "fields": fields})
+    for m in reader.iter_metadata():
+        out["metadata"][m.name] = dict(m.metadata)
+print(json.dumps(out))
+"#;
+
+/// The PyPI `mcap` + `mcap-protobuf-support` packages decode every message with its schema to
+/// the values we wrote.
+#[test]
+fn python_mcap_protobuf_decodes_every_message() {
+    let ok = Process::new("python3")
+        .args(["-c", "import mcap, mcap_protobuf, google.protobuf"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!(
+            "\n\n*** SKIPPED python_mcap_protobuf_decodes_every_message: python3 with the PyPI \
+             packages mcap, mcap-protobuf-support and protobuf is not available \
+             (pip install mcap mcap-protobuf-support protobuf) ***\n"
+        );
+        return;
+    }
+    let dir = TestDir::new("python");
+    let path = dir.join("run.mcap");
+    let (written, _) = record(&path, 30, scenario_config());
+    let output = Process::new("python3").args(["-c", PY_DECODE]).arg(&path).output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let messages = json["messages"].as_array().unwrap();
+    assert_eq!(messages.len(), written.len());
+    for (py, ours) in messages.iter().zip(&written) {
+        assert_eq!(py["topic"], ours.topic.as_str());
+        assert_eq!(py["log_time"].as_u64(), Some(ours.log_time_ns));
+        let channel = ours.channel().unwrap();
+        assert_eq!(py["schema"], channel.type_name());
+        let fields = py["fields"].as_object().unwrap();
+        assert_eq!(fields.len(), ours.fields.len());
+        for (name, value) in &ours.fields {
+            let got = &fields[name.as_str()];
+            let parse_f = |v: &serde_json::Value| v.as_str().unwrap().parse::<f64>().unwrap();
+            let parse_u = |v: &serde_json::Value| v.as_str().unwrap().parse::<u64>().unwrap();
+            match value {
+                FieldValue::U64(v) => assert_eq!(parse_u(got), *v, "{name}"),
+                FieldValue::F64(v) => assert_eq!(parse_f(got).to_bits(), v.to_bits(), "{name}"),
+                FieldValue::F64s(v) => {
+                    let got: Vec<f64> = got.as_array().unwrap().iter().map(parse_f).collect();
+                    assert_eq!(&got, v, "{name}");
+                }
+                FieldValue::U64s(v) => {
+                    let got: Vec<u64> = got.as_array().unwrap().iter().map(parse_u).collect();
+                    assert_eq!(&got, v, "{name}");
+                }
+                FieldValue::Text(v) => {
+                    assert_eq!(got.as_str(), Some(v.as_str()), "{name}");
+                }
+            }
+        }
+    }
+    assert_eq!(json["metadata"]["ballbot"]["seed"], "42");
+    assert_eq!(json["counts"]["/timing/wall"], 30);
+}
+
+/// `rerun mcap info` and `rerun mcap check` accept the file, and `rerun mcap convert` turns each
+/// channel into an entity carrying its protobuf message.
+#[test]
+fn rerun_cli_reads_the_mcap_file() {
+    if !have("rerun") {
+        eprintln!(
+            "\n\n*** SKIPPED rerun_cli_reads_the_mcap_file: the `rerun` CLI is not installed \
+             (pip install rerun-sdk==0.36.3) ***\n"
+        );
+        return;
+    }
+    let dir = TestDir::new("rerun-mcap");
+    let path = dir.join("run.mcap");
+    record(&path, 20, scenario_config());
+    for command in ["info", "check"] {
+        let output = Process::new("rerun").args(["mcap", command]).arg(&path).output().unwrap();
+        let text = String::from_utf8_lossy(&output.stdout).into_owned()
+            + &String::from_utf8_lossy(&output.stderr);
+        assert!(output.status.success(), "rerun mcap {command}:\n{text}");
+        if command == "info" {
+            for topic in Topic::ALL {
+                assert!(
+                    text.contains(topic.log_channel()),
+                    "info lists {}:\n{text}",
+                    topic.log_channel()
+                );
+            }
+        }
+    }
+    let rrd = dir.join("converted.rrd");
+    let output =
+        Process::new("rerun").args(["mcap", "convert"]).arg(&path).arg("-o").arg(&rrd).output();
+    let output = output.unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let printed = Process::new("rerun").args(["rrd", "print", "-v"]).arg(&rrd).output().unwrap();
+    let text = String::from_utf8_lossy(&printed.stdout);
+    assert!(printed.status.success());
+    for topic in Topic::ALL {
+        let component = format!("{}:message", topic.type_name());
+        assert!(text.contains(&component), "converted .rrd has {component}");
+    }
+}

@@ -1,0 +1,331 @@
+//! The background MCAP writer: a thread fed by a bounded queue, so that logging costs the
+//! lockstep only the time to queue a sample.
+//!
+//! A full queue is never a silent drop: [`Recorder::log`] then waits until the sample fits,
+//! counts the wait in [`RecorderStats`], writes an [`EventKind::LogBackpressure`] event to the
+//! file, and hands that event back so the caller can show and count it. Chunks are closed at
+//! about [`RecorderConfig::chunk_size`] bytes and at least every
+//! [`RecorderConfig::flush_interval`], so a crash loses at most the last open chunk.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use bus::samples::{Event, EventKind, Header};
+use mcap::records::{MessageHeader, Metadata};
+
+use super::codec::{self, TimeError};
+use super::sample::{Sample, Topic};
+use super::schema::{ENCODING, MessageLayout};
+
+/// Settings of a [`Recorder`].
+#[derive(Clone, Debug)]
+pub struct RecorderConfig {
+    /// Capacity of the queue between the caller and the writer thread \[samples\].
+    pub queue_capacity: usize,
+    /// Target uncompressed chunk size \[bytes\].
+    pub chunk_size: u64,
+    /// Longest time a written sample may stay in an open chunk before the chunk is closed.
+    pub flush_interval: Duration,
+    /// The scenario file's text, stored in the run metadata.
+    pub scenario_text: String,
+    /// Further `key = value` pairs for the run metadata (run id, seed, command line, ...).
+    pub metadata: BTreeMap<String, String>,
+    /// Instance id written as the sender of the recorder's own events.
+    pub sender: u64,
+}
+
+impl Default for RecorderConfig {
+    fn default() -> Self {
+        Self {
+            queue_capacity: 8192,
+            chunk_size: 1 << 20,
+            flush_interval: Duration::from_secs(1),
+            scenario_text: String::new(),
+            metadata: BTreeMap::new(),
+            sender: 0,
+        }
+    }
+}
+
+/// Counters of a recording.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecorderStats {
+    /// Messages written per channel.
+    pub messages: BTreeMap<Topic, u64>,
+    /// Times a sample found the queue full.
+    pub backpressure_events: u64,
+    /// Total time spent waiting for room in the queue.
+    pub backpressure_wait: Duration,
+    /// Chunks closed because of the flush interval (not the size).
+    pub timed_flushes: u64,
+    /// Size of the finished file \[bytes\].
+    pub file_bytes: u64,
+}
+
+/// Why recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    /// The file could not be created or written.
+    #[error("MCAP file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The MCAP library refused a record.
+    #[error("MCAP file {path}: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The MCAP error.
+        source: mcap::McapError,
+    },
+    /// A sample's simulated time is not a valid log time.
+    #[error("MCAP file {path}: {source}")]
+    Time {
+        /// The file.
+        path: PathBuf,
+        /// The time error.
+        source: TimeError,
+    },
+    /// The writer thread stopped (after an error reported by [`Recorder::finish`]).
+    #[error("MCAP file {path}: the writer thread has stopped")]
+    WriterStopped {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The configuration is unusable.
+    #[error("recorder configuration: {0}")]
+    Config(String),
+}
+
+enum Command {
+    Sample(Sample),
+    Metadata(Metadata),
+}
+
+/// Records samples to one MCAP file from a background thread. Dropping it finishes the file
+/// too, but only [`Recorder::finish`] reports errors.
+pub struct Recorder {
+    path: PathBuf,
+    sender: u64,
+    tx: Option<SyncSender<Command>>,
+    thread: Option<JoinHandle<Result<RecorderStats, RecorderError>>>,
+    backpressure_events: u64,
+    backpressure_wait: Duration,
+}
+
+/// Channel ids of [`Topic::ALL`], in that order.
+type ChannelIds = [u16; Topic::ALL.len()];
+
+impl Recorder {
+    /// Creates `path`, writes the run metadata and the schema and channel of every [`Topic`],
+    /// and starts the writer thread.
+    pub fn create(path: &Path, config: RecorderConfig) -> Result<Self, RecorderError> {
+        if config.queue_capacity == 0 || config.chunk_size == 0 {
+            return Err(RecorderError::Config(
+                "queue_capacity and chunk_size must be positive".to_owned(),
+            ));
+        }
+        let path = path.to_path_buf();
+        let io = |source| RecorderError::Io { path: path.clone(), source };
+        let mc = |source| RecorderError::Mcap { path: path.clone(), source };
+        let file = File::create(&path).map_err(io)?;
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(config.chunk_size))
+            .compression_threads(0)
+            .library(format!("ballbot {}", env!("CARGO_PKG_VERSION")));
+        let mut writer = mcap::Writer::with_options(BufWriter::new(file), options).map_err(mc)?;
+        writer.write_metadata(&run_metadata(&config)).map_err(mc)?;
+        let mut ids: ChannelIds = [0; Topic::ALL.len()];
+        for (id, topic) in ids.iter_mut().zip(Topic::ALL) {
+            let layout = MessageLayout::of(topic);
+            let schema = writer
+                .add_schema(&layout.type_name, ENCODING, &layout.schema_data())
+                .map_err(mc)?;
+            *id = writer
+                .add_channel(schema, topic.log_channel(), ENCODING, &BTreeMap::new())
+                .map_err(mc)?;
+        }
+        let (tx, rx) = sync_channel(config.queue_capacity);
+        let thread_path = path.clone();
+        let flush_interval = config.flush_interval;
+        let thread = std::thread::Builder::new()
+            .name("mcap-writer".to_owned())
+            .spawn(move || write_loop(writer, ids, rx, flush_interval, thread_path))
+            .map_err(io)?;
+        Ok(Self {
+            path,
+            sender: config.sender,
+            tx: Some(tx),
+            thread: Some(thread),
+            backpressure_events: 0,
+            backpressure_wait: Duration::ZERO,
+        })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Queues one sample. If the queue was full, waits for room, logs a
+    /// [`EventKind::LogBackpressure`] event and returns it (`Ok(None)` otherwise).
+    pub fn log(&mut self, sample: impl Into<Sample>) -> Result<Option<Event>, RecorderError> {
+        let sample = sample.into();
+        let header = *sample.header();
+        codec::sim_time_ns(&header)
+            .map_err(|source| RecorderError::Time { path: self.path.clone(), source })?;
+        let Some(waited) = self.send(Command::Sample(sample))? else {
+            return Ok(None);
+        };
+        self.backpressure_events += 1;
+        self.backpressure_wait += waited;
+        let text = format!(
+            "log queue full: {} step {} waited {:.3} ms",
+            sample.topic().log_channel(),
+            header.step,
+            waited.as_secs_f64() * 1e3
+        );
+        let event = Event::new(
+            Header { sender: self.sender, ..header },
+            EventKind::LogBackpressure,
+            header.sender,
+            &text,
+        );
+        // Not counted again if this one waits too: the event describes the first wait.
+        self.send(Command::Sample(event.into()))?;
+        Ok(Some(event))
+    }
+
+    /// Writes a further metadata record `name` (e.g. the planned scene, known after start-up).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), RecorderError> {
+        self.send(Command::Metadata(Metadata { name: name.to_owned(), metadata }))?;
+        Ok(())
+    }
+
+    /// Number of times a sample has found the queue full so far.
+    pub fn backpressure_events(&self) -> u64 {
+        self.backpressure_events
+    }
+
+    /// Sends a command; returns how long it waited if the queue was full.
+    fn send(&mut self, command: Command) -> Result<Option<Duration>, RecorderError> {
+        let stopped = || RecorderError::WriterStopped { path: self.path.clone() };
+        let tx = self.tx.as_ref().ok_or_else(stopped)?;
+        match tx.try_send(command) {
+            Ok(()) => Ok(None),
+            Err(TrySendError::Full(command)) => {
+                let start = Instant::now();
+                tx.send(command).map_err(|_| stopped())?;
+                Ok(Some(start.elapsed()))
+            }
+            Err(TrySendError::Disconnected(_)) => Err(stopped()),
+        }
+    }
+
+    /// Drains the queue, closes the last chunk, writes the summary and footer, and returns the
+    /// counters (or the first error the writer thread met).
+    pub fn finish(mut self) -> Result<RecorderStats, RecorderError> {
+        self.close()
+    }
+
+    fn close(&mut self) -> Result<RecorderStats, RecorderError> {
+        drop(self.tx.take());
+        let thread = self
+            .thread
+            .take()
+            .ok_or_else(|| RecorderError::WriterStopped { path: self.path.clone() })?;
+        let mut stats = thread
+            .join()
+            .map_err(|_| RecorderError::WriterStopped { path: self.path.clone() })??;
+        stats.backpressure_events = self.backpressure_events;
+        stats.backpressure_wait = self.backpressure_wait;
+        Ok(stats)
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            // Errors can only be reported by `finish`; dropping still completes the file.
+            let _ = self.close();
+        }
+    }
+}
+
+/// The `ballbot` metadata record: scenario text, software version and the caller's extras.
+fn run_metadata(config: &RecorderConfig) -> Metadata {
+    let mut metadata = config.metadata.clone();
+    metadata.insert("scenario".to_owned(), config.scenario_text.clone());
+    metadata.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
+    if let Some(hash) = option_env!("BALLBOT_GIT_HASH") {
+        metadata.insert("git".to_owned(), hash.to_owned());
+    }
+    Metadata { name: super::RUN_METADATA.to_owned(), metadata }
+}
+
+fn write_loop(
+    mut writer: mcap::Writer<BufWriter<File>>,
+    ids: ChannelIds,
+    rx: Receiver<Command>,
+    flush_interval: Duration,
+    path: PathBuf,
+) -> Result<RecorderStats, RecorderError> {
+    let mc = |source| RecorderError::Mcap { path: path.clone(), source };
+    let mut stats = RecorderStats::default();
+    let mut sequence = [0u32; Topic::ALL.len()];
+    let mut buf = Vec::with_capacity(512);
+    let mut dirty_since: Option<Instant> = None;
+    loop {
+        let wait =
+            dirty_since.map_or(flush_interval, |t| flush_interval.saturating_sub(t.elapsed()));
+        match rx.recv_timeout(wait) {
+            Ok(Command::Sample(sample)) => {
+                let index = Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0);
+                let time = codec::sim_time_ns(sample.header())
+                    .map_err(|source| RecorderError::Time { path: path.clone(), source })?;
+                buf.clear();
+                codec::encode(&sample, &mut buf);
+                let header = MessageHeader {
+                    channel_id: ids[index],
+                    sequence: sequence[index],
+                    log_time: time,
+                    publish_time: time,
+                };
+                sequence[index] = sequence[index].wrapping_add(1);
+                writer.write_to_known_channel(&header, &buf).map_err(mc)?;
+                *stats.messages.entry(sample.topic()).or_default() += 1;
+                dirty_since.get_or_insert_with(Instant::now);
+            }
+            Ok(Command::Metadata(metadata)) => writer.write_metadata(&metadata).map_err(mc)?,
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+        if dirty_since.is_some_and(|t| t.elapsed() >= flush_interval) {
+            writer.flush().map_err(mc)?;
+            stats.timed_flushes += 1;
+            dirty_since = None;
+        }
+    }
+    writer.finish().map_err(mc)?;
+    let file = writer
+        .into_inner()
+        .into_inner()
+        .map_err(|e| RecorderError::Io { path: path.clone(), source: e.into_error() })?;
+    file.sync_all().map_err(|source| RecorderError::Io { path: path.clone(), source })?;
+    stats.file_bytes =
+        file.metadata().map_err(|source| RecorderError::Io { path: path.clone(), source })?.len();
+    Ok(stats)
+}

@@ -1,0 +1,40 @@
+//! Rerun visualisation of a run, live or replayed from its MCAP file, through one code path:
+//! [`VizSink`] consumes [`crate::recording::Message`]s (a live sample becomes one with
+//! [`crate::recording::Message::from_sample`], a replayed one comes from
+//! [`crate::recording::read_records`]) and logs them to a `rerun::RecordingStream`.
+//!
+//! [`RerunMode`] is the `--rerun off|auto|spawn|save|connect <addr>` choice and opens the
+//! stream (with the viewer layout of [`mode::blueprint`]); [`Scene`] is the static part of the
+//! view (robot dimensions, obstacles, RRT* tree, waypoints), which a run stores in its MCAP
+//! metadata ([`SCENE_METADATA`]) so that the replay draws it too.
+
+pub mod mode;
+pub mod scene;
+pub mod sink;
+
+pub use mode::{RerunMode, VizTarget};
+pub use scene::{SCENE_METADATA, Scene};
+pub use sink::{VizConfig, VizSink};
+
+/// Why visualisation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum VizError {
+    /// The scene or the viewer configuration holds an impossible value.
+    #[error("visualisation scene: {0}")]
+    BadScene(String),
+    /// The `--rerun` argument is not understood.
+    #[error("--rerun: {0}")]
+    BadMode(String),
+    /// The Rerun SDK refused (no viewer to spawn, bad address, file not writable, ...).
+    #[error("Rerun: {0}")]
+    Rerun(String),
+    /// A message lacks a field the view needs.
+    #[error("visualisation: {0}")]
+    Field(#[from] crate::recording::FieldError),
+    /// A message is unusable (e.g. a non-finite simulated time).
+    #[error("visualisation: {0}")]
+    Message(String),
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,459 @@
+//! [`VizSink`]: turns the stream of [`Message`]s into Rerun entities. The live run and the
+//! replay both feed it, so they show the same thing.
+//!
+//! Entities (all stable, tests and users rely on them):
+//! - `world/obstacles`, `world/rrt/tree`, `world/rrt/waypoints` (static), `world/path` and
+//!   `world/reference_path` (line strips), `world/reference` (the current reference point);
+//! - `world/ballbot` (translation to the ball centre), `world/ballbot/ball`,
+//!   `world/ballbot/body` (rotation `R`, body box, `com` point, `wheels`),
+//!   `world/ballbot/push` (push force arrow);
+//! - `plots/<group>/<source>` scalar series, one time series view per group of
+//!   [`PLOT_GROUPS`]; `events` text log.
+//!
+//! Timelines: `step` (sequence) and `sim_time` (duration); the wall-clock `log_time` timeline
+//! is disabled so that live and replayed recordings hold the same data.
+
+use std::collections::{BTreeMap, HashSet};
+
+use bus::samples::{EventKind, command_flags};
+use rerun::RecordingStream;
+use rerun::components::FillMode;
+
+use super::VizError;
+use super::scene::{Scene, body_rotation, quaternion_from_z, rotate, wheels};
+use crate::recording::{Message, Sample, Topic};
+
+/// Root of the 3D scene.
+pub const WORLD: &str = "world";
+/// Root of the time series.
+pub const PLOTS: &str = "plots";
+/// The event log.
+pub const EVENTS: &str = "events";
+/// Groups of time series, one view each (`plots/<group>/...`).
+pub const PLOT_GROUPS: [&str; 10] = [
+    "position",
+    "tilt",
+    "yaw",
+    "velocity",
+    "torque",
+    "disturbance",
+    "safety",
+    "energy",
+    "deadline_misses",
+    "timing",
+];
+
+/// How often each kind of data is logged, in simulated time (0: every sample). Thinning is a
+/// function of the samples only, so live and replay thin alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VizConfig {
+    /// Period of the time series \[s\].
+    pub plot_period: f64,
+    /// Period of the robot's pose in 3D \[s\].
+    pub scene_period: f64,
+    /// Spacing in time of the points of the path line strips \[s\].
+    pub path_period: f64,
+    /// Length of the push arrow per newton \[m/N\].
+    pub push_scale: f64,
+}
+
+impl Default for VizConfig {
+    fn default() -> Self {
+        Self { plot_period: 0.005, scene_period: 0.02, path_period: 0.1, push_scale: 0.02 }
+    }
+}
+
+/// Admits a sample when at least `period` of simulated time has passed since the last one.
+#[derive(Clone, Copy, Debug)]
+struct Thinning {
+    period: f64,
+    next: f64,
+}
+
+impl Thinning {
+    fn new(period: f64) -> Self {
+        Self { period, next: f64::NEG_INFINITY }
+    }
+
+    fn admit(&mut self, t: f64) -> bool {
+        // Tolerance: simulated times are k * dt, which may fall a rounding error short.
+        if t + 1e-9 < self.next {
+            return false;
+        }
+        self.next = t + self.period;
+        true
+    }
+}
+
+/// A line strip that grows by one point per `path_period`.
+struct Path {
+    entity: &'static str,
+    color: rerun::Color,
+    points: Vec<[f32; 3]>,
+    /// The newest position, appended at [`VizSink::finish`] if not yet in `points`.
+    last: Option<[f32; 3]>,
+    thinning: Thinning,
+}
+
+/// Logs the run to a Rerun stream (see the module doc for the entities).
+pub struct VizSink {
+    rec: RecordingStream,
+    scene: Scene,
+    config: VizConfig,
+    plots: BTreeMap<Topic, Thinning>,
+    pose: Thinning,
+    reference_point: Thinning,
+    path: Path,
+    reference_path: Path,
+    declared: HashSet<String>,
+    deadline_misses: u64,
+}
+
+fn rerun(e: rerun::RecordingStreamError) -> VizError {
+    VizError::Rerun(e.to_string())
+}
+
+fn f32s<const N: usize>(v: [f64; N]) -> [f32; N] {
+    v.map(|x| x as f32)
+}
+
+impl VizSink {
+    /// Validates the scene, logs its static part and returns the sink.
+    pub fn new(rec: RecordingStream, scene: Scene, config: VizConfig) -> Result<Self, VizError> {
+        scene.validate()?;
+        for (name, v) in [
+            ("plot_period", config.plot_period),
+            ("scene_period", config.scene_period),
+            ("path_period", config.path_period),
+            ("push_scale", config.push_scale),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(VizError::BadScene(format!("viz config {name} = {v}")));
+            }
+        }
+        rec.set_log_time_enabled(false);
+        let path = |entity, color| Path {
+            entity,
+            color,
+            points: Vec::new(),
+            last: None,
+            thinning: Thinning::new(config.path_period),
+        };
+        let sink = Self {
+            plots: Topic::ALL.into_iter().map(|t| (t, Thinning::new(config.plot_period))).collect(),
+            pose: Thinning::new(config.scene_period),
+            reference_point: Thinning::new(config.scene_period),
+            path: path("world/path", rerun::Color::from_rgb(30, 110, 230)),
+            reference_path: path("world/reference_path", rerun::Color::from_rgb(40, 160, 40)),
+            declared: HashSet::new(),
+            deadline_misses: 0,
+            rec,
+            scene,
+            config,
+        };
+        sink.log_static()?;
+        Ok(sink)
+    }
+
+    /// The robot's shapes and the planning problem, logged once.
+    fn log_static(&self) -> Result<(), VizError> {
+        let rec = &self.rec;
+        let p = &self.scene.params;
+        let grey = rerun::Color::from_rgb(150, 150, 160);
+        rec.log_static(WORLD, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(rerun)?;
+        rec.log_static(
+            "world/ballbot/ball",
+            &rerun::Ellipsoids3D::from_radii([p.r_b as f32])
+                .with_colors([rerun::Color::from_rgb(200, 60, 60)])
+                .with_fill_mode(FillMode::Solid),
+        )
+        .map_err(rerun)?;
+        // The body: a box from the top of the ball to twice the CoM height, CoM marked.
+        let bottom = p.r_b;
+        let top = 2.0 * p.l;
+        rec.log_static(
+            "world/ballbot/body",
+            &rerun::Boxes3D::from_centers_and_half_sizes(
+                [[0.0, 0.0, ((bottom + top) / 2.0) as f32]],
+                [[p.r_b as f32, p.r_b as f32, ((top - bottom) / 2.0) as f32]],
+            )
+            .with_colors([grey]),
+        )
+        .map_err(rerun)?;
+        rec.log_static(
+            "world/ballbot/body/com",
+            &rerun::Points3D::new([[0.0, 0.0, p.l as f32]]).with_radii([0.02]).with_labels(["CoM"]),
+        )
+        .map_err(rerun)?;
+        let wheels = wheels(p);
+        rec.log_static(
+            "world/ballbot/body/wheels",
+            &rerun::Cylinders3D::from_lengths_and_radii([0.3 * p.r_w as f32; 3], [p.r_w as f32; 3])
+                .with_centers(wheels.map(|w| f32s(w.centre)))
+                .with_quaternions(
+                    wheels.map(|w| rerun::Quaternion::from_xyzw(f32s(quaternion_from_z(w.axle)))),
+                )
+                .with_colors([rerun::Color::from_rgb(40, 40, 40)])
+                .with_fill_mode(FillMode::Solid),
+        )
+        .map_err(rerun)?;
+        if !self.scene.obstacles.is_empty() {
+            let strips = self.scene.obstacles.iter().map(|polygon| {
+                let closed = polygon.iter().chain(polygon.first());
+                rerun::LineStrip3D::from_iter(closed.map(|v| [v[0] as f32, v[1] as f32, 0.0]))
+            });
+            rec.log_static(
+                "world/obstacles",
+                &rerun::LineStrips3D::new(strips)
+                    .with_colors([rerun::Color::from_rgb(230, 140, 20)])
+                    .with_radii([0.01]),
+            )
+            .map_err(rerun)?;
+        }
+        if !self.scene.tree_edges.is_empty() {
+            let edges = self.scene.tree_edges.iter().map(|[a, b]| {
+                rerun::LineStrip3D::from_iter([a, b].map(|v| [v[0] as f32, v[1] as f32, 0.0]))
+            });
+            rec.log_static(
+                "world/rrt/tree",
+                &rerun::LineStrips3D::new(edges)
+                    .with_colors([rerun::Color::from_rgb(120, 120, 200)])
+                    .with_radii([0.002]),
+            )
+            .map_err(rerun)?;
+        }
+        if !self.scene.waypoints.is_empty() {
+            let points = self.scene.waypoints.iter().map(|v| [v[0] as f32, v[1] as f32, 0.0]);
+            rec.log_static(
+                "world/rrt/waypoints",
+                &rerun::Points3D::new(points)
+                    .with_radii([0.03])
+                    .with_colors([rerun::Color::from_rgb(40, 160, 40)]),
+            )
+            .map_err(rerun)?;
+        }
+        Ok(())
+    }
+
+    /// Logs one live sample (the same as [`VizSink::consume`] of its [`Message`]).
+    pub fn consume_sample(&mut self, sample: &Sample) -> Result<(), VizError> {
+        self.consume(&Message::from_sample(sample).map_err(|e| VizError::Message(e.to_string()))?)
+    }
+
+    /// Logs one message. Messages of unknown topics are ignored.
+    pub fn consume(&mut self, msg: &Message) -> Result<(), VizError> {
+        let Some(topic) = msg.channel() else {
+            return Ok(());
+        };
+        let step = msg.step()?;
+        let t = msg.sim_time()?;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(VizError::Message(format!("{}: step {step} has sim_time {t}", msg.topic)));
+        }
+        let plot = self.plots.get_mut(&topic).is_some_and(|thinning| thinning.admit(t));
+        self.rec.set_time_sequence("step", step as i64);
+        self.rec.set_duration_secs("sim_time", t);
+        match topic {
+            Topic::Truth => self.truth(msg, t, plot),
+            Topic::Reference => self.reference(msg, t, plot),
+            Topic::Estimate if plot => self.estimate(msg),
+            Topic::Measurement if plot => self.measurement(msg),
+            Topic::Command if plot => self.command(msg),
+            Topic::Tick if plot => self.tick(msg),
+            Topic::Timing if plot => self.timing(msg),
+            Topic::Event => self.event(msg),
+            _ => Ok(()),
+        }
+    }
+
+    /// Logs `values` to `plots/<group>/<source>`, naming the series on first use.
+    fn scalars(&mut self, path: &str, names: &[&str], values: &[f64]) -> Result<(), VizError> {
+        if !self.declared.contains(path) {
+            self.rec
+                .log_static(path, &rerun::SeriesLines::new().with_names(names.iter().copied()))
+                .map_err(rerun)?;
+            self.declared.insert(path.to_owned());
+        }
+        self.rec.log(path, &rerun::Scalars::new(values.iter().copied())).map_err(rerun)
+    }
+
+    fn truth(&mut self, msg: &Message, t: f64, plot: bool) -> Result<(), VizError> {
+        let q = msg.f64s::<5>("q")?;
+        if plot {
+            let dq = msg.f64s::<5>("dq")?;
+            self.scalars("plots/position/truth", &["x true", "y true"], &q[..2])?;
+            self.scalars("plots/tilt/truth", &["phi_x true", "phi_y true"], &q[2..4])?;
+            self.scalars("plots/yaw/truth", &["phi_z true"], &q[4..])?;
+            self.scalars("plots/velocity/truth", &["dx true", "dy true"], &dq[..2])?;
+            let d = msg.f64s::<4>("disturbance")?;
+            let names = ["f_x true", "f_phi_y true", "f_y true", "f_phi_x true"];
+            self.scalars("plots/disturbance/truth", &names, &d)?;
+            self.scalars("plots/energy/total", &["energy [J]"], &[msg.f64("energy")?])?;
+            self.scalars(
+                "plots/torque/push",
+                &["push x [N]", "push y [N]", "push z [N]"],
+                &msg.f64s::<3>("push")?,
+            )?;
+            if let Some(b) = self.scene.tilt_bound_rad {
+                self.scalars("plots/tilt/bound", &["+theta_max", "-theta_max"], &[b, -b])?;
+            }
+        }
+        if self.pose.admit(t) {
+            let p = self.scene.params;
+            let r = body_rotation(q[2], q[3], q[4]);
+            let translation = [q[0] as f32, q[1] as f32, p.r_b as f32];
+            self.rec
+                .log("world/ballbot", &rerun::Transform3D::from_translation(translation))
+                .map_err(rerun)?;
+            let columns = [0, 1, 2].map(|c| [0, 1, 2].map(|row| r[row][c] as f32));
+            self.rec
+                .log("world/ballbot/body", &rerun::Transform3D::from_mat3x3(columns))
+                .map_err(rerun)?;
+            let push = msg.f64s::<3>("push")?.map(|f| f * self.config.push_scale);
+            self.rec
+                .log(
+                    "world/ballbot/push",
+                    &rerun::Arrows3D::from_vectors([f32s(push)])
+                        .with_origins([f32s(rotate(&r, [0.0, 0.0, p.l]))])
+                        .with_colors([rerun::Color::from_rgb(220, 0, 220)]),
+                )
+                .map_err(rerun)?;
+        }
+        grow(&self.rec, &mut self.path, t, [q[0], q[1]])
+    }
+
+    fn reference(&mut self, msg: &Message, t: f64, plot: bool) -> Result<(), VizError> {
+        let q = msg.f64s::<5>("q")?;
+        if plot {
+            let dq = msg.f64s::<5>("dq")?;
+            self.scalars("plots/position/reference", &["x ref", "y ref"], &q[..2])?;
+            self.scalars("plots/tilt/reference", &["phi_x ref", "phi_y ref"], &q[2..4])?;
+            self.scalars("plots/yaw/reference", &["phi_z ref"], &q[4..])?;
+            self.scalars("plots/velocity/reference", &["dx ref", "dy ref"], &dq[..2])?;
+            let names = ["tau_x ff", "tau_y ff", "tau_z ff"];
+            self.scalars("plots/torque/feedforward", &names, &msg.f64s::<3>("tau_ff")?)?;
+        }
+        if self.reference_point.admit(t) {
+            self.rec
+                .log(
+                    "world/reference",
+                    &rerun::Points3D::new([[q[0] as f32, q[1] as f32, 0.0]])
+                        .with_radii([0.04])
+                        .with_colors([rerun::Color::from_rgb(40, 160, 40)]),
+                )
+                .map_err(rerun)?;
+        }
+        grow(&self.rec, &mut self.reference_path, t, [q[0], q[1]])
+    }
+
+    fn estimate(&mut self, msg: &Message) -> Result<(), VizError> {
+        let q = msg.f64s::<5>("q")?;
+        let dq = msg.f64s::<5>("dq")?;
+        self.scalars("plots/position/estimate", &["x est", "y est"], &q[..2])?;
+        self.scalars("plots/tilt/estimate", &["phi_x est", "phi_y est"], &q[2..4])?;
+        self.scalars("plots/yaw/estimate", &["phi_z est"], &q[4..])?;
+        self.scalars("plots/velocity/estimate", &["dx est", "dy est"], &dq[..2])?;
+        let names = ["f_x est", "f_phi_y est", "f_y est", "f_phi_x est"];
+        self.scalars("plots/disturbance/estimate", &names, &msg.f64s::<4>("disturbance")?)
+    }
+
+    fn measurement(&mut self, msg: &Message) -> Result<(), VizError> {
+        let y = msg.f64s::<5>("y")?;
+        self.scalars("plots/position/measured", &["x meas", "y meas"], &y[..2])?;
+        self.scalars("plots/tilt/measured", &["phi_x meas", "phi_y meas"], &y[2..4])?;
+        self.scalars("plots/yaw/measured", &["phi_z meas"], &y[4..])
+    }
+
+    fn command(&mut self, msg: &Message) -> Result<(), VizError> {
+        let names = ["wheel 1 [N m]", "wheel 2 [N m]", "wheel 3 [N m]"];
+        self.scalars("plots/torque/wheels", &names, &msg.f64s::<3>("tau")?)?;
+        let names = ["tau_x cmd", "tau_y cmd", "tau_z cmd"];
+        self.scalars("plots/torque/command", &names, &msg.f64s::<3>("tau_v")?)?;
+        let names = ["tau_x nominal", "tau_y nominal", "tau_z nominal"];
+        self.scalars("plots/torque/nominal", &names, &msg.f64s::<3>("nominal_tau_v")?)?;
+        self.scalars("plots/safety/barrier", &["barrier h"], &[msg.f64("barrier")?])?;
+        let flags = msg.u64("flags")?;
+        let bit = |b: u64| if flags & b != 0 { 1.0 } else { 0.0 };
+        let values = [
+            bit(command_flags::QP_ACTIVE),
+            bit(command_flags::QP_FALLBACK),
+            bit(command_flags::SATURATED),
+        ];
+        self.scalars("plots/safety/flags", &["QP active", "QP fallback", "saturated"], &values)
+    }
+
+    fn tick(&mut self, msg: &Message) -> Result<(), VizError> {
+        let names = ["tau_x applied", "tau_y applied", "tau_z applied"];
+        self.scalars("plots/torque/applied", &names, &msg.f64s::<3>("tau_v")?)
+    }
+
+    fn timing(&mut self, msg: &Message) -> Result<(), VizError> {
+        let stages = msg.u64s::<4>("stage_ns")?;
+        let ms = |ns: u64| ns as f64 * 1e-6;
+        let values = [stages.map(ms).as_slice(), &[ms(msg.u64("step_ns")?)]].concat();
+        let names =
+            ["measurement [ms]", "estimate [ms]", "reference [ms]", "command [ms]", "step [ms]"];
+        self.scalars("plots/timing/wall", &names, &values)
+    }
+
+    fn event(&mut self, msg: &Message) -> Result<(), VizError> {
+        let kind = msg.u64("kind")?;
+        let subject = msg.u64("subject")?;
+        let (name, level) = event_kind(kind);
+        let text = format!("{name} (instance {subject}): {}", msg.text("text")?);
+        self.rec.log(EVENTS, &rerun::TextLog::new(text).with_level(level)).map_err(rerun)?;
+        if kind == EventKind::DeadlineMiss as u64 {
+            self.deadline_misses += 1;
+            let count = [self.deadline_misses as f64];
+            self.scalars("plots/deadline_misses/count", &["deadline misses"], &count)?;
+        }
+        Ok(())
+    }
+
+    /// Completes the paths with their newest points and flushes the stream.
+    pub fn finish(mut self) -> Result<(), VizError> {
+        for path in [&mut self.path, &mut self.reference_path] {
+            if let Some(last) = path.last.filter(|p| path.points.last() != Some(p)) {
+                path.points.push(last);
+                log_path(&self.rec, path)?;
+            }
+        }
+        self.rec.flush_blocking().map_err(|e| VizError::Rerun(e.to_string()))
+    }
+}
+
+/// Records the newest position of a path and, when due, appends it and logs the strip.
+fn grow(rec: &RecordingStream, path: &mut Path, t: f64, xy: [f64; 2]) -> Result<(), VizError> {
+    let point = [xy[0] as f32, xy[1] as f32, 0.0];
+    path.last = Some(point);
+    if !path.thinning.admit(t) {
+        return Ok(());
+    }
+    path.points.push(point);
+    log_path(rec, path)
+}
+
+fn log_path(rec: &RecordingStream, path: &Path) -> Result<(), VizError> {
+    let strip = rerun::LineStrip3D::from_iter(path.points.iter().copied());
+    let strips = rerun::LineStrips3D::new([strip]).with_colors([path.color]).with_radii([0.01]);
+    rec.log(path.entity, &strips).map_err(rerun)
+}
+
+/// Display name and text-log level of an [`EventKind`] number.
+fn event_kind(kind: u64) -> (&'static str, &'static str) {
+    use rerun::TextLogLevel as L;
+    const KINDS: [(EventKind, &str, &str); 8] = [
+        (EventKind::DeadlineMiss, "deadline miss", L::WARN),
+        (EventKind::CommandRefused, "command refused", L::WARN),
+        (EventKind::Fallback, "fallback", L::WARN),
+        (EventKind::Swap, "swap", L::INFO),
+        (EventKind::ComponentFault, "component fault", L::ERROR),
+        (EventKind::ComponentStart, "component start", L::INFO),
+        (EventKind::LogBackpressure, "log backpressure", L::WARN),
+        (EventKind::Info, "info", L::INFO),
+    ];
+    KINDS
+        .iter()
+        .find(|(k, _, _)| *k as u64 == kind)
+        .map_or(("unknown event", L::WARN), |(_, name, level)| (name, level))
+}
