@@ -111,14 +111,22 @@ for i in range(5):
 T = sp.Rational(1, 2) * dq.dot(Mdq)
 
 
+TRIG = {f(a): sp.Symbol(f"{f.__name__[0]}{a.name}") for a in (phx, phy, phz) for f in (sp.sin, sp.cos)}
+
+
 def emit(name, doc, outputs, args):
-    """Writes one Rust function computing `outputs` (a list of (rust_lvalue, expr))."""
-    exprs = [e for _, e in outputs]
+    """Writes one Rust function computing `outputs` (a list of (rust_lvalue, expr)).
+
+    The sines and cosines of the three angles become inputs, each pair computed once with
+    `sin_cos`.
+    """
+    exprs = [e.subs(TRIG) for _, e in outputs]
     subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
     lines = [f"/// {doc}", "#[allow(clippy::all, unused_variables, unused_parens)]",
              "#[rustfmt::skip]", f"pub(crate) fn {name}({args}, out: &mut Out{name.title()}) {{"]
     lines.append("    let Coefficients { m_a, m_b, j_b, j_ax, j_ay, j_az, j_w, r_b, r_w, l, g, ca, sa, cb: [cb0, cb1, cb2], sb: [sb0, sb1, sb2] } = *c;")
     lines.append("    let [q0, q1, q2, q3, q4] = *q;")
+    lines.append("    let ((sq2, cq2), (sq3, cq3), (sq4, cq4)) = (q2.sin_cos(), q3.sin_cos(), q4.sin_cos());")
     if "dq" in args:
         lines.append("    let [dq0, dq1, dq2, dq3, dq4] = *dq;")
     for s, e in subs:

@@ -100,6 +100,46 @@ pub struct Terms {
     pub j: Matrix3x5<f64>,
 }
 
+/// Solves `M x = b` for the symmetric positive definite 5 x 5 mass matrix by an unrolled
+/// Cholesky factorisation (a fixed-size loop the compiler flattens; this is the integrator's
+/// inner loop).
+fn solve_spd(m: &Matrix5<f64>, b: &Vector5<f64>) -> Vector5<f64> {
+    let mut l = [[0.0f64; 5]; 5];
+    for j in 0..5 {
+        let mut d = m[(j, j)];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        debug_assert!(d > 0.0, "M(q) must be positive definite");
+        let d = d.sqrt();
+        l[j][j] = d;
+        for i in j + 1..5 {
+            let mut v = m[(i, j)];
+            for k in 0..j {
+                v -= l[i][k] * l[j][k];
+            }
+            l[i][j] = v / d;
+        }
+    }
+    let mut y = [0.0f64; 5];
+    for i in 0..5 {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i][k] * y[k];
+        }
+        y[i] = v / l[i][i];
+    }
+    let mut x = Vector5::zeros();
+    for i in (0..5).rev() {
+        let mut v = y[i];
+        for k in i + 1..5 {
+            v -= l[k][i] * x[k];
+        }
+        x[i] = v / l[i][i];
+    }
+    x
+}
+
 /// Velocity Jacobians of the body at one configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodyJacobians {
@@ -147,7 +187,7 @@ impl Dynamics {
     ) -> Vector5<f64> {
         let t = self.terms(state);
         let rhs = t.j.transpose() * tau + f_ext - t.n;
-        t.m.cholesky().expect("M(q) is positive definite for valid parameters").solve(&rhs)
+        solve_spd(&t.m, &rhs)
     }
 
     /// Body velocity Jacobians at `q`, for applying pushes and body friction.
