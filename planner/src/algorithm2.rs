@@ -7,13 +7,15 @@
 //! and the first and last waypoints are at rest. Tilt and tilt rate are zero at every waypoint.
 //! Each segment is Algorithm 1 with those boundary states. Beyond the paper, each segment also
 //! keeps its straight line's separating half-planes from nearby obstacles
-//! ([`crate::corridor`]), so the chained reference is collision-free as well.
+//! ([`crate::corridor`]), so the chained reference is collision-free as well. They are imposed
+//! lazily ([`HalfPlanes::Lazy`]): a segment's minimum-time trajectory usually keeps clear of
+//! them anyway, and then the cheaper problem without them gives the same certified result.
 
 use crate::corridor::{ACTIVE_DISTANCE, polyline_windows};
 use crate::geometry::{Point, closest_pair, distance, separating_halfplane};
 use crate::lp::SegmentHalfPlane;
 use crate::plan::{Context, PlanError, boundary};
-use crate::search::{Certificate, min_time, smoothed};
+use crate::search::{Certificate, HalfPlanes, min_time};
 use crate::trajectory::{Piece, Trajectory};
 
 /// Fewest samples a waypoint segment gets.
@@ -80,14 +82,15 @@ pub(crate) fn algorithm2(ctx: &Context, waypoints: &[Point]) -> Result<Algorithm
         let start = boundary(a, velocities[i]);
         let end = boundary(b, velocities[i + 1]);
         let mut n = ((cfg.samples as f64 * l / longest).round() as usize).max(MIN_SEGMENTS);
-        let mut guess = ctx.guess(&[a, b]);
+        // The search's own estimate accounts for the boundary velocities.
+        let mut guess = 0.0;
         // Algorithm 1 on this segment: refine the grid until the step meets the sample time.
         let found = loop {
             let mut problem = ctx.problem(n, start, end);
             problem.halfplanes = straight_halfplanes(ctx, a, b, n);
-            let found = min_time(&problem, guess, cfg.tolerance)?;
+            let found = min_time(&problem, guess, cfg.tolerance, HalfPlanes::Lazy)?;
             if found.horizon / n as f64 <= cfg.sample_time {
-                break smoothed(&problem, found)?;
+                break found;
             }
             n = (found.horizon / cfg.sample_time).ceil() as usize;
             guess = found.horizon;

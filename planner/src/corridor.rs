@@ -19,7 +19,7 @@ use crate::geometry::{ConvexPolygon, Point, closest_pair, distance, separating_h
 use crate::lp::Problem;
 use crate::lp::SegmentHalfPlane;
 use crate::plan::{Context, PlanError};
-use crate::search::{Found, min_time, smoothed};
+use crate::search::{Found, HalfPlanes, min_time};
 use crate::trajectory::Trajectory;
 use std::collections::HashSet;
 
@@ -181,7 +181,6 @@ pub(crate) fn corridor_plan(ctx: &Context, path: &[Point]) -> Result<CorridorSol
         break;
     }
     let (found, problem) = fine.ok_or(PlanError::GridNotSettled { iterations: MAX_ITERATIONS })?;
-    let found = smoothed(&problem, found)?;
     Ok(CorridorSolution { found, history_s: history, halfplanes: problem.halfplanes.len() })
 }
 
@@ -220,7 +219,7 @@ impl Refinement<'_, '_> {
             let (found, trajectory, problem) = loop {
                 let mut problem = self.ctx.problem(segments, self.start, self.end);
                 problem.halfplanes.clone_from(&hps);
-                let found = min_time(&problem, self.guess, tol)?;
+                let found = min_time(&problem, self.guess, tol, HalfPlanes::Imposed)?;
                 let trajectory = self.ctx.trajectory(&found);
                 let missing = unguarded_collisions(&trajectory, polygons, radius, &guarded);
                 if missing.is_empty() {

@@ -80,6 +80,16 @@ pub enum PolygonError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvexPolygon {
     vertices: Vec<Point>,
+    /// Bounding box `[x_min, y_min, x_max, y_max]` of the vertices.
+    bbox: [f64; 4],
+}
+
+fn bounding_box(points: &[Point]) -> [f64; 4] {
+    points
+        .iter()
+        .fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |b, p| {
+            [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])]
+        })
 }
 
 impl ConvexPolygon {
@@ -117,7 +127,12 @@ impl ConvexPolygon {
         if sign < 0.0 {
             vertices.reverse();
         }
-        Ok(Self { vertices })
+        Ok(Self::from_ccw(vertices))
+    }
+
+    fn from_ccw(vertices: Vec<Point>) -> Self {
+        let bbox = bounding_box(&vertices);
+        Self { vertices, bbox }
     }
 
     /// A rectangle of `size = [width, height]` centred at `center`, rotated by `angle` radians.
@@ -139,6 +154,17 @@ impl ConvexPolygon {
     /// The vertices, counter-clockwise.
     pub fn vertices(&self) -> &[Point] {
         &self.vertices
+    }
+
+    /// Whether the bounding boxes of the polygon and of the segment `a b` are more than `r`
+    /// apart on some axis: then the segment's distance to the polygon exceeds `r` (a cheap
+    /// sufficient test before [`closest_pair`]).
+    pub fn box_clear_of_segment(&self, a: Point, b: Point, r: f64) -> bool {
+        let [x0, y0, x1, y1] = self.bbox;
+        a[0].max(b[0]) + r < x0
+            || a[0].min(b[0]) - r > x1
+            || a[1].max(b[1]) + r < y0
+            || a[1].min(b[1]) - r > y1
     }
 
     fn edges(&self) -> impl Iterator<Item = (Point, Point)> + '_ {
@@ -189,7 +215,7 @@ impl ConvexPolygon {
                 [(c1 * n2[1] - c2 * n1[1]) / det, (n1[0] * c2 - n2[0] * c1) / det]
             })
             .collect();
-        ConvexPolygon { vertices }
+        ConvexPolygon::from_ccw(vertices)
     }
 }
 

@@ -7,6 +7,7 @@
 //! corridor) arrives `tolerance` sooner. [`plot::write_svg`] draws a plan.
 
 pub mod algorithm2;
+mod assembly;
 pub mod config;
 pub mod corridor;
 pub mod flat_chain;
@@ -14,6 +15,7 @@ pub mod geometry;
 pub mod lp;
 pub mod plan;
 pub mod plot;
+pub mod point_grid;
 pub mod rrt;
 pub mod search;
 pub mod sides;

@@ -7,7 +7,7 @@ use crate::flat_chain::PlaneConsts;
 use crate::geometry::{ConvexPolygon, Point};
 use crate::lp::{AxisBoundary, Problem};
 use crate::rrt::{Tree, Workspace, path_length, rrt_star, shortcut};
-use crate::search::{Certificate, Found, SearchError, algorithm1};
+use crate::search::{Certificate, Found, SearchError, algorithm1, rest_to_rest_allowance};
 use crate::sides::{Side, side_paths};
 use crate::trajectory::{Piece, Trajectory};
 use model::Params;
@@ -185,12 +185,14 @@ impl Context<'_> {
         }
     }
 
-    /// A starting horizon for the search: the speed-limited time of a path (a lower bound for a
-    /// straight move from rest).
+    /// A starting horizon for a rest-to-rest search along a path: its speed-limited time plus
+    /// the time a move from rest to rest takes beyond that ([`rest_to_rest_allowance`]).
     pub fn guess(&self, path: &[Point]) -> f64 {
         let linf: f64 =
             path.windows(2).map(|w| (w[1][0] - w[0][0]).abs().max((w[1][1] - w[0][1]).abs())).sum();
-        linf / self.config.v_max
+        let (v_max, phi_max) = (self.config.v_max, self.config.phi_max);
+        let allowance = self.planes.map(|k| rest_to_rest_allowance(&k, v_max, phi_max));
+        linf / v_max + allowance[0].max(allowance[1])
     }
 
     /// The trajectory of one search result.
@@ -298,7 +300,7 @@ fn around_obstacles(ctx: &Context) -> Result<Plan, PlanError> {
 }
 
 /// Scenario 3: RRT* waypoints, shortcut, then the joint corridor trajectory (the plan) and the
-/// paper's Algorithm 2 for comparison.
+/// paper's Algorithm 2 for comparison, planned concurrently.
 fn through_rrt(ctx: &Context) -> Result<Plan, PlanError> {
     let cfg = ctx.config;
     let ws = Workspace {
@@ -311,8 +313,14 @@ fn through_rrt(ctx: &Context) -> Result<Plan, PlanError> {
         nodes: tree.nodes.len(),
     })?;
     let waypoints = if cfg.rrt.shortcut { shortcut(&found.path, &ws) } else { found.path.clone() };
-    let joint = corridor_plan(ctx, &waypoints)?;
-    let alg2 = algorithm2(ctx, &waypoints)?;
+    // The two plans through the waypoints are independent: one thread each.
+    let (joint, alg2) = std::thread::scope(|scope| {
+        let wp = &waypoints;
+        let alg2 = scope.spawn(move || algorithm2(ctx, wp));
+        let joint = corridor_plan(ctx, wp);
+        (joint, alg2.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+    });
+    let (joint, alg2) = (joint?, alg2?);
     let mut plan = plan_of(ctx, joint.found);
     plan.corridor_history_s = joint.history_s;
     plan.tree = Some(found.tree);

@@ -10,6 +10,7 @@
 
 use crate::config::{MapBounds, RrtConfig};
 use crate::geometry::{ConvexPolygon, Point, closest_pair, distance};
+use crate::point_grid::PointGrid;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -51,9 +52,10 @@ impl Workspace<'_> {
     /// Whether the straight segment misses every obstacle by at least the footprint radius
     /// (touching counts as a collision, also with a zero radius).
     pub fn segment_free(&self, a: Point, b: Point) -> bool {
-        self.polygons
-            .iter()
-            .all(|p| closest_pair(&[a, b], p).is_some_and(|(u, v)| distance(u, v) >= self.radius))
+        self.polygons.iter().all(|p| {
+            p.box_clear_of_segment(a, b, self.radius)
+                || closest_pair(&[a, b], p).is_some_and(|(u, v)| distance(u, v) >= self.radius)
+        })
     }
 }
 
@@ -77,17 +79,16 @@ pub fn rrt_star(
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut tree = Tree { nodes: vec![start], parents: vec![None], costs: vec![0.0] };
     let mut children: Vec<Vec<usize>> = vec![Vec::new()];
+    // Cells of half a step: a rewiring disc (radius <= step) spans at most 5 x 5 of them.
+    let mut grid = PointGrid::new(b, cfg.step_size / 2.0);
+    grid.insert(0, start);
     for _ in 0..cfg.max_iterations {
         let sample = if rng.random::<f64>() < cfg.goal_bias {
             goal
         } else {
             [rng.random_range(b.x_min..b.x_max), rng.random_range(b.y_min..b.y_max)]
         };
-        let nearest = (0..tree.nodes.len())
-            .min_by(|&i, &j| {
-                distance(tree.nodes[i], sample).total_cmp(&distance(tree.nodes[j], sample))
-            })
-            .expect("the tree has its root");
+        let nearest = grid.nearest(&tree.nodes, sample).expect("the tree has its root");
         let from = tree.nodes[nearest];
         let d = distance(from, sample);
         if d < 1e-9 {
@@ -100,8 +101,7 @@ pub fn rrt_star(
         }
         let n = tree.nodes.len() as f64 + 1.0;
         let radius = (gamma * (n.ln() / n).sqrt()).min(cfg.step_size);
-        let near: Vec<usize> =
-            (0..tree.nodes.len()).filter(|&i| distance(tree.nodes[i], new) <= radius).collect();
+        let near = grid.within(&tree.nodes, new, radius);
         // Cheapest collision-free parent among the neighbours and the nearest node (whose
         // segment is already checked).
         let mut candidates: Vec<(usize, f64)> = near
@@ -115,6 +115,7 @@ pub fn rrt_star(
             .find(|&(i, _)| i == nearest || ws.segment_free(tree.nodes[i], new))
             .expect("the nearest node is a valid parent");
         let id = tree.nodes.len();
+        grid.insert(id, new);
         tree.nodes.push(new);
         tree.parents.push(Some(parent));
         tree.costs.push(cost);

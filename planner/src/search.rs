@@ -3,22 +3,31 @@
 //! For a fixed grid the feasible horizons form (in practice) an interval `[T*, inf)`. The search
 //! evaluates the margin program ([`Mode::Margin`]): its optimum `s(T)` is positive exactly when
 //! the horizon `T` is infeasible, and `ln(1 + s)` is close to linear in `ln T` (speed scales as
-//! `1/T`, tilt as `1/T^2`), so a secant in log-log coordinates lands within the tolerance in a
-//! handful of solves. It stops at a horizon `T*` whose margin solution is feasible (`s <= 0`),
-//! then asks clarabel for the feasibility program at `T* (1 - tol)`: a `PrimalInfeasible`
-//! status there is the certificate that no trajectory on this grid is more than `tol` faster. If
-//! clarabel solves it instead, that horizon becomes the new `T*` and the search goes on. So close
-//! to the boundary the feasibility solve can stall on coupled obstacle problems; then the margin
-//! program at the same horizon is solved and its positive dual objective (a lower bound on `s`)
-//! is the certificate, recorded with [`SolveRecord::fallback_from`].
+//! `1/T`, tilt as `1/T^2`). Each margin solve also gives `d s / d ln T` from its duals (the
+//! envelope theorem, the `slope` of [`Outcome::Solved`]), so the search takes Newton steps on
+//! `ln(1 + s)` over `ln T`, safeguarded inside the bracket of horizons known feasible and
+//! infeasible. It starts from [`time_estimate`] (or the caller's guess if larger); one step from
+//! there usually lands within a few `1e-5` of the root.
+//!
+//! Once a step is short, the search tries the horizon `T* = root (1 + tol / 4)` with two
+//! independent solves run in parallel: the smoothing program ([`Mode::Smooth`], the constraints
+//! with the squared snap minimised) at `T*`, whose `Solved` status proves `T*` feasible and whose
+//! solution is the trajectory, and the feasibility program at `T* (1 - tol)`, whose
+//! `PrimalInfeasible` status is the certificate that no trajectory on this grid is more than
+//! `tol` faster. If the smoothing program is infeasible, or the one below is feasible, the
+//! search goes on from there. If the feasibility solve ends without a definitive status, the
+//! margin program at the same horizon is solved and its positive dual objective (a lower bound
+//! on `s`) is the certificate, recorded with [`SolveRecord::fallback_from`]; if the smoothing
+//! solve does, the margin program at `T*` supplies a feasible trajectory instead.
 //!
 //! Without obstacles the axes decouple ([`Problem::decoupled`]): each program contains one axis.
-//! The axis with the larger displacement is searched and certified first, then the other is
-//! solved at that `T*`; if it is infeasible there, it is the binding axis and is searched and
-//! certified in turn. The certificate is the binding axis's infeasibility, which makes the joint
-//! problem infeasible. After the search, [`smoothed`] picks the smoothest trajectory at `T*`.
+//! The axis with the larger [`time_estimate`] is searched and certified, and every axis is
+//! smoothed at its `T*` in the same parallel round; if another axis is infeasible there, it is
+//! the binding axis and is searched and certified in turn. The certificate is the binding axis's
+//! infeasibility, which makes the joint problem infeasible.
 
-use crate::lp::{Axes, AxisSolution, Mode, Outcome, Problem, SolverFailure};
+use crate::flat_chain::PlaneConsts;
+use crate::lp::{Axes, AxisBoundary, AxisSolution, Mode, Outcome, Problem, SolverFailure};
 use serde::Serialize;
 
 /// One clarabel solve that the certificate rests on.
@@ -30,7 +39,9 @@ pub struct SolveRecord {
     pub mode: Mode,
     /// Clarabel's status (`Solved` or `PrimalInfeasible`).
     pub status: String,
-    /// Which axes the program contained: `"x"`, `"y"` or `"xy"`.
+    /// Which axes the program contained: `"x"`, `"y"` or `"xy"`. A one-axis program leaves out
+    /// the obstacle half-planes (they couple the axes), so it is a relaxation of the problem:
+    /// its infeasibility proves the problem's.
     pub axes: String,
     /// The margin `s` of a margin solve (`<= 0`: every limit holds).
     pub margin: Option<f64>,
@@ -112,7 +123,12 @@ pub struct Found {
     pub certificate: Certificate,
 }
 
+/// Solves (margin, smoothing and certificate) allowed per search.
 const MAX_SOLVES: usize = 60;
+
+/// Newton steps longer than this in `ln T` are followed by another margin solve before a horizon
+/// is tried: one step from about 5 % away lands within `1e-4`.
+const TRUST: f64 = 0.05;
 
 fn axes_name(axes: Axes) -> String {
     match axes {
@@ -122,17 +138,63 @@ fn axes_name(axes: Axes) -> String {
     }
 }
 
-/// Margin evaluations of one problem, counting solves.
-struct Evaluator<'a> {
-    problem: &'a Problem,
-    solves: usize,
+/// The non-minimum-phase tilt transitions' cost \[s\]: building up the tilt takes a third
+/// derivative of the flat output that moves the ball back by `c p'''`, which the speed limit
+/// bounds, so each of a move's four transitions takes about `tau = c g_eff phi_max / v_max` at
+/// half the acceleration: `2 tau` in all.
+fn transitions(k: &PlaneConsts, v_max: f64, phi_max: f64) -> f64 {
+    2.0 * k.c * k.g_eff * phi_max / v_max
 }
 
-/// One margin evaluation of one program.
+/// What a long move from rest to rest takes beyond its distance over `v_max` \[s\]: accelerating
+/// and braking at `g_eff phi_max` (the flat model at full tilt) and the tilt transitions.
+pub fn rest_to_rest_allowance(k: &PlaneConsts, v_max: f64, phi_max: f64) -> f64 {
+    v_max / (k.g_eff * phi_max) + transitions(k, v_max, phi_max)
+}
+
+/// An estimate of the minimum horizon of one axis \[s\]: the minimum time of a double integrator
+/// with `|v| <= v_max` and `|a| <= g_eff phi_max` between the boundary states, plus the tilt
+/// transitions; zero when the axis stays at rest. Only a starting point: the search is exact.
+fn axis_estimate(problem: &Problem, a: usize) -> f64 {
+    let (start, end) = (problem.start[a], problem.end[a]);
+    if start == end && start.vel == 0.0 {
+        return 0.0;
+    }
+    let k = &problem.planes[a];
+    let (v_max, a_max) = (problem.v_max, k.g_eff * problem.phi_max);
+    double_integrator_time(start, end, v_max, a_max) + transitions(k, v_max, problem.phi_max)
+}
+
+/// Minimum time of `x'' = u`, `|u| <= a_max`, `|x'| <= v_max` between two boundary states
+/// (accelerate, cruise, brake); a move so short that it must overshoot and come back gets the
+/// time its velocity change alone takes.
+fn double_integrator_time(start: AxisBoundary, end: AxisBoundary, v_max: f64, a_max: f64) -> f64 {
+    let flip = if end.pos < start.pos { -1.0 } else { 1.0 };
+    let (d, v0, v1) = (flip * (end.pos - start.pos), flip * start.vel, flip * end.vel);
+    // Peak speed of accelerating then braking over exactly d.
+    let peak = (a_max * d + (v0 * v0 + v1 * v1) / 2.0).max(0.0).sqrt();
+    if peak < v0.max(v1) {
+        return (v0 - v1).abs() / a_max;
+    }
+    if peak <= v_max {
+        return (2.0 * peak - v0 - v1) / a_max;
+    }
+    let ramps = (2.0 * v_max * v_max - v0 * v0 - v1 * v1) / (2.0 * a_max);
+    (2.0 * v_max - v0 - v1) / a_max + (d - ramps) / v_max
+}
+
+/// An estimate of the minimum horizon of `problem` ignoring obstacles and map bounds \[s\], and
+/// the axis that needs longest (x on a tie).
+pub fn time_estimate(problem: &Problem) -> (f64, usize) {
+    let [x, y] = [0, 1].map(|a| axis_estimate(problem, a));
+    if y > x { (y, 1) } else { (x, 0) }
+}
+
+/// One margin evaluation.
 struct Eval {
     horizon: f64,
     margin: f64,
-    axes: [Option<AxisSolution>; 2],
+    slope: Option<f64>,
 }
 
 impl Eval {
@@ -140,10 +202,61 @@ impl Eval {
         self.margin <= 0.0
     }
 
-    /// `(ln T, ln(1 + s))`, the coordinates in which the margin is nearly linear.
-    fn log_point(&self) -> (f64, f64) {
-        (self.horizon.ln(), (1.0 + self.margin).max(1e-12).ln())
+    /// The root of the tangent of `ln(1 + s)` over `ln T`, if the slope is usable.
+    fn newton_root(&self) -> Option<f64> {
+        let one_plus = (1.0 + self.margin).max(1e-12);
+        let slope = self.slope? / one_plus;
+        let root = self.horizon * (-one_plus.ln() / slope).exp();
+        (slope < 0.0 && root.is_finite() && root > 0.0).then_some(root)
     }
+}
+
+/// Horizons known infeasible (`lo`) and feasible (`hi`) for the binding program.
+#[derive(Clone, Copy)]
+struct Bracket {
+    lo: f64,
+    hi: f64,
+}
+
+impl Bracket {
+    fn new() -> Self {
+        Self { lo: 0.0, hi: f64::INFINITY }
+    }
+
+    fn record(&mut self, horizon: f64, feasible: bool) {
+        if feasible {
+            self.hi = self.hi.min(horizon);
+        } else {
+            self.lo = self.lo.max(horizon);
+        }
+    }
+
+    /// Where to look after `e`: its Newton root if that lies inside the bracket, else the
+    /// bracket's geometric middle, else a step out of a one-sided bracket.
+    fn aim(&self, e: &Eval) -> f64 {
+        match e.newton_root() {
+            Some(root) if root > self.lo && root < self.hi => root,
+            _ if self.hi.is_finite() && self.lo > 0.0 => (self.lo * self.hi).sqrt(),
+            _ if self.hi.is_finite() => self.hi * 0.9,
+            _ => self.lo * 1.5,
+        }
+    }
+}
+
+/// What one parallel round at a horizon showed.
+enum Attempt {
+    /// Every axis feasible there and the horizon `tol` shorter certified infeasible.
+    Done(Found),
+    /// This program is infeasible at the horizon.
+    Infeasible(Axes),
+    /// The horizon `tol` shorter is feasible: the minimum lies lower.
+    TooSlow,
+}
+
+/// Solves of one problem, counted.
+struct Evaluator<'a> {
+    problem: &'a Problem,
+    solves: usize,
 }
 
 impl Evaluator<'_> {
@@ -152,20 +265,21 @@ impl Evaluator<'_> {
         Ok(self.problem.solve(horizon, mode, axes)?)
     }
 
+    fn position_infeasible(&self, horizon: f64) -> SearchError {
+        SearchError::PositionInfeasible { horizon_s: horizon, segments: self.problem.segments }
+    }
+
     fn margin(&mut self, horizon: f64, axes: Axes) -> Result<Eval, SearchError> {
         match self.solve(horizon, Mode::Margin, axes)? {
-            Outcome::Solved { axes, margin, .. } => Ok(Eval { horizon, margin, axes }),
-            Outcome::Infeasible => Err(SearchError::PositionInfeasible {
-                horizon_s: horizon,
-                segments: self.problem.segments,
-            }),
+            Outcome::Solved { margin, slope, .. } => Ok(Eval { horizon, margin, slope }),
+            Outcome::Infeasible => Err(self.position_infeasible(horizon)),
         }
     }
 
     /// The record proving `horizon` infeasible, or `None` if it is feasible. Clarabel's
     /// `PrimalInfeasible` on the feasibility program is the certificate; if that solve ends
-    /// without a definitive status (it can stall so close to the boundary), the margin program
-    /// is solved instead and a positive dual bound certifies infeasibility.
+    /// without a definitive status, the margin program is solved instead and a positive dual
+    /// bound certifies infeasibility.
     fn certify(&mut self, horizon: f64, axes: Axes) -> Result<Option<SolveRecord>, SearchError> {
         let record = |mode, status: &str| SolveRecord {
             horizon_s: horizon,
@@ -200,184 +314,157 @@ impl Evaluator<'_> {
                 margin,
                 dual_bound,
             }),
-            Outcome::Infeasible => Err(SearchError::PositionInfeasible {
-                horizon_s: horizon,
-                segments: self.problem.segments,
-            }),
+            Outcome::Infeasible => Err(self.position_infeasible(horizon)),
         }
     }
 
-    /// Certified minimum horizon of one program (both axes, or one of decoupled axes): the
-    /// feasible evaluation at `T*` and the record proving `T* (1 - tol)` infeasible.
-    fn search(
+    /// Smooths every program of `finals` at `candidate` and certifies `binding` at
+    /// `candidate (1 - tol)`, all in parallel.
+    fn attempt(
         &mut self,
-        axes: Axes,
-        guess: f64,
+        candidate: f64,
+        binding: Axes,
+        finals: &[Axes],
         tol: f64,
-    ) -> Result<(Eval, SolveRecord), SearchError> {
-        let mut best: Option<Eval> = None; // smallest feasible horizon
-        let mut below: Option<Eval> = None; // largest infeasible horizon
-        let mut last: Option<(f64, f64)> = None;
-        let mut horizon = guess;
-        while self.solves < MAX_SOLVES {
-            let e = self.margin(horizon, axes)?;
-            let point = e.log_point();
-            let previous = last.replace(point);
-            if e.feasible() {
-                if best.as_ref().is_none_or(|b| e.horizon < b.horizon) {
-                    best = Some(e);
-                }
-            } else if below.as_ref().is_none_or(|b| e.horizon > b.horizon) {
-                below = Some(e);
-            }
-            // Secant through the bracket when there is one, else through the last two points.
-            let root = match (&best, &below) {
-                (Some(f), Some(i)) => estimate_root(f.log_point(), Some(i.log_point())),
-                _ => estimate_root(point, previous),
-            };
-            if let Some(f) = &best {
-                let close = below.as_ref().is_some_and(|i| i.horizon >= f.horizon * (1.0 - tol))
-                    || root >= f.horizon * (1.0 - tol / 2.0);
-                if close {
-                    let cert = f.horizon * (1.0 - tol);
-                    match self.certify(cert, axes)? {
-                        Some(record) => return Ok((best.expect("checked"), record)),
-                        // Feasible below T*: go on from there.
-                        None => {
-                            horizon = cert;
-                            continue;
-                        }
+    ) -> Result<Attempt, SearchError> {
+        let problem = self.problem;
+        let (smoothed, cert) = std::thread::scope(|scope| {
+            let handles: Vec<_> = finals
+                .iter()
+                .map(|&f| scope.spawn(move || problem.solve(candidate, Mode::Smooth, f)))
+                .collect();
+            let cert = self.certify(candidate * (1.0 - tol), binding);
+            let smoothed: Vec<_> = handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+                .collect();
+            (smoothed, cert)
+        });
+        self.solves += finals.len();
+        let mut axes: [Option<AxisSolution>; 2] = [None, None];
+        let mut feasible = SolveRecord {
+            horizon_s: candidate,
+            mode: Mode::Smooth,
+            status: "Solved".into(),
+            axes: "xy".into(),
+            margin: None,
+            dual_bound: None,
+            fallback_from: None,
+        };
+        for (&program, outcome) in finals.iter().zip(smoothed) {
+            let solution = match outcome {
+                Ok(Outcome::Solved { axes, .. }) => axes,
+                Ok(Outcome::Infeasible) => return Ok(Attempt::Infeasible(program)),
+                // The smoothing solve gave no answer: a feasible margin solution will do.
+                Err(failure) => match self.solve(candidate, Mode::Margin, program)? {
+                    Outcome::Solved { axes, margin, .. } if margin <= 0.0 => {
+                        feasible.mode = Mode::Margin;
+                        feasible.margin = Some(feasible.margin.map_or(margin, |m| m.max(margin)));
+                        feasible.fallback_from = Some(format!("{} (smoothing)", failure.status));
+                        axes
                     }
+                    Outcome::Solved { .. } => return Ok(Attempt::Infeasible(program)),
+                    Outcome::Infeasible => return Err(self.position_infeasible(candidate)),
+                },
+            };
+            for (slot, s) in axes.iter_mut().zip(solution) {
+                if s.is_some() {
+                    *slot = s;
                 }
             }
-            // Aim just past the estimated root, on the feasible side, inside the bracket.
-            let lo = below.as_ref().map_or(0.0, |i| i.horizon);
-            let hi = best.as_ref().map_or(f64::INFINITY, |f| f.horizon);
-            let next = root * (1.0 + tol / 4.0);
-            horizon = if next.is_finite() && next > lo && next < hi {
-                next
-            } else if hi.is_finite() && lo > 0.0 {
-                (lo * hi).sqrt()
-            } else if hi.is_finite() {
-                hi * 0.9
-            } else {
-                lo * 1.5
-            };
         }
-        Err(SearchError::NotConverged(MAX_SOLVES))
+        let Some(infeasible) = cert? else { return Ok(Attempt::TooSlow) };
+        let certificate = Certificate {
+            horizon_s: candidate,
+            tolerance: tol,
+            segments: problem.segments,
+            step_s: candidate / problem.segments as f64,
+            feasible,
+            infeasible,
+            solves: self.solves,
+        };
+        let axes = axes.map(|a| a.expect("every axis is in one final program"));
+        Ok(Attempt::Done(Found { horizon: candidate, axes, certificate }))
     }
 }
 
-/// Root of the line through two log points, or the slope -1 step from one.
-fn estimate_root(a: (f64, f64), b: Option<(f64, f64)>) -> f64 {
-    match b {
-        Some(b) if (b.0 - a.0).abs() > 1e-12 && (b.1 - a.1).abs() > 1e-15 => {
-            let slope = (b.1 - a.1) / (b.0 - a.0);
-            if slope < 0.0 { (a.0 - a.1 / slope).exp() } else { (a.0 + a.1).exp() }
-        }
-        _ => (a.0 + a.1).exp(),
-    }
+/// How a search treats the obstacle half-planes of its problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HalfPlanes {
+    /// Every program contains them.
+    Imposed,
+    /// The problem without them (which decouples the axes) is searched first. It is a
+    /// relaxation, so its certificate of infeasibility holds for the problem; if its trajectory
+    /// keeps every half-plane ([`Problem::keeps_halfplanes`]) it is feasible for the problem
+    /// too, hence the problem's smoothest minimum-time trajectory. Otherwise the problem is
+    /// searched with them, from the relaxation's horizon. Pays off when the half-planes are a
+    /// safety net rather than the shape of the path (Algorithm 2's straight segments).
+    Lazy,
 }
 
-/// Minimum horizon of `problem` on its grid, starting the search at `guess` seconds.
-pub fn min_time(problem: &Problem, guess: f64, tol: f64) -> Result<Found, SearchError> {
+/// Certified minimum horizon of `problem` on its grid with the smoothest trajectory there,
+/// starting the search at `guess` seconds or at [`time_estimate`], whichever is larger.
+pub fn min_time(
+    problem: &Problem,
+    guess: f64,
+    tol: f64,
+    halfplanes: HalfPlanes,
+) -> Result<Found, SearchError> {
+    if halfplanes == HalfPlanes::Imposed || problem.decoupled() {
+        return search(problem, guess, tol);
+    }
+    let relaxed = Problem { halfplanes: Vec::new(), ..problem.clone() };
+    let found = search(&relaxed, guess, tol)?;
+    if problem.keeps_halfplanes(&found.axes, found.horizon) {
+        return Ok(found);
+    }
+    let mut imposed = search(problem, found.horizon, tol)?;
+    imposed.certificate.solves += found.certificate.solves;
+    Ok(imposed)
+}
+
+/// [`min_time`] with every constraint of `problem` in every program.
+fn search(problem: &Problem, guess: f64, tol: f64) -> Result<Found, SearchError> {
+    let (estimate, slowest) = time_estimate(problem);
+    let finals: &[Axes] =
+        if problem.decoupled() { &[Axes::One(0), Axes::One(1)] } else { &[Axes::Both] };
+    let mut binding = if problem.decoupled() { Axes::One(slowest) } else { Axes::Both };
     let mut ev = Evaluator { problem, solves: 0 };
-    if !problem.decoupled() {
-        let (f, cert) = ev.search(Axes::Both, guess, tol)?;
-        let [x, y] = f.axes;
-        let axes = [x.expect("x solved"), y.expect("y solved")];
-        return Ok(certified(f.horizon, f.margin, axes, cert, tol, problem, ev.solves));
-    }
-    // Decoupled: certify the axis with the larger displacement, then check the other axis at
-    // its T*; if the other one is infeasible there, it is the binding axis: certify it instead.
-    let (start, end) = (problem.start.map(|b| b.pos), problem.end.map(|b| b.pos));
-    let mut dominant = usize::from((end[1] - start[1]).abs() > (end[0] - start[0]).abs());
-    let mut guess = guess;
+    let mut bracket = Bracket::new();
+    let mut next = guess.max(estimate);
     while ev.solves < MAX_SOLVES {
-        let (mut f, cert) = ev.search(Axes::One(dominant), guess, tol)?;
-        let other = 1 - dominant;
-        let mut o = ev.margin(f.horizon, Axes::One(other))?;
-        if o.feasible() {
-            let mut axes = [f.axes[0].take(), f.axes[1].take()];
-            axes[other] = o.axes[other].take();
-            let axes = axes.map(|a| a.expect("both axes solved"));
-            let margin = f.margin.max(o.margin);
-            return Ok(certified(f.horizon, margin, axes, cert, tol, problem, ev.solves));
+        let e = ev.margin(next, binding)?;
+        bracket.record(e.horizon, e.feasible());
+        let root = bracket.aim(&e);
+        if (root / e.horizon).ln().abs() > TRUST {
+            next = root;
+            continue;
         }
-        guess = f.horizon * (1.0 + o.margin);
-        dominant = other;
+        let candidate = (root * (1.0 + tol / 4.0)).min(bracket.hi);
+        match ev.attempt(candidate, binding, finals, tol)? {
+            Attempt::Done(found) => return Ok(found),
+            Attempt::Infeasible(program) if program == binding => {
+                bracket.record(candidate, false);
+                next = candidate;
+            }
+            // Another axis needs longer: it binds.
+            Attempt::Infeasible(program) => {
+                binding = program;
+                bracket = Bracket::new();
+                next = candidate;
+            }
+            Attempt::TooSlow => {
+                next = candidate * (1.0 - tol);
+                bracket.record(next, true);
+            }
+        }
     }
     Err(SearchError::NotConverged(MAX_SOLVES))
 }
 
-fn certified(
-    horizon: f64,
-    margin: f64,
-    axes: [AxisSolution; 2],
-    infeasible: SolveRecord,
-    tol: f64,
-    problem: &Problem,
-    solves: usize,
-) -> Found {
-    let certificate = Certificate {
-        horizon_s: horizon,
-        tolerance: tol,
-        segments: problem.segments,
-        step_s: horizon / problem.segments as f64,
-        feasible: SolveRecord {
-            horizon_s: horizon,
-            mode: Mode::Margin,
-            status: "Solved".into(),
-            axes: "xy".into(),
-            margin: Some(margin),
-            dual_bound: None,
-            fallback_from: None,
-        },
-        infeasible,
-        solves,
-    };
-    Found { horizon, axes, certificate }
-}
-
-/// The smoothest trajectory at the certified horizon: the feasibility constraints with the
-/// squared snap minimised ([`Mode::Smooth`]). Time-optimal trajectories are not unique (an axis
-/// with slack can move in many ways), and the margin solve returns an arbitrary one. If the
-/// smoothing solve does not end `Solved`, the margin solution (feasible, verified) is kept and
-/// the certificate records why.
-pub fn smoothed(problem: &Problem, found: Found) -> Result<Found, SearchError> {
-    let programs: &[Axes] =
-        if problem.decoupled() { &[Axes::One(0), Axes::One(1)] } else { &[Axes::Both] };
-    let mut axes = found.axes.clone();
-    let mut certificate = found.certificate.clone();
-    for &program in programs {
-        certificate.solves += 1;
-        let sol = match problem.solve(found.horizon, Mode::Smooth, program) {
-            Ok(Outcome::Solved { axes, .. }) => axes,
-            Ok(Outcome::Infeasible) => {
-                certificate.feasible.fallback_from = Some("PrimalInfeasible (smoothing)".into());
-                return Ok(Found { certificate, ..found });
-            }
-            Err(failure) => {
-                certificate.feasible.fallback_from =
-                    Some(format!("{} (smoothing)", failure.status));
-                return Ok(Found { certificate, ..found });
-            }
-        };
-        for (a, s) in sol.into_iter().enumerate() {
-            if let Some(s) = s {
-                axes[a] = s;
-            }
-        }
-    }
-    certificate.feasible.mode = Mode::Smooth;
-    certificate.feasible.margin = None;
-    Ok(Found { horizon: found.horizon, axes, certificate })
-}
-
 /// Algorithm 1: solve on `n0` segments, and while the step `T* / N` exceeds `max_step` raise `N`
 /// to `ceil(T* / max_step)` and solve again (the paper increments `N` by one; jumping straight to
-/// the count the last `T*` needs is the same loop with fewer solves). The result is smoothed
-/// ([`smoothed`]).
+/// the count the last `T*` needs is the same loop with fewer solves).
 pub fn algorithm1(
     build: impl Fn(usize) -> Problem,
     n0: usize,
@@ -389,11 +476,38 @@ pub fn algorithm1(
     let mut guess = guess;
     loop {
         let problem = build(n);
-        let found = min_time(&problem, guess, tol)?;
+        let found = min_time(&problem, guess, tol, HalfPlanes::Imposed)?;
         if found.horizon / n as f64 <= max_step {
-            return smoothed(&problem, found);
+            return Ok(found);
         }
         n = ((found.horizon / max_step).ceil() as usize).max(n + 1);
         guess = found.horizon;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(pos: f64, vel: f64) -> AxisBoundary {
+        AxisBoundary { pos, vel }
+    }
+
+    #[test]
+    fn double_integrator_times() {
+        // Trapezoid: 5 m at 0.3 m/s with 1 m/s^2 ramps.
+        let t = double_integrator_time(at(0.0, 0.0), at(5.0, 0.0), 0.3, 1.0);
+        assert!((t - (5.0 / 0.3 + 0.3)).abs() < 1e-12, "{t}");
+        // Triangle: 1 m with 1 m/s^2 and no speed limit reached takes 2 s; backwards the same.
+        for d in [1.0, -1.0] {
+            let t = double_integrator_time(at(0.0, 0.0), at(d, 0.0), 10.0, 1.0);
+            assert!((t - 2.0).abs() < 1e-12, "{t}");
+        }
+        // Already cruising at the speed limit: distance over speed.
+        let t = double_integrator_time(at(0.0, 0.3), at(3.0, 0.3), 0.3, 1.0);
+        assert!((t - 10.0).abs() < 1e-12, "{t}");
+        // Too fast to stop within 1 mm: the velocity change alone.
+        let t = double_integrator_time(at(0.0, 0.3), at(0.001, 0.0), 0.3, 1.0);
+        assert!((t - 0.3).abs() < 1e-12, "{t}");
     }
 }
