@@ -4,12 +4,13 @@
 use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Summary};
 use crate::reference::ReferenceSource;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScheduledSwap};
 use crate::stages::{
     ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
 };
 use bus::Sample;
 use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
+use controller::Law;
 use std::time::Instant;
 
 /// Receives every sample of a run, in lockstep order.
@@ -65,6 +66,33 @@ pub fn event(step: u64, period: f64, kind: EventKind, subject: u64, text: &str) 
     Event::new(h, kind, subject, text)
 }
 
+/// The steps at which the scheduled swaps take effect, in order: swap `i` at the first step whose
+/// time reaches its `at`, and never in the same step as the swap before it; swaps that would
+/// fall on or after the last step (`steps`, which has no command) are dropped. Both runners
+/// switch exactly here.
+pub fn swap_schedule(swaps: &[ScheduledSwap], period: f64, steps: u64) -> Vec<(u64, Law)> {
+    let reached = |at: f64, k: u64| at <= k as f64 * period + 1e-12;
+    let mut sorted = swaps.to_vec();
+    sorted.sort_by(|a, b| a.at.total_cmp(&b.at));
+    let mut schedule = Vec::with_capacity(sorted.len());
+    let mut earliest = 0;
+    for swap in sorted {
+        let mut k = ((swap.at / period).floor().max(0.0) as u64).max(earliest);
+        while k > earliest && reached(swap.at, k - 1) {
+            k -= 1;
+        }
+        while !reached(swap.at, k) {
+            k += 1;
+        }
+        if k >= steps {
+            break;
+        }
+        schedule.push((k, swap.controller));
+        earliest = k + 1;
+    }
+    schedule
+}
+
 /// Runs a scenario in one process, sending every sample to `sink`.
 pub fn run_in_process<S: SampleSink>(
     scenario: &Scenario,
@@ -75,13 +103,13 @@ pub fn run_in_process<S: SampleSink>(
     run_in_process_with(scenario, source, sink)
 }
 
-/// Runs a scenario in one process on an already planned reference.
+/// Runs a scenario in one process on an already planned reference. The summary's wall time
+/// covers the lockstep only, as in the multi-process run.
 pub fn run_in_process_with<S: SampleSink>(
     scenario: &Scenario,
     source: ReferenceSource,
     sink: &mut S,
 ) -> Result<Summary, RunError> {
-    let start = Instant::now();
     let period = scenario.control_period_s;
     let at = |step| move |source| RunError::Stage { step, source };
     let mut plant = PlantStage::new(scenario).map_err(at(0))?;
@@ -92,16 +120,21 @@ pub fn run_in_process_with<S: SampleSink>(
     let mut controller =
         ControllerStage::new(scenario, scenario.controller.law, instance::CONTROLLER)
             .map_err(at(0))?;
-    let mut swaps = scenario.events.clone();
-    swaps.sort_by(|a, b| a.at.total_cmp(&b.at));
-    let mut swaps = swaps.into_iter().peekable();
+    let steps = scenario.steps();
+    let mut swaps = swap_schedule(&scenario.events, period, steps).into_iter().peekable();
     let mut metrics = MetricsAccumulator::new(period, planner.source().goal(), GOAL_TOLERANCE);
     let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
     summary.controller = format!("{:?}", scenario.controller.law);
-    let steps = scenario.steps();
     let mut approved = Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None };
+    let start = Instant::now();
     for k in 0..=steps {
-        let t = tick(k, period, &approved, controller.instance());
+        // The tick names the instance that answers the step: after a swap, the new one.
+        let swap = swaps.next_if(|(step, _)| *step == k);
+        let active = match swap {
+            Some(_) => instance::CONTROLLER + controllers_started + 1,
+            None => controller.instance(),
+        };
+        let t = tick(k, period, &approved, active);
         sink.record(&t);
         let (measurement, truth) = plant.on_tick(&t).map_err(at(k))?;
         sink.record(&measurement);
@@ -114,14 +147,12 @@ pub fn run_in_process_with<S: SampleSink>(
         if k == steps {
             break;
         }
-        if swaps.peek().is_some_and(|s| s.at <= k as f64 * period + 1e-12) {
-            let swap = swaps.next().expect("peeked");
+        if let Some((_, law)) = swap {
             controllers_started += 1;
-            let id = instance::CONTROLLER + controllers_started;
-            let mut next = ControllerStage::new(scenario, swap.controller, id).map_err(at(k))?;
+            let id = active;
+            let mut next = ControllerStage::new(scenario, law, id).map_err(at(k))?;
             next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
-            let text =
-                format!("controller {} -> {} ({:?})", controller.instance(), id, swap.controller);
+            let text = format!("controller {} -> {} ({:?})", controller.instance(), id, law);
             sink.record(&event(k, period, EventKind::Swap, id, &text));
             controller = next;
         }

@@ -178,7 +178,11 @@ impl PlannerStage {
 
     /// The reference of the tick's step.
     pub fn on_tick(&self, tick: &Tick) -> Reference {
-        let k = tick.header.step;
+        self.at_step(tick.header.step)
+    }
+
+    /// The reference of step `k` (it depends on nothing but `k`).
+    pub fn at_step(&self, k: u64) -> Reference {
         let r = self.source.at(k as f64 * self.period);
         Reference {
             header: header(k, self.period, instance::PLANNER),

@@ -1,17 +1,50 @@
 //! The component processes: `ballbot node <role>` runs one stage of [`sim::stages`] as a bus
 //! node (DESIGN.md: one executable serves every role, so `cargo run` needs no other binary).
+//!
+//! # One wake-up per process and step
+//!
+//! Each process sleeps on exactly one input, the one that completes its step, and takes any
+//! other input it needs from a subscriber it does not sleep on (a *side input*):
+//!
+//! ```text
+//! supervisor -Tick k-> plant -Measurement k-> estimator -Estimate k-> controller -Command k-> supervisor
+//!            -Tick k-> planner -Reference k--------------------------^ (side inputs: Reference k, Tick k)
+//! ```
+//!
+//! Four hops in sequence per step, with the planner working in parallel to the plant and the
+//! estimator: five wake-ups per step in place of seven when the controller also slept on the tick
+//! and the reference (see `supervisor/benches/lockstep.rs`). Tick `k` is always in before
+//! estimate `k` (the plant got it first); reference `k` almost always is, and when it is not the
+//! controller waits for it, up to the step deadline (after which the step is the supervisor's).
+//!
+//! # Controllers and the active instance
+//!
+//! Several controller processes may be alive during a hot swap. Each one reads tick `k`'s
+//! `active_controller`: only the active instance computes; the others publish an idle command
+//! (flag [`IDLE_FLAG`]) that the supervisor ignores. A controller that is not the run's first
+//! (`instance::CONTROLLER`) takes over at its first active step: its states start from that
+//! step's estimate, reference and applied torque, exactly as the in-process runner's swap does.
 
-use anyhow::{Context, Result};
+use crate::catch_up::{self, Replayable};
+use anyhow::{Context, Result, bail};
 use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference, Tick};
-use bus::{Bus, Component, RunId, run_node};
+use bus::step_buffer::StepBuffer;
+use bus::{Bus, BusError, Component, RunId, Sample, Subscriber, Wake, run_node, with_waiter};
 use controller::Law;
 use sim::Scenario;
-use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
+use sim::stages::{
+    ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
+};
+use std::io::Read;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// [`Command::flags`] bit of an idle command: the sender is not the active controller of the
+/// step and computed nothing.
+pub const IDLE_FLAG: u64 = 1 << 63;
 
 /// The four component roles.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum Role {
     /// The plant: integrates the 3D model.
     Plant,
@@ -33,6 +66,13 @@ impl Role {
             Role::Controller => "controller",
         }
     }
+
+    /// Parses a bus role name.
+    pub fn from_name(name: &str) -> Option<Role> {
+        [Role::Plant, Role::Estimator, Role::Planner, Role::Controller]
+            .into_iter()
+            .find(|r| r.name() == name)
+    }
 }
 
 /// Arguments of `ballbot node` (started by the supervisor, not by users).
@@ -52,12 +92,19 @@ pub struct NodeArgs {
     /// Controller law (controller role only; the scenario's when absent).
     #[arg(long)]
     pub law: Option<String>,
+    /// Replay the catch-up history on stdin before joining (plant: ticks, estimator:
+    /// measurements of every earlier step; see `catch_up`).
+    #[arg(long, hide = true)]
+    pub catch_up: bool,
     /// Test only: sleep this long in every step from `--slow-from-step` on [ms].
     #[arg(long, default_value_t = 0.0, hide = true)]
     pub slow_ms: f64,
     /// Test only: first step that is slowed down.
     #[arg(long, default_value_t = 0, hide = true)]
     pub slow_from_step: u64,
+    /// Test only (controller): command NaN torques at this step (repeatable).
+    #[arg(long, hide = true)]
+    pub nan_at_step: Vec<u64>,
 }
 
 /// Parses a law name as written in scenario files (`hsmc-eso`, `pd-eso`, `lqr-3d`).
@@ -66,46 +113,109 @@ pub fn parse_law(name: &str) -> Result<Law> {
         .with_context(|| format!("unknown controller law `{name}` (hsmc-eso, pd-eso, lqr-3d)"))
 }
 
-/// Test-only artificial slowness of a stage.
-#[derive(Clone, Copy, Debug)]
-struct Slowdown {
-    delay: Duration,
-    from_step: u64,
+/// The scenario-file name of a law (inverse of [`parse_law`]).
+pub fn law_name(law: Law) -> String {
+    serde_json::to_value(law).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
 }
 
-impl Slowdown {
-    fn apply(&self, step: u64) {
-        if step >= self.from_step && !self.delay.is_zero() {
+/// A step of a node process failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RoleError {
+    /// The stage refused its inputs.
+    #[error(transparent)]
+    Stage(#[from] StageError),
+    /// A side input could not be read.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+}
+
+/// Test-only artificial faults of a stage.
+#[derive(Clone, Debug, Default)]
+struct TestFaults {
+    delay: Duration,
+    slow_from: u64,
+    nan_at: Vec<u64>,
+}
+
+impl TestFaults {
+    fn slow_down(&self, step: u64) {
+        if step >= self.slow_from && !self.delay.is_zero() {
             std::thread::sleep(self.delay);
         }
     }
 }
 
-struct PlantNode(PlantStage, Slowdown);
-struct EstimatorNode(EstimatorStage, Slowdown);
-struct PlannerNode(PlannerStage, Slowdown);
+/// An input the node does not sleep on, read when the waking input of a step arrives.
+struct SideInput<T: Sample> {
+    subscriber: Subscriber<T>,
+    held: StepBuffer<T>,
+}
+
+impl<T: Sample> SideInput<T> {
+    fn new(bus: &Bus) -> Result<Self, BusError> {
+        Ok(Self { subscriber: bus.subscriber()?, held: StepBuffer::default() })
+    }
+
+    /// The sample of `step`, if it has arrived (older ones are dropped, later ones kept).
+    fn take(&mut self, step: u64) -> Result<Option<T>, BusError> {
+        let held = &mut self.held;
+        self.subscriber.drain(|s| held.push(s, Some(step)))?;
+        Ok(held.take(step))
+    }
+
+    /// The sample of `step`, waiting (asleep) up to `timeout` for it.
+    fn wait_for(&mut self, step: u64, timeout: Duration) -> Result<Option<T>, BusError> {
+        if let Some(sample) = self.take(step)? {
+            return Ok(Some(sample));
+        }
+        let end = Instant::now() + timeout;
+        with_waiter(&[&self.subscriber], |w| {
+            loop {
+                let held = &mut self.held;
+                self.subscriber.drain(|s| held.push(s, Some(step)))?;
+                if let Some(sample) = held.take(step) {
+                    return Ok(Some(sample));
+                }
+                let left = end.saturating_duration_since(Instant::now());
+                if left.is_zero() || w.wait(left)? == Wake::Terminate {
+                    return Ok(None);
+                }
+            }
+        })?
+    }
+}
+
+struct PlantNode(PlantStage, TestFaults);
+struct EstimatorNode(EstimatorStage, TestFaults);
+struct PlannerNode(PlannerStage, TestFaults);
+
 struct ControllerNode {
     stage: ControllerStage,
-    slow: Slowdown,
+    references: SideInput<Reference>,
+    ticks: SideInput<Tick>,
+    /// Longest wait for a late reference (the step deadline).
+    patience: Duration,
+    takes_over: bool,
     started: bool,
+    faults: TestFaults,
 }
 
 impl Component for PlantNode {
     type Inputs = (Tick,);
     type Outputs = (Measurement, PlantTruth);
-    type Error = StageError;
-    fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, StageError> {
-        self.1.apply(tick.header.step);
-        self.0.on_tick(&tick)
+    type Error = RoleError;
+    fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, RoleError> {
+        self.1.slow_down(tick.header.step);
+        Ok(self.0.on_tick(&tick)?)
     }
 }
 
 impl Component for EstimatorNode {
     type Inputs = (Measurement,);
     type Outputs = (Estimate,);
-    type Error = StageError;
-    fn step(&mut self, (m,): (Measurement,)) -> Result<Self::Outputs, StageError> {
-        self.1.apply(m.header.step);
+    type Error = RoleError;
+    fn step(&mut self, (m,): (Measurement,)) -> Result<Self::Outputs, RoleError> {
+        self.1.slow_down(m.header.step);
         Ok((self.0.on_measurement(&m)?,))
     }
 }
@@ -113,63 +223,120 @@ impl Component for EstimatorNode {
 impl Component for PlannerNode {
     type Inputs = (Tick,);
     type Outputs = (Reference,);
-    type Error = StageError;
-    fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, StageError> {
-        self.1.apply(tick.header.step);
+    type Error = RoleError;
+    fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, RoleError> {
+        self.1.slow_down(tick.header.step);
         Ok((self.0.on_tick(&tick),))
     }
 }
 
+/// The command of an instance that is not active for the step.
+fn idle() -> Command {
+    Command { flags: IDLE_FLAG, ..Command::default() }
+}
+
 impl Component for ControllerNode {
-    type Inputs = (Estimate, Reference, Tick);
+    type Inputs = (Estimate,);
     type Outputs = (Command,);
-    type Error = StageError;
-    fn step(
-        &mut self,
-        (e, r, tick): (Estimate, Reference, Tick),
-    ) -> Result<Self::Outputs, StageError> {
-        self.slow.apply(e.header.step);
+    type Error = RoleError;
+    fn step(&mut self, (e,): (Estimate,)) -> Result<Self::Outputs, RoleError> {
+        let k = e.header.step;
+        // No tick of this step: it joined during the step and cannot be its active instance.
+        let Some(tick) = self.ticks.take(k)? else {
+            return Ok((idle(),));
+        };
+        if tick.active_controller != self.stage.instance() {
+            // Not waiting for it, but keeping the references' buffer short.
+            self.references.take(k)?;
+            return Ok((idle(),));
+        }
+        let Some(r) = self.references.wait_for(k, self.patience)? else {
+            return Ok((idle(),));
+        };
+        self.faults.slow_down(k);
         if !self.started {
-            // A controller that joins mid-run (hot swap) starts its states from the estimate.
-            if e.header.step > 0 {
+            if self.takes_over {
                 self.stage.take_over(&e, &r, &tick.tau_v)?;
             }
             self.started = true;
         }
-        Ok((self.stage.on_inputs(&e, &r)?,))
+        let mut command = self.stage.on_inputs(&e, &r)?;
+        if self.faults.nan_at.contains(&k) {
+            command.tau_v = [f64::NAN; 3];
+            command.tau = [f64::NAN; 3];
+        }
+        Ok((command,))
     }
+}
+
+/// Reads the catch-up history from stdin.
+fn read_history<T: Replayable>() -> Result<Vec<T>> {
+    let mut bytes = Vec::new();
+    std::io::stdin().read_to_end(&mut bytes).context("reading the catch-up history")?;
+    Ok(catch_up::decode(&bytes)?)
 }
 
 /// Runs one component process until the supervisor stops it (or disappears).
 pub fn run(args: &NodeArgs) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
     let run_id = RunId::new(&args.run_id)?;
-    let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
-    let slow = Slowdown {
-        delay: Duration::from_secs_f64(args.slow_ms / 1e3),
-        from_step: args.slow_from_step,
+    let faults = TestFaults {
+        delay: Duration::from_secs_f64(args.slow_ms.max(0.0) / 1e3),
+        slow_from: args.slow_from_step,
+        nan_at: args.nan_at_step.clone(),
     };
+    if args.catch_up && !matches!(args.role, Role::Plant | Role::Estimator) {
+        bail!("--catch-up is for the plant and the estimator only");
+    }
+    // Everything slow (planning, replaying) happens before the node joins the bus, so that its
+    // ready event means "ready for the next step".
     let exit = match args.role {
-        Role::Plant => run_node(&bus, &mut PlantNode(PlantStage::new(&scenario)?, slow))?,
-        Role::Estimator => {
-            run_node(&bus, &mut EstimatorNode(EstimatorStage::new(&scenario)?, slow))?
+        Role::Plant => {
+            let mut stage = PlantStage::new(&scenario)?;
+            if args.catch_up {
+                for tick in read_history::<Tick>()? {
+                    stage.on_tick(&tick)?;
+                }
+            }
+            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            run_node(&bus, &mut PlantNode(stage, faults))?
         }
-        Role::Planner => run_node(&bus, &mut PlannerNode(PlannerStage::new(&scenario)?, slow))?,
+        Role::Estimator => {
+            let mut stage = EstimatorStage::new(&scenario)?;
+            if args.catch_up {
+                for m in read_history::<Measurement>()? {
+                    stage.on_measurement(&m)?;
+                }
+            }
+            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            run_node(&bus, &mut EstimatorNode(stage, faults))?
+        }
+        Role::Planner => {
+            let stage = PlannerStage::new(&scenario)?;
+            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            run_node(&bus, &mut PlannerNode(stage, faults))?
+        }
         Role::Controller => {
             let law = match &args.law {
                 Some(name) => parse_law(name)?,
                 None => scenario.controller.law,
             };
             let stage = ControllerStage::new(&scenario, law, args.instance)?;
-            run_node(&bus, &mut ControllerNode { stage, slow, started: false })?
+            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let mut node = ControllerNode {
+                stage,
+                references: SideInput::new(&bus)?,
+                ticks: SideInput::new(&bus)?,
+                patience: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
+                takes_over: args.instance != instance::CONTROLLER,
+                started: false,
+                faults,
+            };
+            run_node(&bus, &mut node)?
         }
     };
-    tracing_exit(args.role, exit);
-    Ok(())
-}
-
-fn tracing_exit(role: Role, exit: bus::NodeExit) {
     if exit == bus::NodeExit::SupervisorGone {
-        eprintln!("{}: supervisor gone, exiting", role.name());
+        eprintln!("{} (instance {}): supervisor gone, exiting", args.role.name(), args.instance);
     }
+    Ok(())
 }

@@ -4,3 +4,4 @@ pub mod model;
 pub mod plan;
 pub mod replay;
 pub mod run;
+pub mod swap;

@@ -40,6 +40,26 @@ pub struct RunArgs {
     /// Do not write the MCAP file (for measuring the cost of logging).
     #[arg(long)]
     pub no_mcap: bool,
+    /// Use this run id (for `ballbot swap`) instead of a generated one.
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Test only: pass `ARG` to the processes of `ROLE`, written `ROLE=ARG` (repeatable), e.g.
+    /// `controller=--slow-ms=150`.
+    #[arg(long, hide = true, value_name = "ROLE=ARG")]
+    pub node_arg: Vec<String>,
+}
+
+/// The `--node-arg ROLE=ARG` pairs.
+fn node_args(pairs: &[String]) -> Result<Vec<(crate::roles::Role, Vec<String>)>> {
+    pairs
+        .iter()
+        .map(|pair| {
+            let (role, arg) = pair.split_once('=').unwrap_or((pair, ""));
+            let role = crate::roles::Role::from_name(role)
+                .with_context(|| format!("--node-arg {pair}: unknown role `{role}`"))?;
+            Ok((role, vec![arg.to_owned()]))
+        })
+        .collect()
 }
 
 /// Every sample of a run goes to the MCAP recorder and the Rerun sink.
@@ -47,6 +67,28 @@ pub struct RunSinks {
     recorder: Option<Recorder>,
     viz: Option<VizSink>,
     error: Option<anyhow::Error>,
+}
+
+impl RunSinks {
+    /// Sinks writing to `recorder` and `viz` (either may be absent).
+    pub fn new(recorder: Option<Recorder>, viz: Option<VizSink>) -> Self {
+        Self { recorder, viz, error: None }
+    }
+
+    /// Reports the first recording error, then flushes and closes the viewer stream and the
+    /// MCAP file.
+    pub fn finish(mut self) -> Result<()> {
+        if let Some(e) = self.error.take() {
+            return Err(e.context("recording the run"));
+        }
+        if let Some(viz) = self.viz.take() {
+            viz.finish()?;
+        }
+        if let Some(rec) = self.recorder.take() {
+            rec.finish()?;
+        }
+        Ok(())
+    }
 }
 
 impl SampleSink for RunSinks {
@@ -131,22 +173,18 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         Some(stream) => Some(VizSink::new(stream.clone(), scene, VizConfig::default())?),
         None => None,
     };
-    let mut sinks = RunSinks { recorder, viz, error: None };
+    let mut sinks = RunSinks::new(recorder, viz);
     let summary = if args.in_process {
         run_in_process_with(&scenario, source, &mut sinks)?
     } else {
-        let options = CoSimOptions { realtime: args.realtime, ..CoSimOptions::default() };
-        run_multi_process(&args.scenario, &scenario, &mut sinks, &options)?
+        let options = CoSimOptions {
+            realtime: args.realtime,
+            extra_args: node_args(&args.node_arg)?,
+            run_id: args.run_id.clone(),
+        };
+        run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)?
     };
-    if let Some(e) = sinks.error.take() {
-        return Err(e.context("recording the run"));
-    }
-    if let Some(viz) = sinks.viz.take() {
-        viz.finish()?;
-    }
-    if let Some(rec) = sinks.recorder.take() {
-        rec.finish()?;
-    }
+    sinks.finish()?;
     drop(target);
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     print_summary(&summary, &out);

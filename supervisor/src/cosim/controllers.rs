@@ -1,0 +1,201 @@
+//! Which controller instance is active, which are starting to replace it (scripted swaps,
+//! swaps requested from another terminal, restarts after a crash) and which are being retired.
+
+use controller::Law;
+use sim::stages::instance;
+use std::collections::VecDeque;
+use std::time::Instant;
+
+/// Why a controller instance is being started.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Why {
+    /// A scripted `[[events]]` swap.
+    Scheduled,
+    /// A `ControlRequest` from instance `by`, received at step `step`.
+    Requested {
+        /// The requester's instance id.
+        by: u64,
+        /// The step during which the request arrived.
+        step: u64,
+        /// When it arrived.
+        at: Instant,
+    },
+    /// The active instance died or hung.
+    Restart,
+}
+
+/// A controller instance that has been started but is not active yet.
+#[derive(Clone, Copy, Debug)]
+pub struct Pending {
+    /// Its instance id.
+    pub instance: u64,
+    /// Its law.
+    pub law: Law,
+    /// The step it must be active at (the supervisor waits for it to be ready before that
+    /// tick), or `None`: at the first step boundary after it is ready.
+    pub due: Option<u64>,
+    /// Why it was started.
+    pub why: Why,
+}
+
+/// The controller instances of a run.
+#[derive(Clone, Debug)]
+pub struct Controllers {
+    active: u64,
+    active_law: Law,
+    started: u64,
+    known: Vec<u64>,
+    pending: Vec<Pending>,
+    retiring: Vec<u64>,
+    retired: Vec<u64>,
+    scheduled: VecDeque<(u64, Law)>,
+}
+
+impl Controllers {
+    /// The run's first controller (`instance::CONTROLLER`, law `law`) and the scripted swaps
+    /// `(step, law)` still to come.
+    pub fn new(law: Law, schedule: Vec<(u64, Law)>) -> Self {
+        Self {
+            active: instance::CONTROLLER,
+            active_law: law,
+            started: 0,
+            known: vec![instance::CONTROLLER],
+            pending: Vec::new(),
+            retiring: Vec::new(),
+            retired: Vec::new(),
+            scheduled: schedule.into(),
+        }
+    }
+
+    /// The instance that must answer the current step.
+    pub fn active(&self) -> u64 {
+        self.active
+    }
+
+    /// Its law.
+    pub fn active_law(&self) -> Law {
+        self.active_law
+    }
+
+    /// Whether `id` is a controller instance of this run.
+    pub fn is_known(&self, id: u64) -> bool {
+        self.known.contains(&id)
+    }
+
+    /// Whether `id` was retired by a swap (it exits when told).
+    pub fn is_retired(&self, id: u64) -> bool {
+        self.retired.contains(&id)
+    }
+
+    /// A fresh instance id: the n-th controller started in a run is `CONTROLLER + n`.
+    pub fn new_instance(&mut self) -> u64 {
+        self.started += 1;
+        let id = instance::CONTROLLER + self.started;
+        self.known.push(id);
+        id
+    }
+
+    /// Registers a started, not yet active instance.
+    pub fn add_pending(&mut self, pending: Pending) {
+        self.pending.push(pending);
+    }
+
+    /// The pending instance `id`, if any.
+    pub fn pending(&self, id: u64) -> Option<&Pending> {
+        self.pending.iter().find(|p| p.instance == id)
+    }
+
+    /// Removes the pending instance `id` (it died or never became ready).
+    pub fn drop_pending(&mut self, id: u64) -> Option<Pending> {
+        let index = self.pending.iter().position(|p| p.instance == id)?;
+        Some(self.pending.remove(index))
+    }
+
+    /// Whether a requested swap is under way.
+    pub fn request_pending(&self) -> bool {
+        self.pending.iter().any(|p| matches!(p.why, Why::Requested { .. }))
+    }
+
+    /// Instances that must be ready before the tick of `step`.
+    pub fn due_by(&self, step: u64) -> impl Iterator<Item = u64> + '_ {
+        self.pending.iter().filter(move |p| p.due.is_some_and(|d| d <= step)).map(|p| p.instance)
+    }
+
+    /// Pending instances started without a due step (requested swaps).
+    pub fn undue(&self) -> impl Iterator<Item = u64> + '_ {
+        self.pending.iter().filter(|p| p.due.is_none()).map(|p| p.instance)
+    }
+
+    /// The next scripted swap to start a process for, if its step is at most `ahead` steps after
+    /// `step` and the one before it has been started already.
+    pub fn next_scheduled(&mut self, step: u64, ahead: u64) -> Option<(u64, Law)> {
+        let waiting = self.pending.iter().any(|p| p.why == Why::Scheduled);
+        match self.scheduled.front() {
+            Some(&(due, _)) if !waiting && due <= step.saturating_add(ahead) => {
+                self.scheduled.pop_front()
+            }
+            _ => None,
+        }
+    }
+
+    /// Makes the first pending instance that is due at `step` (or ready, when it has no due
+    /// step) the active one; returns the previous active instance and the new one's entry. At
+    /// most one switch per step, as in the in-process runner.
+    pub fn activate(&mut self, step: u64, ready: impl Fn(u64) -> bool) -> Option<(u64, Pending)> {
+        let index = self
+            .pending
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| match p.due {
+                Some(due) => due <= step,
+                None => ready(p.instance),
+            })
+            .min_by_key(|(i, p)| (p.due.unwrap_or(step), *i))
+            .map(|(i, _)| i)?;
+        let next = self.pending.remove(index);
+        let old = std::mem::replace(&mut self.active, next.instance);
+        self.active_law = next.law;
+        self.retiring.push(old);
+        self.retired.push(old);
+        Some((old, next))
+    }
+
+    /// Instances switched away from during the step that just ended: stop them now.
+    pub fn take_retiring(&mut self) -> Vec<u64> {
+        std::mem::take(&mut self.retiring)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn swaps_switch_one_instance_per_step_and_retire_the_old_one() {
+        let mut c = Controllers::new(Law::HsmcEso, vec![(10, Law::PdEso), (20, Law::HsmcEso)]);
+        assert_eq!(c.next_scheduled(0, 5), None, "not yet within reach");
+        assert_eq!(c.next_scheduled(5, 5), Some((10, Law::PdEso)));
+        let id = c.new_instance();
+        assert_eq!(id, instance::CONTROLLER + 1);
+        c.add_pending(Pending {
+            instance: id,
+            law: Law::PdEso,
+            due: Some(10),
+            why: Why::Scheduled,
+        });
+        assert_eq!(c.next_scheduled(19, 5), None, "one scripted swap at a time");
+        assert!(c.activate(9, |_| true).is_none(), "not due yet");
+        assert_eq!(c.due_by(10).collect::<Vec<_>>(), vec![id]);
+        let (old, next) = c.activate(10, |_| false).expect("due");
+        assert_eq!((old, next.instance, c.active(), c.active_law()), (100, id, id, Law::PdEso));
+        assert_eq!(c.take_retiring(), vec![100]);
+        assert!(c.take_retiring().is_empty());
+        assert!(c.is_known(100) && c.is_retired(100) && !c.is_known(105));
+        let requested = c.new_instance();
+        let why = Why::Requested { by: 7, step: 12, at: Instant::now() };
+        c.add_pending(Pending { instance: requested, law: Law::Lqr3d, due: None, why });
+        assert!(c.request_pending());
+        assert!(c.activate(13, |_| false).is_none(), "a requested swap waits until ready");
+        assert_eq!(c.activate(13, |i| i == requested).map(|(o, _)| o), Some(id));
+    }
+}

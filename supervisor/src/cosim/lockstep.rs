@@ -1,0 +1,720 @@
+//! The supervisor's lockstep loop: ticks, collection of each step's samples, the gate, and the
+//! handling of misses, crashes, hangs, swaps and control requests (see [`super`]).
+
+use super::controllers::{Controllers, Pending, Why};
+use super::procs::{Exit, Procs};
+use super::slots::{CHAIN, StepSlots, Verdict, chain_index, judge};
+use super::standby::Standby;
+use super::{CoSimOptions, EXIT_CHECK_STEPS, HUNG_DEADLINES, SLICE, SPAWN_AHEAD};
+use crate::catch_up;
+use crate::roles::{Role, law_name, parse_law};
+use anyhow::{Result, anyhow, bail};
+use bus::samples::{
+    Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header, Measurement,
+    PlantTruth, Reference, StepTiming, Stop, Tick,
+};
+use bus::{Bus, Publisher, Subscriber, Waiter, Wake, cleanup_stale_nodes};
+use sim::Scenario;
+use sim::gate::{Approved, Gate, Refusal};
+use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule, tick};
+use sim::metrics::{MetricsAccumulator, Summary};
+use sim::scenario::MissPolicy;
+use sim::stages::{PlannerStage, instance};
+use std::time::{Duration, Instant};
+
+/// The supervisor's ports on the run's services.
+pub struct Ports {
+    ticks: Publisher<Tick>,
+    stops: Publisher<Stop>,
+    timings: Publisher<StepTiming>,
+    events_out: Publisher<Event>,
+    measurements: Subscriber<Measurement>,
+    truths: Subscriber<PlantTruth>,
+    estimates: Subscriber<Estimate>,
+    references: Subscriber<Reference>,
+    /// Commands: the supervisor sleeps on these ...
+    pub commands: Subscriber<Command>,
+    /// ... on events (components announcing themselves) ...
+    pub events: Subscriber<Event>,
+    /// ... and on control requests (`ballbot swap`).
+    pub control: Subscriber<ControlRequest>,
+}
+
+impl Ports {
+    /// Opens every port (before any component starts: there is no history).
+    pub fn open(bus: &Bus) -> Result<Self> {
+        Ok(Self {
+            ticks: bus.publisher()?,
+            stops: bus.publisher()?,
+            timings: bus.publisher()?,
+            events_out: bus.publisher()?,
+            measurements: bus.subscriber()?,
+            truths: bus.subscriber()?,
+            estimates: bus.subscriber()?,
+            references: bus.subscriber()?,
+            commands: bus.subscriber()?,
+            events: bus.subscriber()?,
+            control: bus.subscriber()?,
+        })
+    }
+}
+
+/// The instance id of a role that has exactly one process.
+fn fixed_instance(role: Role) -> u64 {
+    match role {
+        Role::Plant => instance::PLANT,
+        Role::Estimator => instance::ESTIMATOR,
+        Role::Planner => instance::PLANNER,
+        Role::Controller => instance::CONTROLLER,
+    }
+}
+
+/// A process that ended, as the supervisor saw it.
+struct Ended {
+    exit: Exit,
+    /// Killed by the supervisor because it hung.
+    hung: bool,
+    noticed: Instant,
+}
+
+/// The state of a multi-process run.
+pub struct Supervisor<'a, S: SampleSink> {
+    options: &'a CoSimOptions,
+    ports: &'a Ports,
+    procs: Procs,
+    sink: &'a mut S,
+    standby: Standby,
+    controllers: Controllers,
+    gate: Gate,
+    metrics: MetricsAccumulator,
+    summary: Summary,
+    approved: Approved,
+    period: f64,
+    steps: u64,
+    step_deadline: Duration,
+    startup_deadline: Duration,
+    /// Ended processes not handled yet.
+    ended: Vec<Ended>,
+    /// Consecutive completely silent missed deadlines, per [`CHAIN`] role.
+    silent: [u32; 4],
+    /// The lockstep has started (a process that ends before is a start-up error).
+    running: bool,
+    /// The step being run (or, before its tick, about to be).
+    current: u64,
+    /// Whether the tick of `current` is out.
+    ticked: bool,
+    run_start: Instant,
+    pacing_origin: Instant,
+    paused: Duration,
+    step_start: Instant,
+}
+
+impl<'a, S: SampleSink> Supervisor<'a, S> {
+    /// Starts the four component processes of `scenario`.
+    pub fn spawn_initial(procs: &mut Procs, scenario: &Scenario) -> Result<()> {
+        for role in [Role::Plant, Role::Estimator, Role::Planner] {
+            procs.spawn(role, fixed_instance(role), None, None)?;
+        }
+        let law = law_name(scenario.controller.law);
+        procs.spawn(Role::Controller, instance::CONTROLLER, Some(&law), None)
+    }
+
+    /// The supervisor of a run whose processes `procs` were just started.
+    pub fn new(
+        scenario: &'a Scenario,
+        options: &'a CoSimOptions,
+        ports: &'a Ports,
+        procs: Procs,
+        planner: PlannerStage,
+        sink: &'a mut S,
+    ) -> Result<Self> {
+        let period = scenario.control_period_s;
+        let steps = scenario.steps();
+        let goal = planner.source().goal();
+        let now = Instant::now();
+        Ok(Self {
+            options,
+            ports,
+            procs,
+            sink,
+            standby: Standby::new(scenario, planner).map_err(|e| anyhow!("{e}"))?,
+            controllers: Controllers::new(
+                scenario.controller.law,
+                swap_schedule(&scenario.events, period, steps),
+            ),
+            gate: Gate::new(scenario).map_err(|e| anyhow!("{e}"))?,
+            metrics: MetricsAccumulator::new(period, goal, GOAL_TOLERANCE),
+            summary: Summary {
+                scenario: scenario.name.clone(),
+                controller: format!("{:?}", scenario.controller.law),
+                ..Summary::default()
+            },
+            approved: Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None },
+            period,
+            steps,
+            step_deadline: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
+            startup_deadline: Duration::from_secs_f64(scenario.timing.startup_deadline_ms / 1e3),
+            ended: Vec::new(),
+            silent: [0; 4],
+            running: false,
+            current: 0,
+            ticked: false,
+            run_start: now,
+            pacing_origin: now,
+            paused: Duration::ZERO,
+            step_start: now,
+        })
+    }
+
+    /// Waits for every process, runs every step, and returns the summary.
+    pub fn run(&mut self, w: &mut Waiter<'_>) -> Result<Summary> {
+        self.await_ready(w)?;
+        eprintln!("all components ready; running {} steps", self.steps);
+        self.running = true;
+        self.run_start = Instant::now();
+        self.pacing_origin = self.run_start;
+        for k in 0..=self.steps {
+            self.step(w, k)?;
+        }
+        let s = &mut self.summary;
+        s.wall_time_s = self.run_start.elapsed().as_secs_f64();
+        s.sim_time_s = self.steps as f64 * self.period;
+        s.real_time_factor = s.sim_time_s / s.wall_time_s.max(1e-9);
+        s.max_tilt_rad = self.metrics.max_tilt();
+        s.time_to_goal_s = self.metrics.time_to_goal();
+        s.peak_torque_nm = self.metrics.peak_torque();
+        s.rms_torque_nm = self.metrics.rms_torque();
+        s.metrics = self.metrics.criteria();
+        Ok(self.summary.clone())
+    }
+
+    /// Tells every process to stop and waits up to 2 s for them (then kills the rest).
+    pub fn stop_all(&mut self) {
+        let header = self.header(self.steps);
+        let _ = self.ports.stops.publish(&Stop { header, target: Stop::ALL });
+        self.procs.join(Duration::from_secs(2));
+    }
+
+    fn header(&self, k: u64) -> Header {
+        Header { step: k, sim_time: k as f64 * self.period, sender: instance::SUPERVISOR }
+    }
+
+    /// Logs an event of the supervisor and publishes it on the bus (for `ballbot swap` and
+    /// other observers).
+    fn emit(&mut self, k: u64, kind: EventKind, subject: u64, text: &str) -> Result<()> {
+        let e = event(k, self.period, kind, subject, text);
+        self.sink.record(&e);
+        self.ports.events_out.publish(&e)?;
+        Ok(())
+    }
+
+    /// One lockstep step.
+    fn step(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
+        (self.current, self.ticked) = (k, false);
+        self.boundary(w, k)?;
+        self.pace(k);
+        let t = tick(k, self.period, &self.approved, self.controllers.active());
+        self.standby.push_tick(t);
+        self.sink.record(&t);
+        self.step_start = Instant::now();
+        self.ports.ticks.publish(&t)?;
+        self.ticked = true;
+        let mut slots = StepSlots::new(k);
+        let mut missed = self.collect_plant(w, &mut slots)?;
+        let (Some(measurement), Some(truth)) = (slots.measurement, slots.truth) else {
+            bail!("step {k}: no plant output");
+        };
+        self.standby.push_measurement(measurement);
+        self.sink.record(&measurement);
+        self.sink.record(&truth);
+        let estimate = match slots.estimate {
+            Some(e) => e,
+            None => self.standby.estimate(k).map_err(|e| anyhow!("standby estimator: {e}"))?,
+        };
+        let reference = slots.reference.unwrap_or_else(|| self.standby.reference(k));
+        self.sink.record(&estimate);
+        self.sink.record(&reference);
+        self.metrics.add(&truth, &reference);
+        let timing = StepTiming {
+            header: self.header(k),
+            stage_ns: slots.arrival_ns,
+            step_ns: self.step_start.elapsed().as_nanos() as u64,
+        };
+        self.ports.timings.publish(&timing)?;
+        self.sink.record(&timing);
+        if k == self.steps {
+            return Ok(());
+        }
+        if let Some(c) = &slots.command {
+            self.sink.record(c);
+        }
+        if let Some(culprit) = slots.culprit() {
+            missed = true;
+            let missing: Vec<&str> = [
+                ("estimate", slots.estimate.is_none()),
+                ("reference", slots.reference.is_none()),
+                ("command", slots.command.is_none()),
+            ]
+            .iter()
+            .filter_map(|(name, gone)| gone.then_some(*name))
+            .collect();
+            let subject = self.instance_of(culprit);
+            let text = format!(
+                "no {} for step {k} after {:.1} ms (from the {})",
+                missing.join(", "),
+                self.step_start.elapsed().as_secs_f64() * 1e3,
+                culprit.name()
+            );
+            self.emit(k, EventKind::DeadlineMiss, subject, &text)?;
+        }
+        if missed {
+            self.summary.deadline_misses += 1;
+        }
+        self.decide(k, slots.command.as_ref(), &estimate, &reference)?;
+        self.check_hung(&slots);
+        if k % EXIT_CHECK_STEPS == 0 {
+            self.poll_exits();
+        }
+        self.handle_ended()?;
+        for old in self.controllers.take_retiring() {
+            if self.procs.is_running(old) {
+                self.ports.stops.publish(&Stop { header: self.header(k), target: old })?;
+            }
+        }
+        self.summary.steps = k + 1;
+        Ok(())
+    }
+
+    /// The instance currently serving `role`.
+    fn instance_of(&self, role: Role) -> u64 {
+        match role {
+            Role::Controller => self.controllers.active(),
+            r => fixed_instance(r),
+        }
+    }
+
+    /// Before tick `k`: starts scripted swaps' processes ahead of time, waits for every process
+    /// the step needs, and switches the active controller when a swap is due.
+    fn boundary(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
+        let ahead = self.steps_ahead(k);
+        if let Some((due, law)) = self.controllers.next_scheduled(k, ahead) {
+            let id = self.controllers.new_instance();
+            self.procs.spawn(Role::Controller, id, Some(&law_name(law)), None)?;
+            let pending = Pending { instance: id, law, due: Some(due), why: Why::Scheduled };
+            self.controllers.add_pending(pending);
+        }
+        self.await_ready(w)?;
+        self.expire_requests(k)?;
+        let procs = &self.procs;
+        if let Some((old, next)) = self.controllers.activate(k, |id| procs.is_ready(id)) {
+            let mut text = format!("controller {old} -> {} ({:?})", next.instance, next.law);
+            match next.why {
+                Why::Scheduled => {}
+                Why::Requested { step, at, .. } => text.push_str(&format!(
+                    ", requested at step {step}: {} steps, {:.1} ms later",
+                    k - step,
+                    at.elapsed().as_secs_f64() * 1e3
+                )),
+                Why::Restart => text.push_str(", replacing a failed instance"),
+            }
+            self.emit(k, EventKind::Swap, next.instance, &text)?;
+        }
+        Ok(())
+    }
+
+    /// Steps that take about [`SPAWN_AHEAD`] of wall time at the current pace.
+    fn steps_ahead(&self, k: u64) -> u64 {
+        let per_step = match (k >= 100, self.options.realtime) {
+            (true, _) => {
+                (self.run_start.elapsed().saturating_sub(self.paused)).as_secs_f64() / k as f64
+            }
+            (false, Some(factor)) => self.period / factor,
+            (false, None) => 20e-6,
+        };
+        (SPAWN_AHEAD.as_secs_f64() / per_step.max(1e-7)).ceil() as u64
+    }
+
+    /// With `--realtime`, sleeps until step `k` is due.
+    fn pace(&self, k: u64) {
+        if let Some(factor) = self.options.realtime {
+            let due = self.pacing_origin + Duration::from_secs_f64(k as f64 * self.period / factor);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+
+    /// Processes that must be ready before the next tick: restarted components, the
+    /// controllers due by the current step, and at start-up everyone.
+    fn unready(&self) -> impl Iterator<Item = u64> + '_ {
+        [instance::PLANT, instance::ESTIMATOR, instance::PLANNER]
+            .into_iter()
+            .chain(std::iter::once(self.controllers.active()))
+            .chain(self.controllers.due_by(self.current))
+            .filter(|id| self.procs.is_running(*id) && !self.procs.is_ready(*id))
+    }
+
+    /// Notes every process that has exited since the last look (one `waitpid` per process:
+    /// done when a wait times out, while waiting for processes, and every
+    /// [`EXIT_CHECK_STEPS`] steps, not on every step).
+    fn poll_exits(&mut self) {
+        let noticed = Instant::now();
+        let exits = self.procs.exited();
+        self.ended.extend(exits.into_iter().map(|exit| Ended { exit, hung: false, noticed }));
+    }
+
+    /// Waits (simulated time standing still) until [`Self::unready`] is empty, restarting what
+    /// dies meanwhile; fails when a process is not ready within the start-up deadline.
+    fn await_ready(&mut self, w: &mut Waiter<'_>) -> Result<()> {
+        self.handle_ended()?;
+        if self.unready().next().is_none() {
+            return Ok(());
+        }
+        let start = Instant::now();
+        loop {
+            self.drain_events()?;
+            self.poll_exits();
+            if !self.running
+                && let Some(e) = self.ended.first()
+            {
+                bail!("the {} process {} during start-up", e.exit.role.name(), e.exit.describe());
+            }
+            self.handle_ended()?;
+            if self.unready().next().is_none() {
+                break;
+            }
+            let late = self
+                .unready()
+                .find(|id| self.procs.age(*id).is_some_and(|a| a > self.startup_deadline));
+            if let Some(late) = late {
+                let role = self.procs.role_of(late).map_or("?", Role::name);
+                bail!(
+                    "the {role} process (instance {late}) was not ready within {:?} \
+                     (timing.startup_deadline_ms)",
+                    self.startup_deadline
+                );
+            }
+            if w.wait(Duration::from_millis(20))? == Wake::Terminate {
+                bail!("terminated (SIGINT/SIGTERM) while waiting for components");
+            }
+        }
+        let waited = start.elapsed();
+        self.paused += waited;
+        self.pacing_origin += waited;
+        Ok(())
+    }
+
+    /// Drops requested swaps whose process did not get ready within the start-up deadline.
+    fn expire_requests(&mut self, k: u64) -> Result<()> {
+        let stuck: Vec<u64> = self
+            .controllers
+            .undue()
+            .filter(|id| {
+                !self.procs.is_ready(*id)
+                    && self.procs.age(*id).is_some_and(|a| a > self.startup_deadline)
+            })
+            .collect();
+        for id in stuck {
+            self.procs.kill(id);
+            if let Some(Pending { law, why: Why::Requested { by, .. }, .. }) =
+                self.controllers.drop_pending(id)
+            {
+                let text = format!(
+                    "refused: swap to {law:?} failed, controller {id} not ready within {:?}",
+                    self.startup_deadline
+                );
+                self.emit(k, EventKind::Info, by, &text)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Collects step `k` until it is complete, its deadline passes, or the component it waits
+    /// for has died. The plant's outputs are waited for beyond the deadline (a late plant is a
+    /// miss), and a dead or hung plant is restarted and the step retried. Returns whether the
+    /// plant missed the deadline.
+    fn collect_plant(&mut self, w: &mut Waiter<'_>, slots: &mut StepSlots) -> Result<bool> {
+        let k = slots.step;
+        let mut deadline = self.step_start + self.step_deadline;
+        let mut missed = false;
+        let mut silent = 0;
+        loop {
+            slots.heard[0] = false;
+            self.collect(w, slots, deadline)?;
+            if slots.plant_done() {
+                return Ok(missed);
+            }
+            let hung = if let Some(i) = self.ended.iter().position(|e| e.exit.role == Role::Plant) {
+                self.ended.remove(i)
+            } else {
+                missed = true;
+                let text = format!(
+                    "no plant output for step {k} after {:.1} ms",
+                    self.step_start.elapsed().as_secs_f64() * 1e3
+                );
+                self.emit(k, EventKind::DeadlineMiss, instance::PLANT, &text)?;
+                silent = if slots.heard[0] { 0 } else { silent + 1 };
+                if silent < HUNG_DEADLINES {
+                    deadline += self.step_deadline;
+                    continue;
+                }
+                let Some(exit) = self.procs.kill(instance::PLANT) else {
+                    bail!("step {k}: the plant process is gone");
+                };
+                Ended { exit, hung: true, noticed: Instant::now() }
+            };
+            self.restart(hung)?;
+            self.await_ready(w)?;
+            self.ports.ticks.publish(&self.standby.ticks()[k as usize])?;
+            deadline = Instant::now() + self.step_deadline;
+        }
+    }
+
+    /// Sleeps and drains until the step is complete, `deadline` passes, or the first component
+    /// of the chain still owing its output has ended.
+    fn collect(
+        &mut self,
+        w: &mut Waiter<'_>,
+        slots: &mut StepSlots,
+        deadline: Instant,
+    ) -> Result<()> {
+        loop {
+            self.drain(slots)?;
+            if slots.complete() {
+                return Ok(());
+            }
+            if let Some(culprit) = slots.culprit()
+                && self.has_ended(culprit)
+            {
+                return Ok(());
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(());
+            }
+            match w.wait((deadline - now).min(SLICE))? {
+                Wake::Terminate => bail!("terminated (SIGINT/SIGTERM) at step {}", slots.step),
+                Wake::Timeout => self.poll_exits(),
+                Wake::Notified => {}
+            }
+        }
+    }
+
+    /// Whether the process serving `role` has ended.
+    fn has_ended(&self, role: Role) -> bool {
+        let id = self.instance_of(role);
+        self.ended.iter().any(|e| e.exit.role == role && e.exit.instance == id)
+    }
+
+    /// Takes every sample waiting, keeps those of the step, judges commands.
+    fn drain(&mut self, slots: &mut StepSlots) -> Result<()> {
+        let p = self.ports;
+        let start = self.step_start;
+        let at = || start.elapsed().as_nanos() as u64;
+        p.measurements.drain(|s| slots.put_measurement(s, at()))?;
+        p.truths.drain(|s| slots.put_truth(s))?;
+        p.estimates.drain(|s| slots.put_estimate(s, at()))?;
+        p.references.drain(|s| slots.put_reference(s, at()))?;
+        let active = self.controllers.active();
+        let controllers = &self.controllers;
+        let mut refused = Vec::new();
+        p.commands.drain(|c| {
+            if c.header.sender == active {
+                slots.heard[3] = true;
+            }
+            match judge(
+                &c,
+                slots.step,
+                active,
+                |id| controllers.is_known(id),
+                slots.command.is_some(),
+            ) {
+                Verdict::Accept => slots.put_command(c, at()),
+                Verdict::Ignore => {}
+                Verdict::Refuse(reason) => refused.push((c.header.sender, reason)),
+            }
+        })?;
+        for (sender, reason) in refused {
+            self.summary.faults += 1;
+            self.emit(slots.step, EventKind::CommandRefused, sender, &reason)?;
+        }
+        self.drain_events()
+    }
+
+    /// Takes events (components announcing themselves) and control requests.
+    fn drain_events(&mut self) -> Result<()> {
+        let mut events = Vec::new();
+        self.ports.events.drain(|e| {
+            if e.header.sender != instance::SUPERVISOR {
+                events.push(e);
+            }
+        })?;
+        for e in events {
+            // Logged at the step it arrived in (a node does not know the step when it starts).
+            let e = Event {
+                header: Header { sender: e.header.sender, ..self.header(self.current) },
+                ..e
+            };
+            self.sink.record(&e);
+            if e.kind == EventKind::ComponentStart as u64 {
+                self.procs.mark_ready(e.subject);
+            }
+        }
+        let mut requests = Vec::new();
+        self.ports.control.drain(|r| requests.push(r))?;
+        for r in requests {
+            self.on_control(&r)?;
+        }
+        Ok(())
+    }
+
+    /// Answers a control request with an `Info` event whose subject is the requester.
+    fn on_control(&mut self, request: &ControlRequest) -> Result<()> {
+        let (k, by) = (self.current, request.header.sender);
+        if request.kind != ControlKind::Swap as u64 {
+            let text = format!("refused: unknown request kind {}", request.kind);
+            return self.emit(k, EventKind::Info, by, &text);
+        }
+        let law = match parse_law(request.text()) {
+            Ok(law) => law,
+            Err(e) => return self.emit(k, EventKind::Info, by, &format!("refused: {e:#}")),
+        };
+        if self.controllers.request_pending() {
+            return self.emit(k, EventKind::Info, by, "refused: a swap is already under way");
+        }
+        let id = self.controllers.new_instance();
+        self.procs.spawn(Role::Controller, id, Some(&law_name(law)), None)?;
+        let why = Why::Requested { by, step: k, at: Instant::now() };
+        self.controllers.add_pending(Pending { instance: id, law, due: None, why });
+        self.emit(k, EventKind::Info, by, &format!("accepted: controller {id} ({law:?}) starting"))
+    }
+
+    /// Decides the actuation of step `k` with the gate and logs refusals and fallbacks.
+    fn decide(
+        &mut self,
+        k: u64,
+        command: Option<&Command>,
+        estimate: &Estimate,
+        reference: &Reference,
+    ) -> Result<()> {
+        let active = self.controllers.active();
+        self.approved = match self.gate.approve(active, command, estimate, reference) {
+            Ok(a) => a,
+            Err((refusal, cause)) => {
+                let reason = cause.map_or(refusal.describe(), |e| {
+                    format!("{}; fallback: {e}", refusal.describe())
+                });
+                if refusal != Refusal::Missing {
+                    self.emit(k, refusal.event_kind(), active, &reason)?;
+                }
+                bail!("step {k}: aborted by the miss policy: {reason}");
+            }
+        };
+        if let Some(refusal) = self.approved.refusal {
+            self.summary.faults += 1;
+            if refusal != Refusal::Missing {
+                let subject = command.map_or(active, |c| c.header.sender);
+                self.emit(k, refusal.event_kind(), subject, &refusal.describe())?;
+            }
+            let text = match self.gate.policy() {
+                MissPolicy::Hold => "the last command is held this step",
+                _ => "fallback commands this step",
+            };
+            self.emit(k, EventKind::Fallback, instance::SUPERVISOR, text)?;
+        }
+        Ok(())
+    }
+
+    /// Counts deadlines a blamed component stayed completely silent; kills it when hung.
+    fn check_hung(&mut self, slots: &StepSlots) {
+        let culprit = slots.culprit();
+        for role in &CHAIN[1..] {
+            let i = chain_index(*role);
+            let id = self.instance_of(*role);
+            let blamed = culprit == Some(*role) && self.procs.is_running(id);
+            self.silent[i] = if blamed && !slots.heard[i] { self.silent[i] + 1 } else { 0 };
+            if self.silent[i] >= HUNG_DEADLINES {
+                self.silent[i] = 0;
+                if let Some(exit) = self.procs.kill(id) {
+                    self.ended.push(Ended { exit, hung: true, noticed: Instant::now() });
+                }
+            }
+        }
+    }
+
+    /// Restarts (or forgets) every process that has ended.
+    fn handle_ended(&mut self) -> Result<()> {
+        let k = self.current;
+        for e in std::mem::take(&mut self.ended) {
+            let id = e.exit.instance;
+            let expected = e.exit.role == Role::Controller
+                && self.controllers.is_retired(id)
+                && e.exit.status.success();
+            if expected {
+                continue;
+            }
+            let relevant = e.exit.role != Role::Controller
+                || id == self.controllers.active()
+                || self.controllers.pending(id).is_some();
+            if relevant {
+                self.restart(e)?;
+            } else {
+                let text = format!("retired controller {id} {}", e.exit.describe());
+                self.emit(k, EventKind::Info, id, &text)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Logs the fault of an ended process and starts its replacement: the plant and the
+    /// estimator with the history of their inputs, a controller as a new instance that takes
+    /// over from the current estimate at the first step whose tick is not out yet.
+    fn restart(&mut self, e: Ended) -> Result<()> {
+        let k = self.current;
+        let Ended { exit, hung, noticed } = e;
+        let role = exit.role;
+        let cause = if hung {
+            format!("hung (no output for {HUNG_DEADLINES} deadlines) and was killed")
+        } else {
+            exit.describe()
+        };
+        let after_tick = noticed.saturating_duration_since(self.step_start).as_secs_f64() * 1e3;
+        let restarts = self.procs.restarts(role) + 1;
+        let text = format!(
+            "{} {} {cause} at step {k}, noticed {after_tick:.1} ms after the tick; restart {restarts} of {}",
+            role.name(),
+            exit.instance,
+            self.procs.max_restarts()
+        );
+        self.summary.faults += 1;
+        self.emit(k, EventKind::ComponentFault, exit.instance, &text)?;
+        self.procs.charge_restart(role, k)?;
+        cleanup_stale_nodes()?;
+        match role {
+            Role::Plant => {
+                let done = self.standby.measurements().len();
+                let history = catch_up::encode(&self.standby.ticks()[..done]);
+                self.procs.spawn(role, instance::PLANT, None, Some(history))
+            }
+            Role::Estimator => {
+                let history = catch_up::encode(self.standby.measurements());
+                self.procs.spawn(role, instance::ESTIMATOR, None, Some(history))
+            }
+            Role::Planner => self.procs.spawn(role, instance::PLANNER, None, None),
+            Role::Controller => {
+                let (law, due, why) = match self.controllers.drop_pending(exit.instance) {
+                    Some(p) => (p.law, p.due, p.why),
+                    None => (
+                        self.controllers.active_law(),
+                        Some(k + u64::from(self.ticked)),
+                        Why::Restart,
+                    ),
+                };
+                let id = self.controllers.new_instance();
+                self.procs.spawn(role, id, Some(&law_name(law)), None)?;
+                self.controllers.add_pending(Pending { instance: id, law, due, why });
+                Ok(())
+            }
+        }
+    }
+}

@@ -1,0 +1,129 @@
+//! The multi-process co-simulation: the supervisor launches one process per component, drives
+//! the lockstep over iceoryx2, enforces every step's deadline, swaps controllers and survives
+//! component crashes (DESIGN.md, issues 5 and 6).
+//!
+//! # A step
+//!
+//! Step `k`: publish [`Tick`](bus::samples::Tick) `k` (carrying the actuation approved for
+//! `k - 1` and the instance that must answer `k`); sleep on the command and event listeners
+//! until measurement, truth, estimate, reference and command of `k` are in (the processes form
+//! one chain, see [`crate::roles`], so the command is always the last to come), or the step's
+//! deadline `timing.step_deadline_ms` passes; log the samples in lockstep order; check the
+//! command with [`sim::gate::Gate`] (its fallback controller lives here, so it cannot die with
+//! the components).
+//!
+//! # Faults
+//!
+//! - **Missed deadline** (slow or hung component): counted, logged as a `DeadlineMiss` event,
+//!   and the policy decides the step (`fallback`: the gate's fallback controller commands it;
+//!   `hold`: the last command again; `abort`: the run ends with an error). The fallback needs
+//!   the step's estimate and reference: when they are missing the supervisor's standby
+//!   ([`standby`]) supplies them, bit-identical to what the processes would have sent, logged
+//!   with the supervisor as sender. A component that sends nothing at all for
+//!   [`HUNG_DEADLINES`] deadlines in a row is hung: it is killed and restarted, as if it had
+//!   crashed. Without the plant's outputs no step can go on: a late plant is waited for (still
+//!   counted), a dead or hung one is restarted and the step retried.
+//! - **Crash** (SIGKILL, error exit): noticed within one deadline (the supervisor checks its
+//!   children whenever nothing arrived for [`SLICE`]); the step is decided as for a miss; the
+//!   process is restarted before the next tick, at most `timing.max_restarts` times per role,
+//!   then the run ends with an error naming the role. Simulated time stands still while a
+//!   process restarts (lockstep), so the fallback commands exactly the step of the crash; with
+//!   `--realtime` the pacing resumes after the pause. A restarted plant or estimator gets the
+//!   history of its inputs (`catch_up`) and resumes in the state its predecessor died in; a
+//!   restarted planner replans; a crashed controller is replaced by a new instance of the same
+//!   law that takes over from the current estimate, exactly like a swap.
+//! - **Bad command** (NaN, infinite, over the torque limit): refused by the gate, counted, and
+//!   the policy decides the step. A command from an instance that is not a controller of the
+//!   run (a foreign process), or not the active one, is refused and logged as an event.
+//!
+//! # Hot swap
+//!
+//! A new controller process gets a new instance id (`instance::CONTROLLER + n`); it idles until
+//! the supervisor makes it the active instance in a tick, then takes over from that step's
+//! estimate ([`crate::roles`]); the old one is stopped with a targeted `Stop` after that step.
+//! Scripted swaps (`[[events]]`) switch at the step [`sim::lockstep::swap_schedule`] gives, as
+//! in the in-process runner (bit-identical samples); their process is started about
+//! [`SPAWN_AHEAD`] of wall time earlier, and the lockstep waits for it if it is not ready by
+//! then. A swap requested over the `control` topic (`ballbot swap <run-id> --controller <law>`)
+//! switches at the first step boundary after the new process is ready. Every switch is a
+//! `Swap` event.
+
+mod controllers;
+mod lockstep;
+mod procs;
+mod slots;
+mod standby;
+
+use crate::roles::Role;
+use anyhow::{Context, Result};
+use bus::{Bus, RunId, SUPERVISOR_ROLE, Wakeable, cleanup_stale_nodes, with_waiter};
+use lockstep::{Ports, Supervisor};
+use procs::{Launcher, Procs};
+use sim::Scenario;
+use sim::lockstep::SampleSink;
+use sim::metrics::Summary;
+use sim::reference::ReferenceSource;
+use sim::stages::PlannerStage;
+use std::path::Path;
+use std::time::Duration;
+
+pub use slots::{Verdict, judge};
+
+/// Consecutive deadlines a component may stay completely silent before it counts as hung.
+pub const HUNG_DEADLINES: u32 = 3;
+
+/// How often the supervisor checks its children while it waits and nothing arrives.
+pub const SLICE: Duration = Duration::from_millis(10);
+
+/// Steps between checks for processes that exited while nothing waited for them.
+pub const EXIT_CHECK_STEPS: u64 = 64;
+
+/// Wall time ahead of a scripted swap at which its process is started.
+pub const SPAWN_AHEAD: Duration = Duration::from_millis(300);
+
+/// How a multi-process run is driven.
+#[derive(Clone, Debug, Default)]
+pub struct CoSimOptions {
+    /// Pace steps to the wall clock at this factor (1.0 = real time); as fast as possible when
+    /// absent.
+    pub realtime: Option<f64>,
+    /// Extra arguments per role, for tests (e.g. `--slow-ms`).
+    pub extra_args: Vec<(Role, Vec<String>)>,
+    /// Use this run id instead of a generated one.
+    pub run_id: Option<String>,
+}
+
+/// Runs a scenario as separate processes, sending every sample to `sink`. `scenario` is the
+/// loaded file with the command line's overrides (the controller law is passed to the processes;
+/// the duration matters only here); `source` is its planned reference (the planner process
+/// plans it again: the supervisor needs it for the goal and as the standby reference).
+pub fn run_multi_process<S: SampleSink>(
+    scenario_path: &Path,
+    scenario: &Scenario,
+    source: ReferenceSource,
+    sink: &mut S,
+    options: &CoSimOptions,
+) -> Result<Summary> {
+    cleanup_stale_nodes().context("cleaning up what earlier runs left in shared memory")?;
+    let run = match &options.run_id {
+        Some(id) => RunId::new(id)?,
+        None => RunId::generate(),
+    };
+    let bus = Bus::open(&run, SUPERVISOR_ROLE, sim::stages::instance::SUPERVISOR)?;
+    let ports = Ports::open(&bus)?;
+    eprintln!("run id {run} (swap its controller with `ballbot swap {run} --controller <law>`)");
+    let launcher = Launcher {
+        exe: std::env::current_exe().context("locating the ballbot executable")?,
+        scenario: scenario_path.to_path_buf(),
+        run,
+        extra_args: options.extra_args.clone(),
+    };
+    let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
+    Supervisor::<S>::spawn_initial(&mut procs, scenario)?;
+    let planner = PlannerStage::with_source(source, scenario.control_period_s);
+    let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink)?;
+    let sources: [&dyn Wakeable; 3] = [&ports.commands, &ports.events, &ports.control];
+    let outcome = with_waiter(&sources, |waiter| supervisor.run(waiter))?;
+    supervisor.stop_all();
+    outcome
+}

@@ -1,0 +1,70 @@
+//! Issue 5, "Show": a malformed scenario file and an invalid value each give a clear message
+//! (file:line:column for syntax, the field for a value), exit code 2, and start no process.
+
+mod cosim_common;
+
+use cosim_common::*;
+use std::time::{Duration, Instant};
+
+/// Runs `ballbot run <file>` watching its children; returns (exit code, stderr, children seen).
+fn run_bad(dir: &TestDir, name: &str, text: &str) -> (Option<i32>, String, usize, bool) {
+    let path = dir.join(&format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join(&format!("out-{name}"));
+    let started = Instant::now();
+    let mut live = Live::start(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--rerun",
+        "off",
+    ]);
+    let pid = live.child.id();
+    let mut seen = 0;
+    while live.child.try_wait().unwrap().is_none() {
+        seen = seen.max(children(pid).len());
+        assert!(started.elapsed() < Duration::from_secs(10), "{name}: still running");
+    }
+    let (status, stderr) = live.finish(Duration::from_secs(5));
+    (status.code(), stderr, seen, out.exists())
+}
+
+#[test]
+fn a_malformed_file_is_refused_with_its_line_and_column() {
+    let dir = TestDir::new("scenario-syntax");
+    let text = "name = \"broken\"\nduration_s = 20.0\ncontrol_period_s = = 0.001\n";
+    let (code, stderr, children, out) = run_bad(&dir, "syntax", text);
+    assert_eq!(code, Some(2), "{stderr}");
+    let expected = format!("{}:3:20:", dir.join("syntax.toml").display());
+    assert!(stderr.contains(&expected), "file:line:column of the second `=`:\n{stderr}");
+    assert_eq!((children, out), (0, false), "no process started, no output written");
+}
+
+#[test]
+fn an_unknown_field_is_refused_with_its_line_and_column() {
+    let dir = TestDir::new("scenario-field");
+    let text = "name = \"unknown\"\nduration_s = 20.0\n\n[timing]\nstep_deadline = 5.0\n";
+    let (code, stderr, children, out) = run_bad(&dir, "field", text);
+    assert_eq!(code, Some(2), "{stderr}");
+    let expected =
+        format!("{}:5:1: unknown field `step_deadline`", dir.join("field.toml").display());
+    assert!(stderr.contains(&expected), "{stderr}");
+    assert_eq!((children, out), (0, false));
+}
+
+#[test]
+fn an_invalid_value_is_refused_naming_the_field() {
+    let dir = TestDir::new("scenario-value");
+    let text = "name = \"invalid\"\nduration_s = 20.0\ncontrol_period_s = -0.001\n";
+    let (code, stderr, children, out) = run_bad(&dir, "value", text);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("invalid value: control_period_s = -0.001 must be > 0"), "{stderr}");
+    assert_eq!((children, out), (0, false));
+    let text =
+        "name = \"late\"\nduration_s = 2.0\n\n[[events]]\nat = 5.0\ncontroller = \"pd-eso\"\n";
+    let (code, stderr, children, _) = run_bad(&dir, "swap", text);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("events[0].at = 5 must lie in [0, duration_s)"), "{stderr}");
+    assert_eq!(children, 0);
+}
