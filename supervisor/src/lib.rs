@@ -5,5 +5,6 @@ pub mod catch_up;
 pub mod commands;
 pub mod cosim;
 pub mod recording;
+pub mod report;
 pub mod roles;
 pub mod viz;

@@ -17,6 +17,10 @@ struct Cli {
 enum Command {
     /// Run a scenario (default: scenarios/rest_to_rest.toml as separate processes).
     Run(commands::run::RunArgs),
+    /// Run a scenario once per controller and write the paper's table and figures.
+    Compare(commands::compare::CompareArgs),
+    /// Run many varied copies of a scenario in parallel and report the metrics' distribution.
+    Sweep(commands::sweep::SweepArgs),
     /// Plan a scenario's time-optimal reference; print the time and its optimality certificate.
     Plan(commands::plan::PlanArgs),
     /// Show a recorded run in Rerun (or save the view as .rrd) from its MCAP file.
@@ -43,6 +47,8 @@ fn main() -> ExitCode {
         cli.command.unwrap_or_else(|| Command::Run(DefaultRun::parse_from(["ballbot"]).args));
     let result = match &command {
         Command::Run(args) => commands::run::run(args).map(|_| ()),
+        Command::Compare(args) => commands::compare::run(args).map(|_| ()),
+        Command::Sweep(args) => commands::sweep::run(args).map(|_| ()),
         Command::Plan(args) => commands::plan::run(args),
         Command::Replay(args) => commands::replay::run(args).map(|_| ()),
         Command::Swap(args) => commands::swap::run(args).map(|_| ()),

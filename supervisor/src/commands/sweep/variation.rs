@@ -1,0 +1,190 @@
+//! The deterministic variation of one sweep seed: robot parameters off by up to a given
+//! fraction, one random push on the body, and optional sensor noise, all drawn from a ChaCha8
+//! generator seeded with the seed alone (same seed, same variation, whatever the thread).
+//!
+//! A scenario has one parameter set, which the plant, the estimator, the controllers and the
+//! planner all use: the varied parameters change the robot *and* what the components know of
+//! it. What the components cannot know is the push (and the noise).
+
+use plant::{NoiseConfig, Push};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sim::Scenario;
+
+/// The ranges the variations are drawn from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ranges {
+    /// Largest relative error of each mass and inertia (0.2: factors in `[0.8, 1.2]`).
+    pub param_spread: f64,
+    /// Largest horizontal push force \[N\]; the magnitude is drawn from `[0.5, 1] x` this.
+    pub push_force_max: f64,
+    /// Height of the push above the ball centre \[m\], drawn from `[lo, hi]`.
+    pub push_height: [f64; 2],
+    /// Start of the push as fractions `[lo, hi]` of the run's duration.
+    pub push_window: [f64; 2],
+    /// Duration of the push \[s\].
+    pub push_duration: f64,
+    /// Standard deviation of the measurement noise per output `[x, y, phi_x, phi_y, phi_z]`
+    /// \[m, rad\]; none when absent.
+    pub noise: Option<[f64; 5]>,
+}
+
+impl Default for Ranges {
+    /// Parameters within 20 %; a push of 20 to 40 N for 0.1 s at 0.3 to 0.7 m (the body's
+    /// centre of mass is at `l = 0.5 m`) in the first 70 % of the run; no noise.
+    fn default() -> Self {
+        Self {
+            param_spread: 0.2,
+            push_force_max: 40.0,
+            push_height: [0.3, 0.7],
+            push_window: [0.05, 0.7],
+            push_duration: 0.1,
+            noise: None,
+        }
+    }
+}
+
+impl Ranges {
+    /// Checks every range, naming the offending field.
+    pub fn validate(&self) -> Result<(), String> {
+        let ordered = |name: &str, r: [f64; 2]| {
+            if r[0].is_finite() && r[1].is_finite() && r[0] <= r[1] {
+                Ok(())
+            } else {
+                Err(format!("{name} = {r:?} must be finite with lo <= hi"))
+            }
+        };
+        if !(0.0..1.0).contains(&self.param_spread) {
+            return Err(format!("param_spread = {} must lie in [0, 1)", self.param_spread));
+        }
+        if !(self.push_force_max.is_finite() && self.push_force_max >= 0.0) {
+            return Err(format!(
+                "push_force_max = {} must be finite and >= 0",
+                self.push_force_max
+            ));
+        }
+        if !(self.push_duration.is_finite() && self.push_duration > 0.0) {
+            return Err(format!("push_duration = {} must be > 0", self.push_duration));
+        }
+        ordered("push_height", self.push_height)?;
+        ordered("push_window", self.push_window)?;
+        if let Some(n) = self.noise
+            && n.iter().any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(format!("noise = {n:?} must be finite and >= 0"));
+        }
+        Ok(())
+    }
+}
+
+/// Multiplicative factors on the masses and inertias of Table 1.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParamScales {
+    /// On `m_a` (body and omniwheels).
+    pub m_a: f64,
+    /// On `J_ax`.
+    pub j_ax: f64,
+    /// On `J_ay`.
+    pub j_ay: f64,
+    /// On `J_az`.
+    pub j_az: f64,
+    /// On `m_b` (ball).
+    pub m_b: f64,
+    /// On `J_b`.
+    pub j_b: f64,
+    /// On `J_w`.
+    pub j_w: f64,
+}
+
+/// One seed's variation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Variation {
+    /// The seed it was drawn from.
+    pub seed: u64,
+    /// Parameter factors.
+    pub scales: ParamScales,
+    /// The push on the body.
+    pub push: Push,
+    /// Measurement noise, if the ranges ask for it (seeded from the seed too).
+    pub noise: Option<NoiseConfig>,
+}
+
+impl Variation {
+    /// The variation of `seed` for a run of `duration` seconds.
+    pub fn draw(seed: u64, duration: f64, ranges: &Ranges) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let spread = ranges.param_spread;
+        let mut factor = || 1.0 + spread * (2.0 * rng.random::<f64>() - 1.0);
+        let scales = ParamScales {
+            m_a: factor(),
+            j_ax: factor(),
+            j_ay: factor(),
+            j_az: factor(),
+            m_b: factor(),
+            j_b: factor(),
+            j_w: factor(),
+        };
+        let mut within = |r: [f64; 2]| r[0] + (r[1] - r[0]) * rng.random::<f64>();
+        let angle = within([0.0, std::f64::consts::TAU]);
+        let magnitude = ranges.push_force_max * within([0.5, 1.0]);
+        let height = within(ranges.push_height);
+        let start = duration * within(ranges.push_window);
+        let push = Push {
+            force: [magnitude * angle.cos(), magnitude * angle.sin(), 0.0],
+            height,
+            start,
+            duration: ranges.push_duration,
+        };
+        let noise = ranges.noise.map(|std_dev| NoiseConfig { std_dev, seed: rng.random() });
+        Self { seed, scales, push, noise }
+    }
+
+    /// `scenario` with this variation: scaled parameters, the push added to the scenario's own
+    /// pushes, the noise replacing the scenario's (if any is drawn).
+    pub fn apply(&self, scenario: &Scenario) -> Scenario {
+        let mut s = scenario.clone();
+        let (p, k) = (&mut s.params, &self.scales);
+        p.m_a *= k.m_a;
+        p.j_ax *= k.j_ax;
+        p.j_ay *= k.j_ay;
+        p.j_az *= k.j_az;
+        p.m_b *= k.m_b;
+        p.j_b *= k.j_b;
+        p.j_w *= k.j_w;
+        s.plant.pushes.push(self.push.clone());
+        if let Some(noise) = &self.noise {
+            s.plant.noise = Some(noise.clone());
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_seed_same_variation_other_seed_other_variation() {
+        let r = Ranges { noise: Some([1e-3; 5]), ..Ranges::default() };
+        assert_eq!(Variation::draw(7, 25.0, &r), Variation::draw(7, 25.0, &r));
+        assert_ne!(Variation::draw(7, 25.0, &r), Variation::draw(8, 25.0, &r));
+    }
+
+    #[test]
+    fn draws_stay_inside_their_ranges() {
+        let r = Ranges::default();
+        for seed in 0..200 {
+            let v = Variation::draw(seed, 20.0, &r);
+            let k = v.scales;
+            for f in [k.m_a, k.j_ax, k.j_ay, k.j_az, k.m_b, k.j_b, k.j_w] {
+                assert!((0.8..=1.2).contains(&f), "seed {seed}: factor {f}");
+            }
+            let force = v.push.force[0].hypot(v.push.force[1]);
+            assert!((20.0..=40.0).contains(&force) && v.push.force[2] == 0.0);
+            assert!((0.3..=0.7).contains(&v.push.height));
+            assert!((1.0..=14.0).contains(&v.push.start));
+            assert!(v.noise.is_none());
+        }
+    }
+}

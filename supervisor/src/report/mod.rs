@@ -1,0 +1,46 @@
+//! The report of a comparison run (issue 7): the time series of each controller's run, the
+//! paper's Table 2 criteria and figures, written as a folder of Markdown, CSV, JSON, SVG and PNG.
+//!
+//! - [`trace`]: a [`sim::lockstep::SampleSink`] that keeps truth, reference, estimate and command
+//!   of every step ([`RunTrace`]), and [`Tee`] to attach it beside other sinks;
+//! - [`metrics`]: ISE, ITSE, IAE, ITAE (the same accumulator as `sim::metrics`), tilt, arrival
+//!   and torque figures of one trace;
+//! - [`table`]: Table 2 laid out as the paper's (Markdown and CSV);
+//! - [`map`]: the scenario's map and obstacles (raw and inflated) for the trajectory figures;
+//! - [`slow_reference`]: the non-optimal comparison reference of Figure 9;
+//! - [`plot`]: figures of stacked panels drawn with plotters into SVG and PNG;
+//! - [`figures`]: the paper's Figures 5 to 18 from the traces;
+//! - [`folder`]: writes the whole report folder.
+
+pub mod figures;
+pub mod folder;
+pub mod map;
+pub mod metrics;
+pub mod plot;
+pub mod slow_reference;
+pub mod table;
+pub mod trace;
+
+pub use folder::{ControllerRun, write_report};
+pub use metrics::RunMetrics;
+pub use trace::{RunTrace, Tee};
+
+use controller::Law;
+
+/// The controller's name as the paper writes it (Table 2).
+pub fn law_label(law: Law) -> &'static str {
+    match law {
+        Law::HsmcEso => "HSMC-ESO",
+        Law::PdEso => "PD-ESO",
+        Law::Lqr3d => "LQR-3D",
+    }
+}
+
+/// The controller's name as scenario files and the command line write it (`hsmc-eso`, ...),
+/// taken from its serde name so that the two cannot disagree.
+pub fn law_key(law: Law) -> String {
+    match serde_json::to_value(law) {
+        Ok(serde_json::Value::String(name)) => name,
+        _ => format!("{law:?}"),
+    }
+}
