@@ -200,13 +200,17 @@ struct ControllerNode {
     faults: TestFaults,
 }
 
+/// The truth goes out before the measurement: the supervisor sleeps only on the command, so
+/// every sample of the step it drains must be published before the chain moves on (a plant
+/// preempted between its two publishes would otherwise leave the truth behind the command).
 impl Component for PlantNode {
     type Inputs = (Tick,);
-    type Outputs = (Measurement, PlantTruth);
+    type Outputs = (PlantTruth, Measurement);
     type Error = RoleError;
     fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, RoleError> {
         self.1.slow_down(tick.header.step);
-        Ok(self.0.on_tick(&tick)?)
+        let (measurement, truth) = self.0.on_tick(&tick)?;
+        Ok((truth, measurement))
     }
 }
 
