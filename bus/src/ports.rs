@@ -25,6 +25,10 @@ pub mod qos {
     /// Samples a subscriber buffers before a publisher discards new ones for it. In lockstep a
     /// subscriber holds at most a few; the margin covers a supervisor busy with logging.
     pub const SUBSCRIBER_BUFFER: usize = 64;
+    /// Largest event id of a wake-up service. Only the default id 0 is sent; a listener's
+    /// wake-up consumes one counter per possible id (iceoryx2's default of 255 made that the
+    /// costliest part of a wake-up), so the range is kept to that one id.
+    pub const EVENT_ID_MAX: usize = 0;
 }
 
 type PubSubFactory<T> =
@@ -55,6 +59,7 @@ fn open_wake(node: &Node<ipc::Service>, name: &str) -> Result<EventFactory, BusE
     let service_name = ServiceName::new(name).map_err(ipc("name a service", name))?;
     node.service_builder(&service_name)
         .event()
+        .event_id_max_value(qos::EVENT_ID_MAX)
         .max_notifiers(qos::MAX_PUBLISHERS)
         .max_listeners(qos::MAX_SUBSCRIBERS)
         .max_nodes(qos::MAX_NODES)
