@@ -25,6 +25,7 @@
 //! (`instance::CONTROLLER`) takes over at its first active step: its states start from that
 //! step's estimate, reference and applied torque, exactly as the in-process runner's swap does.
 
+use crate::affinity;
 use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
 use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference, Tick};
@@ -96,6 +97,9 @@ pub struct NodeArgs {
     /// measurements of every earlier step; see `catch_up`).
     #[arg(long, hide = true)]
     pub catch_up: bool,
+    /// Pin the process to this CPU once it joins the lockstep (see `crate::affinity`).
+    #[arg(long, hide = true)]
+    pub cpu: Option<usize>,
     /// Test only: sleep this long in every step from `--slow-from-step` on [ms].
     #[arg(long, default_value_t = 0.0, hide = true)]
     pub slow_ms: f64,
@@ -293,7 +297,13 @@ pub fn run(args: &NodeArgs) -> Result<()> {
         bail!("--catch-up is for the plant and the estimator only");
     }
     // Everything slow (planning, replaying) happens before the node joins the bus, so that its
-    // ready event means "ready for the next step".
+    // ready event means "ready for the next step"; it then runs on the lockstep's CPU.
+    let join = |role: Role| {
+        if let Some(cpu) = args.cpu {
+            affinity::pin_current_thread(cpu);
+        }
+        Bus::open(&run_id, role.name(), args.instance)
+    };
     let exit = match args.role {
         Role::Plant => {
             let mut stage = PlantStage::new(&scenario)?;
@@ -302,7 +312,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                     stage.on_tick(&tick)?;
                 }
             }
-            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let bus = join(args.role)?;
             run_node(&bus, &mut PlantNode(stage, faults))?
         }
         Role::Estimator => {
@@ -312,12 +322,12 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                     stage.on_measurement(&m)?;
                 }
             }
-            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let bus = join(args.role)?;
             run_node(&bus, &mut EstimatorNode(stage, faults))?
         }
         Role::Planner => {
             let stage = PlannerStage::new(&scenario)?;
-            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let bus = join(args.role)?;
             run_node(&bus, &mut PlannerNode(stage, faults))?
         }
         Role::Controller => {
@@ -326,7 +336,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 None => scenario.controller.law,
             };
             let stage = ControllerStage::new(&scenario, law, args.instance)?;
-            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let bus = join(args.role)?;
             let mut node = ControllerNode {
                 stage,
                 references: SideInput::new(&bus)?,

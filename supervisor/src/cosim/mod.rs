@@ -54,6 +54,7 @@ mod procs;
 mod slots;
 mod standby;
 
+use crate::affinity::Pinned;
 use crate::roles::Role;
 use anyhow::{Context, Result};
 use bus::{Bus, RunId, SUPERVISOR_ROLE, Wakeable, cleanup_stale_nodes, with_waiter};
@@ -112,11 +113,13 @@ pub fn run_multi_process<S: SampleSink>(
     let bus = Bus::open(&run, SUPERVISOR_ROLE, sim::stages::instance::SUPERVISOR)?;
     let ports = Ports::open(&bus)?;
     eprintln!("run id {run} (swap its controller with `ballbot swap {run} --controller <law>`)");
+    let pinned = Pinned::here();
     let launcher = Launcher {
         exe: std::env::current_exe().context("locating the ballbot executable")?,
         scenario: scenario_path.to_path_buf(),
         run,
         extra_args: options.extra_args.clone(),
+        lockstep_cpu: pinned.as_ref().map(|p| (p.cpu(), p.original())),
     };
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;

@@ -1,6 +1,7 @@
 //! The component processes of a run: starting them (with a catch-up history on stdin), noticing
 //! when they exit, killing them, and the restart budget.
 
+use crate::affinity::CpuMask;
 use crate::roles::Role;
 use anyhow::{Context, Result, bail};
 use bus::RunId;
@@ -52,6 +53,9 @@ pub struct Launcher {
     pub run: RunId,
     /// Extra arguments per role (tests).
     pub extra_args: Vec<(Role, Vec<String>)>,
+    /// The CPU of the lockstep, which every process pins itself to once it has joined (see
+    /// [`crate::affinity`]), and the mask it starts with (the supervisor's before pinning).
+    pub lockstep_cpu: Option<(usize, CpuMask)>,
 }
 
 /// Every process of a run that has not been seen to exit; killed when dropped.
@@ -89,6 +93,10 @@ impl Procs {
         }
         if catch_up.is_some() {
             command.arg("--catch-up");
+        }
+        if let Some((cpu, mask)) = &l.lockstep_cpu {
+            command.args(["--cpu", &cpu.to_string()]);
+            mask.apply_to_child(&mut command);
         }
         for (r, args) in &l.extra_args {
             if *r == role {
