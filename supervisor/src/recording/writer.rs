@@ -11,7 +11,9 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{
+    Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError, sync_channel,
+};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -156,10 +158,10 @@ impl Recorder {
         }
         let (tx, rx) = sync_channel(config.queue_capacity);
         let thread_path = path.clone();
-        let flush_interval = config.flush_interval;
+        let (capacity, flush_interval) = (config.queue_capacity, config.flush_interval);
         let thread = std::thread::Builder::new()
             .name("mcap-writer".to_owned())
-            .spawn(move || write_loop(writer, ids, rx, flush_interval, thread_path))
+            .spawn(move || write_loop(writer, ids, rx, capacity, flush_interval, thread_path))
             .map_err(io)?;
         Ok(Self {
             path,
@@ -276,10 +278,19 @@ fn run_metadata(config: &RecorderConfig) -> Metadata {
     Metadata { name: super::RUN_METADATA.to_owned(), metadata }
 }
 
+/// How long the writer thread sleeps once it has emptied the queue. It sleeps rather than
+/// blocks on the queue so that queuing a sample never has to wake it (a wake-up per sample, on
+/// another core, cost the lockstep more than all the encoding); the queue holds many poll
+/// intervals' worth of samples.
+const POLL_INTERVAL: Duration = Duration::from_millis(1);
+
+/// The writer thread: takes samples off the queue, encodes and writes them, closes chunks at
+/// the flush interval, and finishes the file when the queue is closed.
 fn write_loop(
     mut writer: mcap::Writer<BufWriter<File>>,
     ids: ChannelIds,
     rx: Receiver<Command>,
+    capacity: usize,
     flush_interval: Duration,
     path: PathBuf,
 ) -> Result<RecorderStats, RecorderError> {
@@ -288,11 +299,31 @@ fn write_loop(
     let mut sequence = [0u32; Topic::ALL.len()];
     let mut buf = Vec::with_capacity(512);
     let mut dirty_since: Option<Instant> = None;
+    // Commands taken since the thread last slept: a queue's worth means the caller may be
+    // waiting on a full queue, and then the next sample is waited for, not slept over.
+    let mut taken = 0;
     loop {
         let wait =
             dirty_since.map_or(flush_interval, |t| flush_interval.saturating_sub(t.elapsed()));
-        match rx.recv_timeout(wait) {
-            Ok(Command::Sample(sample)) => {
+        let command = match rx.try_recv() {
+            Ok(command) => Some(command),
+            Err(TryRecvError::Disconnected) => break,
+            Err(TryRecvError::Empty) if taken >= capacity => {
+                taken = 0;
+                match rx.recv_timeout(wait) {
+                    Ok(command) => Some(command),
+                    Err(RecvTimeoutError::Timeout) => None,
+                    Err(RecvTimeoutError::Disconnected) => break,
+                }
+            }
+            Err(TryRecvError::Empty) => {
+                taken = 0;
+                std::thread::sleep(POLL_INTERVAL.min(wait));
+                None
+            }
+        };
+        match command {
+            Some(Command::Sample(sample)) => {
                 let index = Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0);
                 let time = codec::sim_time_ns(sample.header())
                     .map_err(|source| RecorderError::Time { path: path.clone(), source })?;
@@ -308,10 +339,13 @@ fn write_loop(
                 writer.write_to_known_channel(&header, &buf).map_err(mc)?;
                 *stats.messages.entry(sample.topic()).or_default() += 1;
                 dirty_since.get_or_insert_with(Instant::now);
+                taken += 1;
             }
-            Ok(Command::Metadata(metadata)) => writer.write_metadata(&metadata).map_err(mc)?,
-            Err(RecvTimeoutError::Timeout) => {}
-            Err(RecvTimeoutError::Disconnected) => break,
+            Some(Command::Metadata(metadata)) => {
+                writer.write_metadata(&metadata).map_err(mc)?;
+                taken += 1;
+            }
+            None => {}
         }
         if dirty_since.is_some_and(|t| t.elapsed() >= flush_interval) {
             writer.flush().map_err(mc)?;
