@@ -50,11 +50,13 @@ impl<T: Record> StepBuffer<T> {
 
     /// Removes and returns the sample of `step`, discarding every older one.
     pub fn take(&mut self, step: u64) -> Option<T> {
-        let sample = self.pending.remove(&step);
-        let older = self.pending.range(..step).count() as u64;
-        self.stale += older;
-        self.pending = self.pending.split_off(&step);
-        sample
+        while let Some(oldest) = self.pending.first_entry()
+            && *oldest.key() < step
+        {
+            oldest.remove();
+            self.stale += 1;
+        }
+        self.pending.remove(&step)
     }
 
     /// Samples dropped for being older than the step waited for.
