@@ -6,7 +6,8 @@
 //! - [`Bus`] is a process's membership in a run; it makes [`Publisher`]s (zero-copy send, then
 //!   a wake-up on the topic's event service) and [`Subscriber`]s (whose listeners a [`Waiter`]
 //!   sleeps on).
-//! - [`run_node`] runs a [`Component`] in lockstep: all inputs of step k, step, publish.
+//! - [`run_node`] runs a [`Component`] in lockstep: all inputs of step k, step, publish;
+//!   [`run_ahead`] runs a [`Lookahead`] component ahead of the lockstep.
 //! - [`cleanup_stale_nodes`] removes what SIGKILLed processes left behind.
 //!
 //! ```no_run
@@ -51,7 +52,8 @@ pub use cleanup::{CleanupReport, cleanup_stale_nodes};
 pub use error::BusError;
 pub use members::{Member, members};
 pub use node::{
-    Component, Inputs, LIVENESS_PERIOD, NodeError, NodeExit, Outputs, run_node, step_stamped,
+    Component, Inputs, LIVENESS_PERIOD, Lookahead, NodeError, NodeExit, Outputs, run_ahead,
+    run_node, step_stamped,
 };
 pub use ports::{Publisher, Subscriber, Wakeable, qos};
 pub use run_id::RunId;

@@ -7,10 +7,10 @@ use std::time::{Duration, Instant};
 use crate::bus::{Bus, SUPERVISOR_ROLE};
 use crate::error::BusError;
 use crate::ports::{Publisher, Subscriber, Wakeable};
-use crate::samples::{Event, EventKind, Header, Stop};
+use crate::samples::{Event, EventKind, Header, Record, Stop};
 use crate::step_buffer::{StepBuffer, ready_step};
 use crate::topic::Sample;
-use crate::waiter::{Wake, with_waiter};
+use crate::waiter::{Waiter, Wake, with_waiter};
 
 /// How long the loop sleeps at most between checks that the supervisor is alive; a node of a
 /// SIGKILLed supervisor exits within about twice this.
@@ -71,15 +71,9 @@ pub fn run_node<C: Component>(
     sources.push(&stop);
 
     with_waiter(&sources, |waiter| {
-        // A first poll installs iceoryx2's SIGINT/SIGTERM handlers before the node announces
-        // itself, so a signal from then on always ends the loop cleanly.
-        if waiter.wait(Duration::ZERO)? == Wake::Terminate {
+        if announce(bus, waiter, &events)? == Wake::Terminate {
             return Ok(NodeExit::Terminated);
         }
-        let ready = format!("{} ready", bus.role());
-        let header = Header { sender: bus.instance(), ..Header::default() };
-        events.publish(&Event::new(header, EventKind::ComponentStart, bus.instance(), &ready))?;
-
         let mut buffers = <C::Inputs as Inputs>::Buffers::default();
         let mut next = None;
         let mut watch = SupervisorWatch::new();
@@ -96,6 +90,98 @@ pub fn run_node<C: Component>(
                 next = Some(step + 1);
             }
             if waiter.wait(LIVENESS_PERIOD)? == Wake::Terminate {
+                return Ok(NodeExit::Terminated);
+            }
+            if watch.supervisor_gone(bus)? {
+                return Ok(NodeExit::SupervisorGone);
+            }
+        }
+    })?
+}
+
+/// Publishes the node's [`EventKind::ComponentStart`] event. A first poll installs iceoryx2's
+/// SIGINT/SIGTERM handlers before, so a signal from then on always ends the loop cleanly; a
+/// signal already pending is returned instead.
+fn announce(
+    bus: &Bus,
+    waiter: &mut Waiter<'_>,
+    events: &Publisher<Event>,
+) -> Result<Wake, BusError> {
+    let wake = waiter.wait(Duration::ZERO)?;
+    if wake != Wake::Terminate {
+        let ready = format!("{} ready", bus.role());
+        let header = Header { sender: bus.instance(), ..Header::default() };
+        events.publish(&Event::new(header, EventKind::ComponentStart, bus.instance(), &ready))?;
+    }
+    Ok(wake)
+}
+
+/// A component whose output of a step depends on nothing but the step (the planner's
+/// reference): it can publish ahead of the lockstep, so that no one waits for it.
+pub trait Lookahead {
+    /// The sample whose arrival of step k allows publishing up to step `k + lead`.
+    type Input: Sample;
+    /// The sample it publishes for each step.
+    type Output: Sample;
+    /// Its failure.
+    type Error: std::error::Error + Send + Sync + 'static;
+    /// The output of `step`, header included (the loop sets only the sender).
+    fn at_step(&mut self, step: u64) -> Result<Self::Output, Self::Error>;
+    /// Whether the outputs from `input`'s step on must go out again (called on every input,
+    /// in order; for example, a new consumer joined that missed those published before).
+    fn rewinds(&mut self, input: &Self::Input) -> bool;
+}
+
+/// Runs `component` like [`run_node`], except that it looks for new inputs every `poll`
+/// instead of being woken by each, and on finding input k publishes every output not published
+/// yet from step k up to step `k + lead`, in step order (from the step of the earliest input
+/// that [`Lookahead::rewinds`], if one does). So nothing in the lockstep waits for
+/// it, and no publisher of its input pays for waking it (a wake-up on another core costs the
+/// waker several microseconds), as long as the lockstep takes more than `poll` for `lead`
+/// steps; it costs its own core one short wake-up per `poll`.
+pub fn run_ahead<L: Lookahead>(
+    bus: &Bus,
+    component: &mut L,
+    lead: u64,
+    poll: Duration,
+) -> Result<NodeExit, NodeError<L::Error>> {
+    let inputs = bus.subscriber::<L::Input>()?;
+    let stop = bus.subscriber::<Stop>()?;
+    let outputs = bus.publisher::<L::Output>()?;
+    let events = bus.publisher::<Event>()?;
+    with_waiter(&[&stop], |waiter| {
+        if announce(bus, waiter, &events)? == Wake::Terminate {
+            return Ok(NodeExit::Terminated);
+        }
+        let mut next: Option<u64> = None;
+        let mut watch = SupervisorWatch::new();
+        loop {
+            let mut stopped = false;
+            stop.drain(|s| stopped |= s.applies_to(bus.instance()))?;
+            if stopped {
+                return Ok(NodeExit::Stopped);
+            }
+            let (mut newest, mut rewind) = (None, None);
+            inputs.drain(|s| {
+                let step = s.header().step;
+                newest = newest.max(Some(step));
+                if component.rewinds(&s) {
+                    rewind = Some(rewind.map_or(step, |r: u64| r.min(step)));
+                }
+            })?;
+            if let Some(k) = newest {
+                let first = rewind.unwrap_or_else(|| next.map_or(k, |n| n.max(k)));
+                let last = k.saturating_add(lead);
+                for step in first..=last {
+                    let mut out = component
+                        .at_step(step)
+                        .map_err(|source| NodeError::Component { step, source })?;
+                    out.header_mut().sender = bus.instance();
+                    outputs.publish(&out)?;
+                }
+                next = Some(first.max(last + 1));
+            }
+            if waiter.wait(poll)? == Wake::Terminate {
                 return Ok(NodeExit::Terminated);
             }
             if watch.supervisor_gone(bus)? {

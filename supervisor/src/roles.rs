@@ -7,15 +7,21 @@
 //! other input it needs from a subscriber it does not sleep on (a *side input*):
 //!
 //! ```text
-//! supervisor -Tick k-> plant -Measurement k-> estimator -Estimate k-> controller -Command k-> supervisor
-//!            -Tick k-> planner -Reference k--------------------------^ (side inputs: Reference k, Tick k)
+//! supervisor -Tick k-> plant -Truth, Measurement k-> estimator -Estimate k-> controller -Command k-> supervisor
+//!                      planner (polls the ticks) -References ahead--------------^ (side inputs: Reference k, Tick k)
 //! ```
 //!
-//! Four hops in sequence per step, with the planner working in parallel to the plant and the
-//! estimator: five wake-ups per step in place of seven when the controller also slept on the tick
-//! and the reference (see `supervisor/benches/lockstep.rs`). Tick `k` is always in before
-//! estimate `k` (the plant got it first); reference `k` almost always is, and when it is not the
-//! controller waits for it, up to the step deadline (after which the step is the supervisor's).
+//! Four hops in sequence per step, on the lockstep's core (`crate::affinity`). The reference
+//! of a step depends on nothing but the step, so the planner runs ahead of the lockstep, on
+//! another core, without being woken by the ticks ([`bus::run_ahead`]): every
+//! [`PLANNER_POLL`] it takes the ticks that came and publishes every reference up to step
+//! `newest tick + PLANNER_LEAD` not published yet (again from the step at which a controller
+//! takes over, since that one may have started after they went out). Four wake-ups per step
+//! instead of five: scenario 1 went from 42.5 to 38.5 us per step (see
+//! `supervisor/benches/lockstep.rs`). Tick `k` is always in before estimate `k` (the plant got
+//! it first); reference `k` almost always is, and when it is not (at the first step, after a
+//! swap, or with the lockstep faster than the planner's lead) the controller waits for it, up
+//! to the step deadline (after which the step is the supervisor's).
 //!
 //! # Controllers and the active instance
 //!
@@ -30,7 +36,10 @@ use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
 use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference, Tick};
 use bus::step_buffer::StepBuffer;
-use bus::{Bus, BusError, Component, RunId, Sample, Subscriber, Wake, run_node, with_waiter};
+use bus::{
+    Bus, BusError, Component, Lookahead, RunId, Sample, Subscriber, Wake, run_ahead, run_node,
+    with_waiter,
+};
 use controller::Law;
 use sim::Scenario;
 use sim::stages::{
@@ -43,6 +52,13 @@ use std::time::{Duration, Instant};
 /// [`Command::flags`] bit of an idle command: the sender is not the active controller of the
 /// step and computed nothing.
 pub const IDLE_FLAG: u64 = 1 << 63;
+
+/// Steps the planner publishes ahead of the newest tick (see the module documentation).
+pub const PLANNER_LEAD: u64 = 32;
+
+/// How often the planner looks for new ticks: [`PLANNER_LEAD`] steps must take longer, else
+/// the controller waits for references (correct, only slower).
+pub const PLANNER_POLL: Duration = Duration::from_micros(250);
 
 /// The four component roles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
@@ -191,7 +207,12 @@ impl<T: Sample> SideInput<T> {
 
 struct PlantNode(PlantStage, TestFaults);
 struct EstimatorNode(EstimatorStage, TestFaults);
-struct PlannerNode(PlannerStage, TestFaults);
+struct PlannerNode {
+    stage: PlannerStage,
+    /// The active controller of the newest tick.
+    active: Option<u64>,
+    faults: TestFaults,
+}
 
 struct ControllerNode {
     stage: ControllerStage,
@@ -228,13 +249,18 @@ impl Component for EstimatorNode {
     }
 }
 
-impl Component for PlannerNode {
-    type Inputs = (Tick,);
-    type Outputs = (Reference,);
+/// A controller that becomes active may have started after the references of the steps just
+/// ahead went out: the planner publishes them again from the first tick naming it.
+impl Lookahead for PlannerNode {
+    type Input = Tick;
+    type Output = Reference;
     type Error = RoleError;
-    fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, RoleError> {
-        self.1.slow_down(tick.header.step);
-        Ok((self.0.on_tick(&tick),))
+    fn at_step(&mut self, step: u64) -> Result<Reference, RoleError> {
+        self.faults.slow_down(step);
+        Ok(self.stage.at_step(step))
+    }
+    fn rewinds(&mut self, tick: &Tick) -> bool {
+        self.active.replace(tick.active_controller).is_some_and(|a| a != tick.active_controller)
     }
 }
 
@@ -327,8 +353,10 @@ pub fn run(args: &NodeArgs) -> Result<()> {
         }
         Role::Planner => {
             let stage = PlannerStage::new(&scenario)?;
-            let bus = join(args.role)?;
-            run_node(&bus, &mut PlannerNode(stage, faults))?
+            // Off the lockstep, so not on its core.
+            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let mut node = PlannerNode { stage, active: None, faults };
+            run_ahead(&bus, &mut node, PLANNER_LEAD, PLANNER_POLL)?
         }
         Role::Controller => {
             let law = match &args.law {

@@ -13,6 +13,7 @@ use bus::samples::{
     Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header, Measurement,
     PlantTruth, Reference, StepTiming, Stop, Tick,
 };
+use bus::step_buffer::StepBuffer;
 use bus::{Bus, Publisher, Subscriber, Waiter, Wake, cleanup_stale_nodes};
 use sim::Scenario;
 use sim::gate::{Approved, Gate, Refusal};
@@ -93,6 +94,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     steps: u64,
     step_deadline: Duration,
     startup_deadline: Duration,
+    /// References of steps not collected yet (the planner publishes ahead, see [`crate::roles`]).
+    references: StepBuffer<Reference>,
     /// Ended processes not handled yet.
     ended: Vec<Ended>,
     /// Consecutive completely silent missed deadlines, per [`CHAIN`] role.
@@ -154,6 +157,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             steps,
             step_deadline: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
             startup_deadline: Duration::from_secs_f64(scenario.timing.startup_deadline_ms / 1e3),
+            references: StepBuffer::default(),
             ended: Vec::new(),
             silent: [0; 4],
             running: false,
@@ -514,7 +518,16 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         p.measurements.drain(|s| slots.put_measurement(s, at()))?;
         p.truths.drain(|s| slots.put_truth(s))?;
         p.estimates.drain(|s| slots.put_estimate(s, at()))?;
-        p.references.drain(|s| slots.put_reference(s, at()))?;
+        let held = &mut self.references;
+        p.references.drain(|s| {
+            slots.heard[2] = true;
+            held.push(s, Some(slots.step));
+        })?;
+        if slots.reference.is_none()
+            && let Some(r) = held.take(slots.step)
+        {
+            slots.put_reference(r, at());
+        }
         let active = self.controllers.active();
         let controllers = &self.controllers;
         let mut refused = Vec::new();
