@@ -12,6 +12,11 @@
 //! command with [`sim::gate::Gate`] (its fallback controller lives here, so it cannot die with
 //! the components).
 //!
+//! The lockstep thread and the processes of the chain run on one core ([`crate::affinity`]):
+//! the chain has one process working at a time, and a hand-over on one core is a plain context
+//! switch, where across cores it wakes an idle core. The planner runs ahead, off that core
+//! (see [`crate::roles`]).
+//!
 //! # Faults
 //!
 //! - **Missed deadline** (slow or hung component): counted, logged as a `DeadlineMiss` event,
