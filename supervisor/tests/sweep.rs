@@ -47,14 +47,16 @@ fn same_seeds_same_numbers_on_any_number_of_threads() {
     assert_ne!(one.variations[0], other.variations[2]);
     assert_ne!(one.runs[0].result, other.runs[4].result);
 
-    // The fraction inside the bound counts the runs whose max tilt stayed within it.
+    // The fraction inside the bound counts the runs whose max tilt stayed within it (with the
+    // stated discretisation allowance).
+    let bound = one.tilt_bound_rad + sweep::TILT_TOLERANCE_RAD;
     for d in &one.distributions {
         let key = if d.controller == "HSMC-ESO" { "hsmc-eso" } else { "lqr-3d" };
         let inside = one
             .runs
             .iter()
             .filter(|r| r.controller == key)
-            .filter(|r| r.result.as_ref().is_some_and(|x| x.max_tilt_rad <= one.tilt_bound_rad))
+            .filter(|r| r.result.as_ref().is_some_and(|x| x.max_tilt_rad <= bound))
             .count();
         assert_eq!(d.inside_bound, inside, "{}", d.controller);
         assert_eq!(d.fraction_inside_bound, inside as f64 / 3.0);

@@ -128,13 +128,19 @@ pub struct ControllerDistribution {
     pub runs: usize,
     /// Runs that did not complete.
     pub failed: usize,
-    /// Completed runs whose tilt never left the bound.
+    /// Completed runs whose tilt never left the bound by more than
+    /// [`TILT_TOLERANCE_RAD`].
     pub inside_bound: usize,
     /// `inside_bound / runs` (a failed run counts as outside).
     pub fraction_inside_bound: f64,
     /// Distributions, in the order of [`metric_values`].
     pub metrics: Vec<MetricDistribution>,
 }
+
+/// How far past the tilt bound a run may go and still count as inside it \[rad\]: the
+/// discrete-time ECBF (one QP per control period) overshoots the continuous-time bound by up
+/// to about 1e-4 rad at 1 kHz; the controller's safety tests use the same allowance.
+pub const TILT_TOLERANCE_RAD: f64 = 1e-3;
 
 /// Everything `sweep.json` holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -255,7 +261,8 @@ pub fn distributions(
             let key = law_key(law);
             let mine: Vec<&RunRecord> = records.iter().filter(|r| r.controller == key).collect();
             let done: Vec<&RunResult> = mine.iter().filter_map(|r| r.result.as_ref()).collect();
-            let inside = done.iter().filter(|r| r.max_tilt_rad <= tilt_bound).count();
+            let inside =
+                done.iter().filter(|r| r.max_tilt_rad <= tilt_bound + TILT_TOLERANCE_RAD).count();
             let mut columns: Vec<(String, Vec<f64>)> = Vec::new();
             for result in &done {
                 for (i, (name, value)) in metric_values(result).into_iter().enumerate() {
@@ -335,9 +342,9 @@ pub fn markdown(result: &SweepResult) -> String {
     );
     let _ = writeln!(
         out,
-        "## Tilt bound ({} rad)\n\n| controller | runs | failed | inside the bound | max tilt \
-         median [rad] | p10 | p90 | max |\n|---|---|---|---|---|---|---|---|",
-        result.tilt_bound_rad
+        "## Tilt bound ({} rad)\n\n| controller | runs | failed | inside the bound (+{} rad) | \
+         max tilt median [rad] | p10 | p90 | max |\n|---|---|---|---|---|---|---|---|",
+        result.tilt_bound_rad, TILT_TOLERANCE_RAD
     );
     for d in &result.distributions {
         let tilt = d.metrics.iter().find(|m| m.metric == "max_tilt_rad").map(|m| m.quantiles);

@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use rerun::RecordingStream;
+use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Grid, Horizontal, Spatial3DView, TextLogView, TimeSeriesView,
-    Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial3DView,
+    TextLogView, TimeSeriesView, Vertical,
 };
 
 use super::VizError;
@@ -175,7 +176,8 @@ impl fmt::Display for VizTarget {
 }
 
 /// The viewer layout: the 3D scene and the event log on the left, one time series view per
-/// plot group on the right.
+/// plot group on the right; the blueprint and selection panels start collapsed to leave the
+/// room to the views.
 pub fn blueprint() -> Blueprint {
     let scene = Spatial3DView::new("ballbot").with_origin(WORLD);
     let events = TextLogView::new("events").with_origin(EVENTS);
@@ -185,5 +187,9 @@ pub fn blueprint() -> Blueprint {
         ContainerLike::from(TimeSeriesView::new(*group).with_origin(format!("{PLOTS}/{group}")))
     });
     let right = Grid::new(plots).with_grid_columns(2);
-    Blueprint::new(Horizontal::new([ContainerLike::from(left), ContainerLike::from(right)]))
+    let root = Horizontal::new([ContainerLike::from(left), ContainerLike::from(right)])
+        .with_column_shares([1.0, 1.0]);
+    Blueprint::new(root)
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
 }
