@@ -75,17 +75,21 @@ impl RunSinks {
         Self { recorder, viz, error: None }
     }
 
-    /// Reports the first recording error, then flushes and closes the viewer stream and the
-    /// MCAP file.
+    /// Closes the MCAP file (always first: it is the record of the run), then flushes the Rerun
+    /// stream; reports the first recording error. A Rerun stream that cannot be completed (a
+    /// viewer closed or unreachable) is a warning, not a failure: the MCAP file replays it.
     pub fn finish(mut self) -> Result<()> {
+        let mcap = self.recorder.take().map(Recorder::finish).transpose();
+        let viz = self.viz.take().map(VizSink::finish).transpose();
         if let Some(e) = self.error.take() {
             return Err(e.context("recording the run"));
         }
-        if let Some(viz) = self.viz.take() {
-            viz.finish()?;
-        }
-        if let Some(rec) = self.recorder.take() {
-            rec.finish()?;
+        mcap?;
+        if let Err(e) = viz {
+            eprintln!(
+                "warning: the Rerun stream did not complete ({e}); the run is in its run.mcap, \
+                 `ballbot replay` shows it"
+            );
         }
         Ok(())
     }

@@ -26,7 +26,8 @@ pub const APP_ID: &str = "ballbot";
 pub enum RerunMode {
     /// No visualisation.
     Off,
-    /// Spawn the viewer if `rerun` is in `PATH`, else save to the `.rrd` file (the default).
+    /// Spawn the viewer if `rerun` is in `PATH` and a display is set, else save to the `.rrd`
+    /// file (the default).
     Auto,
     /// Spawn the viewer (`rerun` must be in `PATH`).
     Spawn,
@@ -70,7 +71,7 @@ impl RerunMode {
         match self {
             Self::Off => Ok(VizTarget::Off),
             Self::Save => save(),
-            Self::Auto if !rerun_in_path() => save(),
+            Self::Auto if !rerun_in_path() || !has_display() => save(),
             Self::Auto | Self::Spawn => {
                 let stream = builder().spawn().map_err(rerun_err)?;
                 Ok(VizTarget::Viewer { stream })
@@ -115,6 +116,15 @@ pub fn rerun_in_path() -> bool {
     std::env::var_os("PATH").is_some_and(|paths| {
         std::env::split_paths(&paths).any(|dir| is_executable(&dir.join("rerun")))
     })
+}
+
+/// Whether a viewer window can open: on Linux an X11 or Wayland display must be set (over SSH or
+/// in CI there is none, and a spawned viewer would exit at once).
+pub fn has_display() -> bool {
+    !cfg!(target_os = "linux")
+        || ["DISPLAY", "WAYLAND_DISPLAY"]
+            .iter()
+            .any(|v| std::env::var_os(v).is_some_and(|d| !d.is_empty()))
 }
 
 fn is_executable(path: &Path) -> bool {

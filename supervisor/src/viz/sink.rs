@@ -25,6 +25,10 @@ use crate::recording::{Message, Sample, Topic};
 
 /// Root of the 3D scene.
 pub const WORLD: &str = "world";
+
+/// Longest wait for the stream to reach its viewer or file at the end of a run (a viewer that
+/// was closed never acknowledges it).
+pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
 /// Root of the time series.
 pub const PLOTS: &str = "plots";
 /// The event log.
@@ -418,7 +422,12 @@ impl VizSink {
                 log_path(&self.rec, path)?;
             }
         }
-        self.rec.flush_blocking().map_err(|e| VizError::Rerun(e.to_string()))
+        self.rec.flush_with_timeout(FLUSH_TIMEOUT).map_err(|e| {
+            // Dropping the last handle of a stream whose viewer is gone joins a sender thread
+            // that never returns: keep one handle for the rest of the process instead.
+            std::mem::forget(self.rec.clone());
+            VizError::Rerun(e.to_string())
+        })
     }
 }
 
