@@ -78,9 +78,7 @@ pub fn run_node<C: Component>(
         let mut next = None;
         let mut watch = SupervisorWatch::new();
         loop {
-            let mut stopped = false;
-            stop.drain(|s| stopped |= s.applies_to(bus.instance()))?;
-            if stopped {
+            if stop_requested(bus, &stop)? {
                 return Ok(NodeExit::Stopped);
             }
             C::Inputs::receive(&inputs, &mut buffers, next)?;
@@ -97,6 +95,13 @@ pub fn run_node<C: Component>(
             }
         }
     })?
+}
+
+/// Whether a [`Stop`] addressed to this node has arrived (drains them all).
+fn stop_requested(bus: &Bus, stop: &Subscriber<Stop>) -> Result<bool, BusError> {
+    let mut stopped = false;
+    stop.drain(|s| stopped |= s.applies_to(bus.instance()))?;
+    Ok(stopped)
 }
 
 /// Publishes the node's [`EventKind::ComponentStart`] event. A first poll installs iceoryx2's
@@ -156,9 +161,7 @@ pub fn run_ahead<L: Lookahead>(
         let mut next: Option<u64> = None;
         let mut watch = SupervisorWatch::new();
         loop {
-            let mut stopped = false;
-            stop.drain(|s| stopped |= s.applies_to(bus.instance()))?;
-            if stopped {
+            if stop_requested(bus, &stop)? {
                 return Ok(NodeExit::Stopped);
             }
             let (mut newest, mut rewind) = (None, None);

@@ -19,6 +19,35 @@ pub enum Law {
     Lqr3d,
 }
 
+impl Law {
+    /// Every law, in the paper's order.
+    pub const ALL: [Law; 3] = [Law::HsmcEso, Law::PdEso, Law::Lqr3d];
+
+    /// The name scenario files and the command line use (`hsmc-eso`, `pd-eso`, `lqr-3d`); the
+    /// same as its serde name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::HsmcEso => "hsmc-eso",
+            Law::PdEso => "pd-eso",
+            Law::Lqr3d => "lqr-3d",
+        }
+    }
+
+    /// The name as the paper writes it (Table 2).
+    pub fn label(self) -> &'static str {
+        match self {
+            Law::HsmcEso => "HSMC-ESO",
+            Law::PdEso => "PD-ESO",
+            Law::Lqr3d => "LQR-3D",
+        }
+    }
+
+    /// The law whose [`Law::name`] is `name`.
+    pub fn from_name(name: &str) -> Option<Law> {
+        Law::ALL.into_iter().find(|law| law.name() == name)
+    }
+}
+
 /// Controller settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

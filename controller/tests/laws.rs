@@ -200,10 +200,13 @@ fn config_table_parses_with_paper_defaults_and_rejects_typos() {
     assert_eq!(cfg.ecbf.k, [10.0, 10.0]);
     assert_eq!(cfg.lqr.r, [3.0; 3]);
     assert_eq!((cfg.yaw.q, cfg.yaw.r, cfg.yaw.k_i), ([0.7, 0.7], 0.01, 30.0));
-    for law in ["hsmc-eso", "pd-eso", "lqr-3d"] {
-        let cfg: ControllerConfig = toml::from_str(&format!("law = \"{law}\"")).unwrap();
-        assert_eq!(cfg.ecbf_enabled(), law == "hsmc-eso");
+    for law in Law::ALL {
+        let cfg: ControllerConfig = toml::from_str(&format!("law = \"{}\"", law.name())).unwrap();
+        assert_eq!(cfg.law, law, "serde and Law::name agree");
+        assert_eq!(Law::from_name(law.name()), Some(law));
+        assert_eq!(cfg.ecbf_enabled(), law == Law::HsmcEso);
     }
+    assert_eq!(Law::from_name("lqr"), None);
     assert!(toml::from_str::<ControllerConfig>("law = \"lqr\"").is_err());
     assert!(toml::from_str::<ControllerConfig>("tau_maxx = 1.0").is_err());
     assert!(toml::from_str::<ControllerConfig>("[hsmc]\nk8 = 1.0").is_err());

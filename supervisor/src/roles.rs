@@ -129,13 +129,8 @@ pub struct NodeArgs {
 
 /// Parses a law name as written in scenario files (`hsmc-eso`, `pd-eso`, `lqr-3d`).
 pub fn parse_law(name: &str) -> Result<Law> {
-    serde_json::from_value(serde_json::Value::String(name.to_string()))
+    Law::from_name(name)
         .with_context(|| format!("unknown controller law `{name}` (hsmc-eso, pd-eso, lqr-3d)"))
-}
-
-/// The scenario-file name of a law (inverse of [`parse_law`]).
-pub fn law_name(law: Law) -> String {
-    serde_json::to_value(law).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
 }
 
 /// A step of a node process failed.

@@ -144,6 +144,21 @@ fn run_and_kill(dir: &TestDir, name: &str, role: &str) -> Killed {
     Killed { fault: faults[0].clone(), log }
 }
 
+/// Whether two series are equal bit for bit.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Prints, for the closing note, how soon after the tick the crashes were noticed.
+fn report_noticed(role: &str, noticed: &[f64]) {
+    eprintln!(
+        "{role} kills: crash to fallback in 0 steps (the crashed step), noticed a median {:.1} ms \
+         after the tick (max {:.1})",
+        median(noticed.to_vec()),
+        noticed.iter().cloned().fold(0.0, f64::max)
+    );
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -177,11 +192,7 @@ fn controller_killed_at_random_steps_20_times() {
         assert_eq!(next.u64("source").unwrap(), source, "{name}: who commanded step {k}");
         noticed.push(noticed_ms(&fault.3));
     }
-    eprintln!(
-        "controller kills: crash to fallback in 0 steps (the crashed step), noticed a median {:.1} ms after the tick (max {:.1})",
-        median(noticed.clone()),
-        noticed.iter().cloned().fold(0.0, f64::max)
-    );
+    report_noticed("controller", &noticed);
 }
 
 #[test]
@@ -211,25 +222,15 @@ fn estimator_killed_at_random_steps_20_times() {
             assert_eq!(e.u64("sender").unwrap(), sender, "{name}: sender of estimate {step}");
             for (field, value) in [("q", expected.q.to_vec()), ("dq", expected.dq.to_vec())] {
                 let got = e.f64s::<5>(field).unwrap();
-                assert!(
-                    got.iter().zip(&value).all(|(a, b)| a.to_bits() == b.to_bits()),
-                    "{name}: estimate {step} {field}"
-                );
+                assert!(same_bits(&got, &value), "{name}: estimate {step} {field}");
             }
             let got = e.f64s::<4>("disturbance").unwrap();
-            assert!(
-                got.iter().zip(&expected.disturbance).all(|(a, b)| a.to_bits() == b.to_bits()),
-                "{name}: estimate {step}"
-            );
+            assert!(same_bits(&got, &expected.disturbance), "{name}: estimate {step}");
         }
         assert!(log.events_of(EventKind::Swap).is_empty(), "{name}: the controller is untouched");
         noticed.push(noticed_ms(&fault.3));
     }
-    eprintln!(
-        "estimator kills: crash to fallback in 0 steps, noticed a median {:.1} ms after the tick (max {:.1})",
-        median(noticed.clone()),
-        noticed.iter().cloned().fold(0.0, f64::max)
-    );
+    report_noticed("estimator", &noticed);
 }
 
 #[test]
@@ -246,11 +247,7 @@ fn plant_killed_mid_run_resumes_in_the_exact_state() {
         for (t, truth) in log.of("/tick").iter().zip(log.of("/truth")) {
             let (_, expected) = plant.on_tick(&tick_of(t)).unwrap();
             let q = truth.f64s::<5>("q").unwrap();
-            assert!(
-                q.iter().zip(&expected.q).all(|(a, b)| a.to_bits() == b.to_bits()),
-                "{name}: truth {}",
-                truth.step().unwrap()
-            );
+            assert!(same_bits(&q, &expected.q), "{name}: truth {}", truth.step().unwrap());
         }
     }
 }

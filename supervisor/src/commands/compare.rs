@@ -7,7 +7,7 @@ use crate::commands::run::RunSinks;
 use crate::cosim::{CoSimOptions, run_multi_process};
 use crate::recording::{Recorder, RecorderConfig};
 use crate::report::folder::Report;
-use crate::report::{ControllerRun, RunTrace, Tee, law_key, law_label, write_report};
+use crate::report::{ControllerRun, RunTrace, Tee, write_report};
 use crate::roles::parse_law;
 use anyhow::{Context, Result, bail};
 use bus::Sample;
@@ -184,16 +184,16 @@ pub fn run_with<X: Attachment>(
     let mut runs = Vec::new();
     for law in laws {
         let scenario = with_law(&base, law);
-        let dir = out.join(law_key(law));
+        let dir = out.join(law.name());
         let path = write_scenario(&dir, &scenario)?;
-        let bar = progress_bar(scenario.steps() + 1, law_label(law), "steps");
+        let bar = progress_bar(scenario.steps() + 1, law.label(), "steps");
         let extra = attach(&dir, &scenario)?;
         let mut sink = Tee::new(Tee::new(RunTrace::new(), StepProgress(bar.clone())), extra);
         let summary = host(hosting, &path, &scenario, &source, &mut sink)
-            .with_context(|| format!("{} run of {}", law_label(law), args.scenario.display()))?;
+            .with_context(|| format!("{} run of {}", law.label(), args.scenario.display()))?;
         bar.finish();
         let Tee { first: Tee { first: trace, .. }, second: extra } = sink;
-        extra.finish().with_context(|| format!("finishing the {} run", law_label(law)))?;
+        extra.finish().with_context(|| format!("finishing the {} run", law.label()))?;
         runs.push(ControllerRun { law, summary, trace });
     }
     let report = write_report(&out, &base, &source, &runs)?;

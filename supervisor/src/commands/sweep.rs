@@ -14,7 +14,7 @@ pub use stats::Quantiles;
 pub use variation::{Ranges, Variation};
 
 use super::compare::{DEFAULT_CONTROLLERS, parse_laws, progress_bar, shortened, with_law};
-use crate::report::{law_key, law_label, table::significant};
+use crate::report::table::significant;
 use anyhow::{Context, Result, bail};
 use controller::Law;
 use indicatif::ProgressBar;
@@ -228,7 +228,7 @@ fn run_job(prepared: &Prepared, seed: u64, law: Law) -> RunRecord {
         Ok(summary) => (Some(RunResult::from(&summary)), None),
         Err(e) => (None, Some(e)),
     };
-    RunRecord { seed, controller: law_key(law), result, error }
+    RunRecord { seed, controller: law.name().to_owned(), result, error }
 }
 
 /// Plans every variation, then runs every `(seed, law)` pair, both on `threads` workers,
@@ -258,8 +258,8 @@ pub fn distributions(
 ) -> Vec<ControllerDistribution> {
     laws.iter()
         .map(|&law| {
-            let key = law_key(law);
-            let mine: Vec<&RunRecord> = records.iter().filter(|r| r.controller == key).collect();
+            let mine: Vec<&RunRecord> =
+                records.iter().filter(|r| r.controller == law.name()).collect();
             let done: Vec<&RunResult> = mine.iter().filter_map(|r| r.result.as_ref()).collect();
             let inside =
                 done.iter().filter(|r| r.max_tilt_rad <= tilt_bound + TILT_TOLERANCE_RAD).count();
@@ -279,7 +279,7 @@ pub fn distributions(
                 })
                 .collect();
             ControllerDistribution {
-                controller: law_label(law).to_string(),
+                controller: law.label().to_string(),
                 runs: mine.len(),
                 failed: mine.len() - done.len(),
                 inside_bound: inside,

@@ -7,7 +7,7 @@ use super::slots::{CHAIN, StepSlots, Verdict, chain_index, judge};
 use super::standby::Standby;
 use super::{CoSimOptions, EXIT_CHECK_STEPS, HUNG_DEADLINES, SLICE, SPAWN_AHEAD};
 use crate::catch_up;
-use crate::roles::{Role, law_name, parse_law};
+use crate::roles::{Role, parse_law};
 use anyhow::{Result, anyhow, bail};
 use bus::samples::{
     Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header, Measurement,
@@ -118,8 +118,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         for role in [Role::Plant, Role::Estimator, Role::Planner] {
             procs.spawn(role, fixed_instance(role), None, None)?;
         }
-        let law = law_name(scenario.controller.law);
-        procs.spawn(Role::Controller, instance::CONTROLLER, Some(&law), None)
+        procs.spawn(
+            Role::Controller,
+            instance::CONTROLLER,
+            Some(scenario.controller.law.name()),
+            None,
+        )
     }
 
     /// The supervisor of a run whose processes `procs` were just started.
@@ -303,7 +307,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let ahead = self.steps_ahead(k);
         if let Some((due, law)) = self.controllers.next_scheduled(k, ahead) {
             let id = self.controllers.new_instance();
-            self.procs.spawn(Role::Controller, id, Some(&law_name(law)), None)?;
+            self.procs.spawn(Role::Controller, id, Some(law.name()), None)?;
             let pending = Pending { instance: id, law, due: Some(due), why: Why::Scheduled };
             self.controllers.add_pending(pending);
         }
@@ -596,7 +600,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             return self.emit(k, EventKind::Info, by, "refused: a swap is already under way");
         }
         let id = self.controllers.new_instance();
-        self.procs.spawn(Role::Controller, id, Some(&law_name(law)), None)?;
+        self.procs.spawn(Role::Controller, id, Some(law.name()), None)?;
         let why = Why::Requested { by, step: k, at: Instant::now() };
         self.controllers.add_pending(Pending { instance: id, law, due: None, why });
         self.emit(k, EventKind::Info, by, &format!("accepted: controller {id} ({law:?}) starting"))
@@ -724,7 +728,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                     ),
                 };
                 let id = self.controllers.new_instance();
-                self.procs.spawn(role, id, Some(&law_name(law)), None)?;
+                self.procs.spawn(role, id, Some(law.name()), None)?;
                 self.controllers.add_pending(Pending { instance: id, law, due, why });
                 Ok(())
             }

@@ -3,7 +3,6 @@
 //! a non-optimal reference (9) and the ESO's total-disturbance estimate against the truth (10).
 
 use super::folder::ControllerRun;
-use super::law_label;
 use super::map::MapDrawing;
 use super::metrics::tilt;
 use super::plot::{Area, Figure, Level, Line, Mark, Panel, Rgb, thin_path, thin_series};
@@ -94,7 +93,7 @@ fn truth_series(run: &ControllerRun, f: impl Fn(&PlantTruth) -> f64) -> Vec<(f64
 /// One line per run of a quantity of the truth.
 fn run_lines(runs: &[ControllerRun], f: impl Fn(&PlantTruth) -> f64) -> Vec<Line> {
     runs.iter()
-        .map(|run| Line::solid(law_label(run.law), law_color(run.law), truth_series(run, &f)))
+        .map(|run| Line::solid(run.law.label(), law_color(run.law), truth_series(run, &f)))
         .collect()
 }
 
@@ -148,21 +147,14 @@ pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
         panel.y_range = Some((b.y_min - 0.2, b.y_max + 0.2));
     }
     let to_tuples = |pts: &[[f64; 2]]| pts.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
-    for poly in &map.inflated {
-        panel.areas.push(Area {
-            points: to_tuples(poly),
-            fill: Rgb(240, 170, 160),
-            opacity: 0.45,
-            outline: Rgb(210, 90, 80),
-        });
-    }
-    for poly in &map.obstacles {
-        panel.areas.push(Area {
-            points: to_tuples(poly),
-            fill: Rgb(110, 110, 110),
-            opacity: 0.9,
-            outline: Rgb(50, 50, 50),
-        });
+    let styles = [
+        (&map.inflated, Rgb(240, 170, 160), 0.45, Rgb(210, 90, 80)),
+        (&map.obstacles, Rgb(110, 110, 110), 0.9, Rgb(50, 50, 50)),
+    ];
+    for (polygons, fill, opacity, outline) in styles {
+        for poly in polygons {
+            panel.areas.push(Area { points: to_tuples(poly), fill, opacity, outline });
+        }
     }
     for edge in &map.tree_edges {
         let line =
@@ -186,7 +178,7 @@ pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
     for run in runs {
         let points: Vec<(f64, f64)> = run.trace.truth.iter().map(|t| (t.q[0], t.q[1])).collect();
         let line =
-            Line::solid(law_label(run.law), law_color(run.law), thin_path(&points, PATH_POINTS));
+            Line::solid(run.law.label(), law_color(run.law), thin_path(&points, PATH_POINTS));
         panel.lines.push(line);
     }
     if let Some(run) = runs.first() {
@@ -318,7 +310,7 @@ pub fn inputs(ctx: &Context, runs: &[ControllerRun]) -> Figure {
             let points: Vec<(f64, f64)> =
                 run.trace.command.iter().map(|c| (c.header.sim_time, c.tau_v[i])).collect();
             p.lines.push(Line::solid(
-                law_label(run.law),
+                run.law.label(),
                 law_color(run.law),
                 thin_series(&points, SERIES_POINTS),
             ));
@@ -451,7 +443,7 @@ pub fn disturbance(ctx: &Context, runs: &[ControllerRun]) -> Option<Figure> {
         .collect();
     let title = format!(
         "ESO total-disturbance estimate vs truth, {} run, scenario {} (cf. paper Fig. 10)",
-        law_label(run.law),
+        run.law.label(),
         ctx.scenario.name
     );
     Some(Figure { title, panels, columns: 2, panel_size: (720, 330) })

@@ -7,7 +7,6 @@ use super::metrics::RunMetrics;
 use super::plot::PlotError;
 use super::table::{self, Entry};
 use super::trace::RunTrace;
-use super::{law_key, law_label};
 use controller::Law;
 use serde::Serialize;
 use sim::Scenario;
@@ -104,7 +103,7 @@ pub fn write_report(
     let entries: Vec<Entry> = runs
         .iter()
         .zip(&metrics)
-        .map(|(r, m)| Entry { controller: law_label(r.law), metrics: m })
+        .map(|(r, m)| Entry { controller: r.law.label(), metrics: m })
         .collect();
     let mut files = Vec::new();
     let title = format!(
@@ -115,11 +114,11 @@ pub fn write_report(
     write(dir.join("table.md"), &markdown, &mut files)?;
     write(dir.join("table.csv"), &table::csv(&entries), &mut files)?;
     for (run, m) in runs.iter().zip(&metrics) {
-        let sub = dir.join(law_key(run.law));
+        let sub = dir.join(run.law.name());
         mkdir(&sub)?;
         let summary = ControllerSummary {
             run: &run.summary,
-            law: law_key(run.law),
+            law: run.law.name().to_owned(),
             tilt_bound_rad: m.tilt_bound_rad,
             time_inside_bound_s: m.time_inside_bound_s,
             fraction_inside_bound: m.fraction_inside_bound,

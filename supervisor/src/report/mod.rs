@@ -24,23 +24,3 @@ pub mod trace;
 pub use folder::{ControllerRun, write_report};
 pub use metrics::RunMetrics;
 pub use trace::{RunTrace, Tee};
-
-use controller::Law;
-
-/// The controller's name as the paper writes it (Table 2).
-pub fn law_label(law: Law) -> &'static str {
-    match law {
-        Law::HsmcEso => "HSMC-ESO",
-        Law::PdEso => "PD-ESO",
-        Law::Lqr3d => "LQR-3D",
-    }
-}
-
-/// The controller's name as scenario files and the command line write it (`hsmc-eso`, ...),
-/// taken from its serde name so that the two cannot disagree.
-pub fn law_key(law: Law) -> String {
-    match serde_json::to_value(law) {
-        Ok(serde_json::Value::String(name)) => name,
-        _ => format!("{law:?}"),
-    }
-}
