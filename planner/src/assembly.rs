@@ -49,6 +49,54 @@ impl Rows {
     }
 }
 
+/// The `m x n` matrix of triplets listed in increasing row order (as [`Rows`] emits them) in
+/// compressed-column form, by a counting sort over the columns: stable, so each column's rows
+/// stay increasing, and linear in the entries where a comparison sort of the triplets would
+/// cost more than a tenth of a solve here. Entries repeating a (row, column) pair are summed.
+pub(crate) fn csc_from_row_major(
+    m: usize,
+    n: usize,
+    rows: &[usize],
+    cols: &[usize],
+    vals: &[f64],
+) -> CscMatrix<f64> {
+    debug_assert!(rows.windows(2).all(|w| w[0] <= w[1]), "triplets in row order");
+    let mut colptr = vec![0; n + 1];
+    for &c in cols {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..n {
+        colptr[c + 1] += colptr[c];
+    }
+    let mut next = colptr.clone();
+    let (mut rowval, mut nzval) = (vec![0; vals.len()], vec![0.0; vals.len()]);
+    for ((&r, &c), &v) in rows.iter().zip(cols).zip(vals) {
+        let slot = next[c];
+        if slot > colptr[c] && rowval[slot - 1] == r {
+            nzval[slot - 1] += v;
+            continue;
+        }
+        rowval[slot] = r;
+        nzval[slot] = v;
+        next[c] += 1;
+    }
+    // Close the gaps that summed repeats left.
+    let mut write = 0;
+    for c in 0..n {
+        let (from, to) = (colptr[c], next[c]);
+        colptr[c] = write;
+        for i in from..to {
+            rowval[write] = rowval[i];
+            nzval[write] = nzval[i];
+            write += 1;
+        }
+    }
+    colptr[n] = write;
+    rowval.truncate(write);
+    nzval.truncate(write);
+    CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
 /// A row over one segment's variables: coefficient of the position control point `c_k` and of
 /// the velocity control points `e_k..e_{k+3}` (physical units).
 #[derive(Clone, Copy, Debug)]
@@ -277,5 +325,28 @@ pub(crate) fn extract(
     AxisSolution {
         knots: (0..=n).map(|k| std::array::from_fn(|j| value(k, j))).collect(),
         snap: (0..n).map(|k| value(k, 4)).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The counting sort builds the matrix clarabel's own triplet constructor builds, repeated
+    /// entries summed, empty columns included.
+    #[test]
+    fn csc_from_row_major_matches_clarabels_triplets() {
+        let (m, n) = (5, 6);
+        let triplets =
+            [(0, 3, 1.0), (0, 0, 2.0), (1, 5, -1.0), (1, 3, 4.0), (1, 3, 0.5), (3, 0, 7.0)];
+        let (rows, cols, vals): (Vec<usize>, Vec<usize>, Vec<f64>) = (
+            triplets.iter().map(|t| t.0).collect(),
+            triplets.iter().map(|t| t.1).collect(),
+            triplets.iter().map(|t| t.2).collect(),
+        );
+        let ours = csc_from_row_major(m, n, &rows, &cols, &vals);
+        let theirs = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
+        assert_eq!(ours, theirs);
+        assert_eq!(ours.nzval.len(), 5);
     }
 }

@@ -27,9 +27,11 @@
 //! every solve and, close to the feasibility boundary, keeps the infeasibility detection from
 //! converging within [`MAX_ITERATIONS`]; without it every solve here ends `Solved` or
 //! `PrimalInfeasible` in 10 to 35 iterations. The statuses are clarabel's own residual and
-//! certificate tests either way.
+//! certificate tests either way. Clarabel's equilibration is off as well: the rows come
+//! normalised and the columns scaled from [`crate::assembly`], and on these programs its
+//! rescaling changed no status and no iteration count while costing about 8 % of each solve.
 
-use crate::assembly::{Layout, extract, objective_slope, rows, snap_energy};
+use crate::assembly::{Layout, csc_from_row_major, extract, objective_slope, rows, snap_energy};
 use crate::flat_chain::{PlaneConsts, Quantity};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -162,6 +164,78 @@ impl Problem {
         self.halfplanes.is_empty()
     }
 
+    /// Whether axis `b`'s one-axis programs need no solve of their own ([`Problem::derived_axis`]):
+    /// without half-planes, an axis that rests in place, or one whose program is another axis's
+    /// up to a translation and a reflection (the same plane constants, the same displacement and
+    /// boundary velocities up to sign: a diagonal move of a symmetric robot).
+    pub fn derivable(&self, b: usize) -> bool {
+        self.decoupled() && (self.rests(b) || self.mirror_source(b).is_some())
+    }
+
+    /// Axis `b`'s smoothest trajectory at `horizon` without a solve, if it is
+    /// [`derivable`](Problem::derivable), the source axis is in `solved` and the result stays
+    /// inside the map (which the source's program did not see).
+    ///
+    /// A resting axis stays put: feasible at every horizon with zero snap energy, the minimum of
+    /// [`Mode::Smooth`] and its only minimiser (zero snap leaves one cubic, and rest at both ends
+    /// makes it constant). A mirrored axis is the source's solution reflected and translated:
+    /// reflection and translation map the source's feasible set onto its own and keep the snap
+    /// energy, so they map the unique smoothest solution onto its smoothest solution.
+    pub fn derived_axis(
+        &self,
+        b: usize,
+        solved: &[Option<AxisSolution>; 2],
+        horizon: f64,
+    ) -> Option<AxisSolution> {
+        if !self.decoupled() {
+            return None;
+        }
+        let start = self.start[b].pos;
+        let sol = if self.rests(b) {
+            AxisSolution {
+                knots: vec![[start, 0.0, 0.0, 0.0]; self.segments + 1],
+                snap: vec![0.0; self.segments],
+            }
+        } else {
+            let (a, sign) = self.mirror_source(b)?;
+            let source = solved[a].as_ref()?;
+            let origin = self.start[a].pos;
+            AxisSolution {
+                knots: source
+                    .knots
+                    .iter()
+                    .map(|z| {
+                        [start + sign * (z[0] - origin), sign * z[1], sign * z[2], sign * z[3]]
+                    })
+                    .collect(),
+                snap: source.snap.iter().map(|u| sign * u).collect(),
+            }
+        };
+        self.axis_within_map(b, &sol, horizon).then_some(sol)
+    }
+
+    fn rests(&self, b: usize) -> bool {
+        let (start, end) = (self.start[b], self.end[b]);
+        start.vel == 0.0 && end.vel == 0.0 && start.pos == end.pos
+    }
+
+    /// A lower axis `a` and sign whose program is axis `b`'s reflected by the sign.
+    fn mirror_source(&self, b: usize) -> Option<(usize, f64)> {
+        let same_plane = |a: usize| {
+            let (ka, kb) = (&self.planes[a], &self.planes[b]);
+            ka.c == kb.c && ka.g_eff == kb.g_eff
+        };
+        let displacement = |a: usize| self.end[a].pos - self.start[a].pos;
+        (0..b).filter(|&a| same_plane(a)).find_map(|a| {
+            [1.0, -1.0].into_iter().find_map(|sign| {
+                let mirrored = displacement(b) == sign * displacement(a)
+                    && self.start[b].vel == sign * self.start[a].vel
+                    && self.end[b].vel == sign * self.end[a].vel;
+                mirrored.then_some((a, sign))
+            })
+        })
+    }
+
     fn layout(&self, axes: Axes, mode: Mode) -> Layout {
         Layout::new(self, |a| axes.contains(a), mode)
     }
@@ -200,12 +274,16 @@ impl Problem {
 
     /// Whether every Bernstein coefficient of the position stays inside the map bounds.
     fn within_map(&self, sol: &[Option<AxisSolution>; 2], horizon: f64) -> bool {
-        sol.iter().enumerate().all(|(a, s)| {
-            let Some(s) = s else { return true };
-            let [lo, hi] = self.bounds[a];
-            self.position_coefficients(a, s, horizon)
-                .all(|coefs| coefs.iter().all(|v| (lo..=hi).contains(v)))
-        })
+        sol.iter()
+            .enumerate()
+            .all(|(a, s)| s.as_ref().is_none_or(|s| self.axis_within_map(a, s, horizon)))
+    }
+
+    /// Whether every Bernstein coefficient of axis `a`'s position stays inside its map bounds.
+    fn axis_within_map(&self, a: usize, sol: &AxisSolution, horizon: f64) -> bool {
+        let [lo, hi] = self.bounds[a];
+        self.position_coefficients(a, sol, horizon)
+            .all(|coefs| coefs.iter().all(|v| (lo..=hi).contains(v)))
     }
 
     /// Whether the trajectory `sol` of both axes at `horizon` keeps every half-plane on every
@@ -239,7 +317,7 @@ impl Problem {
         vals.extend(ineq.vals);
         let mut rhs = eq.rhs;
         rhs.extend(ineq.rhs);
-        let a_mat = CscMatrix::new_from_triplets(m, lay.n_var, row_of, col_of, vals);
+        let a_mat = csc_from_row_major(m, lay.n_var, &row_of, &col_of, &vals);
         let p_mat = if mode == Mode::Smooth {
             snap_energy(self, &lay, h)
         } else {
@@ -254,6 +332,7 @@ impl Problem {
             .verbose(false)
             .max_iter(MAX_ITERATIONS)
             .iterative_refinement_enable(false)
+            .equilibrate_enable(false)
             .build()
             .expect("clarabel's default settings are valid");
         let failure =

@@ -22,9 +22,10 @@
 //!
 //! Without obstacles the axes decouple ([`Problem::decoupled`]): each program contains one axis.
 //! The axis with the larger [`time_estimate`] is searched and certified, and every axis is
-//! smoothed at its `T*` in the same parallel round; if another axis is infeasible there, it is
-//! the binding axis and is searched and certified in turn. The certificate is the binding axis's
-//! infeasibility, which makes the joint problem infeasible.
+//! smoothed at its `T*` in the same parallel round (an axis that rests or mirrors another needs no solve,
+//! [`Problem::derived_axis`]); if another axis is infeasible there, it is the binding axis and is
+//! searched and certified in turn. The certificate is the binding axis's infeasibility, which
+//! makes the joint problem infeasible.
 
 use crate::flat_chain::PlaneConsts;
 use crate::lp::{Axes, AxisBoundary, AxisSolution, Mode, Outcome, Problem, SolverFailure};
@@ -318,8 +319,35 @@ impl Evaluator<'_> {
         }
     }
 
+    /// The trajectory of a smoothing solve of `program` at `candidate`, or `None` if the program
+    /// is infeasible there. A smoothing solve without an answer falls back to a feasible margin
+    /// solution at the same horizon, noted in `feasible`.
+    fn smoothed(
+        &mut self,
+        candidate: f64,
+        program: Axes,
+        outcome: Result<Outcome, SolverFailure>,
+        feasible: &mut SolveRecord,
+    ) -> Result<Option<[Option<AxisSolution>; 2]>, SearchError> {
+        match outcome {
+            Ok(Outcome::Solved { axes, .. }) => Ok(Some(axes)),
+            Ok(Outcome::Infeasible) => Ok(None),
+            Err(failure) => match self.solve(candidate, Mode::Margin, program)? {
+                Outcome::Solved { axes, margin, .. } if margin <= 0.0 => {
+                    feasible.mode = Mode::Margin;
+                    feasible.margin = Some(feasible.margin.map_or(margin, |m| m.max(margin)));
+                    feasible.fallback_from = Some(format!("{} (smoothing)", failure.status));
+                    Ok(Some(axes))
+                }
+                Outcome::Solved { .. } => Ok(None),
+                Outcome::Infeasible => Err(self.position_infeasible(candidate)),
+            },
+        }
+    }
+
     /// Smooths every program of `finals` at `candidate` and certifies `binding` at
-    /// `candidate (1 - tol)`, all in parallel.
+    /// `candidate (1 - tol)`, all in parallel; an axis in none of `finals` follows from them
+    /// ([`Problem::derived_axis`]).
     fn attempt(
         &mut self,
         candidate: f64,
@@ -352,26 +380,32 @@ impl Evaluator<'_> {
             fallback_from: None,
         };
         for (&program, outcome) in finals.iter().zip(smoothed) {
-            let solution = match outcome {
-                Ok(Outcome::Solved { axes, .. }) => axes,
-                Ok(Outcome::Infeasible) => return Ok(Attempt::Infeasible(program)),
-                // The smoothing solve gave no answer: a feasible margin solution will do.
-                Err(failure) => match self.solve(candidate, Mode::Margin, program)? {
-                    Outcome::Solved { axes, margin, .. } if margin <= 0.0 => {
-                        feasible.mode = Mode::Margin;
-                        feasible.margin = Some(feasible.margin.map_or(margin, |m| m.max(margin)));
-                        feasible.fallback_from = Some(format!("{} (smoothing)", failure.status));
-                        axes
-                    }
-                    Outcome::Solved { .. } => return Ok(Attempt::Infeasible(program)),
-                    Outcome::Infeasible => return Err(self.position_infeasible(candidate)),
-                },
+            let Some(solution) = self.smoothed(candidate, program, outcome, &mut feasible)? else {
+                return Ok(Attempt::Infeasible(program));
             };
             for (slot, s) in axes.iter_mut().zip(solution) {
                 if s.is_some() {
                     *slot = s;
                 }
             }
+        }
+        // An axis in no final program follows from a solved one, or is solved now if the
+        // trajectory it follows leaves the map.
+        for b in 0..2 {
+            if axes[b].is_some() {
+                continue;
+            }
+            if let Some(sol) = problem.derived_axis(b, &axes, candidate) {
+                axes[b] = Some(sol);
+                continue;
+            }
+            let program = Axes::One(b);
+            self.solves += 1;
+            let outcome = problem.solve(candidate, Mode::Smooth, program);
+            let Some(solution) = self.smoothed(candidate, program, outcome, &mut feasible)? else {
+                return Ok(Attempt::Infeasible(program));
+            };
+            axes[b] = solution[b].clone();
         }
         let Some(infeasible) = cert? else { return Ok(Attempt::TooSlow) };
         let certificate = Certificate {
@@ -426,8 +460,12 @@ pub fn min_time(
 /// [`min_time`] with every constraint of `problem` in every program.
 fn search(problem: &Problem, guess: f64, tol: f64) -> Result<Found, SearchError> {
     let (estimate, slowest) = time_estimate(problem);
-    let finals: &[Axes] =
-        if problem.decoupled() { &[Axes::One(0), Axes::One(1)] } else { &[Axes::Both] };
+    let moving: Vec<Axes> = (0..2).filter(|&a| !problem.derivable(a)).map(Axes::One).collect();
+    let finals: &[Axes] = match (problem.decoupled(), moving.is_empty()) {
+        (true, false) => &moving,
+        (true, true) => &[Axes::One(0), Axes::One(1)],
+        (false, _) => &[Axes::Both],
+    };
     let mut binding = if problem.decoupled() { Axes::One(slowest) } else { Axes::Both };
     let mut ev = Evaluator { problem, solves: 0 };
     let mut bracket = Bracket::new();

@@ -153,6 +153,63 @@ fn feedforward_torque_reproduces_the_planar_dynamics() {
     eprintln!("scenario 1: worst small-angle acceleration error {:.2} %", 100.0 * worst);
 }
 
+/// Scenario 1's program on `segments` steps from its start to `goal`, both at rest.
+fn rest_to_rest_problem(config: &PlannerConfig, segments: usize, goal: [f64; 2]) -> Problem {
+    let p = Params::default();
+    let free = config.free_bounds();
+    let rest = |pos: [f64; 2]| pos.map(|v| AxisBoundary { pos: v, vel: 0.0 });
+    Problem {
+        planes: [PlaneConsts::new(&p, Plane::Xz), PlaneConsts::new(&p, Plane::Yz)],
+        segments,
+        start: rest(config.start),
+        end: rest(goal),
+        phi_max: config.phi_max,
+        v_max: config.v_max,
+        bounds: [[free.x_min, free.x_max], [free.y_min, free.y_max]],
+        halfplanes: vec![],
+    }
+}
+
+/// The planner solves a diagonal move's y axis by translating and reflecting the x axis's
+/// solution, and a resting axis not at all; each must equal what its own smoothing solve gives,
+/// and a derived trajectory that would leave the map must be refused.
+#[test]
+fn derived_axes_equal_their_own_solves() {
+    let (config, plan) = scenario1();
+    // A little slower than T*: feasible on the coarser grid of 200 steps too.
+    let horizon = 1.01 * plan.duration_s;
+    let smooth =
+        |problem: &Problem, a: usize| match problem.solve(horizon, Mode::Smooth, Axes::One(a)) {
+            Ok(Outcome::Solved { axes, .. }) => axes[a].clone().unwrap(),
+            other => panic!("axis {a}: {other:?}"),
+        };
+    // Diagonal, mirrored diagonal (the map widened to hold it) and a move along x only.
+    let mut mirrored = rest_to_rest_problem(config, 200, [5.0, -5.0]);
+    mirrored.bounds[1] = [-5.5, 0.5];
+    for problem in [
+        rest_to_rest_problem(config, 200, [5.0, 5.0]),
+        mirrored,
+        rest_to_rest_problem(config, 200, [5.0, 0.0]),
+    ] {
+        assert!(problem.derivable(1) && !problem.derivable(0));
+        let x = smooth(&problem, 0);
+        let derived = problem.derived_axis(1, &[Some(x), None], horizon).expect("inside the map");
+        let own = smooth(&problem, 1);
+        for (d, o) in derived.knots.iter().flatten().zip(own.knots.iter().flatten()) {
+            assert!((d - o).abs() < 1e-6 * (1.0 + o.abs()), "{d} vs {o}");
+        }
+        for (d, o) in derived.snap.iter().zip(&own.snap) {
+            assert!((d - o).abs() < 1e-5 * (1.0 + o.abs()), "snap {d} vs {o}");
+        }
+    }
+    // The mirrored diagonal inside scenario 1's map: the derived y axis would leave it.
+    let outside = rest_to_rest_problem(config, 200, [5.0, -5.0]);
+    let x = smooth(&outside, 0);
+    assert!(outside.derived_axis(1, &[Some(x), None], horizon).is_none());
+    // Scenario 1's certificate counts one margin, one smoothing and one certificate solve.
+    assert_eq!(plan.certificate.solves, 3);
+}
+
 /// The same problem rebuilt from the public LP API: solvable at T*, certified infeasible by
 /// clarabel at T* (1 - 0.1 %) and below.
 #[test]
@@ -164,19 +221,7 @@ fn optimality_certificate_holds_independently() {
     assert!(((cert.infeasible.horizon_s / cert.horizon_s) - (1.0 - 1e-3)).abs() < 1e-12);
     assert_eq!(cert.horizon_s, plan.duration_s);
     assert!((plan.trajectory.duration() - plan.duration_s).abs() < 1e-9);
-    let p = Params::default();
-    let free = config.free_bounds();
-    let rest = |pos: [f64; 2]| pos.map(|v| AxisBoundary { pos: v, vel: 0.0 });
-    let problem = Problem {
-        planes: [PlaneConsts::new(&p, Plane::Xz), PlaneConsts::new(&p, Plane::Yz)],
-        segments: cert.segments,
-        start: rest(config.start),
-        end: rest(config.goal),
-        phi_max: config.phi_max,
-        v_max: config.v_max,
-        bounds: [[free.x_min, free.x_max], [free.y_min, free.y_max]],
-        halfplanes: vec![],
-    };
+    let problem = rest_to_rest_problem(config, cert.segments, config.goal);
     let solve = |t: f64| problem.solve(t, Mode::Feasibility, Axes::Both).unwrap();
     assert!(matches!(solve(cert.horizon_s), Outcome::Solved { .. }));
     for factor in [1.0 - 1e-3, 1.0 - 2e-3, 0.95] {
