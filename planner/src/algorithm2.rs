@@ -15,7 +15,7 @@ use crate::corridor::{ACTIVE_DISTANCE, polyline_windows};
 use crate::geometry::{Point, closest_pair, distance, separating_halfplane};
 use crate::lp::SegmentHalfPlane;
 use crate::plan::{Context, PlanError, boundary};
-use crate::search::{Certificate, HalfPlanes, min_time};
+use crate::search::{Certificate, HalfPlanes, Proof, min_time};
 use crate::trajectory::{Piece, Trajectory};
 
 /// Fewest samples a waypoint segment gets.
@@ -88,16 +88,17 @@ pub(crate) fn algorithm2(ctx: &Context, waypoints: &[Point]) -> Result<Algorithm
         let found = loop {
             let mut problem = ctx.problem(n, start, end);
             problem.halfplanes = straight_halfplanes(ctx, a, b, n);
-            let found = min_time(&problem, guess, cfg.tolerance, HalfPlanes::Lazy)?;
+            let found =
+                min_time(&problem, guess, cfg.tolerance, HalfPlanes::Lazy, Proof::Certified)?;
             if found.horizon / n as f64 <= cfg.sample_time {
                 break found;
             }
             n = (found.horizon / cfg.sample_time).ceil() as usize;
             guess = found.horizon;
         };
-        pieces.push(Piece { start_s: t0, step_s: found.certificate.step_s, axes: found.axes });
+        certificates.push(found.proof().clone());
+        pieces.push(Piece { start_s: t0, step_s: found.step_s, axes: found.axes });
         t0 += found.horizon;
-        certificates.push(found.certificate);
     }
     Ok(Algorithm2 {
         trajectory: Trajectory::new(ctx.planes, pieces),

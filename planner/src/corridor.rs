@@ -19,7 +19,7 @@ use crate::geometry::{ConvexPolygon, Point, closest_pair, distance, separating_h
 use crate::lp::Problem;
 use crate::lp::SegmentHalfPlane;
 use crate::plan::{Context, PlanError};
-use crate::search::{Found, HalfPlanes, min_time};
+use crate::search::{Found, HalfPlanes, Proof, min_time};
 use crate::trajectory::Trajectory;
 use std::collections::HashSet;
 
@@ -164,13 +164,13 @@ pub(crate) fn corridor_plan(ctx: &Context, path: &[Point]) -> Result<CorridorSol
     let coarse = (cfg.samples / 4).max(MIN_COARSE).min(cfg.samples);
     let mut state = Refinement { ctx, start, end, guess: ctx.guess(path), history: &mut history };
     let (_, trajectory, _) =
-        state.refine(coarse, polyline_windows(path, coarse), MAX_ITERATIONS, false)?;
+        state.refine(coarse, polyline_windows(path, coarse), MAX_ITERATIONS, Proof::Skipped)?;
     let mut segments = cfg.samples.max((state.guess / cfg.sample_time).ceil() as usize);
     let mut windows = trajectory_windows(&trajectory, segments);
     let mut fine = None;
     for _ in 0..MAX_ITERATIONS {
         let (found, trajectory, problem) =
-            state.refine(segments, windows, FINE_ITERATIONS, true)?;
+            state.refine(segments, windows, FINE_ITERATIONS, Proof::Certified)?;
         // Algorithm 1: a step longer than the sample time needs a finer grid.
         if found.horizon / segments as f64 > cfg.sample_time {
             segments = (found.horizon / cfg.sample_time).ceil() as usize;
@@ -201,15 +201,18 @@ struct Refinement<'a, 'c> {
 
 impl Refinement<'_, '_> {
     /// Up to `iterations` refinements on `segments` steps from the reference `windows`, until
-    /// one gains less than the tolerance (or, with `stop_on_step`, its step exceeds the sample
-    /// time); returns the fastest solution, its trajectory and its program.
+    /// one gains less than the tolerance (or, on the final grid, its step exceeds the sample
+    /// time); returns the fastest solution, its trajectory and its program. The coarse rounds
+    /// only seed the next ones and skip the certificate ([`Proof::Skipped`]); the final grid's
+    /// rounds are certified.
     fn refine(
         &mut self,
         segments: usize,
         mut windows: Vec<Vec<Point>>,
         iterations: usize,
-        stop_on_step: bool,
+        proof: Proof,
     ) -> Result<(Found, Trajectory, Problem), PlanError> {
+        let stop_on_step = proof == Proof::Certified;
         let cfg = self.ctx.config;
         let (radius, tol) = (cfg.footprint_radius, cfg.tolerance);
         let polygons = &self.ctx.polygons;
@@ -219,7 +222,7 @@ impl Refinement<'_, '_> {
             let (found, trajectory, problem) = loop {
                 let mut problem = self.ctx.problem(segments, self.start, self.end);
                 problem.halfplanes.clone_from(&hps);
-                let found = min_time(&problem, self.guess, tol, HalfPlanes::Imposed)?;
+                let found = min_time(&problem, self.guess, tol, HalfPlanes::Imposed, proof)?;
                 let trajectory = self.ctx.trajectory(&found);
                 let missing = unguarded_collisions(&trajectory, polygons, radius, &guarded);
                 if missing.is_empty() {

@@ -197,8 +197,7 @@ impl Context<'_> {
 
     /// The trajectory of one search result.
     pub fn trajectory(&self, found: &Found) -> Trajectory {
-        let piece =
-            Piece { start_s: 0.0, step_s: found.certificate.step_s, axes: found.axes.clone() };
+        let piece = Piece { start_s: 0.0, step_s: found.step_s, axes: found.axes.clone() };
         Trajectory::new(self.planes, vec![piece])
     }
 }
@@ -240,7 +239,7 @@ fn plan_of(ctx: &Context, found: Found) -> Plan {
         mode: ctx.config.mode,
         trajectory: ctx.trajectory(&found),
         duration_s: found.horizon,
-        certificate: found.certificate,
+        certificate: found.proof().clone(),
         control_period_s: 0.0,
         candidates: Vec::new(),
         corridor_history_s: Vec::new(),

@@ -118,10 +118,30 @@ pub enum SearchError {
 pub struct Found {
     /// `T*` \[s\].
     pub horizon: f64,
+    /// Grid step `T* / N` \[s\].
+    pub step_s: f64,
     /// Flat variables of the x and y axes at `T*`.
     pub axes: [AxisSolution; 2],
-    /// The optimality certificate.
-    pub certificate: Certificate,
+    /// The optimality certificate; `None` from a search run with [`Proof::Skipped`].
+    pub certificate: Option<Certificate>,
+}
+
+impl Found {
+    /// The certificate of a search run with [`Proof::Certified`].
+    pub fn proof(&self) -> &Certificate {
+        self.certificate.as_ref().expect("a search run with Proof::Certified has a certificate")
+    }
+}
+
+/// Whether a search proves its horizon minimal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Proof {
+    /// The horizon `tol` shorter is certified infeasible ([`Certificate`]).
+    Certified,
+    /// No certificate solve: the horizon is feasible and aimed within `tol / 4` above the
+    /// minimum by the margin's Newton steps, but not proven minimal. For the intermediate
+    /// rounds of [`crate::corridor`], whose results only seed the next round.
+    Skipped,
 }
 
 /// Solves (margin, smoothing and certificate) allowed per search.
@@ -354,6 +374,7 @@ impl Evaluator<'_> {
         binding: Axes,
         finals: &[Axes],
         tol: f64,
+        proof: Proof,
     ) -> Result<Attempt, SearchError> {
         let problem = self.problem;
         let (smoothed, cert) = std::thread::scope(|scope| {
@@ -361,7 +382,10 @@ impl Evaluator<'_> {
                 .iter()
                 .map(|&f| scope.spawn(move || problem.solve(candidate, Mode::Smooth, f)))
                 .collect();
-            let cert = self.certify(candidate * (1.0 - tol), binding);
+            let cert = match proof {
+                Proof::Certified => self.certify(candidate * (1.0 - tol), binding).map(Some),
+                Proof::Skipped => Ok(None),
+            };
             let smoothed: Vec<_> = handles
                 .into_iter()
                 .map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
@@ -407,18 +431,22 @@ impl Evaluator<'_> {
             };
             axes[b] = solution[b].clone();
         }
-        let Some(infeasible) = cert? else { return Ok(Attempt::TooSlow) };
-        let certificate = Certificate {
-            horizon_s: candidate,
-            tolerance: tol,
-            segments: problem.segments,
-            step_s: candidate / problem.segments as f64,
-            feasible,
-            infeasible,
-            solves: self.solves,
+        let step_s = candidate / problem.segments as f64;
+        let certificate = match cert? {
+            None => None,
+            Some(None) => return Ok(Attempt::TooSlow),
+            Some(Some(infeasible)) => Some(Certificate {
+                horizon_s: candidate,
+                tolerance: tol,
+                segments: problem.segments,
+                step_s,
+                feasible,
+                infeasible,
+                solves: self.solves,
+            }),
         };
         let axes = axes.map(|a| a.expect("every axis is in one final program"));
-        Ok(Attempt::Done(Found { horizon: candidate, axes, certificate }))
+        Ok(Attempt::Done(Found { horizon: candidate, step_s, axes, certificate }))
     }
 }
 
@@ -436,29 +464,33 @@ pub enum HalfPlanes {
     Lazy,
 }
 
-/// Certified minimum horizon of `problem` on its grid with the smoothest trajectory there,
-/// starting the search at `guess` seconds or at [`time_estimate`], whichever is larger.
+/// Minimum horizon of `problem` on its grid (certified unless `proof` skips it) with the
+/// smoothest trajectory there, starting the search at `guess` seconds or at [`time_estimate`],
+/// whichever is larger.
 pub fn min_time(
     problem: &Problem,
     guess: f64,
     tol: f64,
     halfplanes: HalfPlanes,
+    proof: Proof,
 ) -> Result<Found, SearchError> {
     if halfplanes == HalfPlanes::Imposed || problem.decoupled() {
-        return search(problem, guess, tol);
+        return search(problem, guess, tol, proof);
     }
     let relaxed = Problem { halfplanes: Vec::new(), ..problem.clone() };
-    let found = search(&relaxed, guess, tol)?;
+    let found = search(&relaxed, guess, tol, proof)?;
     if problem.keeps_halfplanes(&found.axes, found.horizon) {
         return Ok(found);
     }
-    let mut imposed = search(problem, found.horizon, tol)?;
-    imposed.certificate.solves += found.certificate.solves;
+    let mut imposed = search(problem, found.horizon, tol, proof)?;
+    if let (Some(outer), Some(relaxed)) = (&mut imposed.certificate, &found.certificate) {
+        outer.solves += relaxed.solves;
+    }
     Ok(imposed)
 }
 
 /// [`min_time`] with every constraint of `problem` in every program.
-fn search(problem: &Problem, guess: f64, tol: f64) -> Result<Found, SearchError> {
+fn search(problem: &Problem, guess: f64, tol: f64, proof: Proof) -> Result<Found, SearchError> {
     let (estimate, slowest) = time_estimate(problem);
     let moving: Vec<Axes> = (0..2).filter(|&a| !problem.derivable(a)).map(Axes::One).collect();
     let finals: &[Axes] = match (problem.decoupled(), moving.is_empty()) {
@@ -479,7 +511,7 @@ fn search(problem: &Problem, guess: f64, tol: f64) -> Result<Found, SearchError>
             continue;
         }
         let candidate = (root * (1.0 + tol / 4.0)).min(bracket.hi);
-        match ev.attempt(candidate, binding, finals, tol)? {
+        match ev.attempt(candidate, binding, finals, tol, proof)? {
             Attempt::Done(found) => return Ok(found),
             Attempt::Infeasible(program) if program == binding => {
                 bracket.record(candidate, false);
@@ -514,7 +546,7 @@ pub fn algorithm1(
     let mut guess = guess;
     loop {
         let problem = build(n);
-        let found = min_time(&problem, guess, tol, HalfPlanes::Imposed)?;
+        let found = min_time(&problem, guess, tol, HalfPlanes::Imposed, Proof::Certified)?;
         if found.horizon / n as f64 <= max_step {
             return Ok(found);
         }
