@@ -7,6 +7,11 @@
 //! and have right-hand sides of order `1e-2..1`, whereas over the positions alone they would be
 //! third differences with right-hand sides near `1e-5`, below what the solver's tolerances
 //! resolve. Every row is divided by its largest coefficient.
+//!
+//! A program whose rows need positions only at the two boundary knots (no map rows, no
+//! half-planes: Algorithm 1 without obstacles, the axes of Algorithm 2 and of the relaxations)
+//! keeps only `c_0` of the position control points and writes `c_N = c_0 + h sum_{j < N} e_j`
+//! into the end's position row: about 18 % fewer rows and columns than with the chain.
 
 use crate::flat_chain::{LOCAL, Quantity, control_point_map};
 use crate::lp::{AxisSolution, Mode, Problem};
@@ -131,9 +136,12 @@ impl Template {
 }
 
 /// Columns and scaling of one program. Per axis: velocity control points `e_0..e_{N+2}`
-/// (scaled by `v_max`), then position control points `c_0..c_{N+3}` (scaled by the map size).
+/// (scaled by `v_max`), then position control points `c_0..c_{N+3}` (scaled by the map size),
+/// or `c_0` alone without the chain.
 pub(crate) struct Layout {
     segments: usize,
+    /// Whether `c_1..c_{N+3}` are columns tied by the chain rows.
+    chain: bool,
     /// First column of each axis, if the program contains it.
     pub base: [Option<usize>; 2],
     /// Physical size of one unit of `e` (`v_max`) and of `c` (map size) per axis.
@@ -146,20 +154,35 @@ pub(crate) struct Layout {
 }
 
 impl Layout {
-    /// The columns of a program over the axes `contains` selects.
-    pub fn new(problem: &Problem, contains: impl Fn(usize) -> bool, mode: Mode) -> Self {
+    /// The columns of a program over the axes `contains` selects; `chain` whether its rows
+    /// need positions between the boundary knots.
+    pub fn new(
+        problem: &Problem,
+        contains: impl Fn(usize) -> bool,
+        mode: Mode,
+        chain: bool,
+    ) -> Self {
         let mut base = [None; 2];
         let mut n_var = 0;
+        let positions = if chain { problem.segments + 4 } else { 1 };
         for (a, b) in base.iter_mut().enumerate() {
             if contains(a) {
                 *b = Some(n_var);
-                n_var += 2 * problem.segments + 7;
+                n_var += problem.segments + 3 + positions;
             }
         }
         let margin = (mode == Mode::Margin).then_some(n_var);
         n_var += usize::from(margin.is_some());
         let scale_c = problem.bounds.map(|[lo, hi]| (hi - lo).max(1.0));
-        Self { segments: problem.segments, base, scale_e: problem.v_max, scale_c, margin, n_var }
+        Self {
+            segments: problem.segments,
+            chain,
+            base,
+            scale_e: problem.v_max,
+            scale_c,
+            margin,
+            n_var,
+        }
     }
 
     fn e(&self, a: usize, j: usize) -> usize {
@@ -167,23 +190,29 @@ impl Layout {
     }
 
     fn c(&self, a: usize, j: usize) -> usize {
+        debug_assert!(self.chain || j == 0, "c_{j} is no column without the chain");
         self.base[a].expect("axis in program") + self.segments + 3 + j
     }
 
     /// Columns and scaled coefficients of a template on segment (or knot) `k` of axis `a`;
-    /// velocity points past the last one only ever carry zero coefficients.
+    /// velocity points past the last one only ever carry zero coefficients. Without the chain,
+    /// `c_k` is `c_0 + h sum_{j < k} e_j`.
     fn cols(
         &self,
         a: usize,
         k: usize,
         t: &Template,
         factor: f64,
+        h: f64,
     ) -> impl Iterator<Item = (usize, f64)> + Clone {
-        let position = (self.c(a, k), factor * t.c * self.scale_c[a]);
+        let position_col = if self.chain { self.c(a, k) } else { self.c(a, 0) };
+        let position = (position_col, factor * t.c * self.scale_c[a]);
+        let prefix = if self.chain || t.c == 0.0 { 0 } else { k };
+        let summed = (0..prefix).map(move |j| (self.e(a, j), factor * t.c * h * self.scale_e));
         let velocity = (0..4)
             .filter(move |l| k + l < self.segments + 3)
             .map(move |l| (self.e(a, k + l), factor * t.e[l] * self.scale_e));
-        std::iter::once(position).chain(velocity)
+        std::iter::once(position).chain(summed).chain(velocity)
     }
 }
 
@@ -197,7 +226,7 @@ pub(crate) fn rows(problem: &Problem, lay: &Layout, h: f64, map_rows: bool) -> (
         let k = &problem.planes[a];
         // Position chain c_{j+1} = c_j + h e_j.
         let sc = lay.scale_c[a];
-        for j in 0..n + 3 {
+        for j in (0..n + 3).filter(|_| lay.chain) {
             eq.push(
                 [(lay.c(a, j + 1), sc), (lay.c(a, j), -sc), (lay.e(a, j), -h * lay.scale_e)],
                 0.0,
@@ -206,7 +235,7 @@ pub(crate) fn rows(problem: &Problem, lay: &Layout, h: f64, map_rows: bool) -> (
         // Boundary states: position and velocity given, tilt and tilt rate zero.
         for (knot, b) in [(0, problem.start[a]), (n, problem.end[a])] {
             for (j, v) in [b.pos, b.vel, 0.0, 0.0].into_iter().enumerate() {
-                eq.push(lay.cols(a, knot, &Template::unit(j, h), 1.0), v);
+                eq.push(lay.cols(a, knot, &Template::unit(j, h), 1.0, h), v);
             }
         }
         let [lo, hi] = problem.bounds[a];
@@ -231,7 +260,7 @@ pub(crate) fn rows(problem: &Problem, lay: &Layout, h: f64, map_rows: bool) -> (
             for seg in 0..n {
                 let knot_row = knot.as_ref().filter(|_| seg > 0);
                 for t in knot_row.into_iter().chain(&interior) {
-                    let coeffs = lay.cols(a, seg, t, 1.0);
+                    let coeffs = lay.cols(a, seg, t, 1.0, h);
                     for (sign, rhs) in [(1.0, hi), (-1.0, -lo)] {
                         // With a margin s the (symmetric) limit becomes (1 + s) times itself.
                         let extra = margin.map(|s| (s, -rhs));
@@ -256,8 +285,8 @@ fn halfplane_rows(problem: &Problem, ineq: &mut Rows, lay: &Layout, h: f64) {
     });
     for hp in &problem.halfplanes {
         for (tx, ty) in bern[0].iter().zip(&bern[1]) {
-            let x = lay.cols(0, hp.segment, tx, -hp.normal[0]);
-            let y = lay.cols(1, hp.segment, ty, -hp.normal[1]);
+            let x = lay.cols(0, hp.segment, tx, -hp.normal[0], h);
+            let y = lay.cols(1, hp.segment, ty, -hp.normal[1], h);
             ineq.push(x.chain(y), -hp.offset);
         }
     }
@@ -291,8 +320,8 @@ pub(crate) fn snap_energy(problem: &Problem, lay: &Layout, h: f64) -> CscMatrix<
     let mut entries: std::collections::BTreeMap<(usize, usize), f64> = Default::default();
     for a in (0..2).filter(|&a| lay.base[a].is_some()) {
         for k in 0..problem.segments {
-            for (i, u) in lay.cols(a, k, &snap, 1.0) {
-                for (j, v) in lay.cols(a, k, &snap, 1.0) {
+            for (i, u) in lay.cols(a, k, &snap, 1.0, h) {
+                for (j, v) in lay.cols(a, k, &snap, 1.0, h) {
                     if i <= j {
                         *entries.entry((i, j)).or_default() += h * u * v;
                     }
@@ -317,8 +346,20 @@ pub(crate) fn extract(
     let n = problem.segments;
     let units: [Template; LOCAL] = std::array::from_fn(|j| Template::unit(j, h));
     let e: Vec<f64> = (0..n + 3).map(|j| lay.scale_e * x[lay.e(a, j)]).collect();
+    let c0 = lay.scale_c[a] * x[lay.c(a, 0)];
+    let positions: Vec<f64> = if lay.chain {
+        (0..=n).map(|k| lay.scale_c[a] * x[lay.c(a, k)]).collect()
+    } else {
+        std::iter::once(c0)
+            .chain(e.iter().scan(c0, |c, e| {
+                *c += h * e;
+                Some(*c)
+            }))
+            .take(n + 1)
+            .collect()
+    };
     let value = |k: usize, j: usize| {
-        let c = lay.scale_c[a] * x[lay.c(a, k)];
+        let c = positions[k];
         let end = (k + 4).min(e.len());
         units[j].apply(c, &e[k..end])
     };

@@ -236,8 +236,11 @@ impl Problem {
         })
     }
 
-    fn layout(&self, axes: Axes, mode: Mode) -> Layout {
-        Layout::new(self, |a| axes.contains(a), mode)
+    /// The columns of a program; positions between the boundary knots are needed by map rows
+    /// and by half-planes.
+    fn layout(&self, axes: Axes, mode: Mode, map_rows: bool) -> Layout {
+        let halfplanes = axes == Axes::Both && !self.halfplanes.is_empty();
+        Layout::new(self, |a| axes.contains(a), mode, map_rows || halfplanes)
     }
 
     /// Solves the program at horizon `horizon` (seconds) over the given axes, adding the map
@@ -304,7 +307,7 @@ impl Problem {
         axes: Axes,
         map_rows: bool,
     ) -> Result<Outcome, SolverFailure> {
-        let lay = self.layout(axes, mode);
+        let lay = self.layout(axes, mode, map_rows);
         let h = horizon / self.segments as f64;
         let (eq, ineq) = rows(self, &lay, h, map_rows);
         let m_eq = eq.rhs.len();

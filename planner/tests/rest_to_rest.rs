@@ -210,6 +210,41 @@ fn derived_axes_equal_their_own_solves() {
     assert_eq!(plan.certificate.solves, 3);
 }
 
+/// A map edge inside the non-minimum-phase dip: the solve without map rows leaves the map, and
+/// the one with them (and the position chain they need) keeps every knot inside.
+#[test]
+fn map_rows_keep_the_dip_inside_a_tight_map() {
+    let (config, plan) = scenario1();
+    let horizon = 1.2 * plan.duration_s;
+    let knot_positions =
+        |problem: &Problem| match problem.solve(horizon, Mode::Smooth, Axes::One(0)) {
+            Ok(Outcome::Solved { axes, .. }) => {
+                let k = PlaneConsts::new(&Params::default(), Plane::Xz);
+                axes[0]
+                    .as_ref()
+                    .unwrap()
+                    .knots
+                    .iter()
+                    .map(|z| z[0] - k.c * z[2])
+                    .collect::<Vec<_>>()
+            }
+            other => panic!("{other:?}"),
+        };
+    let mut problem = rest_to_rest_problem(config, 200, [5.0, 5.0]);
+    let loose = knot_positions(&problem);
+    let dip = -loose.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(dip > 1e-3, "the start dips back by {dip} m");
+    problem.bounds[0] = [-dip / 2.0, 5.0 + dip / 2.0];
+    let tight = knot_positions(&problem);
+    let [lo, hi] = problem.bounds[0];
+    assert!(
+        tight.iter().all(|p| (lo - 1e-7..=hi + 1e-7).contains(p)),
+        "{:?}",
+        tight.iter().copied().fold(f64::INFINITY, f64::min)
+    );
+    assert!((tight[0] - 0.0).abs() < 1e-7 && (tight[200] - 5.0).abs() < 1e-7);
+}
+
 /// The same problem rebuilt from the public LP API: solvable at T*, certified infeasible by
 /// clarabel at T* (1 - 0.1 %) and below.
 #[test]
