@@ -147,7 +147,7 @@ pub(crate) struct Layout {
     /// Physical size of one unit of `e` (`v_max`) and of `c` (map size) per axis.
     scale_e: f64,
     scale_c: [f64; 2],
-    /// The margin column in [`Mode::Margin`].
+    /// The margin column in [`Mode::Margin`] and [`Mode::Aim`].
     pub margin: Option<usize>,
     /// Number of columns.
     pub n_var: usize,
@@ -171,7 +171,7 @@ impl Layout {
                 n_var += problem.segments + 3 + positions;
             }
         }
-        let margin = (mode == Mode::Margin).then_some(n_var);
+        let margin = mode.has_margin().then_some(n_var);
         n_var += usize::from(margin.is_some());
         let scale_c = problem.bounds.map(|[lo, hi]| (hi - lo).max(1.0));
         Self {

@@ -87,6 +87,10 @@ pub enum Mode {
     Feasibility,
     /// Tilt and speed limits scaled by `1 + s`, minimising `s`.
     Margin,
+    /// The margin program solved to looser tolerances ([`AIM_TOLERANCE`]), only to aim the
+    /// horizon search: its margin is accurate to about that tolerance, which places the
+    /// horizon to about a third of it, well inside the search's `tol / 4`. Never a certificate.
+    Aim,
     /// The constraints as stated, minimising the integral of the squared snap (a quadratic
     /// program): among the trajectories arriving at a feasible horizon, the one with the
     /// smoothest feedforward torque.
@@ -132,7 +136,7 @@ pub enum Outcome {
         margin: f64,
         /// Clarabel's dual objective: a lower bound on the margin by weak duality.
         dual_bound: f64,
-        /// [`Mode::Margin`]: `d margin / d ln T` from the duals (envelope theorem), with which
+        /// [`Mode::Margin`] and [`Mode::Aim`]: `d margin / d ln T` from the duals (envelope theorem), with which
         /// the search aims Newton steps; `None` in the other modes.
         slope: Option<f64>,
     },
@@ -152,6 +156,17 @@ pub struct SolverFailure {
     pub horizon: f64,
     /// The number of segments.
     pub segments: usize,
+}
+
+/// Duality gap and residual tolerance of [`Mode::Aim`] (clarabel's defaults, used by the other
+/// modes, are `1e-8`): two to three interior-point iterations fewer per aiming solve.
+pub const AIM_TOLERANCE: f64 = 1e-5;
+
+impl Mode {
+    /// Whether the program has the margin column `s`.
+    pub fn has_margin(self) -> bool {
+        matches!(self, Mode::Margin | Mode::Aim)
+    }
 }
 
 /// Interior-point iterations allowed per solve: a well-posed solve here takes 10 to 30, and a
@@ -331,13 +346,14 @@ impl Problem {
             q[s] = 1.0;
         }
         let cones = [ZeroConeT(m_eq), NonnegativeConeT(m - m_eq)];
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(MAX_ITERATIONS)
-            .iterative_refinement_enable(false)
-            .equilibrate_enable(false)
-            .build()
-            .expect("clarabel's default settings are valid");
+        let mut settings = DefaultSettingsBuilder::default();
+        settings.verbose(false).max_iter(MAX_ITERATIONS).iterative_refinement_enable(false);
+        settings.equilibrate_enable(false);
+        if mode == Mode::Aim {
+            settings.tol_gap_abs(AIM_TOLERANCE).tol_gap_rel(AIM_TOLERANCE);
+            settings.tol_feas(AIM_TOLERANCE).tol_ktratio(10.0 * AIM_TOLERANCE);
+        }
+        let settings = settings.build().expect("clarabel's settings are valid");
         let failure =
             |status: String| SolverFailure { status, mode, horizon, segments: self.segments };
         let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &rhs, &cones, settings)

@@ -7,7 +7,9 @@
 //! envelope theorem, the `slope` of [`Outcome::Solved`]), so the search takes Newton steps on
 //! `ln(1 + s)` over `ln T`, safeguarded inside the bracket of horizons known feasible and
 //! infeasible. It starts from [`time_estimate`] (or the caller's guess if larger); one step from
-//! there usually lands within a few `1e-5` of the root.
+//! there usually lands within a few `1e-5` of the root. These aiming solves run to looser
+//! tolerances ([`Mode::Aim`]), and one counts in the bracket only if its margin is clearly
+//! signed: the decisions that the result rests on are the full-precision solves below.
 //!
 //! Once a step is short, the search tries the horizon `T* = root (1 + tol / 4)` with two
 //! independent solves run in parallel: the smoothing program ([`Mode::Smooth`], the constraints
@@ -28,7 +30,9 @@
 //! makes the joint problem infeasible.
 
 use crate::flat_chain::PlaneConsts;
-use crate::lp::{Axes, AxisBoundary, AxisSolution, Mode, Outcome, Problem, SolverFailure};
+use crate::lp::{
+    AIM_TOLERANCE, Axes, AxisBoundary, AxisSolution, Mode, Outcome, Problem, SolverFailure,
+};
 use serde::Serialize;
 
 /// One clarabel solve that the certificate rests on.
@@ -218,9 +222,14 @@ struct Eval {
     slope: Option<f64>,
 }
 
+/// An aiming solve's margin decides its horizon only beyond this distance from zero: ten times
+/// the aiming tolerance it is solved to ([`AIM_TOLERANCE`]).
+const AIM_VERDICT: f64 = 10.0 * AIM_TOLERANCE;
+
 impl Eval {
-    fn feasible(&self) -> bool {
-        self.margin <= 0.0
+    /// Feasible (`true`) or infeasible (`false`), when the margin is clear of [`AIM_VERDICT`].
+    fn verdict(&self) -> Option<bool> {
+        (self.margin.abs() > AIM_VERDICT).then_some(self.margin < 0.0)
     }
 
     /// The root of the tangent of `ln(1 + s)` over `ln T`, if the slope is usable.
@@ -290,8 +299,9 @@ impl Evaluator<'_> {
         SearchError::PositionInfeasible { horizon_s: horizon, segments: self.problem.segments }
     }
 
+    /// The margin at `horizon`, solved to aim ([`Mode::Aim`]).
     fn margin(&mut self, horizon: f64, axes: Axes) -> Result<Eval, SearchError> {
-        match self.solve(horizon, Mode::Margin, axes)? {
+        match self.solve(horizon, Mode::Aim, axes)? {
             Outcome::Solved { margin, slope, .. } => Ok(Eval { horizon, margin, slope }),
             Outcome::Infeasible => Err(self.position_infeasible(horizon)),
         }
@@ -504,7 +514,9 @@ fn search(problem: &Problem, guess: f64, tol: f64, proof: Proof) -> Result<Found
     let mut next = guess.max(estimate);
     while ev.solves < MAX_SOLVES {
         let e = ev.margin(next, binding)?;
-        bracket.record(e.horizon, e.feasible());
+        if let Some(feasible) = e.verdict() {
+            bracket.record(e.horizon, feasible);
+        }
         let root = bracket.aim(&e);
         if (root / e.horizon).ln().abs() > TRUST {
             next = root;
