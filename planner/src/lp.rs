@@ -162,6 +162,11 @@ pub struct SolverFailure {
 /// modes, are `1e-8`): two to three interior-point iterations fewer per aiming solve.
 pub const AIM_TOLERANCE: f64 = 1e-5;
 
+/// Duality gap tolerance of [`Mode::Smooth`]: its residuals are held to `1e-8` like every
+/// program's, so its `Solved` still proves the horizon feasible, but the snap energy that
+/// ranks the feasible trajectories need not be minimal to more than this (relative).
+pub const SMOOTH_GAP: f64 = 1e-6;
+
 impl Mode {
     /// Whether the program has the margin column `s`.
     pub fn has_margin(self) -> bool {
@@ -349,6 +354,9 @@ impl Problem {
         let mut settings = DefaultSettingsBuilder::default();
         settings.verbose(false).max_iter(MAX_ITERATIONS).iterative_refinement_enable(false);
         settings.equilibrate_enable(false);
+        if mode == Mode::Smooth {
+            settings.tol_gap_abs(SMOOTH_GAP).tol_gap_rel(SMOOTH_GAP);
+        }
         if mode == Mode::Aim {
             settings.tol_gap_abs(AIM_TOLERANCE).tol_gap_rel(AIM_TOLERANCE);
             settings.tol_feas(AIM_TOLERANCE).tol_ktratio(10.0 * AIM_TOLERANCE);
