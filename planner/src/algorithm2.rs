@@ -57,7 +57,7 @@ fn straight_halfplanes(
     let radius = ctx.config.footprint_radius;
     let mut out = Vec::new();
     for (k, w) in polyline_windows(&[a, b], segments).iter().enumerate() {
-        for poly in &ctx.polygons {
+        for poly in ctx.polygons.iter().filter(|p| !p.box_clear_of(w, radius + ACTIVE_DISTANCE)) {
             let Some((p, q)) = closest_pair(w, poly) else { continue };
             if distance(p, q) < radius + ACTIVE_DISTANCE {
                 let (normal, support) = separating_halfplane(w, poly).expect("disjoint");

@@ -9,13 +9,14 @@
 //! previous solution's own Bernstein coefficients. A separating line of a segment's hull keeps
 //! that hull feasible, so each iteration's program contains the previous solution and the
 //! arrival time never increases (the convex feasible set algorithm of Liu et al.). The loop stops
-//! when an iteration gains less than the tolerance.
+//! when an iteration gains less than the tolerance on the final grid, or less than
+//! [`COARSE_STOP_GAIN`] times it on the coarse grid, whose rounds only seed the final one.
 //!
 //! Only obstacles within [`ACTIVE_DISTANCE`] of a segment's reference get a half-plane. After each
 //! solve every segment is checked against every obstacle; a segment that came too close to an
 //! obstacle without a half-plane gets one and the program is solved again.
 
-use crate::geometry::{ConvexPolygon, Point, closest_pair, distance, separating_halfplane};
+use crate::geometry::{ConvexPolygon, Point, separating_halfplane};
 use crate::lp::Problem;
 use crate::lp::SegmentHalfPlane;
 use crate::plan::{Context, PlanError};
@@ -116,9 +117,7 @@ fn halfplanes(
     let mut pairs = HashSet::new();
     for (k, w) in windows.iter().enumerate() {
         for (j, poly) in polygons.iter().enumerate() {
-            let near = closest_pair(w, poly)
-                .is_none_or(|(a, b)| distance(a, b) < radius + ACTIVE_DISTANCE);
-            if near {
+            if poly.within(w, radius + ACTIVE_DISTANCE) {
                 out.push(halfplane(w, poly, radius, k));
                 pairs.insert((k, j));
             }
@@ -137,9 +136,7 @@ fn unguarded_collisions(
     let mut out = Vec::new();
     for (k, hull) in trajectory.position_hulls().iter().enumerate() {
         for (j, poly) in polygons.iter().enumerate() {
-            if !guarded.contains(&(k, j))
-                && closest_pair(hull, poly).is_none_or(|(a, b)| distance(a, b) < radius)
-            {
+            if !guarded.contains(&(k, j)) && poly.within(hull, radius) {
                 out.push((k, j));
             }
         }
@@ -151,21 +148,25 @@ fn unguarded_collisions(
 /// corridor of obstacle half-planes seeded by `path` (collision-free, at least the footprint
 /// radius from every obstacle), refined as described in the module documentation.
 ///
-/// The refinement runs first on a coarse grid of `N / 4` segments (at least [`MIN_COARSE`]),
-/// then [`FINE_ITERATIONS`] time(s) on the configured grid (raised by Algorithm 1 if the
-/// step exceeds the sample time). A uniform quartic spline on the coarse grid is also one on the
-/// fine grid, and the fine half-planes come from its segments' hulls, so the coarse solution is
-/// feasible on the fine grid and the arrival time still never increases.
+/// The refinement runs first on a coarse grid of `ceil(N / COARSE_DIVISOR)` segments (at least
+/// [`MIN_COARSE`]), then [`FINE_ITERATIONS`] time(s) on the final grid: at least `N` segments
+/// and at least the sample time's worth, rounded up to a multiple of the coarse grid (and
+/// raised by Algorithm 1 if the step still exceeds the sample time). A uniform quartic spline
+/// on the coarse grid is then also one on the fine grid, and the fine half-planes come from its
+/// segments' hulls, so the coarse solution is feasible on the fine grid and the arrival time
+/// still never increases.
 pub(crate) fn corridor_plan(ctx: &Context, path: &[Point]) -> Result<CorridorSolution, PlanError> {
     let cfg = ctx.config;
     let start = crate::plan::boundary(path[0], [0.0, 0.0]);
     let end = crate::plan::boundary(*path.last().expect("a path has points"), [0.0, 0.0]);
     let mut history = Vec::new();
-    let coarse = (cfg.samples / 4).max(MIN_COARSE).min(cfg.samples);
+    let coarse = cfg.samples.div_ceil(COARSE_DIVISOR).max(MIN_COARSE).min(cfg.samples);
     let mut state = Refinement { ctx, start, end, guess: ctx.guess(path), history: &mut history };
     let (_, trajectory, _) =
         state.refine(coarse, polyline_windows(path, coarse), MAX_ITERATIONS, Proof::Skipped)?;
-    let mut segments = cfg.samples.max((state.guess / cfg.sample_time).ceil() as usize);
+    // A multiple of the coarse grid, so that the coarse solution lies in the fine program.
+    let at_least = cfg.samples.max((state.guess / cfg.sample_time).ceil() as usize);
+    let mut segments = at_least.div_ceil(coarse) * coarse;
     let mut windows = trajectory_windows(&trajectory, segments);
     let mut fine = None;
     for _ in 0..MAX_ITERATIONS {
@@ -184,6 +185,18 @@ pub(crate) fn corridor_plan(ctx: &Context, path: &[Point]) -> Result<CorridorSol
     Ok(CorridorSolution { found, history_s: history, halfplanes: problem.halfplanes.len() })
 }
 
+/// The coarse rounds stop once one gains less than this many times the tolerance: on scenarios
+/// 2 and 3 the round after such a gain gained nothing (below `1e-6` relative), and the final
+/// grid's round refines the corridor again anyway.
+pub const COARSE_STOP_GAIN: f64 = 10.0;
+
+/// The coarse grid has `ceil(N / COARSE_DIVISOR)` segments. The refinement is a local method
+/// and the coarse grid steers which corridor it settles in. Measured against `N / 4` (125
+/// segments for N = 500, against 100 now): scenario 3 arrives 0.015 % later (22.749 s against
+/// 22.746 s), scenario 2 0.045 % sooner (25.074 s against 25.085 s), and scenario 3 plans
+/// about 15 % faster.
+pub const COARSE_DIVISOR: usize = 5;
+
 /// Fewest segments of the coarse refinement grid.
 pub const MIN_COARSE: usize = 32;
 
@@ -201,8 +214,8 @@ struct Refinement<'a, 'c> {
 
 impl Refinement<'_, '_> {
     /// Up to `iterations` refinements on `segments` steps from the reference `windows`, until
-    /// one gains less than the tolerance (or, on the final grid, its step exceeds the sample
-    /// time); returns the fastest solution, its trajectory and its program. The coarse rounds
+    /// one gains less than the tolerance (on the coarse grid [`COARSE_STOP_GAIN`] times it; on
+    /// the final grid, also when its step exceeds the sample time); returns the fastest solution, its trajectory and its program. The coarse rounds
     /// only seed the next ones and skip the certificate ([`Proof::Skipped`]); the final grid's
     /// rounds are certified.
     fn refine(
@@ -241,7 +254,11 @@ impl Refinement<'_, '_> {
             if best.as_ref().is_none_or(|(b, ..)| found.horizon <= b.horizon) {
                 best = Some((found, trajectory, problem));
             }
-            if too_coarse || gain.is_some_and(|g| g <= tol * self.guess) {
+            let enough = match proof {
+                Proof::Certified => tol,
+                Proof::Skipped => COARSE_STOP_GAIN * tol,
+            };
+            if too_coarse || gain.is_some_and(|g| g <= enough * self.guess) {
                 break;
             }
         }

@@ -156,15 +156,19 @@ impl ConvexPolygon {
         &self.vertices
     }
 
-    /// Whether the bounding boxes of the polygon and of the segment `a b` are more than `r`
-    /// apart on some axis: then the segment's distance to the polygon exceeds `r` (a cheap
+    /// Whether the bounding boxes of the polygon and of `points` are more than `r` apart on
+    /// some axis: then the points' convex hull is farther than `r` from the polygon (a cheap
     /// sufficient test before [`closest_pair`]).
-    pub fn box_clear_of_segment(&self, a: Point, b: Point, r: f64) -> bool {
+    pub fn box_clear_of(&self, points: &[Point], r: f64) -> bool {
         let [x0, y0, x1, y1] = self.bbox;
-        a[0].max(b[0]) + r < x0
-            || a[0].min(b[0]) - r > x1
-            || a[1].max(b[1]) + r < y0
-            || a[1].min(b[1]) - r > y1
+        let [px0, py0, px1, py1] = bounding_box(points);
+        px1 + r < x0 || px0 - r > x1 || py1 + r < y0 || py0 - r > y1
+    }
+
+    /// Whether the convex hull of `points` comes closer than `r` to the polygon or overlaps it.
+    pub fn within(&self, points: &[Point], r: f64) -> bool {
+        !self.box_clear_of(points, r)
+            && closest_pair(points, self).is_none_or(|(a, b)| distance(a, b) < r)
     }
 
     fn edges(&self) -> impl Iterator<Item = (Point, Point)> + '_ {

@@ -53,7 +53,7 @@ impl Workspace<'_> {
     /// (touching counts as a collision, also with a zero radius).
     pub fn segment_free(&self, a: Point, b: Point) -> bool {
         self.polygons.iter().all(|p| {
-            p.box_clear_of_segment(a, b, self.radius)
+            p.box_clear_of(&[a, b], self.radius)
                 || closest_pair(&[a, b], p).is_some_and(|(u, v)| distance(u, v) >= self.radius)
         })
     }
