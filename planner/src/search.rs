@@ -24,10 +24,10 @@
 //!
 //! Without obstacles the axes decouple ([`Problem::decoupled`]): each program contains one axis.
 //! The axis with the larger [`time_estimate`] is searched and certified, and every axis is
-//! smoothed at its `T*` in the same parallel round (an axis that rests or mirrors another needs no solve,
-//! [`Problem::derived_axis`]); if another axis is infeasible there, it is the binding axis and is
-//! searched and certified in turn. The certificate is the binding axis's infeasibility, which
-//! makes the joint problem infeasible.
+//! smoothed at its `T*` in the same parallel round (an axis that rests or mirrors another needs
+//! no solve, [`Problem::derived_axis`]); if another axis is infeasible there, it is the binding
+//! axis and is searched and certified in turn. The certificate is the binding axis's
+//! infeasibility, which makes the joint problem infeasible.
 
 use crate::flat_chain::PlaneConsts;
 use crate::lp::{
