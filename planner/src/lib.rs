@@ -1,7 +1,7 @@
 //! Certified time-optimal flat trajectories for the ballbot (paper Section 3.5, Eq. 82-94;
 //! Algorithms 1 and 2), with obstacles, RRT* and a joint corridor trajectory.
 //!
-//! Entry point: [`plan`] turns a [`PlannerConfig`] (a scenario's `[planner]` table) into a
+//! Entry point: [`plan()`] turns a [`PlannerConfig`] (a scenario's `[planner]` table) into a
 //! [`Plan`]: a dense [`Trajectory`] sampled with [`Trajectory::sample`], its arrival time and a
 //! [`Certificate`] that no trajectory on the same grid (and, with obstacles, in the same
 //! corridor) arrives `tolerance` sooner. [`plot::write_svg`] draws a plan.

@@ -22,14 +22,14 @@
 //! is it solved again with them. Without obstacles the axes decouple and can be solved one at a
 //! time ([`Axes::One`]).
 //!
-//! The rows, their layout and scaling are built in [`crate::assembly`]. Clarabel runs without
-//! iterative refinement of its KKT solves: on these programs refinement costs about half of
-//! every solve and, close to the feasibility boundary, keeps the infeasibility detection from
+//! The rows, their layout and scaling are built in the private `assembly` module. Clarabel runs
+//! without iterative refinement of its KKT solves: on these programs refinement costs about half
+//! of every solve and, close to the feasibility boundary, keeps the infeasibility detection from
 //! converging within [`MAX_ITERATIONS`]; without it every solve here ends `Solved` or
 //! `PrimalInfeasible` in 10 to 35 iterations. The statuses are clarabel's own residual and
 //! certificate tests either way. Clarabel's equilibration is off as well: the rows come
-//! normalised and the columns scaled from [`crate::assembly`], and on these programs its
-//! rescaling changed no status and no iteration count while costing about 8 % of each solve.
+//! normalised and the columns scaled from `assembly`, and on these programs its rescaling
+//! changed no status and no iteration count while costing about 8 % of each solve.
 
 use crate::assembly::{Layout, csc_from_row_major, extract, objective_slope, rows, snap_energy};
 use crate::flat_chain::{PlaneConsts, Quantity};
