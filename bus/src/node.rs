@@ -27,6 +27,15 @@ pub trait Component {
     /// Computes step k from the inputs of step k. The loop overwrites the outputs' headers
     /// with step k, the inputs' simulated time and this node's instance id.
     fn step(&mut self, inputs: Self::Inputs) -> Result<Self::Outputs, Self::Error>;
+
+    /// Called once the node's own ports exist, right before it announces itself ready: a
+    /// component that reads samples it does not sleep on (side inputs) subscribes to them
+    /// here. Subscribed earlier, their buffers could fill up while the node's ports are still
+    /// being created, and a publisher discards what a full buffer cannot take.
+    fn join(&mut self, bus: &Bus) -> Result<(), BusError> {
+        let _ = bus;
+        Ok(())
+    }
 }
 
 /// Why [`run_node`] returned normally.
@@ -71,6 +80,7 @@ pub fn run_node<C: Component>(
     sources.push(&stop);
 
     with_waiter(&sources, |waiter| {
+        component.join(bus)?;
         if announce(bus, waiter, &events)? == Wake::Terminate {
             return Ok(NodeExit::Terminated);
         }

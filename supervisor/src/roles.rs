@@ -122,6 +122,10 @@ pub struct NodeArgs {
     /// Test only: first step that is slowed down.
     #[arg(long, default_value_t = 0, hide = true)]
     pub slow_from_step: u64,
+    /// Test only (controller): sleep this long after joining the bus, before the node's ports
+    /// are created [ms] (a slow start-up, during which the lockstep runs on).
+    #[arg(long, default_value_t = 0.0, hide = true)]
+    pub slow_join_ms: f64,
     /// Test only (controller): command NaN torques at this step (repeatable).
     #[arg(long, hide = true)]
     pub nan_at_step: Vec<u64>,
@@ -160,22 +164,36 @@ impl TestFaults {
     }
 }
 
-/// An input the node does not sleep on, read when the waking input of a step arrives.
+/// An input the node does not sleep on, read when the waking input of a step arrives. It is
+/// subscribed to when the node joins ([`Component::join`]); before, it has nothing.
 struct SideInput<T: Sample> {
-    subscriber: Subscriber<T>,
+    subscriber: Option<Subscriber<T>>,
     held: StepBuffer<T>,
 }
 
 impl<T: Sample> SideInput<T> {
-    fn new(bus: &Bus) -> Result<Self, BusError> {
-        Ok(Self { subscriber: bus.subscriber()?, held: StepBuffer::default() })
+    fn unsubscribed() -> Self {
+        Self { subscriber: None, held: StepBuffer::default() }
+    }
+
+    fn subscribe(&mut self, bus: &Bus) -> Result<(), BusError> {
+        self.subscriber = Some(bus.subscriber()?);
+        Ok(())
+    }
+
+    /// Moves every sample that arrived into `held`, dropping those older than `step`.
+    fn drain(&mut self, step: u64) -> Result<(), BusError> {
+        let held = &mut self.held;
+        if let Some(subscriber) = &self.subscriber {
+            subscriber.drain(|s| held.push(s, Some(step)))?;
+        }
+        Ok(())
     }
 
     /// The sample of `step`, if it has arrived (older ones are dropped, later ones kept).
     fn take(&mut self, step: u64) -> Result<Option<T>, BusError> {
-        let held = &mut self.held;
-        self.subscriber.drain(|s| held.push(s, Some(step)))?;
-        Ok(held.take(step))
+        self.drain(step)?;
+        Ok(self.held.take(step))
     }
 
     /// The sample of `step`, waiting (asleep) up to `timeout` for it.
@@ -183,11 +201,12 @@ impl<T: Sample> SideInput<T> {
         if let Some(sample) = self.take(step)? {
             return Ok(Some(sample));
         }
+        let Some(subscriber) = &self.subscriber else { return Ok(None) };
         let end = Instant::now() + timeout;
-        with_waiter(&[&self.subscriber], |w| {
+        with_waiter(&[subscriber], |w| {
             loop {
                 let held = &mut self.held;
-                self.subscriber.drain(|s| held.push(s, Some(step)))?;
+                subscriber.drain(|s| held.push(s, Some(step)))?;
                 if let Some(sample) = held.take(step) {
                     return Ok(Some(sample));
                 }
@@ -268,6 +287,15 @@ impl Component for ControllerNode {
     type Inputs = (Estimate,);
     type Outputs = (Command,);
     type Error = RoleError;
+    /// The ticks and references are subscribed to only now. Subscribed at start-up, a
+    /// controller started for a swap could let a full buffer of ticks (64, 32 ms at 2x real
+    /// time) pile up while it created its other ports; the tick of its first active step was
+    /// then discarded and that step missed its deadline (seen once in CI, in
+    /// `supervisor/tests/hot_swap.rs`).
+    fn join(&mut self, bus: &Bus) -> Result<(), BusError> {
+        self.ticks.subscribe(bus)?;
+        self.references.subscribe(bus)
+    }
     fn step(&mut self, (e,): (Estimate,)) -> Result<Self::Outputs, RoleError> {
         let k = e.header.step;
         // No tick of this step: it joined during the step and cannot be its active instance.
@@ -362,13 +390,14 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             let bus = join(args.role)?;
             let mut node = ControllerNode {
                 stage,
-                references: SideInput::new(&bus)?,
-                ticks: SideInput::new(&bus)?,
+                references: SideInput::unsubscribed(),
+                ticks: SideInput::unsubscribed(),
                 patience: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
                 takes_over: args.instance != instance::CONTROLLER,
                 started: false,
                 faults,
             };
+            std::thread::sleep(Duration::from_secs_f64(args.slow_join_ms.max(0.0) / 1e3));
             run_node(&bus, &mut node)?
         }
     };

@@ -101,6 +101,10 @@ fn swaps_requested_from_a_second_process_during_a_live_run() {
         out.to_str().unwrap(),
         "--run-id",
         &run_id,
+        // Each new controller takes 50 ms (100 steps) to start after joining the bus: no
+        // sample it needs may be lost meanwhile.
+        "--node-arg",
+        "controller=--slow-join-ms=50",
     ]);
     assert_eq!(live.run_id(), run_id, "the supervisor prints its run id");
     live.wait_for("all components ready", Duration::from_secs(60));
