@@ -11,8 +11,8 @@
 //! lazily ([`HalfPlanes::Lazy`]): a segment's minimum-time trajectory usually keeps clear of
 //! them anyway, and then the cheaper problem without them gives the same certified result.
 
-use crate::corridor::{ACTIVE_DISTANCE, polyline_windows};
-use crate::geometry::{Point, closest_pair, distance, separating_halfplane};
+use crate::corridor::{halfplanes, polyline_windows};
+use crate::geometry::{Point, distance};
 use crate::lp::SegmentHalfPlane;
 use crate::plan::{Context, PlanError, boundary};
 use crate::search::{Certificate, HalfPlanes, Proof, min_time};
@@ -47,25 +47,16 @@ pub fn waypoint_velocities(waypoints: &[Point], speed: f64) -> Vec<Point> {
         .collect()
 }
 
-/// Half-planes keeping a straight segment's grid on the free side of nearby obstacles.
+/// Half-planes keeping a straight segment's grid on the free side of nearby obstacles: the
+/// corridor's, seeded by the straight line.
 fn straight_halfplanes(
     ctx: &Context,
     a: Point,
     b: Point,
     segments: usize,
 ) -> Vec<SegmentHalfPlane> {
-    let radius = ctx.config.footprint_radius;
-    let mut out = Vec::new();
-    for (k, w) in polyline_windows(&[a, b], segments).iter().enumerate() {
-        for poly in ctx.polygons.iter().filter(|p| !p.box_clear_of(w, radius + ACTIVE_DISTANCE)) {
-            let Some((p, q)) = closest_pair(w, poly) else { continue };
-            if distance(p, q) < radius + ACTIVE_DISTANCE {
-                let (normal, support) = separating_halfplane(w, poly).expect("disjoint");
-                out.push(SegmentHalfPlane { segment: k, normal, offset: support + radius });
-            }
-        }
-    }
-    out
+    let windows = polyline_windows(&[a, b], segments);
+    halfplanes(&windows, &ctx.polygons, ctx.config.footprint_radius).0
 }
 
 /// Algorithm 2 through `waypoints` (collision-free polyline from start to goal).

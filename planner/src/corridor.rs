@@ -107,8 +107,9 @@ fn halfplane(
     SegmentHalfPlane { segment, normal, offset: support + radius }
 }
 
-/// Half-planes for every (segment, obstacle) pair whose reference is within reach.
-fn halfplanes(
+/// Half-planes for every (segment, obstacle) pair whose reference is within reach, and those
+/// pairs.
+pub(crate) fn halfplanes(
     windows: &[Vec<Point>],
     polygons: &[ConvexPolygon],
     radius: f64,
@@ -215,9 +216,9 @@ struct Refinement<'a, 'c> {
 impl Refinement<'_, '_> {
     /// Up to `iterations` refinements on `segments` steps from the reference `windows`, until
     /// one gains less than the tolerance (on the coarse grid [`COARSE_STOP_GAIN`] times it; on
-    /// the final grid, also when its step exceeds the sample time); returns the fastest solution, its trajectory and its program. The coarse rounds
-    /// only seed the next ones and skip the certificate ([`Proof::Skipped`]); the final grid's
-    /// rounds are certified.
+    /// the final grid, also when its step exceeds the sample time); returns the fastest
+    /// solution, its trajectory and its program. The coarse rounds only seed the next ones and
+    /// skip the certificate ([`Proof::Skipped`]); the final grid's rounds are certified.
     fn refine(
         &mut self,
         segments: usize,

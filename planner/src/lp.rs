@@ -136,8 +136,8 @@ pub enum Outcome {
         margin: f64,
         /// Clarabel's dual objective: a lower bound on the margin by weak duality.
         dual_bound: f64,
-        /// [`Mode::Margin`] and [`Mode::Aim`]: `d margin / d ln T` from the duals (envelope theorem), with which
-        /// the search aims Newton steps; `None` in the other modes.
+        /// [`Mode::Margin`] and [`Mode::Aim`]: `d margin / d ln T` from the duals (envelope
+        /// theorem), with which the search aims Newton steps; `None` in the other modes.
         slope: Option<f64>,
     },
     /// Clarabel certified the problem primal infeasible.

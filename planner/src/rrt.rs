@@ -9,7 +9,7 @@
 //! it keeps the footprint radius from every obstacle.
 
 use crate::config::{MapBounds, RrtConfig};
-use crate::geometry::{ConvexPolygon, Point, closest_pair, distance};
+use crate::geometry::{ConvexPolygon, Point, distance};
 use crate::point_grid::PointGrid;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -52,10 +52,7 @@ impl Workspace<'_> {
     /// Whether the straight segment misses every obstacle by at least the footprint radius
     /// (touching counts as a collision, also with a zero radius).
     pub fn segment_free(&self, a: Point, b: Point) -> bool {
-        self.polygons.iter().all(|p| {
-            p.box_clear_of(&[a, b], self.radius)
-                || closest_pair(&[a, b], p).is_some_and(|(u, v)| distance(u, v) >= self.radius)
-        })
+        self.polygons.iter().all(|p| !p.within(&[a, b], self.radius))
     }
 }
 

@@ -8,7 +8,7 @@
 //! footprint radius plus [`CLEARANCE`] so the candidate polylines are strictly collision-free
 //! references for the corridor refinement ([`crate::corridor`]).
 
-use crate::geometry::{ConvexPolygon, Point, closest_pair, convex_hull, distance};
+use crate::geometry::{ConvexPolygon, Point, convex_hull};
 use serde::Serialize;
 
 /// Extra margin of the candidate polylines beyond the footprint radius \[m\].
@@ -40,11 +40,7 @@ fn cross(o: Point, a: Point, b: Point) -> f64 {
 }
 
 fn clear(path: &[Point], polygons: &[ConvexPolygon], radius: f64) -> bool {
-    path.windows(2).all(|w| {
-        polygons
-            .iter()
-            .all(|p| closest_pair(&[w[0], w[1]], p).is_some_and(|(u, v)| distance(u, v) >= radius))
-    })
+    path.windows(2).all(|w| polygons.iter().all(|p| !p.within(w, radius)))
 }
 
 /// Candidate polylines from `start` to `goal` around `polygons` (not inflated) for a robot of

@@ -181,19 +181,13 @@ impl<T: Sample> SideInput<T> {
         Ok(())
     }
 
-    /// Moves every sample that arrived into `held`, dropping those older than `step`.
-    fn drain(&mut self, step: u64) -> Result<(), BusError> {
+    /// The sample of `step`, if it has arrived (older ones are dropped, later ones kept).
+    fn take(&mut self, step: u64) -> Result<Option<T>, BusError> {
         let held = &mut self.held;
         if let Some(subscriber) = &self.subscriber {
             subscriber.drain(|s| held.push(s, Some(step)))?;
         }
-        Ok(())
-    }
-
-    /// The sample of `step`, if it has arrived (older ones are dropped, later ones kept).
-    fn take(&mut self, step: u64) -> Result<Option<T>, BusError> {
-        self.drain(step)?;
-        Ok(self.held.take(step))
+        Ok(held.take(step))
     }
 
     /// The sample of `step`, waiting (asleep) up to `timeout` for it.
