@@ -1,11 +1,12 @@
 //! [`Bus`]: one process's membership in one run: its iceoryx2 node (named
 //! `ballbot/<run_id>/<role>`), its instance id, and the factory of its ports.
 
-use std::sync::Once;
+use std::sync::{Arc, Once};
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 
+use crate::bells::Doorbells;
 use crate::error::{BusError, ipc};
 use crate::members::members;
 use crate::ports::{Publisher, Subscriber};
@@ -22,6 +23,7 @@ pub const MAX_ROLE_LEN: usize = 32;
 #[derive(Debug)]
 pub struct Bus {
     node: Node<ipc::Service>,
+    bells: Arc<Doorbells>,
     run: RunId,
     role: String,
     instance: u64,
@@ -44,7 +46,8 @@ impl Bus {
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(ipc("create node", &node_name))?;
-        Ok(Self { node, run: run.clone(), role: role.to_owned(), instance })
+        let bells = Arc::new(Doorbells::open(run)?);
+        Ok(Self { node, bells, run: run.clone(), role: role.to_owned(), instance })
     }
 
     /// The run this bus belongs to.
@@ -64,18 +67,28 @@ impl Bus {
 
     /// A publisher on `T`'s topic of this run.
     pub fn publisher<T: Sample>(&self) -> Result<Publisher<T>, BusError> {
-        Publisher::create(&self.node, &self.run.scoped(T::TOPIC.name()))
+        Publisher::create(&self.node, &self.bells, &self.run.scoped(T::TOPIC.name()))
     }
 
     /// A subscriber to `T`'s topic of this run. It receives what is published after its
     /// creation (there is no history), so create it before the first sample is due.
     pub fn subscriber<T: Sample>(&self) -> Result<Subscriber<T>, BusError> {
-        Subscriber::create(&self.node, &self.run.scoped(T::TOPIC.name()))
+        Subscriber::create(&self.node, &self.bells, &self.run.scoped(T::TOPIC.name()))
     }
 
     /// Whether a live process of this run has joined it as `role`.
     pub fn is_alive(&self, role: &str) -> Result<bool, BusError> {
         Ok(members(&self.run)?.iter().any(|m| m.alive && m.role == role))
+    }
+}
+
+impl Drop for Bus {
+    /// The supervisor's bus removes the run's doorbell page when it leaves (the run is over;
+    /// processes still in it keep their mapping).
+    fn drop(&mut self) {
+        if self.role == SUPERVISOR_ROLE {
+            let _ = self.bells.remove();
+        }
     }
 }
 

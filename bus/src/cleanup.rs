@@ -8,11 +8,15 @@ use iceoryx2::node::{Node, NodeCleanupFailure, NodeState, NodeView};
 use iceoryx2::prelude::*;
 use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
 
+use crate::bells;
 use crate::error::{BusError, ipc};
 use crate::run_id::{NAME_ROOT, run_prefix_of};
 
 /// How long [`cleanup_stale_nodes`] waits for another process already cleaning up a dead node.
 const CLEANUP_WAIT: Duration = Duration::from_secs(2);
+
+/// Where POSIX shared memory objects (the doorbell pages) live on Linux.
+const SHM_DIR: &str = "/dev/shm";
 
 /// What [`cleanup_stale_nodes`] removed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -26,6 +30,8 @@ pub struct CleanupReport {
     /// Services of this project's runs that no live process uses any more but whose static
     /// config survived (a process killed while creating a service: iceoryx2 issue 1584).
     pub orphan_services: usize,
+    /// Doorbell pages ([`crate::bells`]) of runs without a live process.
+    pub orphan_pages: usize,
 }
 
 /// Removes the stale resources of every dead iceoryx2 node, then every orphaned service of a
@@ -73,7 +79,27 @@ pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
             }
         }
     }
+    report.orphan_pages = remove_orphan_pages(&live)?;
     Ok(report)
+}
+
+/// Removes the doorbell pages ([`crate::bells`]) of runs without a live process.
+fn remove_orphan_pages(live: &HashSet<String>) -> Result<usize, BusError> {
+    let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
+        return Ok(0);
+    };
+    let mut removed = 0;
+    for entry in dir.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if let Some(run) = bells::run_of_file(name)
+            && !live.contains(&format!("{NAME_ROOT}/{run}/"))
+        {
+            bells::remove_file(name)?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 /// This project's services (publish-subscribe and event, the only kinds it creates) with no

@@ -22,6 +22,23 @@ pub enum BusError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// A doorbell page (see `bells`) could not be used.
+    #[error("could not {action} the doorbell page {page}: {source}")]
+    Doorbell {
+        /// What was tried.
+        action: &'static str,
+        /// The page's file name in `/dev/shm`.
+        page: String,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A waiter was given no source to wait on.
+    #[error("a waiter needs at least one source")]
+    NoSources,
+    /// A waiter was given sources of different runs.
+    #[error("a waiter's sources must all belong to one run")]
+    MixedRuns,
     /// An iceoryx2 call failed.
     #[error("iceoryx2 could not {action} ({target}): {detail}")]
     Ipc {

@@ -4,11 +4,12 @@
 //! - [`RunId`] namespaces every service (`ballbot/<run_id>/<topic>`, one per [`Topic`]) and
 //!   node (`ballbot/<run_id>/<role>`), so two runs never see each other.
 //! - [`Bus`] is a process's membership in a run; it makes [`Publisher`]s (zero-copy send, then
-//!   a wake-up on the topic's event service) and [`Subscriber`]s (whose listeners a [`Waiter`]
-//!   sleeps on).
+//!   a ring of the run's [`Doorbells`] for the topic) and [`Subscriber`]s (which a [`Waiter`]
+//!   sleeps on: a futex, see [`bells`]).
 //! - [`run_node`] runs a [`Component`] in lockstep: all inputs of step k, step, publish;
 //!   [`run_ahead`] runs a [`Lookahead`] component ahead of the lockstep.
-//! - [`cleanup_stale_nodes`] removes what SIGKILLed processes left behind.
+//! - [`cleanup_stale_nodes`] removes what SIGKILLed processes left behind (iceoryx2 resources
+//!   and doorbell pages).
 //!
 //! ```no_run
 //! use bus::samples::{Command, Estimate, Reference};
@@ -34,6 +35,7 @@
 //! ```
 
 pub mod any;
+pub mod bells;
 pub mod bus;
 pub mod cleanup;
 pub mod error;
@@ -47,6 +49,7 @@ pub mod topic;
 pub mod waiter;
 
 pub use any::AnySample;
+pub use bells::Doorbells;
 pub use bus::{Bus, SUPERVISOR_ROLE};
 pub use cleanup::{CleanupReport, cleanup_stale_nodes};
 pub use error::BusError;

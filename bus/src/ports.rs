@@ -1,15 +1,16 @@
-//! Typed ports: a [`Publisher`] that sends a sample zero-copy and then notifies the topic's event
-//! service, and a [`Subscriber`] whose listener wakes a [`Waiter`](crate::Waiter) when samples
-//! arrive. Both open their services with the same quality of service, so that every process of
+//! Typed ports: a [`Publisher`] that sends a sample zero-copy and then rings the doorbells of
+//! the topic's waiters ([`crate::bells`]), and a [`Subscriber`] that a
+//! [`Waiter`](crate::Waiter) can sleep on. Both open their services with the same quality of service, so that every process of
 //! a run (and a foreign one) agrees on it.
 
+use std::sync::Arc;
+
 use iceoryx2::node::Node;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 
+use crate::bells::Doorbells;
 use crate::error::{BusError, ipc};
-use crate::topic::Sample;
+use crate::topic::{Sample, Topic};
 
 /// Quality of service of every service of a run: sized so that nothing is ever dropped in the
 /// lockstep (a live subscriber is at most a few steps behind) while a dead subscriber's full
@@ -25,15 +26,10 @@ pub mod qos {
     /// Samples a subscriber buffers before a publisher discards new ones for it. In lockstep a
     /// subscriber holds at most a few; the margin covers a supervisor busy with logging.
     pub const SUBSCRIBER_BUFFER: usize = 64;
-    /// Largest event id of a wake-up service. Only the default id 0 is sent; a listener's
-    /// wake-up consumes one counter per possible id (iceoryx2's default of 255 made that the
-    /// costliest part of a wake-up), so the range is kept to that one id.
-    pub const EVENT_ID_MAX: usize = 0;
 }
 
 type PubSubFactory<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
-type EventFactory = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 
 /// Opens (or creates) the publish-subscribe service `name` for `T` with [`qos`].
 fn open_data<T: Sample>(
@@ -54,41 +50,28 @@ fn open_data<T: Sample>(
         .map_err(ipc("open publish-subscribe service", name))
 }
 
-/// Opens (or creates) the event service `name` that wakes the topic's readers.
-fn open_wake(node: &Node<ipc::Service>, name: &str) -> Result<EventFactory, BusError> {
-    let service_name = ServiceName::new(name).map_err(ipc("name a service", name))?;
-    node.service_builder(&service_name)
-        .event()
-        .event_id_max_value(qos::EVENT_ID_MAX)
-        .max_notifiers(qos::MAX_PUBLISHERS)
-        .max_listeners(qos::MAX_SUBSCRIBERS)
-        .max_nodes(qos::MAX_NODES)
-        .open_or_create()
-        .map_err(ipc("open event service", name))
-}
-
 /// Sends samples of type `T` on its topic of one run.
 #[derive(Debug)]
 pub struct Publisher<T: Sample> {
     data: iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>,
-    wake: Notifier<ipc::Service>,
+    bells: Arc<Doorbells>,
     name: String,
 }
 
 impl<T: Sample> Publisher<T> {
     /// Creates the publisher of service `name` (`ballbot/<run_id>/<topic>`).
-    pub(crate) fn create(node: &Node<ipc::Service>, name: &str) -> Result<Self, BusError> {
+    pub(crate) fn create(
+        node: &Node<ipc::Service>,
+        bells: &Arc<Doorbells>,
+        name: &str,
+    ) -> Result<Self, BusError> {
         let data = open_data::<T>(node, name)?
             .publisher_builder()
             .max_loaned_samples(1)
             .backpressure_strategy(BackpressureStrategy::DiscardData)
             .create()
             .map_err(ipc("create publisher", name))?;
-        let wake = open_wake(node, name)?
-            .notifier_builder()
-            .create()
-            .map_err(ipc("create notifier", name))?;
-        Ok(Self { data, wake, name: name.to_owned() })
+        Ok(Self { data, bells: Arc::clone(bells), name: name.to_owned() })
     }
 
     /// Writes `sample` straight into shared memory (loan, write, send: no other copy), then
@@ -98,7 +81,7 @@ impl<T: Sample> Publisher<T> {
         let loan = self.data.loan_uninit().map_err(ipc("loan a sample", &self.name))?;
         let recipients =
             loan.write_payload(*sample).send().map_err(ipc("send a sample", &self.name))?;
-        self.wake.notify().map_err(ipc("notify", &self.name))?;
+        self.bells.ring(T::TOPIC);
         Ok(recipients)
     }
 
@@ -110,31 +93,33 @@ impl<T: Sample> Publisher<T> {
 
 /// Something a [`Waiter`](crate::Waiter) can sleep on.
 pub trait Wakeable {
-    /// The iceoryx2 listener that fires when new data is there.
-    fn listener(&self) -> &Listener<ipc::Service>;
+    /// The doorbells of its run.
+    fn doorbells(&self) -> &Doorbells;
+    /// The topic whose publishers ring.
+    fn topic(&self) -> Topic;
 }
 
 /// Receives samples of type `T` from its topic of one run.
 #[derive(Debug)]
 pub struct Subscriber<T: Sample> {
     data: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
-    wake: Listener<ipc::Service>,
+    bells: Arc<Doorbells>,
     name: String,
 }
 
 impl<T: Sample> Subscriber<T> {
     /// Creates the subscriber of service `name` (`ballbot/<run_id>/<topic>`).
-    pub(crate) fn create(node: &Node<ipc::Service>, name: &str) -> Result<Self, BusError> {
+    pub(crate) fn create(
+        node: &Node<ipc::Service>,
+        bells: &Arc<Doorbells>,
+        name: &str,
+    ) -> Result<Self, BusError> {
         let data = open_data::<T>(node, name)?
             .subscriber_builder()
             .buffer_size(qos::SUBSCRIBER_BUFFER)
             .create()
             .map_err(ipc("create subscriber", name))?;
-        let wake = open_wake(node, name)?
-            .listener_builder()
-            .create()
-            .map_err(ipc("create listener", name))?;
-        Ok(Self { data, wake, name: name.to_owned() })
+        Ok(Self { data, bells: Arc::clone(bells), name: name.to_owned() })
     }
 
     /// The oldest sample not yet received, copied out of shared memory, or `None`.
@@ -160,7 +145,11 @@ impl<T: Sample> Subscriber<T> {
 }
 
 impl<T: Sample> Wakeable for Subscriber<T> {
-    fn listener(&self) -> &Listener<ipc::Service> {
-        &self.wake
+    fn doorbells(&self) -> &Doorbells {
+        &self.bells
+    }
+
+    fn topic(&self) -> Topic {
+        T::TOPIC
     }
 }

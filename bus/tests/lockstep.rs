@@ -147,18 +147,25 @@ fn two_runs_do_not_see_each_other() {
     let _echo_a = Echo::spawn(&run_a, 1, "plant");
     let _echo_b = Echo::spawn(&run_b, 1, "plant");
 
-    with_waiter(&[&meas_a, &meas_b, &events_a, &events_b], |w| {
-        await_ready(w, &events_a, &[1]);
-        await_ready(w, &events_b, &[1]);
-        for k in 0..50 {
-            assert_eq!(ticks_a.publish(&tick(k, 1.0 + k as f64)).unwrap(), 1, "only run a's plant");
-            let m = recv(w, &meas_a, PATIENCE).expect("run a answers");
-            assert_eq!((m.header.step, m.y[0]), (k, 1.0 + k as f64));
-            assert_eq!(ticks_b.publish(&tick(k, 100.0 + k as f64)).unwrap(), 1);
-            let m = recv(w, &meas_b, PATIENCE).expect("run b answers");
-            assert_eq!((m.header.step, m.y[0]), (k, 100.0 + k as f64));
-            assert_eq!(meas_a.receive().unwrap(), None, "run a sees nothing of run b");
-        }
+    // A waiter sleeps on the doorbells of one run: one waiter per run.
+    with_waiter(&[&meas_a, &events_a], |wa| {
+        with_waiter(&[&meas_b, &events_b], |wb| {
+            await_ready(wa, &events_a, &[1]);
+            await_ready(wb, &events_b, &[1]);
+            for k in 0..50 {
+                let only_a = ticks_a.publish(&tick(k, 1.0 + k as f64)).unwrap();
+                assert_eq!(only_a, 1, "only run a's plant");
+                let m = recv(wa, &meas_a, PATIENCE).expect("run a answers");
+                assert_eq!((m.header.step, m.y[0]), (k, 1.0 + k as f64));
+                assert_eq!(ticks_b.publish(&tick(k, 100.0 + k as f64)).unwrap(), 1);
+                let m = recv(wb, &meas_b, PATIENCE).expect("run b answers");
+                assert_eq!((m.header.step, m.y[0]), (k, 100.0 + k as f64));
+                assert_eq!(meas_a.receive().unwrap(), None, "run a sees nothing of run b");
+            }
+        })
+        .unwrap();
     })
     .unwrap();
+    let mixed = with_waiter(&[&meas_a, &meas_b], |_| ()).unwrap_err();
+    assert!(matches!(mixed, bus::BusError::MixedRuns), "{mixed}");
 }

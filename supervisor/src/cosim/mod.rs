@@ -5,7 +5,8 @@
 //! # A step
 //!
 //! Step `k`: publish [`Tick`](bus::samples::Tick) `k` (carrying the actuation approved for
-//! `k - 1` and the instance that must answer `k`); sleep on the command and event listeners
+//! `k - 1` and the instance that must answer `k`); sleep on the commands, events and control
+//! requests (one doorbell, [`bus::bells`])
 //! until measurement, truth, estimate, reference and command of `k` are in (the processes form
 //! one chain, see [`crate::roles`], so the command is always the last to come), or the step's
 //! deadline `timing.step_deadline_ms` passes; log the samples in lockstep order; check the
