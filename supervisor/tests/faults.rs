@@ -355,6 +355,7 @@ fn supervisor_killed_20_times_leaves_no_orphans_and_the_next_run_starts() {
     let dir = TestDir::new("kill-supervisor");
     let scenario = scenario("rest_to_rest");
     let mut exits = Vec::new();
+    let mut killed_supervisors = Vec::new();
     for i in 0..20 {
         let out = dir.join(&format!("run-{i}"));
         let mut live = Live::start(&[
@@ -372,6 +373,7 @@ fn supervisor_killed_20_times_leaves_no_orphans_and_the_next_run_starts() {
         // Each run must start cleanly after the killed one before it.
         live.wait_for("all components ready", Duration::from_secs(60));
         let sup = live.child.id();
+        killed_supervisors.push(sup);
         let pids: Vec<u32> = children(sup).into_iter().map(|(p, _)| p).collect();
         assert_eq!(pids.len(), 4, "run {i}: four component processes");
         // The first runs last long enough for the recorder to have closed a chunk.
@@ -409,6 +411,16 @@ fn supervisor_killed_20_times_leaves_no_orphans_and_the_next_run_starts() {
     let out = dir.join("after");
     run_scenario(&scenario, &out, &["--duration", "0.5"]).assert_ok("a run after 20 killed ones");
     assert_eq!(summary(&out)["steps"], 500);
+    // The next run's clean-up removed the killed runs' doorbell pages (run ids are
+    // `<supervisor pid>-<time>`).
+    let pages: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|name| {
+            killed_supervisors.iter().any(|p| name.starts_with(&format!("ballbot.{p}-")))
+        })
+        .collect();
+    assert!(pages.is_empty(), "doorbell pages of killed runs left: {pages:?}");
     eprintln!(
         "supervisor kills: components gone a median {:.0} ms after (max {:.0})",
         median(exits.clone()),
