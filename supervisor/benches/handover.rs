@@ -51,8 +51,8 @@ fn relay<I: Sample, O: Sample + Default>(bus: &Bus, last: u64) {
     .expect("waiter");
 }
 
-/// Runs hop `hop` (1-based) of a ring of `ring` processes: the hops pass
-/// Tick -> Measurement -> Estimate -> Command, and the last hop publishes a Tick back.
+/// Runs hop `hop` (1-based) of a ring of `ring` processes: the driver publishes Measurements,
+/// the hops pass Measurement -> Estimate -> Command, and the last hop publishes a Tick back.
 fn run_relay(ring: usize, hop: usize, bus: &Bus, last: u64) {
     match (hop, hop + 1 == ring) {
         (1, true) => relay::<Measurement, Tick>(bus, last),
@@ -127,6 +127,7 @@ fn drive_bus(run: &RunId, warm_up: u64, last: u64) -> Duration {
     .expect("waiter")
 }
 
+/// The median of `v` (the upper one of an even count).
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
