@@ -1,7 +1,7 @@
 //! Typed ports: a [`Publisher`] that sends a sample zero-copy and then rings the doorbells of
 //! the topic's waiters ([`crate::bells`]), and a [`Subscriber`] that a
-//! [`Waiter`](crate::Waiter) can sleep on. Both open their services with the same quality of service, so that every process of
-//! a run (and a foreign one) agrees on it.
+//! [`Waiter`](crate::Waiter) can sleep on. Both open their services with the same quality of
+//! service, so that every process of a run (and a foreign one) agrees on it.
 
 use std::sync::Arc;
 
