@@ -116,14 +116,14 @@ pub struct NodeArgs {
     /// Pin the process to this CPU once it joins the lockstep (see `crate::affinity`).
     #[arg(long, hide = true)]
     pub cpu: Option<usize>,
-    /// Test only: sleep this long in every step from `--slow-from-step` on [ms].
+    /// Test only: sleep this long in every step from `--slow-from-step` on, in milliseconds.
     #[arg(long, default_value_t = 0.0, hide = true)]
     pub slow_ms: f64,
     /// Test only: first step that is slowed down.
     #[arg(long, default_value_t = 0, hide = true)]
     pub slow_from_step: u64,
     /// Test only (controller): sleep this long after joining the bus, before the node's ports
-    /// are created [ms] (a slow start-up, during which the lockstep runs on).
+    /// are created, in milliseconds (a slow start-up, during which the lockstep runs on).
     #[arg(long, default_value_t = 0.0, hide = true)]
     pub slow_join_ms: f64,
     /// Test only (controller): command NaN torques at this step (repeatable).

@@ -38,7 +38,7 @@ pub struct CompareArgs {
     /// Run every component in this process instead of one process each.
     #[arg(long)]
     pub in_process: bool,
-    /// Simulated duration [s] instead of the scenario's.
+    /// Simulated duration in seconds instead of the scenario's.
     #[arg(long)]
     pub duration: Option<f64>,
 }

@@ -31,7 +31,7 @@ pub struct RunArgs {
     /// or `connect ADDR`.
     #[arg(long, num_args = 1..=2, value_names = ["MODE", "ADDR"], default_value = "auto")]
     pub rerun: Vec<String>,
-    /// Override the scenario's duration [s].
+    /// Override the scenario's duration, in seconds.
     #[arg(long)]
     pub duration: Option<f64>,
     /// Override the scenario's controller law (hsmc-eso, pd-eso, lqr-3d).

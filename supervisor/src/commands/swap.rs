@@ -19,7 +19,7 @@ pub struct SwapArgs {
     /// The new controller law (hsmc-eso, pd-eso, lqr-3d).
     #[arg(long)]
     pub controller: String,
-    /// How long to wait for the new controller to become active [s].
+    /// How long to wait for the new controller to become active, in seconds.
     #[arg(long, default_value_t = 30.0)]
     pub timeout: f64,
 }

@@ -49,13 +49,13 @@ pub struct SweepArgs {
     /// Output folder; `reports/<scenario name>-sweep` when absent.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Simulated duration [s] instead of the scenario's.
+    /// Simulated duration in seconds instead of the scenario's.
     #[arg(long)]
     pub duration: Option<f64>,
     /// Worker threads; all cores when absent.
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Largest push force [N] (drawn from half of it to all of it, in a random direction).
+    /// Largest push force in newtons (drawn from half of it to all of it, in a random direction).
     #[arg(long, default_value_t = Ranges::default().push_force_max)]
     pub max_push: f64,
     /// Largest relative error of each mass and inertia.

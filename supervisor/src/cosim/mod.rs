@@ -24,7 +24,7 @@
 //!   and the policy decides the step (`fallback`: the gate's fallback controller commands it;
 //!   `hold`: the last command again; `abort`: the run ends with an error). The fallback needs
 //!   the step's estimate and reference: when they are missing the supervisor's standby
-//!   ([`standby`]) supplies them, bit-identical to what the processes would have sent, logged
+//!   (`standby`) supplies them, bit-identical to what the processes would have sent, logged
 //!   with the supervisor as sender. A component that sends nothing at all for
 //!   [`HUNG_DEADLINES`] deadlines in a row is hung: it is killed and restarted, as if it had
 //!   crashed. Without the plant's outputs no step can go on: a late plant is waited for (still

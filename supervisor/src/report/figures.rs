@@ -350,7 +350,7 @@ fn comparison_path(plan: &Plan, config: &PlannerConfig) -> (Vec<Point>, &'static
 }
 
 /// Figure 9: the time-optimal reference against a non-optimal one, a quintic rest-to-rest
-/// profile at the speed bound ([`QuinticAlongPath`]) along [`comparison_path`] (and the paper's
+/// profile at the speed bound ([`QuinticAlongPath`]) along `comparison_path` (and the paper's
 /// Algorithm 2 when the plan has it); `None` without a plan.
 pub fn reference_comparison(ctx: &Context) -> Option<Figure> {
     let plan = ctx.plan()?;
