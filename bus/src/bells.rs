@@ -11,8 +11,8 @@
 //! afford on two cores. A futex is the cheapest sleep the kernel offers:
 //! `cargo bench -p supervisor --bench handover` compares the three.
 //!
-//! A process that dies leaves its slots claimed; the next claim takes over slots whose owner
-//! is gone. The page of a run is removed when its supervisor's bus is dropped, or by
+//! A process that dies leaves its slots claimed; the next claim in the run frees them (and
+//! takes one of them if it needs one). The page of a run is removed when its supervisor's bus is dropped, or by
 //! [`cleanup_stale_nodes`](crate::cleanup_stale_nodes) once no process of the run is alive.
 
 use std::ffi::CString;
@@ -154,28 +154,38 @@ impl Doorbells {
         }
     }
 
-    /// Claims a slot for a waiter of `topics` (a free one, or one whose owner is gone).
+    /// Claims a slot for a waiter of `topics` (a free one, or one whose owner is gone), and
+    /// frees every other slot whose owner is gone, so that publishers stop ringing it.
     pub(crate) fn claim(&self, topics: &[Topic]) -> Result<Bell<'_>, BusError> {
         let me = std::process::id();
         let mask = topics.iter().fold(0, |m, t| m | bit(*t));
+        let mut bell = None;
         for slot in self.slots() {
             let owner = slot.owner.load(Ordering::Acquire);
-            let takeable = owner == 0 || (owner != me && is_gone(owner));
-            if takeable
-                && slot
+            let gone = owner != 0 && owner != me && is_gone(owner);
+            let wanted = (bell.is_none() && owner == 0) || gone;
+            if !wanted
+                || slot
                     .owner
                     .compare_exchange(owner, me, Ordering::AcqRel, Ordering::Acquire)
-                    .is_ok()
+                    .is_err()
             {
-                slot.sleeping.store(0, Ordering::SeqCst);
+                continue;
+            }
+            slot.sleeping.store(0, Ordering::SeqCst);
+            if bell.is_none() {
                 slot.topics.store(mask, Ordering::Release);
-                let seen = slot.word.load(Ordering::SeqCst);
-                return Ok(Bell { slot, seen });
+                bell = Some(Bell { slot, seen: slot.word.load(Ordering::SeqCst) });
+            } else {
+                slot.topics.store(0, Ordering::Release);
+                slot.owner.store(0, Ordering::Release);
             }
         }
-        let name = self.file.to_string_lossy().into_owned();
-        let full = io::Error::other(format!("all {SLOTS} waiter slots are taken"));
-        Err(doorbell_error("claim a slot in", &name, full))
+        bell.ok_or_else(|| {
+            let name = self.file.to_string_lossy().into_owned();
+            let full = io::Error::other(format!("all {SLOTS} waiter slots are taken"));
+            doorbell_error("claim a slot in", &name, full)
+        })
     }
 
     /// Removes the page's file (processes that have it mapped keep it until they unmap).
@@ -324,6 +334,12 @@ mod tests {
         let bell = bells.claim(&[Topic::Stop]).expect("a dead owner's slot is free");
         assert_eq!(bell.slot.owner.load(Ordering::SeqCst), std::process::id());
         assert_eq!(bell.slot.topics.load(Ordering::SeqCst), bit(Topic::Stop));
+        let others = bells.slots().iter().filter(|s| !std::ptr::eq(*s, bell.slot));
+        for slot in others {
+            let (owner, topics) =
+                (slot.owner.load(Ordering::SeqCst), slot.topics.load(Ordering::SeqCst));
+            assert_eq!((owner, topics), (0, 0), "the dead owner's other slots are freed");
+        }
         drop(bell);
         bells.remove().unwrap();
     }
