@@ -12,8 +12,9 @@
 //! `cargo bench -p supervisor --bench handover` compares the three.
 //!
 //! A process that dies leaves its slots claimed; the next claim in the run frees them (and
-//! takes one of them if it needs one). The page of a run is removed when its supervisor's bus is dropped, or by
-//! [`cleanup_stale_nodes`](crate::cleanup_stale_nodes) once no process of the run is alive.
+//! takes one of them if it needs one). The page of a run is removed when its supervisor's bus
+//! is dropped, or by [`cleanup_stale_nodes`](crate::cleanup_stale_nodes) once no process of the
+//! run is alive.
 
 use std::ffi::CString;
 use std::io;
@@ -54,7 +55,8 @@ struct Page {
 #[derive(Debug)]
 pub struct Doorbells {
     page: NonNull<Page>,
-    file: CString,
+    /// The page's file name in `/dev/shm`.
+    name: String,
 }
 
 // SAFETY: the page is only accessed through atomics.
@@ -77,9 +79,14 @@ pub(crate) fn run_of_file(name: &str) -> Option<&str> {
     name.strip_prefix(NAME_ROOT)?.strip_prefix('.')?.strip_suffix(SUFFIX)
 }
 
+/// The POSIX shared memory object name (`/<name>`) of the page file `name`.
+fn shm_path(name: &str) -> CString {
+    CString::new(format!("/{name}")).expect("no NUL in page names")
+}
+
 /// Removes the page file `/dev/shm/<name>` (nothing if it is gone already).
 pub(crate) fn remove_file(name: &str) -> Result<(), BusError> {
-    let path = CString::new(format!("/{name}")).expect("no NUL in page names");
+    let path = shm_path(name);
     // SAFETY: a valid C string.
     if unsafe { libc::shm_unlink(path.as_ptr()) } != 0 {
         let e = io::Error::last_os_error();
@@ -105,7 +112,7 @@ impl Doorbells {
     /// Maps `run`'s page, creating it (zeroed: every slot free) if it does not exist yet.
     pub(crate) fn open(run: &RunId) -> Result<Self, BusError> {
         let name = file_name(run);
-        let file = CString::new(format!("/{name}")).expect("no NUL in run ids");
+        let file = shm_path(&name);
         let size = std::mem::size_of::<Page>();
         // SAFETY: a valid C string; the fd is closed below on every path.
         let fd = unsafe { libc::shm_open(file.as_ptr(), libc::O_CREAT | libc::O_RDWR, 0o600) };
@@ -132,7 +139,7 @@ impl Doorbells {
         // SAFETY: `fd` is open and not used after this.
         unsafe { libc::close(fd) };
         let page = mapped.map_err(|e| doorbell_error("map", &name, e))?;
-        Ok(Self { page: NonNull::new(page.cast()).expect("mmap succeeded"), file })
+        Ok(Self { page: NonNull::new(page.cast()).expect("mmap succeeded"), name })
     }
 
     fn slots(&self) -> &[Slot; SLOTS] {
@@ -182,16 +189,14 @@ impl Doorbells {
             }
         }
         bell.ok_or_else(|| {
-            let name = self.file.to_string_lossy().into_owned();
             let full = io::Error::other(format!("all {SLOTS} waiter slots are taken"));
-            doorbell_error("claim a slot in", &name, full)
+            doorbell_error("claim a slot in", &self.name, full)
         })
     }
 
     /// Removes the page's file (processes that have it mapped keep it until they unmap).
     pub(crate) fn remove(&self) -> Result<(), BusError> {
-        let name = self.file.to_string_lossy();
-        remove_file(name.trim_start_matches('/'))
+        remove_file(&self.name)
     }
 }
 
@@ -204,17 +209,10 @@ impl Drop for Doorbells {
 }
 
 /// A claimed slot: what one [`Waiter`](crate::Waiter) sleeps on. Freed when dropped.
-#[derive(Debug)]
 pub(crate) struct Bell<'a> {
     slot: &'a Slot,
     /// The word when the waiter last woke: a different value means it was rung since.
     seen: u32,
-}
-
-impl std::fmt::Debug for Slot {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Slot").field("owner", &self.owner.load(Ordering::Relaxed)).finish()
-    }
 }
 
 impl Bell<'_> {
@@ -314,7 +312,8 @@ mod tests {
         let bells = Doorbells::open(&id).unwrap();
         let held: Vec<Bell<'_>> =
             (0..SLOTS).map(|_| bells.claim(&[Topic::Tick]).unwrap()).collect();
-        let err = bells.claim(&[Topic::Tick]).unwrap_err().to_string();
+        let Err(err) = bells.claim(&[Topic::Tick]) else { panic!("claimed on a full page") };
+        let err = err.to_string();
         assert!(err.contains("slots are taken"), "{err}");
         drop(held);
         assert!(std::ptr::eq(bells.claim(&[Topic::Tick]).unwrap().slot, &bells.slots()[0]));

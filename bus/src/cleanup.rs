@@ -102,8 +102,8 @@ fn remove_orphan_pages(live: &HashSet<String>) -> Result<usize, BusError> {
     Ok(removed)
 }
 
-/// This project's services (publish-subscribe and event, the only kinds it creates) with no
-/// live node registered.
+/// This project's services (publish-subscribe, and the event services that earlier versions
+/// created for wake-ups) with no live node registered.
 fn unused_services(config: &Config) -> Result<Vec<(ServiceName, MessagingPattern)>, BusError> {
     let mut found = Vec::new();
     ipc::Service::list(config, |service| {

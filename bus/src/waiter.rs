@@ -2,7 +2,6 @@
 //! that the publishers of their topics ring, with a timeout, and with SIGINT/SIGTERM reported
 //! instead of ignored.
 
-use std::marker::PhantomData;
 use std::time::Duration;
 
 use iceoryx2_bb_posix::signal::SignalHandler;
@@ -25,7 +24,6 @@ pub enum Wake {
 /// A waiter on a fixed list of sources, valid inside [`with_waiter`].
 pub struct Waiter<'w> {
     bell: Bell<'w>,
-    _sources: PhantomData<&'w ()>,
 }
 
 /// Runs `body` with a [`Waiter`] that sleeps on `sources` (all of one run). Create the
@@ -43,7 +41,7 @@ pub fn with_waiter<R>(
         return Err(BusError::MixedRuns);
     }
     let topics: Vec<_> = sources.iter().map(|s| s.topic()).collect();
-    let mut waiter = Waiter { bell: bells.claim(&topics)?, _sources: PhantomData };
+    let mut waiter = Waiter { bell: bells.claim(&topics)? };
     Ok(body(&mut waiter))
 }
 
