@@ -2,8 +2,8 @@
 //! viewers, the lockstep runners' sinks).
 
 use crate::samples::{
-    Command, ControlRequest, Estimate, Event, Header, Measurement, PlantTruth, Record, Reference,
-    StepTiming, Stop, Tick, Value,
+    Admission, Command, ControlRequest, Estimate, Event, Header, JoinRequest, Measurement,
+    PlantTruth, Record, Reference, StepTiming, Stop, Tick, Value,
 };
 use crate::topic::Topic;
 
@@ -61,4 +61,6 @@ any_sample!(
     Timing(StepTiming),
     Control(ControlRequest),
     Stop(Stop),
+    Join(JoinRequest),
+    Admission(Admission),
 );

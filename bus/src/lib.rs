@@ -34,6 +34,7 @@
 //! # }
 //! ```
 
+pub mod affinity;
 pub mod any;
 pub mod bells;
 pub mod bus;

@@ -109,6 +109,9 @@ pub mod command_flags {
     pub const QP_FALLBACK: u64 = 1 << 1;
     /// At least one wheel torque was clipped to the torque limit.
     pub const SATURATED: u64 = 1 << 2;
+    /// The sender is not the active controller of the step and computed nothing (the
+    /// supervisor ignores the command). Reserved: a controller's own flags never carry it.
+    pub const IDLE: u64 = 1 << 63;
 }
 
 /// Controller -> supervisor: the command for step `k`.
@@ -183,12 +186,12 @@ impl Event {
     }
 }
 
-/// Capacity of the fixed text fields of [`Event`] and [`ControlRequest`] \[bytes\].
+/// Capacity of the fixed text fields of [`Event`], [`JoinRequest`] and [`Admission`] \[bytes\].
 pub const TEXT_LEN: usize = 112;
 
-/// `text` as NUL-padded UTF-8, truncated at a char boundary to fit [`TEXT_LEN`] bytes.
-fn encode_text(text: &str) -> [u8; TEXT_LEN] {
-    let mut buf = [0u8; TEXT_LEN];
+/// `text` as NUL-padded UTF-8, truncated at a char boundary to fit `N` bytes.
+fn encode_text<const N: usize>(text: &str) -> [u8; N] {
+    let mut buf = [0u8; N];
     let mut end = text.len().min(buf.len());
     while !text.is_char_boundary(end) {
         end -= 1;
@@ -198,7 +201,7 @@ fn encode_text(text: &str) -> [u8; TEXT_LEN] {
 }
 
 /// The text of a NUL-padded UTF-8 field.
-fn decode_text(buf: &[u8; TEXT_LEN]) -> &str {
+fn decode_text<const N: usize>(buf: &[u8; N]) -> &str {
     let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
     std::str::from_utf8(&buf[..end]).unwrap_or("<invalid utf-8>")
 }
@@ -227,12 +230,29 @@ impl Stop {
 #[repr(u64)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControlKind {
-    /// Replace the active controller by the one named in the request's text.
+    /// Replace the active controller by a new process of the built-in law named in the text.
     Swap = 1,
+    /// Replace the active controller by a new process started from the command in the text
+    /// (JSON: `{"argv": [...], "cwd": "..."}`).
+    SwapExec = 2,
+    /// Make the standby controller whose instance id is the text the active one.
+    SwapTo = 3,
+    /// List the run's processes: one `Info` event per process, then one whose text is `end`.
+    List = 4,
 }
 
+impl ControlKind {
+    /// The kind whose number is `n`.
+    pub fn from_u64(n: u64) -> Option<Self> {
+        [Self::Swap, Self::SwapExec, Self::SwapTo, Self::List].into_iter().find(|k| *k as u64 == n)
+    }
+}
+
+/// Capacity of [`ControlRequest::text`] \[bytes\]: a command line with its working directory.
+pub const REQUEST_TEXT_LEN: usize = 1024;
+
 /// Any process (e.g. `ballbot swap`) -> supervisor: a request about the live run. The supervisor
-/// answers with an [`Event`] (e.g. [`EventKind::Swap`]) on the event service.
+/// answers with [`Event`]s of kind [`EventKind::Info`] whose `subject` is the requester.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 pub struct ControlRequest {
@@ -240,25 +260,127 @@ pub struct ControlRequest {
     pub header: Header,
     /// [`ControlKind`] as its number.
     pub kind: u64,
-    /// UTF-8 argument (for [`ControlKind::Swap`]: the new controller), NUL padded.
-    pub text: [u8; TEXT_LEN],
+    /// UTF-8 argument (see [`ControlKind`]), NUL padded.
+    pub text: [u8; REQUEST_TEXT_LEN],
 }
 
 impl Default for ControlRequest {
     fn default() -> Self {
-        Self { header: Header::default(), kind: 0, text: [0; TEXT_LEN] }
+        Self { header: Header::default(), kind: 0, text: [0; REQUEST_TEXT_LEN] }
     }
 }
 
 impl ControlRequest {
-    /// A request with its text truncated (at a char boundary) to fit.
-    pub fn new(header: Header, kind: ControlKind, text: &str) -> Self {
-        Self { header, kind: kind as u64, text: encode_text(text) }
+    /// A request; `None` if `text` does not fit [`REQUEST_TEXT_LEN`] bytes.
+    pub fn new(header: Header, kind: ControlKind, text: &str) -> Option<Self> {
+        (text.len() <= REQUEST_TEXT_LEN).then(|| Self {
+            header,
+            kind: kind as u64,
+            text: encode_text(text),
+        })
     }
 
     /// The request's argument text.
     pub fn text(&self) -> &str {
         decode_text(&self.text)
+    }
+}
+
+/// Version of the controller protocol: the meaning of [`Estimate`], [`Reference`], [`Tick`],
+/// [`Command`], [`JoinRequest`] and [`Admission`] as a controller sees them. A controller
+/// announces the version it speaks when it joins; the supervisor admits only its own.
+pub const PROTOCOL_VERSION: u64 = 1;
+
+/// Controller -> supervisor: a controller process asks to join the run (the first thing it
+/// does). Answered by an [`Admission`] addressed to `header.sender`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+pub struct JoinRequest {
+    /// Step (0: unknown to the joiner) and sender (the instance id the process will use).
+    pub header: Header,
+    /// The [`PROTOCOL_VERSION`] the controller was written for.
+    pub protocol_version: u64,
+    /// The joiner's process id.
+    pub pid: u64,
+    /// What it is, for `ballbot ps` (a law name or a command line), UTF-8, NUL padded.
+    pub text: [u8; TEXT_LEN],
+}
+
+impl Default for JoinRequest {
+    fn default() -> Self {
+        Self { header: Header::default(), protocol_version: 0, pid: 0, text: [0; TEXT_LEN] }
+    }
+}
+
+impl JoinRequest {
+    /// A request with its text truncated (at a char boundary) to fit.
+    pub fn new(header: Header, protocol_version: u64, pid: u64, text: &str) -> Self {
+        Self { header, protocol_version, pid, text: encode_text(text) }
+    }
+
+    /// What the joiner says it is.
+    pub fn text(&self) -> &str {
+        decode_text(&self.text)
+    }
+}
+
+/// Supervisor -> controller: the answer to a [`JoinRequest`], with what every step of the run
+/// shares (the control period and the limits a command is checked against).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+pub struct Admission {
+    /// Step and sender (the supervisor).
+    pub header: Header,
+    /// The instance id this answer is for.
+    pub instance: u64,
+    /// 1: admitted; 0: refused (the text says why).
+    pub admitted: u64,
+    /// The supervisor's [`PROTOCOL_VERSION`].
+    pub protocol_version: u64,
+    /// Control period: one lockstep step \[s\].
+    pub control_period: f64,
+    /// Tilt bound `theta_max` of the cone `phi_x^2 + phi_y^2 <= theta_max^2` (Eq. 58) \[rad\].
+    pub theta_max: f64,
+    /// Wheel torque limit `|tau_i| <= tau_max` that the supervisor's gate enforces \[N m\].
+    pub tau_max: f64,
+    /// `Omega` (Eq. 13), row-major: wheel torques `tau = Omega tau_v`.
+    pub omega: [f64; 9],
+    /// Wall-time budget from a step's tick to its command \[s\].
+    pub step_deadline: f64,
+    /// 1: the instance replaces another controller, so its first active step starts from that
+    /// step's estimate, reference and applied torque; 0: it is the run's first controller.
+    pub takes_over: u64,
+    /// Why it was refused (empty when admitted), UTF-8, NUL padded.
+    pub text: [u8; TEXT_LEN],
+}
+
+impl Default for Admission {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            instance: 0,
+            admitted: 0,
+            protocol_version: 0,
+            control_period: 0.0,
+            theta_max: 0.0,
+            tau_max: 0.0,
+            omega: [0.0; 9],
+            step_deadline: 0.0,
+            takes_over: 0,
+            text: [0; TEXT_LEN],
+        }
+    }
+}
+
+impl Admission {
+    /// The reason of a refusal.
+    pub fn text(&self) -> &str {
+        decode_text(&self.text)
+    }
+
+    /// Sets the reason of a refusal, truncated (at a char boundary) to fit.
+    pub fn with_text(self, text: &str) -> Self {
+        Self { text: encode_text(text), ..self }
     }
 }
 
@@ -348,6 +470,39 @@ impl Record for Event {
         visit_header(&self.header, f);
         f("kind", Value::U64(self.kind));
         f("subject", Value::U64(self.subject));
+        f("text", Value::Text(self.text()));
+    }
+}
+
+impl Record for JoinRequest {
+    const TYPE_NAME: &'static str = "ballbot.JoinRequest";
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+        visit_header(&self.header, f);
+        f("protocol_version", Value::U64(self.protocol_version));
+        f("pid", Value::U64(self.pid));
+        f("text", Value::Text(self.text()));
+    }
+}
+
+impl Record for Admission {
+    const TYPE_NAME: &'static str = "ballbot.Admission";
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+        visit_header(&self.header, f);
+        f("instance", Value::U64(self.instance));
+        f("admitted", Value::U64(self.admitted));
+        f("protocol_version", Value::U64(self.protocol_version));
+        f("control_period", Value::F64(self.control_period));
+        f("theta_max", Value::F64(self.theta_max));
+        f("tau_max", Value::F64(self.tau_max));
+        f("omega", Value::F64s(&self.omega));
+        f("step_deadline", Value::F64(self.step_deadline));
+        f("takes_over", Value::U64(self.takes_over));
         f("text", Value::Text(self.text()));
     }
 }

@@ -8,8 +8,8 @@ use crate::any::AnySample;
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::samples::{
-    Command, ControlRequest, Estimate, Event, Header, Measurement, PlantTruth, Record, Reference,
-    StepTiming, Stop, Tick,
+    Admission, Command, ControlRequest, Estimate, Event, Header, JoinRequest, Measurement,
+    PlantTruth, Record, Reference, StepTiming, Stop, Tick,
 };
 
 /// The services of a run; each carries one sample type (see [`Sample::TOPIC`]).
@@ -35,11 +35,15 @@ pub enum Topic {
     Control,
     /// [`Stop`]: supervisor -> nodes.
     Stop,
+    /// [`JoinRequest`]: controller -> supervisor (the protocol handshake).
+    Join,
+    /// [`Admission`]: supervisor -> controller (the answer to a join).
+    Admission,
 }
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 10] = [
+    pub const ALL: [Topic; 12] = [
         Topic::Tick,
         Topic::Measurement,
         Topic::Truth,
@@ -50,6 +54,8 @@ impl Topic {
         Topic::Timing,
         Topic::Control,
         Topic::Stop,
+        Topic::Join,
+        Topic::Admission,
     ];
 
     /// The last segment of the topic's service name (`ballbot/<run_id>/<name>`).
@@ -65,6 +71,8 @@ impl Topic {
             Topic::Timing => "timing",
             Topic::Control => "control",
             Topic::Stop => "stop",
+            Topic::Join => "join",
+            Topic::Admission => "admission",
         }
     }
 
@@ -82,6 +90,8 @@ impl Topic {
             Topic::Timing => "/timing/wall",
             Topic::Control => "/control",
             Topic::Stop => "/stop",
+            Topic::Join => "/join",
+            Topic::Admission => "/admission",
         }
     }
 
@@ -132,6 +142,8 @@ sample!(
     StepTiming => Timing,
     ControlRequest => Control,
     Stop => Stop,
+    JoinRequest => Join,
+    Admission => Admission,
 );
 
 #[cfg(test)]

@@ -71,6 +71,11 @@ impl LqgYaw {
         self.k
     }
 
+    /// The input gain `b` of `phi_z'' = b tau_z` (Eq. 20) \[1/(kg m^2)\].
+    pub fn input_gain(&self) -> f64 {
+        self.b
+    }
+
     /// The integral state `w` \[rad\].
     pub fn integral(&self) -> f64 {
         self.integral

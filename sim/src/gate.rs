@@ -5,6 +5,7 @@
 use crate::scenario::{MissPolicy, Scenario};
 use crate::stages::{ControllerStage, StageError, instance};
 use bus::samples::{Command, Estimate, EventKind, Reference};
+use controller::torque::TorqueMap;
 
 /// Why a command was refused.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,7 +57,7 @@ pub struct Approved {
 /// Checks commands and holds the fallback controller.
 #[derive(Clone, Debug)]
 pub struct Gate {
-    tau_max: f64,
+    torque: TorqueMap,
     policy: MissPolicy,
     fallback: ControllerStage,
     last: [f64; 3],
@@ -66,7 +67,7 @@ impl Gate {
     /// The gate of a scenario.
     pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
         Ok(Self {
-            tau_max: scenario.controller.tau_max,
+            torque: TorqueMap::new(&scenario.params, scenario.controller.config.tau_max),
             policy: scenario.timing.policy,
             fallback: ControllerStage::new(
                 scenario,
@@ -94,8 +95,9 @@ impl Gate {
         if c.tau_v.iter().chain(c.tau.iter()).any(|v| !v.is_finite()) {
             return Err(Refusal::NonFinite);
         }
-        let peak = c.tau.iter().fold(0.0f64, |m, t| m.max(t.abs()));
-        if peak > self.tau_max * (1.0 + 1e-9) {
+        // The wheel torques the plant will apply, not the ones the command claims.
+        let peak = self.torque.wheel(&c.tau_v).amax();
+        if peak > self.torque.tau_max() * (1.0 + 1e-9) {
             return Err(Refusal::OverLimit(peak));
         }
         Ok(())

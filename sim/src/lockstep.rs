@@ -4,13 +4,12 @@
 use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Summary};
 use crate::reference::ReferenceSource;
-use crate::scenario::{Scenario, ScheduledSwap};
+use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
 use crate::stages::{
     ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
 };
 use bus::Sample;
 use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
-use controller::Law;
 use std::time::Instant;
 
 /// Receives every sample of a run, in lockstep order.
@@ -37,6 +36,12 @@ pub enum RunError {
         /// The failure.
         source: StageError,
     },
+    /// The scenario has an external controller, which only a multi-process run can start.
+    #[error(
+        "the scenario's controller `{0}` is an external process: run it without --in-process \
+         (the in-process runner hosts the built-in laws only)"
+    )]
+    ExternalController(String),
     /// The miss policy is abort and a command was refused.
     #[error("step {step}: aborted: {reason}")]
     Aborted {
@@ -70,7 +75,11 @@ pub fn event(step: u64, period: f64, kind: EventKind, subject: u64, text: &str) 
 /// time reaches its `at`, and never in the same step as the swap before it; swaps that would
 /// fall on or after the last step (`steps`, which has no command) are dropped. Both runners
 /// switch exactly here.
-pub fn swap_schedule(swaps: &[ScheduledSwap], period: f64, steps: u64) -> Vec<(u64, Law)> {
+pub fn swap_schedule(
+    swaps: &[ScheduledSwap],
+    period: f64,
+    steps: u64,
+) -> Vec<(u64, ControllerSpec)> {
     let reached = |at: f64, k: u64| at <= k as f64 * period + 1e-12;
     let mut sorted = swaps.to_vec();
     sorted.sort_by(|a, b| a.at.total_cmp(&b.at));
@@ -87,7 +96,7 @@ pub fn swap_schedule(swaps: &[ScheduledSwap], period: f64, steps: u64) -> Vec<(u
         if k >= steps {
             break;
         }
-        schedule.push((k, swap.controller));
+        schedule.push((k, swap.spec()));
         earliest = k + 1;
     }
     schedule
@@ -110,6 +119,9 @@ pub fn run_in_process_with<S: SampleSink>(
     source: ReferenceSource,
     sink: &mut S,
 ) -> Result<Summary, RunError> {
+    if let Some(command) = scenario.external_controller() {
+        return Err(RunError::ExternalController(command));
+    }
     let period = scenario.control_period_s;
     let at = |step| move |source| RunError::Stage { step, source };
     let mut plant = PlantStage::new(scenario).map_err(at(0))?;
@@ -118,13 +130,16 @@ pub fn run_in_process_with<S: SampleSink>(
     let mut gate = Gate::new(scenario).map_err(at(0))?;
     let mut controllers_started = 0;
     let mut controller =
-        ControllerStage::new(scenario, scenario.controller.law, instance::CONTROLLER)
+        ControllerStage::new(scenario, scenario.controller.config.law, instance::CONTROLLER)
             .map_err(at(0))?;
     let steps = scenario.steps();
-    let mut swaps = swap_schedule(&scenario.events, period, steps).into_iter().peekable();
+    let mut swaps = swap_schedule(&scenario.events, period, steps)
+        .into_iter()
+        .filter_map(|(k, spec)| Some((k, spec.law()?)))
+        .peekable();
     let mut metrics = MetricsAccumulator::new(period, planner.source().goal(), GOAL_TOLERANCE);
     let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
-    summary.controller = format!("{:?}", scenario.controller.law);
+    summary.controller = scenario.controller.first().describe();
     let mut approved = Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None };
     let start = Instant::now();
     for k in 0..=steps {
@@ -152,7 +167,7 @@ pub fn run_in_process_with<S: SampleSink>(
             let id = active;
             let mut next = ControllerStage::new(scenario, law, id).map_err(at(k))?;
             next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
-            let text = format!("controller {} -> {} ({:?})", controller.instance(), id, law);
+            let text = format!("controller {} -> {} ({})", controller.instance(), id, law.name());
             sink.record(&event(k, period, EventKind::Swap, id, &text));
             controller = next;
         }

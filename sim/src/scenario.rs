@@ -7,10 +7,10 @@
 //! [params]        # Table 1 overrides (model::Params)
 //! [plant]         # plant::PlantConfig
 //! [estimator]     # estimator::EstimatorConfig
-//! [controller]    # controller::ControllerConfig
+//! [controller]    # controller::ControllerConfig, or exec = [...]: an external controller
 //! [planner]       # planner::PlannerConfig; without it the reference holds the start pose
 //! [timing]        # deadlines and the policy on a miss
-//! [[events]]      # scheduled controller swaps
+//! [[events]]      # scheduled controller swaps (to a law, or to an exec controller)
 //! ```
 
 use controller::{ControllerConfig, Law};
@@ -40,9 +40,9 @@ pub struct Scenario {
     /// Estimator settings.
     #[serde(default)]
     pub estimator: EstimatorConfig,
-    /// Controller settings.
+    /// Controller settings, and the run's first controller.
     #[serde(default)]
-    pub controller: ControllerConfig,
+    pub controller: ControllerSection,
     /// Planning problem; `None` holds the start pose as the reference.
     #[serde(default)]
     pub planner: Option<planner::PlannerConfig>,
@@ -52,6 +52,67 @@ pub struct Scenario {
     /// Scheduled controller swaps.
     #[serde(default)]
     pub events: Vec<ScheduledSwap>,
+}
+
+/// The `[controller]` table: the settings of the built-in laws (also those of the supervisor's
+/// fallback) and, with `exec`, an external controller process as the run's first controller.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSection {
+    /// Settings of the built-in laws; `law` is the run's first controller unless `exec` is set.
+    #[serde(flatten)]
+    pub config: ControllerConfig,
+    /// An external controller's command line (program and arguments), started with the
+    /// working directory of `ballbot run`; it speaks the controller protocol (crate
+    /// `protocol`, Python package `ballbot`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exec: Option<Vec<String>>,
+}
+
+impl ControllerSection {
+    /// The run's first controller.
+    pub fn first(&self) -> ControllerSpec {
+        match &self.exec {
+            Some(argv) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
+            None => ControllerSpec::Law(self.config.law),
+        }
+    }
+}
+
+/// How a controller process is made.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControllerSpec {
+    /// A built-in law (`ballbot node controller --law ...`).
+    Law(Law),
+    /// An external program.
+    Exec(ExecSpec),
+}
+
+impl ControllerSpec {
+    /// `hsmc-eso`, or the command line.
+    pub fn describe(&self) -> String {
+        match self {
+            ControllerSpec::Law(law) => law.name().to_owned(),
+            ControllerSpec::Exec(exec) => exec.argv.join(" "),
+        }
+    }
+
+    /// The built-in law, if this is one.
+    pub fn law(&self) -> Option<Law> {
+        match self {
+            ControllerSpec::Law(law) => Some(*law),
+            ControllerSpec::Exec(_) => None,
+        }
+    }
+}
+
+/// An external controller's command line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExecSpec {
+    /// Program and arguments (the program is looked up in `PATH` unless it has a slash).
+    pub argv: Vec<String>,
+    /// Its working directory; the supervisor's when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cwd: Option<PathBuf>,
 }
 
 fn default_period() -> f64 {
@@ -99,14 +160,30 @@ impl Default for TimingConfig {
     }
 }
 
-/// A controller swap at a scheduled time.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// A controller swap at a scheduled time: to a built-in law (`controller`) or to an external
+/// controller (`exec`), exactly one of them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScheduledSwap {
     /// Simulated time of the switch \[s\].
     pub at: f64,
     /// The law of the new controller (other settings as in `[controller]`).
-    pub controller: Law,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<Law>,
+    /// The command line of an external controller (as `[controller] exec`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exec: Option<Vec<String>>,
+}
+
+impl ScheduledSwap {
+    /// The controller it swaps to (validated: exactly one of `controller` and `exec`).
+    pub fn spec(&self) -> ControllerSpec {
+        match (&self.controller, &self.exec) {
+            (_, Some(argv)) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
+            (Some(law), None) => ControllerSpec::Law(*law),
+            (None, None) => ControllerSpec::Law(Law::default()),
+        }
+    }
 }
 
 /// A scenario file that cannot be used, with where and why.
@@ -180,7 +257,8 @@ impl Scenario {
         self.params.validate().map_err(|e| format!("params: {e}"))?;
         self.plant.validate(self.control_period_s).map_err(|e| e.to_string())?;
         self.estimator.validate().map_err(|e| format!("estimator: {e}"))?;
-        self.controller.validate().map_err(|e| format!("controller: {e}"))?;
+        self.controller.config.validate().map_err(|e| format!("controller: {e}"))?;
+        validate_exec("controller.exec", self.controller.exec.as_deref())?;
         if let Some(planner) = &self.planner {
             planner.validate().map_err(|e| format!("planner: {e}"))?;
         }
@@ -188,13 +266,36 @@ impl Scenario {
             if !(swap.at.is_finite() && swap.at >= 0.0 && swap.at < self.duration_s) {
                 return Err(format!("events[{i}].at = {} must lie in [0, duration_s)", swap.at));
             }
+            if swap.controller.is_some() == swap.exec.is_some() {
+                return Err(format!("events[{i}] needs exactly one of `controller` and `exec`"));
+            }
+            validate_exec(&format!("events[{i}].exec"), swap.exec.as_deref())?;
         }
         Ok(())
+    }
+
+    /// The first external controller of the scenario (`[controller] exec` or an
+    /// `[[events]]` swap's), if it has one: such a run needs separate processes.
+    pub fn external_controller(&self) -> Option<String> {
+        std::iter::once(self.controller.first())
+            .chain(self.events.iter().map(ScheduledSwap::spec))
+            .find(|spec| spec.law().is_none())
+            .map(|spec| spec.describe())
     }
 
     /// Number of lockstep steps.
     pub fn steps(&self) -> u64 {
         (self.duration_s / self.control_period_s).round() as u64
+    }
+}
+
+/// An `exec` command line must name a program.
+fn validate_exec(field: &str, argv: Option<&[String]>) -> Result<(), String> {
+    match argv {
+        Some(argv) if argv.first().is_none_or(|p| p.trim().is_empty()) => {
+            Err(format!("{field} = {argv:?} must name a program first"))
+        }
+        _ => Ok(()),
     }
 }
 

@@ -216,7 +216,7 @@ pub struct ControllerStage {
 impl ControllerStage {
     /// A controller with the scenario's settings and the given law, answering as `instance`.
     pub fn new(scenario: &Scenario, law: Law, instance: u64) -> Result<Self, StageError> {
-        let config = ControllerConfig { law, ..scenario.controller };
+        let config = ControllerConfig { law, ..scenario.controller.config };
         let controller = Controller::new(&scenario.params, &config, scenario.control_period_s)?;
         Ok(Self { controller, instance, period: scenario.control_period_s })
     }

@@ -14,7 +14,7 @@ use std::path::Path;
 fn run(file: &str, law: Law) -> Summary {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(file);
     let mut scenario = Scenario::load(&path).unwrap();
-    scenario.controller.law = law;
+    scenario.controller.config.law = law;
     run_in_process(&scenario, &mut Discard).unwrap()
 }
 

@@ -8,7 +8,6 @@
 //! process start-up and planning.
 
 use std::path::Path;
-use std::process::Command;
 
 /// One configuration: its name and extra `ballbot run` arguments.
 const CONFIGS: [(&str, &[&str]); 4] = [
@@ -18,28 +17,15 @@ const CONFIGS: [(&str, &[&str]); 4] = [
     ("in-process, no MCAP", &["--in-process", "--no-mcap"]),
 ];
 
-/// Microseconds per step of one run.
-fn run_once(extra: &[&str], out: &Path) -> f64 {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let output = Command::new(env!("CARGO_BIN_EXE_ballbot"))
-        .current_dir(&root)
-        .args(["run", "scenarios/rest_to_rest.toml", "--rerun", "off", "--out"])
-        .arg(out)
-        .args(extra)
-        .output()
-        .expect("run ballbot");
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    let wall = summary["wall_time_s"].as_f64().unwrap();
-    let steps = summary["steps"].as_f64().unwrap() + 1.0;
-    wall / steps * 1e6
-}
+mod common;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+use common::{median, us_per_step};
+
+/// Microseconds per step of one run of scenario 1.
+fn run_once(extra: &[&str], out: &Path) -> f64 {
+    let mut args = vec!["scenarios/rest_to_rest.toml"];
+    args.extend(extra);
+    us_per_step(&args, out)
 }
 
 fn main() {

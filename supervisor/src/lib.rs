@@ -1,7 +1,7 @@
 //! The `ballbot` supervisor: scenario files, process launch, the lockstep clock, deadlines,
 //! hot-swap, faults, MCAP recording, Rerun visualisation, metrics and replay.
 
-pub mod affinity;
+pub use bus::affinity;
 pub mod catch_up;
 pub mod commands;
 pub mod cosim;

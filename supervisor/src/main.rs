@@ -25,8 +25,11 @@ enum Command {
     Plan(commands::plan::PlanArgs),
     /// Show a recorded run in Rerun (or save the view as .rrd) from its MCAP file.
     Replay(commands::replay::ReplayArgs),
-    /// Hot-swap the controller of a live run (its id is printed by `ballbot run`).
+    /// Hot-swap the controller of a live run (its id is printed by `ballbot run`): to a
+    /// built-in law, an external program, or an attached standby.
     Swap(commands::swap::SwapArgs),
+    /// List the processes of a live run: role, instance, pid, state, controller.
+    Ps(commands::swap::PsArgs),
     /// Print the model (M, N, J, q'', energy, planar models, S1, S2, LQR gain) at a state as JSON.
     Model(commands::model::ModelArgs),
     /// Run one component process of a run (started by `ballbot run`).
@@ -52,6 +55,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => commands::plan::run(args),
         Command::Replay(args) => commands::replay::run(args).map(|_| ()),
         Command::Swap(args) => commands::swap::run(args).map(|_| ()),
+        Command::Ps(args) => commands::swap::ps(args).map(|_| ()),
         Command::Model(args) => commands::model::run(args),
         Command::Node(args) => roles::run(args),
     };

@@ -1,5 +1,5 @@
 //! The component processes: `ballbot node <role>` runs one stage of [`sim::stages`] as a bus
-//! node (DESIGN.md: one executable serves every role, so `cargo run` needs no other binary).
+//! node (one executable serves every role, so `cargo run` needs no other binary).
 //!
 //! # One wake-up per process and step
 //!
@@ -16,42 +16,31 @@
 //! another core, without being woken by the ticks ([`bus::run_ahead`]): every
 //! [`PLANNER_POLL`] it takes the ticks that came and publishes every reference up to step
 //! `newest tick + PLANNER_LEAD` not published yet (again from the step at which a controller
-//! takes over, since that one may have started after they went out). Four wake-ups per step
-//! instead of five: scenario 1 went from 42.5 to 38.5 us per step (see
-//! `supervisor/benches/lockstep.rs`). Tick `k` is always in before estimate `k` (the plant got
+//! takes over, since that one may have started after they went out). So no process of the
+//! lockstep pays for waking it. Tick `k` is always in before estimate `k` (the plant got
 //! it first); reference `k` almost always is, and when it is not (at the first step, after a
 //! swap, or with the lockstep faster than the planner's lead) the controller waits for it, up
 //! to the step deadline (after which the step is the supervisor's).
 //!
 //! # Controllers and the active instance
 //!
-//! Several controller processes may be alive during a hot swap. Each one reads tick `k`'s
-//! `active_controller`: only the active instance computes; the others publish an idle command
-//! (flag [`IDLE_FLAG`]) that the supervisor ignores. A controller that is not the run's first
-//! (`instance::CONTROLLER`) takes over at its first active step: its states start from that
-//! step's estimate, reference and applied torque, exactly as the in-process runner's swap does.
+//! A built-in law runs as a controller of the protocol ([`protocol::serve`]), exactly like a
+//! controller a user brings: only the instance a tick names active computes, the others answer
+//! idle commands, and an instance that replaces another takes over at its first active step
+//! from that step's estimate, reference and applied torque, as the in-process runner's swap does.
 
 use crate::affinity;
 use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
-use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference, Tick};
-use bus::step_buffer::StepBuffer;
-use bus::{
-    Bus, BusError, Component, Lookahead, RunId, Sample, Subscriber, Wake, run_ahead, run_node,
-    with_waiter,
-};
+use bus::samples::{Estimate, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick};
+use bus::{Bus, BusError, Component, Lookahead, RunId, run_ahead, run_node};
 use controller::Law;
+use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
-use sim::stages::{
-    ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
-};
+use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use std::io::Read;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
-
-/// [`Command::flags`] bit of an idle command: the sender is not the active controller of the
-/// step and computed nothing.
-pub const IDLE_FLAG: u64 = 1 << 63;
+use std::time::Duration;
 
 /// Steps the planner publishes ahead of the newest tick (see the module documentation).
 pub const PLANNER_LEAD: u64 = 32;
@@ -164,55 +153,6 @@ impl TestFaults {
     }
 }
 
-/// An input the node does not sleep on, read when the waking input of a step arrives. It is
-/// subscribed to when the node joins ([`Component::join`]); before, it has nothing.
-struct SideInput<T: Sample> {
-    subscriber: Option<Subscriber<T>>,
-    held: StepBuffer<T>,
-}
-
-impl<T: Sample> SideInput<T> {
-    fn unsubscribed() -> Self {
-        Self { subscriber: None, held: StepBuffer::default() }
-    }
-
-    fn subscribe(&mut self, bus: &Bus) -> Result<(), BusError> {
-        self.subscriber = Some(bus.subscriber()?);
-        Ok(())
-    }
-
-    /// The sample of `step`, if it has arrived (older ones are dropped, later ones kept).
-    fn take(&mut self, step: u64) -> Result<Option<T>, BusError> {
-        let held = &mut self.held;
-        if let Some(subscriber) = &self.subscriber {
-            subscriber.drain(|s| held.push(s, Some(step)))?;
-        }
-        Ok(held.take(step))
-    }
-
-    /// The sample of `step`, waiting (asleep) up to `timeout` for it.
-    fn wait_for(&mut self, step: u64, timeout: Duration) -> Result<Option<T>, BusError> {
-        if let Some(sample) = self.take(step)? {
-            return Ok(Some(sample));
-        }
-        let Some(subscriber) = &self.subscriber else { return Ok(None) };
-        let end = Instant::now() + timeout;
-        with_waiter(&[subscriber], |w| {
-            loop {
-                let held = &mut self.held;
-                subscriber.drain(|s| held.push(s, Some(step)))?;
-                if let Some(sample) = held.take(step) {
-                    return Ok(Some(sample));
-                }
-                let left = end.saturating_duration_since(Instant::now());
-                if left.is_zero() || w.wait(left)? == Wake::Terminate {
-                    return Ok(None);
-                }
-            }
-        })?
-    }
-}
-
 struct PlantNode(PlantStage, TestFaults);
 struct EstimatorNode(EstimatorStage, TestFaults);
 struct PlannerNode {
@@ -222,14 +162,9 @@ struct PlannerNode {
     faults: TestFaults,
 }
 
-struct ControllerNode {
+/// A built-in law as a controller of the protocol, with the test faults.
+struct BuiltIn {
     stage: ControllerStage,
-    references: SideInput<Reference>,
-    ticks: SideInput<Tick>,
-    /// Longest wait for a late reference (the step deadline).
-    patience: Duration,
-    takes_over: bool,
-    started: bool,
     faults: TestFaults,
 }
 
@@ -272,51 +207,27 @@ impl Lookahead for PlannerNode {
     }
 }
 
-/// The command of an instance that is not active for the step.
-fn idle() -> Command {
-    Command { flags: IDLE_FLAG, ..Command::default() }
-}
-
-impl Component for ControllerNode {
-    type Inputs = (Estimate,);
-    type Outputs = (Command,);
-    type Error = RoleError;
-    /// The ticks and references are subscribed to only now. Subscribed at start-up, a
-    /// controller started for a swap could let a full buffer of ticks (64, 32 ms at 2x real
-    /// time) pile up while it created its other ports; the tick of its first active step was
-    /// then discarded and that step missed its deadline (seen once in CI, in
-    /// `supervisor/tests/hot_swap.rs`).
-    fn join(&mut self, bus: &Bus) -> Result<(), BusError> {
-        self.ticks.subscribe(bus)?;
-        self.references.subscribe(bus)
-    }
-    fn step(&mut self, (e,): (Estimate,)) -> Result<Self::Outputs, RoleError> {
-        let k = e.header.step;
-        // No tick of this step: it joined during the step and cannot be its active instance.
-        let Some(tick) = self.ticks.take(k)? else {
-            return Ok((idle(),));
-        };
-        if tick.active_controller != self.stage.instance() {
-            // Not waiting for it, but keeping the references' buffer short.
-            self.references.take(k)?;
-            return Ok((idle(),));
+/// The built-in law's command; on the first step of an instance that replaces another, its
+/// states start from that step's estimate, reference and applied torque, exactly as in the
+/// in-process runner's swap.
+impl Controller for BuiltIn {
+    type Error = StageError;
+    fn step(&mut self, input: &Input) -> Result<Output, StageError> {
+        let (e, r) = (&input.estimate, &input.reference);
+        self.faults.slow_down(input.step);
+        if input.taking_over {
+            self.stage.take_over(e, r, &input.applied_tau_v)?;
         }
-        let Some(r) = self.references.wait_for(k, self.patience)? else {
-            return Ok((idle(),));
-        };
-        self.faults.slow_down(k);
-        if !self.started {
-            if self.takes_over {
-                self.stage.take_over(&e, &r, &tick.tau_v)?;
-            }
-            self.started = true;
-        }
-        let mut command = self.stage.on_inputs(&e, &r)?;
-        if self.faults.nan_at.contains(&k) {
-            command.tau_v = [f64::NAN; 3];
-            command.tau = [f64::NAN; 3];
-        }
-        Ok((command,))
+        let c = self.stage.on_inputs(e, r)?;
+        let nan = self.faults.nan_at.contains(&input.step);
+        let pick = |v: [f64; 3]| if nan { [f64::NAN; 3] } else { v };
+        Ok(Output {
+            tau_v: pick(c.tau_v),
+            tau: Some(pick(c.tau)),
+            nominal_tau_v: Some(c.nominal_tau_v),
+            barrier: Some(c.barrier),
+            flags: c.flags,
+        })
     }
 }
 
@@ -378,21 +289,18 @@ pub fn run(args: &NodeArgs) -> Result<()> {
         Role::Controller => {
             let law = match &args.law {
                 Some(name) => parse_law(name)?,
-                None => scenario.controller.law,
+                None => scenario.controller.config.law,
             };
             let stage = ControllerStage::new(&scenario, law, args.instance)?;
-            let bus = join(args.role)?;
-            let mut node = ControllerNode {
-                stage,
-                references: SideInput::unsubscribed(),
-                ticks: SideInput::unsubscribed(),
-                patience: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
-                takes_over: args.instance != instance::CONTROLLER,
-                started: false,
-                faults,
+            let join = Join {
+                run: run_id,
+                instance: args.instance,
+                cpu: args.cpu,
+                describe: law.name().to_owned(),
+                protocol_version: PROTOCOL_VERSION,
             };
             std::thread::sleep(Duration::from_secs_f64(args.slow_join_ms.max(0.0) / 1e3));
-            run_node(&bus, &mut node)?
+            protocol::serve(&mut BuiltIn { stage, faults }, &join)?
         }
     };
     if exit == bus::NodeExit::SupervisorGone {

@@ -83,17 +83,6 @@ fn assert_complete(log: &Log, steps: u64) -> Vec<u64> {
     fallbacks
 }
 
-/// Largest tilt of the run's truth.
-fn max_tilt(log: &Log) -> f64 {
-    log.of("/truth")
-        .iter()
-        .map(|m| {
-            let q = m.f64s::<5>("q").unwrap();
-            q[2].hypot(q[3])
-        })
-        .fold(0.0, f64::max)
-}
-
 /// The "noticed .. ms after the tick" of a fault event.
 fn noticed_ms(text: &str) -> f64 {
     let after = text.split("noticed ").nth(1).expect("noticed ...");

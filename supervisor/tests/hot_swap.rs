@@ -30,14 +30,6 @@ fn switches(log: &Log, steps: u64) -> Vec<(u64, u64)> {
     changes
 }
 
-fn max_tilt(log: &Log) -> f64 {
-    let tilt = |m: &supervisor::recording::Message| {
-        let q = m.f64s::<5>("q").unwrap();
-        q[2].hypot(q[3])
-    };
-    log.of("/truth").iter().map(tilt).fold(0.0, f64::max)
-}
-
 #[test]
 fn scripted_swaps_switch_at_their_step_with_one_command_per_step() {
     let _turn = serial();
@@ -67,8 +59,8 @@ fn scripted_swaps_switch_at_their_step_with_one_command_per_step() {
     assert_eq!(
         seen,
         vec![
-            (5000, 101, "controller 100 -> 101 (PdEso)"),
-            (10000, 102, "controller 101 -> 102 (HsmcEso)")
+            (5000, 101, "controller 100 -> 101 (pd-eso)"),
+            (10000, 102, "controller 101 -> 102 (hsmc-eso)")
         ]
     );
     let tilt = max_tilt(&log);
@@ -114,7 +106,7 @@ fn swaps_requested_from_a_second_process_during_a_live_run() {
         std::thread::sleep(Duration::from_millis(150));
         let swap = run(&["swap", &run_id, "--controller", law]);
         swap.assert_ok(&format!("ballbot swap --controller {law}"));
-        // "controller 100 -> 101 (PdEso), requested at step 400: 57 steps, 28.3 ms later"
+        // "controller 100 -> 101 (pd-eso), requested at step 400: 57 steps, 28.3 ms later"
         let text = swap.stdout.trim().to_owned();
         let after = text.split("requested at step ").nth(1).unwrap_or_else(|| panic!("{text}"));
         let steps: u64 =

@@ -20,7 +20,7 @@ fn scenario() -> Scenario {
 /// Largest tilt of the whole run and of the window after `from`.
 fn tilts(scenario: &Scenario, law: Law, from: f64) -> (f64, f64) {
     let mut s = scenario.clone();
-    s.controller.law = law;
+    s.controller.config.law = law;
     let mut trace = RunTrace::new();
     let summary = run_in_process(&s, &mut trace).expect("the run completes");
     let window = trace
@@ -35,7 +35,7 @@ fn tilts(scenario: &Scenario, law: Law, from: f64) -> (f64, f64) {
 #[test]
 fn the_push_takes_the_baselines_out_of_the_bound_but_not_hsmc_eso() {
     let pushed = scenario();
-    let bound = pushed.controller.theta_max;
+    let bound = pushed.controller.config.theta_max;
     assert_eq!(bound, 0.1);
     assert_eq!(pushed.plant.pushes.len(), 1);
     let start = pushed.plant.pushes[0].start;
@@ -47,7 +47,7 @@ fn the_push_takes_the_baselines_out_of_the_bound_but_not_hsmc_eso() {
     assert!(hsmc_window > 0.5 * bound, "the push moves HSMC-ESO too ({hsmc_window} rad)");
     // The ECBF is what keeps it inside: the same law without it leaves the bound too.
     let mut unfiltered = pushed.clone();
-    unfiltered.controller.ecbf.enabled = Some(false);
+    unfiltered.controller.config.ecbf.enabled = Some(false);
     let (_, no_ecbf) = tilts(&unfiltered, Law::HsmcEso, start);
     assert!(no_ecbf > bound, "HSMC-ESO without the ECBF: {no_ecbf} rad after the push");
     for law in [Law::PdEso, Law::Lqr3d] {

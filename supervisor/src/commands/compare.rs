@@ -116,11 +116,12 @@ pub fn shortened(scenario: &Scenario, duration: Option<f64>, path: &Path) -> Res
     Ok(s)
 }
 
-/// The scenario run with controller `law` (the rest unchanged, so the ECBF is on by default
-/// for HSMC-ESO only, as in the paper).
+/// The scenario run with the built-in controller `law` instead of its first controller (the
+/// rest unchanged, so the ECBF is on by default for HSMC-ESO only, as in the paper).
 pub fn with_law(scenario: &Scenario, law: Law) -> Scenario {
     let mut s = scenario.clone();
-    s.controller.law = law;
+    s.controller.config.law = law;
+    s.controller.exec = None;
     s
 }
 

@@ -1,4 +1,5 @@
-//! `ballbot model`: the 3D model, planar models, flat constants and LQR gain at one state, as JSON.
+//! `ballbot model`: the 3D model, planar models, flat constants, the LQR-3D gain and the LQG
+//! yaw design (the paper's weights) at one state, as JSON.
 
 use anyhow::{Context, Result, bail};
 use model::Params;
@@ -89,6 +90,9 @@ pub fn evaluate(args: &ModelArgs) -> Result<Value> {
     let yz = PlanarModel::at(&params, Plane::Yz, q[2], dq[2]);
     let yaw = YawModel::new(&params);
     let flat = FlatMaps::new(&params, Plane::Xz);
+    let yaw_gains = controller::config::YawGains::default();
+    let yaw_lqg = controller::yaw::LqgYaw::new(&params, &yaw_gains, 1e-3)
+        .context("LQG yaw design for the paper's weights")?;
     Ok(json!({
         "params": params,
         "q": q.as_slice(),
@@ -105,6 +109,7 @@ pub fn evaluate(args: &ModelArgs) -> Result<Value> {
         "S1": flat.s1,
         "S2": flat.s2,
         "K_lqr": rows(&k),
+        "yaw_lqg": { "K": yaw_lqg.gain(), "b": yaw_lqg.input_gain(), "k_i": yaw_gains.k_i },
     }))
 }
 

@@ -127,7 +127,8 @@ pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> R
         scenario.duration_s = d;
     }
     if let Some(name) = law {
-        scenario.controller.law = crate::roles::parse_law(name)?;
+        scenario.controller.config.law = crate::roles::parse_law(name)?;
+        scenario.controller.exec = None;
     }
     scenario.validate().map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
     Ok(scenario)
@@ -136,7 +137,7 @@ pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> R
 /// The viewer's static scene: robot, tilt bound, obstacles, and the RRT* tree and waypoints.
 pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> {
     let mut scene = Scene::new(scenario.params);
-    scene.tilt_bound_rad = Some(scenario.controller.theta_max);
+    scene.tilt_bound_rad = Some(scenario.controller.config.theta_max);
     if let Some(config) = &scenario.planner {
         scene.obstacles = config.polygons()?.iter().map(|p| p.vertices().to_vec()).collect();
     }
@@ -157,6 +158,11 @@ pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> 
 /// Runs `ballbot run`.
 pub fn run(args: &RunArgs) -> Result<Summary> {
     let scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
+    if args.in_process
+        && let Some(command) = scenario.external_controller()
+    {
+        return Err(sim::lockstep::RunError::ExternalController(command).into());
+    }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let scenario_text = std::fs::read_to_string(&args.scenario)?;

@@ -306,7 +306,7 @@ pub fn sweep(
     let variations: Vec<Variation> =
         seeds.iter().map(|&s| Variation::draw(s, base.duration_s, ranges)).collect();
     let runs = run_all(base, &variations, laws, threads, progress);
-    let tilt_bound = base.controller.theta_max;
+    let tilt_bound = base.controller.config.theta_max;
     SweepResult {
         scenario: base.name.clone(),
         duration_s: base.duration_s,

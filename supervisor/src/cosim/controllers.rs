@@ -1,7 +1,8 @@
 //! Which controller instance is active, which are starting to replace it (scripted swaps,
-//! swaps requested from another terminal, restarts after a crash) and which are being retired.
+//! swaps requested from another terminal, restarts after a crash), which attached ones wait as
+//! standbys, and which are being retired.
 
-use controller::Law;
+use sim::scenario::ControllerSpec;
 use sim::stages::instance;
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -24,13 +25,36 @@ pub enum Why {
     Restart,
 }
 
+/// What a controller instance is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Kind {
+    /// A process the supervisor started (and restarts the same way).
+    Spawned(ControllerSpec),
+    /// A process the user started and attached (`--run <run-id>`): not the supervisor's to
+    /// restart.
+    Attached {
+        /// What it says it is.
+        describe: String,
+    },
+}
+
+impl Kind {
+    /// A law name or command line.
+    pub fn describe(&self) -> String {
+        match self {
+            Kind::Spawned(spec) => spec.describe(),
+            Kind::Attached { describe } => format!("attached: {describe}"),
+        }
+    }
+}
+
 /// A controller instance that has been started but is not active yet.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Pending {
     /// Its instance id.
     pub instance: u64,
-    /// Its law.
-    pub law: Law,
+    /// What it is.
+    pub kind: Kind,
     /// The step it must be active at (the supervisor waits for it to be ready before that
     /// tick), or `None`: at the first step boundary after it is ready.
     pub due: Option<u64>,
@@ -41,26 +65,30 @@ pub struct Pending {
 /// The controller instances of a run.
 #[derive(Clone, Debug)]
 pub struct Controllers {
+    first: ControllerSpec,
     active: u64,
-    active_law: Law,
+    active_kind: Kind,
     started: u64,
     known: Vec<u64>,
     pending: Vec<Pending>,
+    standby: Vec<(u64, Kind)>,
     retiring: Vec<u64>,
     retired: Vec<u64>,
-    scheduled: VecDeque<(u64, Law)>,
+    scheduled: VecDeque<(u64, ControllerSpec)>,
 }
 
 impl Controllers {
-    /// The run's first controller (`instance::CONTROLLER`, law `law`) and the scripted swaps
-    /// `(step, law)` still to come.
-    pub fn new(law: Law, schedule: Vec<(u64, Law)>) -> Self {
+    /// The run's first controller (`instance::CONTROLLER`, made as `first`) and the scripted
+    /// swaps `(step, controller)` still to come.
+    pub fn new(first: ControllerSpec, schedule: Vec<(u64, ControllerSpec)>) -> Self {
         Self {
             active: instance::CONTROLLER,
-            active_law: law,
+            active_kind: Kind::Spawned(first.clone()),
+            first,
             started: 0,
             known: vec![instance::CONTROLLER],
             pending: Vec::new(),
+            standby: Vec::new(),
             retiring: Vec::new(),
             retired: Vec::new(),
             scheduled: schedule.into(),
@@ -72,14 +100,57 @@ impl Controllers {
         self.active
     }
 
-    /// Its law.
-    pub fn active_law(&self) -> Law {
-        self.active_law
+    /// How to replace the active instance when it fails: the same way it was made, or, for an
+    /// attached one, which the supervisor cannot start again, as the run's first controller.
+    pub fn replacement(&self) -> ControllerSpec {
+        match &self.active_kind {
+            Kind::Spawned(spec) => spec.clone(),
+            Kind::Attached { .. } => self.first.clone(),
+        }
     }
 
-    /// Whether `id` is a controller instance of this run.
+    /// Whether `id` is a controller instance of this run (started or admitted).
     pub fn is_known(&self, id: u64) -> bool {
         self.known.contains(&id)
+    }
+
+    /// Admits an attached process as standby instance `id`.
+    pub fn attach(&mut self, id: u64, describe: &str) {
+        self.known.push(id);
+        self.standby.push((id, Kind::Attached { describe: describe.to_owned() }));
+    }
+
+    /// Attached standbys, in the order they joined.
+    pub fn standbys(&self) -> impl Iterator<Item = &(u64, Kind)> + '_ {
+        self.standby.iter()
+    }
+
+    /// Turns standby `id` into a pending instance that becomes active at the next boundary.
+    pub fn promote(&mut self, id: u64, why: Why) -> Option<()> {
+        let index = self.standby.iter().position(|(s, _)| *s == id)?;
+        let (instance, kind) = self.standby.remove(index);
+        self.pending.push(Pending { instance, kind, due: None, why });
+        Some(())
+    }
+
+    /// Forgets standby `id` (it ended).
+    pub fn drop_standby(&mut self, id: u64) -> bool {
+        let before = self.standby.len();
+        self.standby.retain(|(s, _)| *s != id);
+        self.standby.len() != before
+    }
+
+    /// What instance `id` is (a law name or command line), as far as this run knows.
+    pub fn describe(&self, id: u64) -> String {
+        if id == self.active {
+            return self.active_kind.describe();
+        }
+        self.pending
+            .iter()
+            .map(|p| (p.instance, &p.kind))
+            .chain(self.standby.iter().map(|(i, k)| (*i, k)))
+            .find(|(i, _)| *i == id)
+            .map_or_else(String::new, |(_, k)| k.describe())
     }
 
     /// Whether `id` was retired by a swap (it exits when told).
@@ -128,7 +199,7 @@ impl Controllers {
 
     /// The next scripted swap to start a process for, if its step is at most `ahead` steps after
     /// `step` and the one before it has been started already.
-    pub fn next_scheduled(&mut self, step: u64, ahead: u64) -> Option<(u64, Law)> {
+    pub fn next_scheduled(&mut self, step: u64, ahead: u64) -> Option<(u64, ControllerSpec)> {
         let waiting = self.pending.iter().any(|p| p.why == Why::Scheduled);
         match self.scheduled.front() {
             Some(&(due, _)) if !waiting && due <= step.saturating_add(ahead) => {
@@ -154,7 +225,7 @@ impl Controllers {
             .map(|(i, _)| i)?;
         let next = self.pending.remove(index);
         let old = std::mem::replace(&mut self.active, next.instance);
-        self.active_law = next.law;
+        self.active_kind = next.kind.clone();
         self.retiring.push(old);
         self.retired.push(old);
         Some((old, next))
@@ -169,33 +240,50 @@ impl Controllers {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use controller::Law;
 
     #[test]
     fn swaps_switch_one_instance_per_step_and_retire_the_old_one() {
-        let mut c = Controllers::new(Law::HsmcEso, vec![(10, Law::PdEso), (20, Law::HsmcEso)]);
+        let (hsmc, pd) = (ControllerSpec::Law(Law::HsmcEso), ControllerSpec::Law(Law::PdEso));
+        let mut c = Controllers::new(hsmc.clone(), vec![(10, pd.clone()), (20, hsmc)]);
         assert_eq!(c.next_scheduled(0, 5), None, "not yet within reach");
-        assert_eq!(c.next_scheduled(5, 5), Some((10, Law::PdEso)));
+        assert_eq!(c.next_scheduled(5, 5), Some((10, pd.clone())));
         let id = c.new_instance();
         assert_eq!(id, instance::CONTROLLER + 1);
-        c.add_pending(Pending {
-            instance: id,
-            law: Law::PdEso,
-            due: Some(10),
-            why: Why::Scheduled,
-        });
+        let kind = Kind::Spawned(pd.clone());
+        c.add_pending(Pending { instance: id, kind, due: Some(10), why: Why::Scheduled });
         assert_eq!(c.next_scheduled(19, 5), None, "one scripted swap at a time");
         assert!(c.activate(9, |_| true).is_none(), "not due yet");
         assert_eq!(c.due_by(10).collect::<Vec<_>>(), vec![id]);
         let (old, next) = c.activate(10, |_| false).expect("due");
-        assert_eq!((old, next.instance, c.active(), c.active_law()), (100, id, id, Law::PdEso));
+        assert_eq!((old, next.instance, c.active()), (100, id, id));
+        assert_eq!(c.replacement(), pd);
         assert_eq!(c.take_retiring(), vec![100]);
         assert!(c.take_retiring().is_empty());
         assert!(c.is_known(100) && c.is_retired(100) && !c.is_known(105));
         let requested = c.new_instance();
         let why = Why::Requested { by: 7, step: 12, at: Instant::now() };
-        c.add_pending(Pending { instance: requested, law: Law::Lqr3d, due: None, why });
+        let kind = Kind::Spawned(ControllerSpec::Law(Law::Lqr3d));
+        c.add_pending(Pending { instance: requested, kind, due: None, why });
         assert!(c.request_pending());
         assert!(c.activate(13, |_| false).is_none(), "a requested swap waits until ready");
         assert_eq!(c.activate(13, |i| i == requested).map(|(o, _)| o), Some(id));
+    }
+
+    #[test]
+    fn an_attached_standby_is_promoted_and_replaced_by_the_first_controller() {
+        let first = ControllerSpec::Law(Law::HsmcEso);
+        let mut c = Controllers::new(first.clone(), Vec::new());
+        let attached = (1 << 40) + 77;
+        c.attach(attached, "python3 mine.py");
+        assert!(c.is_known(attached));
+        assert_eq!(c.standbys().count(), 1);
+        let why = Why::Requested { by: 7, step: 3, at: Instant::now() };
+        assert!(c.promote(attached + 1, why).is_none(), "not a standby");
+        c.promote(attached, why).expect("standby");
+        assert_eq!(c.standbys().count(), 0);
+        let (old, next) = c.activate(4, |_| true).expect("ready");
+        assert_eq!((old, next.instance), (instance::CONTROLLER, attached));
+        assert_eq!(c.replacement(), first, "an attached controller cannot be restarted");
     }
 }

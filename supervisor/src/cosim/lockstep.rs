@@ -1,7 +1,7 @@
 //! The supervisor's lockstep loop: ticks, collection of each step's samples, the gate, and the
 //! handling of misses, crashes, hangs, swaps and control requests (see [`super`]).
 
-use super::controllers::{Controllers, Pending, Why};
+use super::controllers::{Controllers, Kind, Pending, Why};
 use super::procs::{Exit, Procs};
 use super::slots::{CHAIN, StepSlots, Verdict, chain_index, judge};
 use super::standby::Standby;
@@ -10,8 +10,8 @@ use crate::catch_up;
 use crate::roles::{Role, parse_law};
 use anyhow::{Result, anyhow, bail};
 use bus::samples::{
-    Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header, Measurement,
-    PlantTruth, Reference, StepTiming, Stop, Tick,
+    Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header,
+    JoinRequest, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 use bus::step_buffer::StepBuffer;
 use bus::{Bus, Publisher, Subscriber, Waiter, Wake, cleanup_stale_nodes};
@@ -19,7 +19,7 @@ use sim::Scenario;
 use sim::gate::{Approved, Gate, Refusal};
 use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule, tick};
 use sim::metrics::{MetricsAccumulator, Summary};
-use sim::scenario::MissPolicy;
+use sim::scenario::{ControllerSpec, ExecSpec, MissPolicy};
 use sim::stages::{PlannerStage, instance};
 use std::time::{Duration, Instant};
 
@@ -37,8 +37,11 @@ pub struct Ports {
     pub commands: Subscriber<Command>,
     /// ... on events (components announcing themselves) ...
     pub events: Subscriber<Event>,
-    /// ... and on control requests (`ballbot swap`).
+    /// ... on control requests (`ballbot swap`, `ballbot ps`) ...
     pub control: Subscriber<ControlRequest>,
+    /// ... and on controllers asking to join.
+    pub joins: Subscriber<JoinRequest>,
+    admissions: Publisher<Admission>,
 }
 
 impl Ports {
@@ -56,6 +59,8 @@ impl Ports {
             commands: bus.subscriber()?,
             events: bus.subscriber()?,
             control: bus.subscriber()?,
+            joins: bus.subscriber()?,
+            admissions: bus.publisher()?,
         })
     }
 }
@@ -86,6 +91,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     sink: &'a mut S,
     standby: Standby,
     controllers: Controllers,
+    /// What every admission carries (period, limits, `Omega`, deadline).
+    admission: Admission,
     gate: Gate,
     metrics: MetricsAccumulator,
     summary: Summary,
@@ -118,12 +125,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         for role in [Role::Plant, Role::Estimator, Role::Planner] {
             procs.spawn(role, fixed_instance(role), None, None)?;
         }
-        procs.spawn(
-            Role::Controller,
-            instance::CONTROLLER,
-            Some(scenario.controller.law.name()),
-            None,
-        )
+        spawn_controller(procs, instance::CONTROLLER, &scenario.controller.first())
     }
 
     /// The supervisor of a run whose processes `procs` were just started.
@@ -146,14 +148,15 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             sink,
             standby: Standby::new(scenario, planner).map_err(|e| anyhow!("{e}"))?,
             controllers: Controllers::new(
-                scenario.controller.law,
+                scenario.controller.first(),
                 swap_schedule(&scenario.events, period, steps),
             ),
+            admission: admission_of(scenario),
             gate: Gate::new(scenario).map_err(|e| anyhow!("{e}"))?,
             metrics: MetricsAccumulator::new(period, goal, GOAL_TOLERANCE),
             summary: Summary {
                 scenario: scenario.name.clone(),
-                controller: format!("{:?}", scenario.controller.law),
+                controller: scenario.controller.first().describe(),
                 ..Summary::default()
             },
             approved: Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None },
@@ -305,17 +308,19 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// the step needs, and switches the active controller when a swap is due.
     fn boundary(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
         let ahead = self.steps_ahead(k);
-        if let Some((due, law)) = self.controllers.next_scheduled(k, ahead) {
+        if let Some((due, spec)) = self.controllers.next_scheduled(k, ahead) {
             let id = self.controllers.new_instance();
-            self.procs.spawn(Role::Controller, id, Some(law.name()), None)?;
-            let pending = Pending { instance: id, law, due: Some(due), why: Why::Scheduled };
+            spawn_controller(&mut self.procs, id, &spec)?;
+            let kind = Kind::Spawned(spec);
+            let pending = Pending { instance: id, kind, due: Some(due), why: Why::Scheduled };
             self.controllers.add_pending(pending);
         }
         self.await_ready(w)?;
         self.expire_requests(k)?;
         let procs = &self.procs;
         if let Some((old, next)) = self.controllers.activate(k, |id| procs.is_ready(id)) {
-            let mut text = format!("controller {old} -> {} ({:?})", next.instance, next.law);
+            let mut text =
+                format!("controller {old} -> {} ({})", next.instance, next.kind.describe());
             match next.why {
                 Why::Scheduled => {}
                 Why::Requested { step, at, .. } => text.push_str(&format!(
@@ -424,11 +429,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             .collect();
         for id in stuck {
             self.procs.kill(id);
-            if let Some(Pending { law, why: Why::Requested { by, .. }, .. }) =
+            if let Some(Pending { kind, why: Why::Requested { by, .. }, .. }) =
                 self.controllers.drop_pending(id)
             {
                 let text = format!(
-                    "refused: swap to {law:?} failed, controller {id} not ready within {:?}",
+                    "refused: swap to {} failed, controller {id} not ready within {:?}",
+                    kind.describe(),
                     self.startup_deadline
                 );
                 self.emit(k, EventKind::Info, by, &text)?;
@@ -577,6 +583,11 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 self.procs.mark_ready(e.subject);
             }
         }
+        let mut joins = Vec::new();
+        self.ports.joins.drain(|j| joins.push(j))?;
+        for j in joins {
+            self.on_join(&j)?;
+        }
         let mut requests = Vec::new();
         self.ports.control.drain(|r| requests.push(r))?;
         for r in requests {
@@ -585,25 +596,148 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         Ok(())
     }
 
-    /// Answers a control request with an `Info` event whose subject is the requester.
+    /// Answers a controller's join request: admitted if it speaks this protocol version and
+    /// is an instance this supervisor started, or an attach id (then it becomes a standby).
+    fn on_join(&mut self, join: &JoinRequest) -> Result<()> {
+        let (k, id) = (self.current, join.header.sender);
+        self.sink.record(&JoinRequest { header: Header { sender: id, ..self.header(k) }, ..*join });
+        let refusal = if join.protocol_version != PROTOCOL_VERSION {
+            Some(format!(
+                "it speaks controller protocol version {}, this run speaks version {PROTOCOL_VERSION}",
+                join.protocol_version
+            ))
+        } else if self.controllers.is_known(id) && !self.controllers.is_retired(id) {
+            None
+        } else if id >= protocol::ATTACH_BASE && !self.controllers.is_known(id) {
+            self.controllers.attach(id, join.text());
+            self.procs.attach(id, join.pid as u32);
+            let text = format!("controller {id} attached as a standby: {}", join.text());
+            self.emit(k, EventKind::Info, id, &text)?;
+            None
+        } else {
+            Some(format!("instance {id} was neither started by this run nor an attach id"))
+        };
+        let answer = Admission {
+            header: self.header(k),
+            instance: id,
+            admitted: u64::from(refusal.is_none()),
+            takes_over: u64::from(id != instance::CONTROLLER),
+            ..self.admission
+        };
+        let Some(reason) = refusal else {
+            self.sink.record(&answer);
+            self.ports.admissions.publish(&answer)?;
+            return Ok(());
+        };
+        let answer = answer.with_text(&reason);
+        self.sink.record(&answer);
+        self.ports.admissions.publish(&answer)?;
+        let text = format!("refused controller {id}: {reason}");
+        self.summary.faults += 1;
+        self.emit(k, EventKind::CommandRefused, id, &text)?;
+        if id == self.controllers.active() && !self.running {
+            bail!("the run's controller `{}` was refused: {reason}", join.text());
+        }
+        if let Some(Pending { why: Why::Requested { by, .. }, .. }) =
+            self.controllers.drop_pending(id)
+        {
+            self.emit(k, EventKind::Info, by, &format!("refused: controller {id}: {reason}"))?;
+        }
+        Ok(())
+    }
+
+    /// Answers a control request with `Info` events whose subject is the requester.
     fn on_control(&mut self, request: &ControlRequest) -> Result<()> {
         let (k, by) = (self.current, request.header.sender);
-        if request.kind != ControlKind::Swap as u64 {
-            let text = format!("refused: unknown request kind {}", request.kind);
-            return self.emit(k, EventKind::Info, by, &text);
+        let kind = ControlKind::from_u64(request.kind);
+        if kind == Some(ControlKind::List) {
+            return self.list_processes(by);
         }
-        let law = match parse_law(request.text()) {
-            Ok(law) => law,
-            Err(e) => return self.emit(k, EventKind::Info, by, &format!("refused: {e:#}")),
-        };
         if self.controllers.request_pending() {
             return self.emit(k, EventKind::Info, by, "refused: a swap is already under way");
         }
-        let id = self.controllers.new_instance();
-        self.procs.spawn(Role::Controller, id, Some(law.name()), None)?;
         let why = Why::Requested { by, step: k, at: Instant::now() };
-        self.controllers.add_pending(Pending { instance: id, law, due: None, why });
-        self.emit(k, EventKind::Info, by, &format!("accepted: controller {id} ({law:?}) starting"))
+        let spec = match kind {
+            Some(ControlKind::Swap) => parse_law(request.text()).map(ControllerSpec::Law),
+            Some(ControlKind::SwapExec) => serde_json::from_str::<ExecSpec>(request.text())
+                .map(ControllerSpec::Exec)
+                .map_err(|e| anyhow!("malformed exec request: {e}")),
+            Some(ControlKind::SwapTo) => return self.swap_to_standby(request.text(), why),
+            Some(ControlKind::List) | None => Err(anyhow!("unknown request kind {}", request.kind)),
+        };
+        let spec = match spec {
+            Ok(spec) => spec,
+            Err(e) => return self.emit(k, EventKind::Info, by, &format!("refused: {e:#}")),
+        };
+        let id = self.controllers.new_instance();
+        if let Err(e) = spawn_controller(&mut self.procs, id, &spec) {
+            return self.emit(k, EventKind::Info, by, &format!("refused: {e:#}"));
+        }
+        let kind = Kind::Spawned(spec);
+        let text = format!("accepted: controller {id} ({}) starting", kind.describe());
+        self.controllers.add_pending(Pending { instance: id, kind, due: None, why });
+        self.emit(k, EventKind::Info, by, &text)
+    }
+
+    /// Makes the attached standby named by `text` (its instance id) active at the next step
+    /// boundary.
+    fn swap_to_standby(&mut self, text: &str, why: Why) -> Result<()> {
+        let (k, by) = (
+            self.current,
+            match why {
+                Why::Requested { by, .. } => by,
+                _ => instance::SUPERVISOR,
+            },
+        );
+        let promoted = text
+            .trim()
+            .parse::<u64>()
+            .ok()
+            .and_then(|id| self.controllers.promote(id, why).map(|()| id));
+        let text = match promoted {
+            Some(id) => format!("accepted: standby controller {id} becomes active"),
+            None => {
+                let standbys: Vec<String> =
+                    self.controllers.standbys().map(|(id, _)| id.to_string()).collect();
+                format!(
+                    "refused: `{text}` is not a standby controller (standbys: [{}])",
+                    standbys.join(", ")
+                )
+            }
+        };
+        self.emit(k, EventKind::Info, by, &text)
+    }
+
+    /// Answers `ballbot ps`: one event per process (role, instance, pid, state, what it is),
+    /// then `end`. Published only: the answer is not part of the run's log.
+    fn list_processes(&mut self, by: u64) -> Result<()> {
+        let mut lines = Vec::new();
+        for (role, id, pid, ready) in self.procs.list() {
+            let state = if role != Role::Controller {
+                if ready { "running" } else { "starting" }
+            } else if id == self.controllers.active() {
+                "active"
+            } else if self.controllers.is_retired(id) {
+                "retiring"
+            } else if self.controllers.standbys().any(|(s, _)| *s == id) {
+                "standby"
+            } else if ready {
+                "ready"
+            } else {
+                "starting"
+            };
+            let what = match role {
+                Role::Controller => self.controllers.describe(id),
+                _ => String::new(),
+            };
+            lines.push(format!("{}\t{id}\t{pid}\t{state}\t{what}", role.name()));
+        }
+        lines.push("end".to_owned());
+        for line in lines {
+            let e = event(self.current, self.period, EventKind::Info, by, &line);
+            self.ports.events_out.publish(&e)?;
+        }
+        Ok(())
     }
 
     /// Decides the actuation of step `k` with the gate and logs refusals and fallbacks.
@@ -666,8 +800,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             let id = e.exit.instance;
             let expected = e.exit.role == Role::Controller
                 && self.controllers.is_retired(id)
-                && e.exit.status.success();
+                && e.exit.success();
             if expected {
+                continue;
+            }
+            if self.controllers.drop_standby(id) {
+                let text = format!("standby controller {id} {}", e.exit.describe());
+                self.emit(k, EventKind::Info, id, &text)?;
                 continue;
             }
             let relevant = e.exit.role != Role::Controller
@@ -719,19 +858,45 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
             Role::Planner => self.procs.spawn(role, instance::PLANNER, None, None),
             Role::Controller => {
-                let (law, due, why) = match self.controllers.drop_pending(exit.instance) {
-                    Some(p) => (p.law, p.due, p.why),
-                    None => (
-                        self.controllers.active_law(),
+                let pending = self.controllers.drop_pending(exit.instance);
+                let (spec, due, why) = match pending {
+                    Some(Pending { kind: Kind::Spawned(spec), due, why, .. }) => (spec, due, why),
+                    _ => (
+                        self.controllers.replacement(),
                         Some(k + u64::from(self.ticked)),
                         Why::Restart,
                     ),
                 };
                 let id = self.controllers.new_instance();
-                self.procs.spawn(role, id, Some(law.name()), None)?;
-                self.controllers.add_pending(Pending { instance: id, law, due, why });
+                spawn_controller(&mut self.procs, id, &spec)?;
+                let kind = Kind::Spawned(spec);
+                self.controllers.add_pending(Pending { instance: id, kind, due, why });
                 Ok(())
             }
         }
+    }
+}
+
+/// Starts controller `id` as `spec` says: `ballbot node controller --law ...` or the external
+/// program.
+fn spawn_controller(procs: &mut Procs, id: u64, spec: &ControllerSpec) -> Result<()> {
+    match spec {
+        ControllerSpec::Law(law) => procs.spawn(Role::Controller, id, Some(law.name()), None),
+        ControllerSpec::Exec(exec) => procs.spawn_exec(id, exec),
+    }
+}
+
+/// The part of every admission that depends on the scenario only.
+fn admission_of(scenario: &Scenario) -> Admission {
+    let omega = model::omega::omega(&scenario.params);
+    let config = &scenario.controller.config;
+    Admission {
+        protocol_version: PROTOCOL_VERSION,
+        control_period: scenario.control_period_s,
+        theta_max: config.theta_max,
+        tau_max: config.tau_max,
+        omega: std::array::from_fn(|i| omega[(i / 3, i % 3)]),
+        step_deadline: scenario.timing.step_deadline_ms / 1e3,
+        ..Admission::default()
     }
 }

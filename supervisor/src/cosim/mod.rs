@@ -131,7 +131,8 @@ pub fn run_multi_process<S: SampleSink>(
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;
     let planner = PlannerStage::with_source(source, scenario.control_period_s);
     let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink)?;
-    let sources: [&dyn Wakeable; 3] = [&ports.commands, &ports.events, &ports.control];
+    let sources: [&dyn Wakeable; 4] =
+        [&ports.commands, &ports.events, &ports.control, &ports.joins];
     let outcome = with_waiter(&sources, |waiter| supervisor.run(waiter))?;
     supervisor.stop_all();
     outcome

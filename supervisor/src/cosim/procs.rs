@@ -1,20 +1,30 @@
-//! The component processes of a run: starting them (with a catch-up history on stdin), noticing
-//! when they exit, killing them, and the restart budget.
+//! The processes of a run: starting them (with a catch-up history on stdin), admitting
+//! controllers the user attached, noticing when any of them exits, killing them, and the
+//! restart budget.
 
 use crate::affinity::CpuMask;
 use crate::roles::Role;
 use anyhow::{Context, Result, bail};
 use bus::RunId;
+use sim::scenario::ExecSpec;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Child, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// One started process.
+/// How the supervisor holds a process.
+enum Handle {
+    /// One it started: its child.
+    Child(Child),
+    /// One the user started and attached: its pid (not the supervisor's to reap).
+    Attached(u32),
+}
+
+/// One process of the run.
 struct Proc {
     role: Role,
     instance: u64,
-    child: Child,
+    handle: Handle,
     ready: bool,
     started: Instant,
 }
@@ -26,19 +36,36 @@ pub struct Exit {
     pub role: Role,
     /// Its instance id.
     pub instance: u64,
-    /// How it ended.
-    pub status: ExitStatus,
+    /// How it ended (`None`: an attached process, whose status only its parent sees).
+    pub status: Option<ExitStatus>,
 }
 
 impl Exit {
     /// `exited with code 2`, `killed by signal 9`.
     pub fn describe(&self) -> String {
         use std::os::unix::process::ExitStatusExt;
-        match (self.status.code(), self.status.signal()) {
+        let Some(status) = self.status else { return "ended (attached process)".to_owned() };
+        match (status.code(), status.signal()) {
             (Some(code), _) => format!("exited with code {code}"),
             (None, Some(signal)) => format!("killed by signal {signal}"),
             (None, None) => "ended".to_owned(),
         }
+    }
+
+    /// Whether it ended on its own with exit code 0.
+    pub fn success(&self) -> bool {
+        self.status.is_some_and(|s| s.success())
+    }
+}
+
+/// Whether process `pid` has ended (gone, or a zombie waiting for its parent).
+fn pid_ended(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state follows the command name in parentheses, which may itself hold spaces.
+        Ok(stat) => {
+            stat.rsplit_once(')').is_none_or(|(_, rest)| rest.trim_start().starts_with('Z'))
+        }
+        Err(_) => true,
     }
 }
 
@@ -104,9 +131,49 @@ impl Procs {
             }
         }
         command.stdin(if catch_up.is_some() { Stdio::piped() } else { Stdio::null() });
-        let mut child = command.spawn().with_context(|| {
-            format!("starting the {} process ({})", role.name(), l.exe.display())
-        })?;
+        let what = format!("the {} process ({})", role.name(), l.exe.display());
+        self.start(role, instance, command, &what, catch_up)
+    }
+
+    /// Starts an external controller as `instance`; it finds its run, instance id and CPU in
+    /// the environment (`protocol::RUN_ENV`, ...).
+    pub fn spawn_exec(&mut self, instance: u64, exec: &ExecSpec) -> Result<()> {
+        let l = &self.launcher;
+        let Some((program, args)) = exec.argv.split_first() else {
+            bail!("an exec controller needs a program");
+        };
+        let mut command = std::process::Command::new(program);
+        command.args(args).env(protocol::RUN_ENV, l.run.as_str());
+        command.env(protocol::INSTANCE_ENV, instance.to_string());
+        if let Some(cwd) = &exec.cwd {
+            command.current_dir(cwd);
+        }
+        if let Some((cpu, mask)) = &l.lockstep_cpu {
+            command.env(protocol::CPU_ENV, cpu.to_string());
+            mask.apply_to_child(&mut command);
+        }
+        command.stdin(Stdio::null());
+        let what = format!("the controller `{}`", exec.argv.join(" "));
+        self.start(Role::Controller, instance, command, &what, None)
+    }
+
+    /// Holds an attached controller process (pid `pid`) as `instance`, ready.
+    pub fn attach(&mut self, instance: u64, pid: u32) {
+        let handle = Handle::Attached(pid);
+        let started = Instant::now();
+        self.procs.push(Proc { role: Role::Controller, instance, handle, ready: true, started });
+    }
+
+    /// Starts `command` and writes `catch_up` to its stdin.
+    fn start(
+        &mut self,
+        role: Role,
+        instance: u64,
+        mut command: std::process::Command,
+        what: &str,
+        catch_up: Option<Vec<u8>>,
+    ) -> Result<()> {
+        let mut child = command.spawn().with_context(|| format!("starting {what}"))?;
         if let (Some(bytes), Some(mut stdin)) = (catch_up, child.stdin.take()) {
             // A thread, so that a large history never blocks the supervisor; a child that dies
             // before reading it is noticed as an exit.
@@ -114,7 +181,8 @@ impl Procs {
                 let _ = stdin.write_all(&bytes);
             });
         }
-        self.procs.push(Proc { role, instance, child, ready: false, started: Instant::now() });
+        let handle = Handle::Child(child);
+        self.procs.push(Proc { role, instance, handle, ready: false, started: Instant::now() });
         Ok(())
     }
 
@@ -146,22 +214,51 @@ impl Procs {
     /// Reaps every process that has exited since the last call.
     pub fn exited(&mut self) -> Vec<Exit> {
         let mut exits = Vec::new();
-        self.procs.retain_mut(|p| match p.child.try_wait() {
-            Ok(Some(status)) => {
-                exits.push(Exit { role: p.role, instance: p.instance, status });
-                false
+        self.procs.retain_mut(|p| {
+            let status = match &mut p.handle {
+                Handle::Child(child) => match child.try_wait() {
+                    Ok(Some(status)) => Some(Some(status)),
+                    _ => None,
+                },
+                Handle::Attached(pid) => pid_ended(*pid).then_some(None),
+            };
+            match status {
+                Some(status) => {
+                    exits.push(Exit { role: p.role, instance: p.instance, status });
+                    false
+                }
+                None => true,
             }
-            _ => true,
         });
         exits
+    }
+
+    /// Every process not seen to exit: role, instance, pid, whether it announced itself.
+    pub fn list(&self) -> impl Iterator<Item = (Role, u64, u32, bool)> + '_ {
+        self.procs.iter().map(|p| {
+            let pid = match &p.handle {
+                Handle::Child(child) => child.id(),
+                Handle::Attached(pid) => *pid,
+            };
+            (p.role, p.instance, pid, p.ready)
+        })
     }
 
     /// SIGKILLs `instance` and reaps it.
     pub fn kill(&mut self, instance: u64) -> Option<Exit> {
         let index = self.procs.iter().position(|p| p.instance == instance)?;
-        let mut p = self.procs.remove(index);
-        let _ = p.child.kill();
-        let status = p.child.wait().ok()?;
+        let p = self.procs.remove(index);
+        let status = match p.handle {
+            Handle::Child(mut child) => {
+                let _ = child.kill();
+                Some(child.wait().ok()?)
+            }
+            Handle::Attached(pid) => {
+                // SAFETY: a plain system call on a pid the process gave us when it attached.
+                unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+                None
+            }
+        };
         Some(Exit { role: p.role, instance, status })
     }
 
@@ -205,8 +302,11 @@ impl Procs {
             std::thread::sleep(Duration::from_millis(2));
         }
         for p in &mut self.procs {
-            let _ = p.child.kill();
-            let _ = p.child.wait();
+            // An attached process is the user's: it was told to stop and is left alone.
+            if let Handle::Child(child) = &mut p.handle {
+                let _ = child.kill();
+                let _ = child.wait();
+            }
         }
         self.procs.clear();
     }

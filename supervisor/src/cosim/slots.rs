@@ -1,7 +1,8 @@
 //! The samples of one lockstep step as they arrive, who was heard from, and the verdict on each
 //! command.
 
-use crate::roles::{IDLE_FLAG, Role};
+use crate::roles::Role;
+use bus::samples::command_flags::IDLE as IDLE_FLAG;
 use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference};
 
 /// The samples of step `step` received so far.

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 
 use bus::samples::{
-    Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header, Measurement,
-    PlantTruth, Reference, StepTiming, Stop, Tick,
+    Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header,
+    JoinRequest, Measurement, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 
 use super::codec::{decode, encode};
@@ -84,9 +84,19 @@ pub(crate) fn samples_of_step(k: u64) -> Vec<Sample> {
         samples.push(Event::new(header(k, 1), EventKind::DeadlineMiss, 4, &text).into());
     }
     if k % 10 == 5 {
-        let swap = ControlRequest::new(header(k, 9), ControlKind::Swap, "pd-eso");
+        let swap = ControlRequest::new(header(k, 9), ControlKind::Swap, "pd-eso").expect("fits");
         samples.push(swap.into());
         samples.push(Stop { header: header(k, 1), target: 3 }.into());
+        samples.push(JoinRequest::new(header(k, 101), 1, 4242, "python3 mine.py").into());
+        let omega = std::array::from_fn(|i| f(20) + i as f64);
+        let admission = Admission {
+            header: header(k, 1),
+            instance: 101,
+            admitted: 1,
+            omega,
+            ..Default::default()
+        };
+        samples.push(admission.with_text("ok").into());
     }
     samples
 }

@@ -217,7 +217,7 @@ pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
 
 /// Figures 6, 12, 16: each output against the reference, and the tilt against its bound.
 pub fn outputs(ctx: &Context, runs: &[ControllerRun]) -> Figure {
-    let bound = ctx.scenario.controller.theta_max;
+    let bound = ctx.scenario.controller.config.theta_max;
     let bound_label = format!("tilt bound ±{bound} rad");
     let names = [
         ("x", "x [m]"),
@@ -290,7 +290,7 @@ pub fn velocities(ctx: &Context, runs: &[ControllerRun]) -> Figure {
 
 /// Figures 8, 14, 17: the wheel torques applied and the virtual torques commanded.
 pub fn inputs(ctx: &Context, runs: &[ControllerRun]) -> Figure {
-    let tau_max = ctx.scenario.controller.tau_max;
+    let tau_max = ctx.scenario.controller.config.tau_max;
     let mut panels = Vec::new();
     for i in 0..3 {
         let mut p = time_panel(&format!("wheel torque tau_{} (applied)", i + 1), "torque [N m]");

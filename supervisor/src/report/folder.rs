@@ -95,7 +95,7 @@ pub fn write_report(
             .map_err(|source| ReportError::Io { path: path.to_path_buf(), source })
     };
     mkdir(dir)?;
-    let theta_max = scenario.controller.theta_max;
+    let theta_max = scenario.controller.config.theta_max;
     let metrics: Vec<RunMetrics> = runs
         .iter()
         .map(|r| RunMetrics::of(&r.trace, scenario.control_period_s, source.goal(), theta_max))

@@ -181,6 +181,15 @@ impl Log {
     }
 }
 
+/// The largest tilt `sqrt(phi_x^2 + phi_y^2)` of the run's truth samples \[rad\].
+pub fn max_tilt(log: &Log) -> f64 {
+    let tilt = |m: &Message| {
+        let q = m.f64s::<5>("q").unwrap();
+        q[2].hypot(q[3])
+    };
+    log.of("/truth").iter().map(tilt).fold(0.0, f64::max)
+}
+
 /// The topics whose samples are deterministic (all but `/timing/wall` and `/event`).
 pub const DETERMINISTIC: [&str; 6] =
     ["/tick", "/measurement", "/truth", "/estimate", "/reference", "/command"];

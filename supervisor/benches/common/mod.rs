@@ -1,0 +1,35 @@
+//! What the co-simulation benchmarks share: running `ballbot run` and taking medians.
+
+use std::path::Path;
+use std::process::Command;
+
+/// The workspace root, the runs' working directory.
+pub fn root() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Microseconds per lockstep step of `ballbot run <args> --rerun off --out <out>`, from its
+/// summary's `wall_time_s` (the lockstep alone, without start-up and planning).
+pub fn us_per_step(args: &[&str], out: &Path) -> f64 {
+    let output = Command::new(env!("CARGO_BIN_EXE_ballbot"))
+        .current_dir(root())
+        .arg("run")
+        .args(args)
+        .args(["--rerun", "off", "--out"])
+        .arg(out)
+        .output()
+        .expect("run ballbot");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let wall = summary["wall_time_s"].as_f64().unwrap();
+    let steps = summary["steps"].as_f64().unwrap() + 1.0;
+    wall / steps * 1e6
+}
+
+/// The median of `v`.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+}
