@@ -1,8 +1,8 @@
 //! Doorbells: how a publisher wakes the processes that sleep on its topic. One page of shared
-//! memory per run (`/dev/shm/ballbot.<run_id>.bells`) holds a slot per [`Waiter`](crate::Waiter):
-//! a futex word, whether its owner sleeps on it, the topics it waits for, and its owner's pid.
-//! A publish bumps the word of every slot that waits for the topic and makes a `futex` wake
-//! call only for a slot whose owner sleeps.
+//! memory per run holds a slot per [`Waiter`](crate::Waiter): a futex word, whether its owner
+//! sleeps on it, the topics it waits for, and its owner's pid. A publish bumps the word of
+//! every slot that waits for the topic and makes a `futex` wake call only for a slot whose
+//! owner sleeps.
 //!
 //! The samples themselves still go through iceoryx2 (zero copy); only the wake-up is ours.
 //! iceoryx2's event services wake a listener through a Unix datagram socket (`sendto`,
@@ -11,14 +11,44 @@
 //! afford on two cores. A futex is the cheapest sleep the kernel offers:
 //! `cargo bench -p supervisor --bench handover` compares the three.
 //!
+//! # The page's file
+//!
+//! - **Name**: `/dev/shm/ballbot.<run_id>.<token>.bells`, where `<token>` is 64 random bits
+//!   (16 lowercase hex digits). Run ids can be guessed (`--run-id`, or pid and clock); the
+//!   token cannot, so no one can create a run's page before it, be it to have the run adopt
+//!   it or to make its creation fail.
+//! - **Creation**: only the run's supervisor creates the page, as its [`Bus`](crate::Bus)
+//!   opens (after its iceoryx2 node: see [`cleanup_stale_nodes`](crate::cleanup_stale_nodes)),
+//!   exclusively (`O_CREAT | O_EXCL`, mode 0600, zeroed: every slot free); a name that exists
+//!   already is drawn again.
+//! - **Finding it**: a process the supervisor starts finds the page's file name in
+//!   [`PAGE_ENV`] (the supervisor has it from [`created_page`]). A process without it (an
+//!   attached controller, `ballbot swap`, `ballbot ps`; or one whose variable names a page of
+//!   another run) takes the newest `ballbot.<run_id>.*.bells` in `/dev/shm` that passes the
+//!   checks below; if none does, it fails with the error of the first one refused (by name),
+//!   or with [`BusError::NoPage`] if there is none.
+//! - **Checks**: a page is opened without following a symbolic link (`O_NOFOLLOW`) and
+//!   checked on the open file (`fstat`) before it is mapped: a regular file with one link,
+//!   owned by this process's user, writable by no other user, of exactly [`PAGE_BYTES`]. Any
+//!   other is refused with [`BusError::BadPage`] naming the file and what is wrong. So no one
+//!   else can clear its topic masks or truncate it under the mapping (a SIGBUS in every
+//!   process of the run).
+//! - **Removal**: the supervisor's bus removes the page when it is dropped;
+//!   [`cleanup_stale_nodes`](crate::cleanup_stale_nodes) removes this user's pages of runs
+//!   without a live process (also those of earlier versions, `ballbot.<run_id>.bells`) and
+//!   skips, with a warning, any other.
+//!
 //! A process that dies leaves its slots claimed; the next claim in the run frees them (and
-//! takes one of them if it needs one). The page of a run is removed when its supervisor's bus
-//! is dropped, or by [`cleanup_stale_nodes`](crate::cleanup_stale_nodes) once no process of the
-//! run is alive.
+//! takes one of them if it needs one).
 
 use std::ffi::CString;
 use std::io;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::os::unix::ffi::OsStrExt;
+use std::os::unix::fs::MetadataExt;
+use std::path::{Path, PathBuf};
 use std::ptr::NonNull;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
@@ -29,8 +59,28 @@ use crate::topic::Topic;
 /// Waiters one run can have at once (every port of every process, with room for restarts).
 pub const SLOTS: usize = 64;
 
-/// Suffix of a page's file name in `/dev/shm`.
+/// Size of a page's file in bytes.
+pub const PAGE_BYTES: usize = std::mem::size_of::<Page>();
+
+/// Environment variable with the file name (in `/dev/shm`) of the run's page, set by the
+/// supervisor for the processes it starts and read by [`Bus::open`](crate::Bus::open).
+pub const PAGE_ENV: &str = "BALLBOT_BELLS";
+
+/// Where POSIX shared memory lives on Linux: the directory of the pages.
+const SHM_DIR: &str = "/dev/shm";
+
+/// Suffix of a page's file name.
 const SUFFIX: &str = ".bells";
+
+/// Hex digits of a page's token.
+const TOKEN_DIGITS: usize = 16;
+
+/// Names [`Doorbells::create`] draws before it gives up (one taken already is a 2^-64 chance).
+const CREATE_TRIES: usize = 8;
+
+/// The pages this process created (as the supervisor of their runs) and has not removed: run
+/// id and file name, oldest first.
+static CREATED: Mutex<Vec<(RunId, String)>> = Mutex::new(Vec::new());
 
 /// One waiter's doorbell (a cache line, so that slots do not share one).
 #[repr(C, align(64))]
@@ -69,36 +119,140 @@ fn bit(topic: Topic) -> u32 {
     1 << topic as u32
 }
 
-/// The `/dev/shm` file name of `run`'s page (`ballbot.<run>.bells`).
-pub(crate) fn file_name(run: &RunId) -> String {
-    format!("{NAME_ROOT}.{}{SUFFIX}", run.as_str())
+/// The file name of `run`'s page with token `token` (`ballbot.<run>.<token>.bells`).
+fn file_name(run: &RunId, token: u64) -> String {
+    format!("{NAME_ROOT}.{}.{token:0width$x}{SUFFIX}", run.as_str(), width = TOKEN_DIGITS)
 }
 
-/// The run of a page's file name, if it is one.
+/// The run and token of a page's file name: `ballbot.<run>.<token>.bells`, or (no token) the
+/// `ballbot.<run>.bells` of earlier versions.
+fn parse(name: &str) -> Option<(&str, Option<&str>)> {
+    let middle = name.strip_prefix(NAME_ROOT)?.strip_prefix('.')?.strip_suffix(SUFFIX)?;
+    let (run, token) = match middle.split_once('.') {
+        Some((run, token)) => (run, Some(token)),
+        None => (middle, None),
+    };
+    let hex = |t: &str| {
+        t.len() == TOKEN_DIGITS && t.bytes().all(|b| matches!(b, b'0'..=b'9' | b'a'..=b'f'))
+    };
+    (RunId::new(run).is_ok() && token.is_none_or(hex)).then_some((run, token))
+}
+
+/// The run of a page's file name (of this version or an earlier one), if it is one.
 pub(crate) fn run_of_file(name: &str) -> Option<&str> {
-    name.strip_prefix(NAME_ROOT)?.strip_prefix('.')?.strip_suffix(SUFFIX)
+    parse(name).map(|(run, _)| run)
 }
 
-/// The POSIX shared memory object name (`/<name>`) of the page file `name`.
-fn shm_path(name: &str) -> CString {
-    CString::new(format!("/{name}")).expect("no NUL in page names")
+/// Whether `name` is the file name of a page of `run` of this version (with a token).
+fn is_page_of(name: &str, run: &RunId) -> bool {
+    parse(name).is_some_and(|(r, token)| r == run.as_str() && token.is_some())
 }
 
-/// Removes the page file `/dev/shm/<name>` (nothing if it is gone already).
-pub(crate) fn remove_file(name: &str) -> Result<(), BusError> {
-    let path = shm_path(name);
-    // SAFETY: a valid C string.
-    if unsafe { libc::shm_unlink(path.as_ptr()) } != 0 {
-        let e = io::Error::last_os_error();
-        if e.kind() != io::ErrorKind::NotFound {
-            return Err(doorbell_error("remove", name, e));
-        }
+/// The path of the page file `name`.
+pub(crate) fn path_of(name: &str) -> PathBuf {
+    Path::new(SHM_DIR).join(name)
+}
+
+fn doorbell_error(action: &'static str, name: &str, e: io::Error) -> BusError {
+    BusError::Doorbell { action, path: path_of(name), source: e }
+}
+
+/// This process's effective user id: the owner of the files it creates.
+fn my_uid() -> u32 {
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    unsafe { libc::geteuid() }
+}
+
+/// Why a file owned by `uid` is not this user's, if it is not.
+fn not_mine(uid: u32) -> Option<String> {
+    let me = my_uid();
+    (uid != me).then(|| format!("it is owned by uid {uid}, not by this user (uid {me})"))
+}
+
+/// What is wrong with the open page file `stat` describes (see the module doc), if anything.
+fn check(stat: &libc::stat) -> Result<(), String> {
+    if stat.st_mode & libc::S_IFMT != libc::S_IFREG {
+        return Err("it is not a regular file".to_owned());
+    }
+    if let Some(why) = not_mine(stat.st_uid) {
+        return Err(why);
+    }
+    if stat.st_mode & 0o022 != 0 {
+        return Err(format!("other users may write it (mode {:o})", stat.st_mode & 0o777));
+    }
+    if stat.st_nlink != 1 {
+        return Err(format!("it has {} hard links, not 1", stat.st_nlink));
+    }
+    if stat.st_size != PAGE_BYTES as libc::off_t {
+        return Err(format!("it has {} bytes, not {PAGE_BYTES}", stat.st_size));
     }
     Ok(())
 }
 
-fn doorbell_error(action: &'static str, name: &str, e: io::Error) -> BusError {
-    BusError::Doorbell { action, page: name.to_owned(), source: e }
+/// Opens the page file `name` for reading and writing, never through a symbolic link, with
+/// the extra `flags` (`O_CREAT | O_EXCL` to create it).
+fn open_file(name: &str, flags: libc::c_int) -> io::Result<OwnedFd> {
+    let path = CString::new(path_of(name).as_os_str().as_bytes()).expect("no NUL in page names");
+    let flags = libc::O_RDWR | libc::O_NOFOLLOW | libc::O_CLOEXEC | flags;
+    // SAFETY: a valid C string; the mode is read only with O_CREAT.
+    let fd = unsafe { libc::open(path.as_ptr(), flags, 0o600 as libc::c_uint) };
+    if fd < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: `fd` was just opened and nothing else owns it.
+    Ok(unsafe { OwnedFd::from_raw_fd(fd) })
+}
+
+/// Opens the existing page file `name` and checks it; its file and its status.
+fn open_checked(name: &str) -> Result<(OwnedFd, libc::stat), BusError> {
+    let fd = open_file(name, 0).map_err(|e| doorbell_error("open", name, e))?;
+    // SAFETY: `stat` is plain data, valid when zeroed, and filled in by the call.
+    let mut stat: libc::stat = unsafe { std::mem::zeroed() };
+    // SAFETY: `fd` is open and `stat` is writable.
+    if unsafe { libc::fstat(fd.as_raw_fd(), &mut stat) } != 0 {
+        return Err(doorbell_error("inspect", name, io::Error::last_os_error()));
+    }
+    check(&stat).map_err(|problem| BusError::BadPage { path: path_of(name), problem })?;
+    Ok((fd, stat))
+}
+
+/// Removes the page file `/dev/shm/<name>` (nothing if it is gone already).
+fn remove_file(name: &str) -> io::Result<()> {
+    match std::fs::remove_file(path_of(name)) {
+        Err(e) if e.kind() != io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
+/// The file names of every page (of this version or an earlier one) in `/dev/shm`, with their
+/// runs; none if the directory cannot be read.
+pub(crate) fn list_pages() -> Vec<(String, String)> {
+    let Ok(dir) = std::fs::read_dir(SHM_DIR) else { return Vec::new() };
+    dir.flatten()
+        .filter_map(|entry| {
+            let name = entry.file_name().into_string().ok()?;
+            let run = run_of_file(&name)?.to_owned();
+            Some((name, run))
+        })
+        .collect()
+}
+
+/// Removes the page file `name` if it is this user's: whether it was there, or why it is left
+/// in place (another user's, or the system refused).
+pub(crate) fn remove_if_mine(name: &str) -> Result<bool, String> {
+    let meta = match std::fs::symlink_metadata(path_of(name)) {
+        Ok(meta) => meta,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(format!("it cannot be inspected: {e}")),
+    };
+    if let Some(why) = not_mine(meta.uid()) {
+        return Err(why);
+    }
+    match std::fs::remove_file(path_of(name)) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(format!("it cannot be removed: {e}")),
+    }
 }
 
 /// Whether process `pid` no longer exists.
@@ -108,38 +262,131 @@ fn is_gone(pid: u32) -> bool {
     !alive && io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
 }
 
-impl Doorbells {
-    /// Maps `run`'s page, creating it (zeroed: every slot free) if it does not exist yet.
-    pub(crate) fn open(run: &RunId) -> Result<Self, BusError> {
-        let name = file_name(run);
-        let file = shm_path(&name);
-        let size = std::mem::size_of::<Page>();
-        // SAFETY: a valid C string; the fd is closed below on every path.
-        let fd = unsafe { libc::shm_open(file.as_ptr(), libc::O_CREAT | libc::O_RDWR, 0o600) };
-        if fd < 0 {
-            return Err(doorbell_error("open", &name, io::Error::last_os_error()));
+/// 64 random bits from the kernel (`getrandom`).
+fn random_token() -> io::Result<u64> {
+    let mut bytes = [0u8; 8];
+    loop {
+        // SAFETY: the kernel writes at most `bytes.len()` bytes into `bytes`.
+        let n = unsafe { libc::getrandom(bytes.as_mut_ptr().cast(), bytes.len(), 0) };
+        if n == bytes.len() as isize {
+            return Ok(u64::from_ne_bytes(bytes));
         }
-        // SAFETY: `fd` is open; growing a new file to `size` zero-fills it, a file of that size
-        // already (another process created it) is left as it is.
-        let mapped = unsafe {
-            if libc::ftruncate(fd, size as libc::off_t) != 0 {
-                Err(io::Error::last_os_error())
+        let e = io::Error::last_os_error();
+        if n >= 0 {
+            return Err(io::Error::other("getrandom returned too few bytes"));
+        } else if e.kind() != io::ErrorKind::Interrupted {
+            return Err(e);
+        }
+    }
+}
+
+/// The pages this process created, locked (a panic elsewhere leaves the list usable).
+fn created() -> std::sync::MutexGuard<'static, Vec<(RunId, String)>> {
+    CREATED.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// The file name of the page this process created for `run` (as its supervisor) and has not
+/// removed, the newest if several: what the supervisor passes in [`PAGE_ENV`] to the
+/// processes it starts.
+pub fn created_page(run: &RunId) -> Option<String> {
+    created().iter().rev().find(|(r, _)| r == run).map(|(_, name)| name.clone())
+}
+
+impl Doorbells {
+    /// Creates a new page for `run` under a fresh random name (the run's supervisor does), and
+    /// maps it.
+    pub(crate) fn create(run: &RunId) -> Result<Self, BusError> {
+        let any = format!("{NAME_ROOT}.{}.*{SUFFIX}", run.as_str());
+        for _ in 0..CREATE_TRIES {
+            let token = random_token().map_err(|e| doorbell_error("name", &any, e))?;
+            let name = file_name(run, token);
+            let fd = match open_file(&name, libc::O_CREAT | libc::O_EXCL) {
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+                fd => fd.map_err(|e| doorbell_error("create", &name, e))?,
+            };
+            // SAFETY: `fd` is open; growing the new, empty file zero-fills it (every slot free).
+            let grown = unsafe { libc::ftruncate(fd.as_raw_fd(), PAGE_BYTES as libc::off_t) } == 0;
+            let bells = if grown {
+                drop(fd);
+                Self::open(name.clone())
             } else {
-                let p = libc::mmap(
-                    std::ptr::null_mut(),
-                    size,
-                    libc::PROT_READ | libc::PROT_WRITE,
-                    libc::MAP_SHARED,
-                    fd,
-                    0,
-                );
-                if p == libc::MAP_FAILED { Err(io::Error::last_os_error()) } else { Ok(p) }
+                Err(doorbell_error("size", &name, io::Error::last_os_error()))
+            };
+            return match bells {
+                Ok(bells) => {
+                    created().push((run.clone(), bells.name.clone()));
+                    Ok(bells)
+                }
+                Err(e) => {
+                    let _ = remove_file(&name);
+                    Err(e)
+                }
+            };
+        }
+        let taken = io::Error::from(io::ErrorKind::AlreadyExists);
+        Err(doorbell_error("create", &any, taken))
+    }
+
+    /// Maps the page of `run` that its supervisor created: the one [`PAGE_ENV`] names if it
+    /// names one of `run`, else the newest that passes the checks (see the module doc).
+    pub(crate) fn find(run: &RunId) -> Result<Self, BusError> {
+        let given = std::env::var(PAGE_ENV).ok().filter(|name| is_page_of(name, run));
+        if let Some(name) = given {
+            return Self::open(name);
+        }
+        let mut names: Vec<String> =
+            list_pages().into_iter().map(|(name, _)| name).filter(|n| is_page_of(n, run)).collect();
+        names.sort();
+        let (mut newest, mut refused) = (None, None);
+        for name in names {
+            match open_checked(&name) {
+                Ok((_, stat)) => {
+                    let age = (stat.st_mtime, stat.st_mtime_nsec);
+                    if newest.as_ref().is_none_or(|(a, _)| age >= *a) {
+                        newest = Some((age, name));
+                    }
+                }
+                Err(e) => {
+                    refused.get_or_insert(e);
+                }
             }
+        }
+        match (newest, refused) {
+            (Some((_, name)), _) => Self::open(name),
+            (None, Some(e)) => Err(e),
+            (None, None) => Err(BusError::NoPage { run: run.clone() }),
+        }
+    }
+
+    /// Maps the existing page file `name` after checking it.
+    fn open(name: String) -> Result<Self, BusError> {
+        let (fd, _) = open_checked(&name)?;
+        // SAFETY: `fd` is open and of `PAGE_BYTES` bytes, which only this user can change (it
+        // owns the file and no other user may write it). The mapping outlives the descriptor.
+        let page = unsafe {
+            libc::mmap(
+                std::ptr::null_mut(),
+                PAGE_BYTES,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_SHARED,
+                fd.as_raw_fd(),
+                0,
+            )
         };
-        // SAFETY: `fd` is open and not used after this.
-        unsafe { libc::close(fd) };
-        let page = mapped.map_err(|e| doorbell_error("map", &name, e))?;
+        if page == libc::MAP_FAILED {
+            return Err(doorbell_error("map", &name, io::Error::last_os_error()));
+        }
         Ok(Self { page: NonNull::new(page.cast()).expect("mmap succeeded"), name })
+    }
+
+    /// The page's file name in `/dev/shm` (what [`PAGE_ENV`] holds).
+    pub fn file_name(&self) -> &str {
+        &self.name
+    }
+
+    /// The page's path (`/dev/shm/<file name>`).
+    pub fn path(&self) -> PathBuf {
+        path_of(&self.name)
     }
 
     fn slots(&self) -> &[Slot; SLOTS] {
@@ -196,7 +443,8 @@ impl Doorbells {
 
     /// Removes the page's file (processes that have it mapped keep it until they unmap).
     pub(crate) fn remove(&self) -> Result<(), BusError> {
-        remove_file(&self.name)
+        created().retain(|(_, name)| *name != self.name);
+        remove_file(&self.name).map_err(|e| doorbell_error("remove", &self.name, e))
     }
 }
 
@@ -204,7 +452,7 @@ impl Drop for Doorbells {
     fn drop(&mut self) {
         // SAFETY: the page was mapped with this size in `open` and nothing borrows it any more
         // (every `Bell` borrows `self`).
-        unsafe { libc::munmap(self.page.as_ptr().cast(), std::mem::size_of::<Page>()) };
+        unsafe { libc::munmap(self.page.as_ptr().cast(), PAGE_BYTES) };
     }
 }
 
@@ -261,7 +509,9 @@ fn futex_wait(word: &AtomicU32, expected: u32, timeout: Duration) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::Instant;
+    use iceoryx2::prelude::*;
+    use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+    use std::time::{Instant, SystemTime};
 
     fn run(name: &str) -> RunId {
         RunId::new(&format!("bells-{name}-{}", std::process::id())).unwrap()
@@ -270,7 +520,7 @@ mod tests {
     #[test]
     fn a_ring_wakes_a_sleeper_of_its_topic_only() {
         let id = run("wake");
-        let bells = Doorbells::open(&id).unwrap();
+        let bells = Doorbells::create(&id).unwrap();
         let mut bell = bells.claim(&[Topic::Command, Topic::Stop]).unwrap();
         assert!(!bell.wait(Duration::from_millis(5)), "nothing rang");
         bells.ring(Topic::Estimate);
@@ -295,7 +545,7 @@ mod tests {
     #[test]
     fn a_ring_before_the_wait_is_not_lost() {
         let id = run("early");
-        let bells = Doorbells::open(&id).unwrap();
+        let bells = Doorbells::create(&id).unwrap();
         let mut bell = bells.claim(&[Topic::Tick]).unwrap();
         bells.ring(Topic::Tick);
         let start = Instant::now();
@@ -309,7 +559,7 @@ mod tests {
     #[test]
     fn slots_are_freed_and_reused_and_a_full_page_is_an_error() {
         let id = run("full");
-        let bells = Doorbells::open(&id).unwrap();
+        let bells = Doorbells::create(&id).unwrap();
         let held: Vec<Bell<'_>> =
             (0..SLOTS).map(|_| bells.claim(&[Topic::Tick]).unwrap()).collect();
         let Err(err) = bells.claim(&[Topic::Tick]) else { panic!("claimed on a full page") };
@@ -323,7 +573,7 @@ mod tests {
     #[test]
     fn the_slots_of_a_dead_process_are_taken_over() {
         let id = run("dead");
-        let bells = Doorbells::open(&id).unwrap();
+        let bells = Doorbells::create(&id).unwrap();
         let mut gone = std::process::Command::new("true").spawn().unwrap();
         gone.wait().unwrap();
         for slot in bells.slots() {
@@ -346,7 +596,151 @@ mod tests {
     #[test]
     fn page_file_names_round_trip() {
         let id = RunId::new("r-1_x").unwrap();
-        assert_eq!(run_of_file(&file_name(&id)), Some("r-1_x"));
-        assert_eq!(run_of_file("ballbot_other"), None);
+        let name = file_name(&id, 0xab);
+        assert_eq!(name, "ballbot.r-1_x.00000000000000ab.bells");
+        assert_eq!(run_of_file(&name), Some("r-1_x"));
+        assert!(is_page_of(&name, &id));
+        assert!(!is_page_of(&name, &RunId::new("r-1").unwrap()));
+        let old = "ballbot.r-1_x.bells";
+        assert_eq!(run_of_file(old), Some("r-1_x"), "an earlier version's page");
+        assert!(!is_page_of(old, &id), "never opened");
+        for junk in [
+            "ballbot_other",
+            "other.r.bells",
+            "ballbot..bells",
+            "ballbot.r.abc.bells",
+            "ballbot.r.00AB000000000000.bells",
+            "ballbot.a.b.0000000000000000.bells",
+            "ballbot.r.0000000000000000.bells.x",
+        ] {
+            assert_eq!(run_of_file(junk), None, "{junk}");
+        }
+    }
+
+    /// A live node of `run`, so that a clean-up (of another test run) leaves its pages alone.
+    fn hold(run: &RunId) -> iceoryx2::node::Node<ipc::Service> {
+        let name = NodeName::new(&run.scoped("holder")).unwrap();
+        NodeBuilder::new().name(&name).create::<ipc::Service>().unwrap()
+    }
+
+    /// Writes the page file `name` with `bytes` bytes and mode 0600, owned by `uid`.
+    fn plant(name: &str, bytes: u64, uid: u32) -> PathBuf {
+        let path = path_of(name);
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(&path)
+            .unwrap();
+        file.set_len(bytes).unwrap();
+        // SAFETY: a plain system call on an open file.
+        let chown = unsafe { libc::fchown(file.as_raw_fd(), uid, uid) };
+        assert_eq!(chown, 0, "{}", io::Error::last_os_error());
+        path
+    }
+
+    /// The file and the problem of a refused page, whose error message names the file.
+    fn refusal(opened: Result<Doorbells, BusError>) -> (PathBuf, String) {
+        match opened {
+            Err(e @ BusError::BadPage { .. }) => {
+                let BusError::BadPage { path, problem } = &e else { unreachable!() };
+                assert!(e.to_string().contains(path.to_str().unwrap()), "{e}");
+                (path.clone(), problem.clone())
+            }
+            other => panic!("not refused: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_supervisor_creates_a_fresh_page_and_the_others_take_the_newest() {
+        let id = run("find");
+        let _node = hold(&id);
+        assert!(matches!(Doorbells::find(&id), Err(BusError::NoPage { .. })));
+        let first = Doorbells::create(&id).unwrap();
+        assert!(is_page_of(first.file_name(), &id), "{}", first.file_name());
+        let meta = std::fs::symlink_metadata(first.path()).unwrap();
+        let (mode, len, uid) = (meta.mode() & 0o777, meta.len(), meta.uid());
+        assert_eq!((mode, len, uid), (0o600, PAGE_BYTES as u64, my_uid()));
+        assert_eq!(created_page(&id).as_deref(), Some(first.file_name()));
+        assert_eq!(Doorbells::find(&id).unwrap().file_name(), first.file_name());
+
+        let second = Doorbells::create(&id).unwrap();
+        assert_ne!(second.file_name(), first.file_name(), "a fresh name each time");
+        assert_eq!(created_page(&id).as_deref(), Some(second.file_name()));
+        let file = std::fs::File::options().write(true).open(first.path()).unwrap();
+        file.set_modified(SystemTime::now() - Duration::from_secs(60)).unwrap();
+        assert_eq!(Doorbells::find(&id).unwrap().file_name(), second.file_name(), "the newest");
+
+        second.remove().unwrap();
+        assert_eq!(created_page(&id).as_deref(), Some(first.file_name()));
+        first.remove().unwrap();
+        assert_eq!(created_page(&id), None);
+        assert!(!first.path().exists());
+    }
+
+    #[test]
+    fn a_page_of_the_wrong_size_is_refused_by_name() {
+        let id = run("size");
+        let _node = hold(&id);
+        let name = file_name(&id, 1);
+        for bytes in [0, 100, PAGE_BYTES as u64 + 4096] {
+            let path = plant(&name, bytes, my_uid());
+            for opened in [Doorbells::find(&id), Doorbells::open(name.clone())] {
+                let (refused, problem) = refusal(opened);
+                assert_eq!(refused, path);
+                assert!(problem.contains(&format!("{bytes} bytes")), "{problem}");
+            }
+            std::fs::remove_file(path).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_page_of_another_user_is_refused_and_the_run_takes_its_own() {
+        if my_uid() != 0 {
+            eprintln!("skipped: only root can give a file to another user");
+            return;
+        }
+        let id = run("theirs");
+        let _node = hold(&id);
+        let theirs = plant(&file_name(&id, 0), PAGE_BYTES as u64, 12345);
+        let (refused, problem) = refusal(Doorbells::find(&id));
+        assert_eq!(refused, theirs);
+        assert!(problem.contains("owned by uid 12345"), "{problem}");
+        let mine = Doorbells::create(&id).unwrap();
+        assert_eq!(Doorbells::find(&id).unwrap().file_name(), mine.file_name());
+        mine.remove().unwrap();
+        std::fs::remove_file(theirs).unwrap();
+    }
+
+    #[test]
+    fn links_and_pages_others_may_write_are_refused() {
+        let (id, target_id) = (run("links"), run("links-target"));
+        let (_node, _target_node) = (hold(&id), hold(&target_id));
+        let target = Doorbells::create(&target_id).unwrap();
+
+        let link = path_of(&file_name(&id, 2));
+        std::os::unix::fs::symlink(target.path(), &link).unwrap();
+        match Doorbells::find(&id) {
+            Err(BusError::Doorbell { path, source, .. }) => {
+                assert_eq!(path, link);
+                assert_eq!(source.raw_os_error(), Some(libc::ELOOP), "not followed");
+            }
+            other => panic!("a symbolic link was taken: {other:?}"),
+        }
+        std::fs::remove_file(&link).unwrap();
+
+        let hard = path_of(&file_name(&id, 3));
+        std::fs::hard_link(target.path(), &hard).unwrap();
+        let (refused, problem) = refusal(Doorbells::find(&id));
+        assert_eq!((refused, problem.as_str()), (hard.clone(), "it has 2 hard links, not 1"));
+        std::fs::remove_file(&hard).unwrap();
+
+        let open = plant(&file_name(&id, 4), PAGE_BYTES as u64, my_uid());
+        std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o622)).unwrap();
+        let (refused, problem) = refusal(Doorbells::find(&id));
+        assert_eq!(refused, open);
+        assert!(problem.contains("other users may write it (mode 622)"), "{problem}");
+        std::fs::remove_file(&open).unwrap();
+        target.remove().unwrap();
     }
 }

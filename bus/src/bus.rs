@@ -12,6 +12,7 @@ use crate::members::members;
 use crate::ports::{Publisher, Subscriber};
 use crate::run_id::RunId;
 use crate::topic::Sample;
+use crate::trust::Trust;
 
 /// Role name of the supervisor's node; nodes exit when no live node of their run has it.
 pub const SUPERVISOR_ROLE: &str = "supervisor";
@@ -22,6 +23,7 @@ pub const MAX_ROLE_LEN: usize = 32;
 /// A process's connection to the services of one run.
 #[derive(Debug)]
 pub struct Bus {
+    trust: Option<Arc<Trust>>,
     node: Node<ipc::Service>,
     bells: Arc<Doorbells>,
     run: RunId,
@@ -33,6 +35,10 @@ impl Bus {
     /// Joins run `run` as `role` (1 to [`MAX_ROLE_LEN`] of `a-z`, `0-9`, `-`, `_`; e.g. `plant`,
     /// or [`SUPERVISOR_ROLE`]) with instance id `instance` (unique per process start within
     /// the run; the node loop stamps it into every sample's header).
+    ///
+    /// The supervisor's bus creates the run's doorbell page; any other finds it (see
+    /// [`crate::bells`]: from [`PAGE_ENV`](crate::bells::PAGE_ENV), or in `/dev/shm`) and
+    /// fails with [`BusError::NoPage`] if the run has no page yet.
     ///
     /// iceoryx2's own log is set to errors only unless `IOX2_LOG_LEVEL` says otherwise.
     pub fn open(run: &RunId, role: &str, instance: u64) -> Result<Self, BusError> {
@@ -46,8 +52,14 @@ impl Bus {
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(ipc("create node", &node_name))?;
-        let bells = Arc::new(Doorbells::open(run)?);
-        Ok(Self { node, bells, run: run.clone(), role: role.to_owned(), instance })
+        // The node first, the page second: `cleanup_stale_nodes` relies on it (a page it
+        // sees belongs to a run whose supervisor node exists already).
+        let bells = Arc::new(if role == SUPERVISOR_ROLE {
+            Doorbells::create(run)?
+        } else {
+            Doorbells::find(run)?
+        });
+        Ok(Self { trust: None, node, bells, run: run.clone(), role: role.to_owned(), instance })
     }
 
     /// The run this bus belongs to.
@@ -65,15 +77,33 @@ impl Bus {
         self.instance
     }
 
+    /// The run's doorbell page that this bus's ports ring and sleep on.
+    pub fn doorbells(&self) -> &Doorbells {
+        &self.bells
+    }
+
     /// A publisher on `T`'s topic of this run.
     pub fn publisher<T: Sample>(&self) -> Result<Publisher<T>, BusError> {
         Publisher::create(&self.node, &self.bells, &self.run.scoped(T::TOPIC.name()))
     }
 
     /// A subscriber to `T`'s topic of this run. It receives what is published after its
-    /// creation (there is no history), so create it before the first sample is due.
+    /// creation (there is no history), so create it before the first sample is due; with a
+    /// [`Trust`] (see [`Bus::trusting`]) it takes only the samples of allowed publishers.
     pub fn subscriber<T: Sample>(&self) -> Result<Subscriber<T>, BusError> {
-        Subscriber::create(&self.node, &self.bells, &self.run.scoped(T::TOPIC.name()))
+        let name = self.run.scoped(T::TOPIC.name());
+        Subscriber::create(&self.node, &self.bells, &name, self.trust.clone())
+    }
+
+    /// From now on, subscribers take only the samples of publishers that `trust` allows.
+    pub fn trusting(mut self, trust: Arc<Trust>) -> Self {
+        self.trust = Some(trust);
+        self
+    }
+
+    /// The trust its subscribers apply, if any.
+    pub fn trust(&self) -> Option<&Arc<Trust>> {
+        self.trust.as_ref()
     }
 
     /// Whether a live process of this run has joined it as `role`.

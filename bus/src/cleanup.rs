@@ -2,6 +2,7 @@
 //! component) starts cleanly.
 
 use std::collections::HashSet;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use iceoryx2::node::{Node, NodeCleanupFailure, NodeState, NodeView};
@@ -15,11 +16,8 @@ use crate::run_id::{NAME_ROOT, run_prefix_of};
 /// How long [`cleanup_stale_nodes`] waits for another process already cleaning up a dead node.
 const CLEANUP_WAIT: Duration = Duration::from_secs(2);
 
-/// Where POSIX shared memory objects (the doorbell pages) live on Linux.
-const SHM_DIR: &str = "/dev/shm";
-
-/// What [`cleanup_stale_nodes`] removed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// What [`cleanup_stale_nodes`] removed, and the doorbell pages it left in place.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct CleanupReport {
     /// Dead nodes (of any iceoryx2 user) whose ports, node files and service memberships are
     /// removed (by this call, or by another process while this call waited).
@@ -30,14 +28,37 @@ pub struct CleanupReport {
     /// Services of this project's runs that no live process uses any more but whose static
     /// config survived (a process killed while creating a service: iceoryx2 issue 1584).
     pub orphan_services: usize,
-    /// Doorbell pages ([`crate::bells`]) of runs without a live process.
+    /// Doorbell pages ([`crate::bells`]) of runs without a live process, removed.
     pub orphan_pages: usize,
+    /// Doorbell pages of runs without a live process that were left in place (each also
+    /// reported on stderr): another user's, or ones the system would not let this one remove.
+    pub skipped_pages: Vec<SkippedPage>,
 }
 
-/// Removes the stale resources of every dead iceoryx2 node, then every orphaned service of a
-/// run that has no live process. The supervisor calls it before a run and before restarting a
-/// crashed component. Safe while other runs start or go on: a run's node exists before its
-/// services, and services of runs with a live node are never touched.
+/// A doorbell page that [`cleanup_stale_nodes`] left in place.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SkippedPage {
+    /// The page's path.
+    pub path: PathBuf,
+    /// Why it was left (e.g. `it is owned by uid 1001, not by this user (uid 1000)`).
+    pub reason: String,
+}
+
+/// Removes the stale resources of every dead iceoryx2 node, then every orphaned service and
+/// doorbell page of a run that has no live process. The supervisor calls it before a run and
+/// before restarting a crashed component.
+///
+/// Safe while other runs start or go on: a run's node exists before its services and its page
+/// (its supervisor's [`Bus::open`](crate::Bus::open) creates the node first), and the services
+/// and pages of runs with a live node are never touched. For that, both are listed *before*
+/// the live runs: a service or page seen in the first listing was created after its run's
+/// node, so that node shows up in the later listing of live runs unless its process has died
+/// since. (Listed the other way round, a run that starts between the two listings would have
+/// its page removed while it runs, and its processes would ring different pages.)
+///
+/// Only this user's pages are removed; any other, or one the system will not remove, is left
+/// in place with a warning on stderr and listed in [`CleanupReport::skipped_pages`], so that
+/// a page another user planted never stops a run from starting.
 pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
     let mut report = CleanupReport::default();
     let config = Config::global_config();
@@ -58,10 +79,11 @@ pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
         }
     }
 
-    // Services first, live runs second: a service seen here was created after its run's node,
-    // so that node shows up in the later listing unless its process has died since.
+    // Services and pages first, live runs second (see the doc above).
+    let pages = bells::list_pages();
     let candidates = unused_services(config)?;
     let live = live_runs(config)?;
+    let is_live = |run: &str| live.contains(&format!("{NAME_ROOT}/{run}/"));
     let orphans: Vec<_> = candidates
         .into_iter()
         .filter(|(name, _)| run_prefix_of(name.as_str()).is_some_and(|p| !live.contains(p)))
@@ -79,27 +101,20 @@ pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
             }
         }
     }
-    report.orphan_pages = remove_orphan_pages(&live)?;
-    Ok(report)
-}
-
-/// Removes the doorbell pages ([`crate::bells`]) of runs without a live process.
-fn remove_orphan_pages(live: &HashSet<String>) -> Result<usize, BusError> {
-    let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
-        return Ok(0);
-    };
-    let mut removed = 0;
-    for entry in dir.flatten() {
-        let name = entry.file_name();
-        let Some(name) = name.to_str() else { continue };
-        if let Some(run) = bells::run_of_file(name)
-            && !live.contains(&format!("{NAME_ROOT}/{run}/"))
-        {
-            bells::remove_file(name)?;
-            removed += 1;
+    for (name, _) in pages.into_iter().filter(|(_, run)| !is_live(run)) {
+        match bells::remove_if_mine(&name) {
+            Ok(removed) => report.orphan_pages += usize::from(removed),
+            Err(reason) => {
+                let path = bells::path_of(&name);
+                eprintln!(
+                    "warning: leaving the doorbell page {} in place: {reason}",
+                    path.display()
+                );
+                report.skipped_pages.push(SkippedPage { path, reason });
+            }
         }
     }
-    Ok(removed)
+    Ok(report)
 }
 
 /// This project's services (publish-subscribe, and the event services that earlier versions

@@ -1,7 +1,10 @@
-//! The errors of the bus: bad names given by the caller, and iceoryx2 failures with what was
-//! being done and on which service.
+//! The errors of the bus: bad names given by the caller, doorbell pages that are missing,
+//! unusable or refused, and iceoryx2 failures with what was being done and on which service.
 
 use std::fmt::Debug;
+use std::path::PathBuf;
+
+use crate::run_id::RunId;
 
 /// Everything that can go wrong on the bus.
 #[derive(Debug, thiserror::Error)]
@@ -23,15 +26,33 @@ pub enum BusError {
         reason: &'static str,
     },
     /// A doorbell page (see `bells`) could not be used.
-    #[error("could not {action} the doorbell page {page}: {source}")]
+    #[error("could not {action} the doorbell page {}: {source}", path.display())]
     Doorbell {
         /// What was tried.
         action: &'static str,
-        /// The page's file name in `/dev/shm`.
-        page: String,
+        /// The page's path (`/dev/shm/ballbot.<run_id>.<token>.bells`).
+        path: PathBuf,
         /// The system's error.
         #[source]
         source: std::io::Error,
+    },
+    /// A doorbell page that is not this user's own page of the right size (see `bells`),
+    /// refused before it is mapped.
+    #[error("refusing the doorbell page {}: {problem}", path.display())]
+    BadPage {
+        /// The page's path.
+        path: PathBuf,
+        /// What is wrong with it (its owner, its size, ...).
+        problem: String,
+    },
+    /// No doorbell page of the run exists: the run has no supervisor (of this user).
+    #[error(
+        "run `{run}` has no doorbell page of this user in /dev/shm (is its supervisor running, \
+         as this user?)"
+    )]
+    NoPage {
+        /// The run.
+        run: RunId,
     },
     /// A waiter was given no source to wait on.
     #[error("a waiter needs at least one source")]

@@ -9,7 +9,7 @@
 //! - [`run_node`] runs a [`Component`] in lockstep: all inputs of step k, step, publish;
 //!   [`run_ahead`] runs a [`Lookahead`] component ahead of the lockstep.
 //! - [`cleanup_stale_nodes`] removes what SIGKILLed processes left behind (iceoryx2 resources
-//!   and doorbell pages).
+//!   and this user's doorbell pages).
 //!
 //! ```no_run
 //! use bus::samples::{Command, Estimate, Reference};
@@ -47,12 +47,13 @@ pub mod run_id;
 pub mod samples;
 pub mod step_buffer;
 pub mod topic;
+pub mod trust;
 pub mod waiter;
 
 pub use any::AnySample;
 pub use bells::Doorbells;
 pub use bus::{Bus, SUPERVISOR_ROLE};
-pub use cleanup::{CleanupReport, cleanup_stale_nodes};
+pub use cleanup::{CleanupReport, SkippedPage, cleanup_stale_nodes};
 pub use error::BusError;
 pub use members::{Member, members};
 pub use node::{
@@ -62,4 +63,5 @@ pub use node::{
 pub use ports::{Publisher, Subscriber, Wakeable, qos};
 pub use run_id::RunId;
 pub use topic::{Sample, Topic};
+pub use trust::{Foreign, Trust};
 pub use waiter::{Waiter, Wake, with_waiter};

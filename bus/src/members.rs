@@ -15,6 +15,8 @@ pub struct Member {
     /// Whether its process is alive; a dead one awaits
     /// [`cleanup_stale_nodes`](crate::cleanup_stale_nodes).
     pub alive: bool,
+    /// Its process id (0 if iceoryx2 cannot tell).
+    pub pid: u32,
 }
 
 /// The nodes of run `run`, alive or dead, in no particular order.
@@ -22,15 +24,16 @@ pub fn members(run: &RunId) -> Result<Vec<Member>, BusError> {
     let prefix = run.scoped("");
     let mut found = Vec::new();
     Node::<ipc::Service>::list(Config::global_config(), |state| {
-        let (view, alive) = match &state {
-            NodeState::Alive(view) => (view.details(), true),
-            NodeState::Dead(view) => (view.details(), false),
+        let (view, alive, id) = match &state {
+            NodeState::Alive(view) => (view.details(), true, view.id()),
+            NodeState::Dead(view) => (view.details(), false, view.id()),
             NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
                 return CallbackProgression::Continue;
             }
         };
         if let Some(role) = view.as_ref().and_then(|d| d.name().as_str().strip_prefix(&prefix)) {
-            found.push(Member { role: role.to_owned(), alive });
+            let pid = id.pid::<ipc::Service>().map_or(0, |p| p.value() as u32);
+            found.push(Member { role: role.to_owned(), alive, pid });
         }
         CallbackProgression::Continue
     })

@@ -10,6 +10,7 @@ use crate::ports::{Publisher, Subscriber, Wakeable};
 use crate::samples::{Event, EventKind, Header, Record, Stop};
 use crate::step_buffer::{StepBuffer, ready_step};
 use crate::topic::Sample;
+use crate::trust::Foreign;
 use crate::waiter::{Waiter, Wake, with_waiter};
 
 /// How long the loop sleeps at most between checks that the supervisor is alive; a node of a
@@ -35,6 +36,12 @@ pub trait Component {
     fn join(&mut self, bus: &Bus) -> Result<(), BusError> {
         let _ = bus;
         Ok(())
+    }
+
+    /// Publishers refused by the side inputs' subscribers since the last call (the loop
+    /// reports those of the inputs it sleeps on itself).
+    fn foreign(&self) -> Vec<Foreign> {
+        Vec::new()
     }
 }
 
@@ -92,6 +99,8 @@ pub fn run_node<C: Component>(
                 return Ok(NodeExit::Stopped);
             }
             C::Inputs::receive(&inputs, &mut buffers, next)?;
+            report_foreign(bus, &events, sources.iter().flat_map(|s| s.take_foreign()))?;
+            report_foreign(bus, &events, component.foreign())?;
             while let Some(set) = C::Inputs::take_ready(&mut buffers) {
                 let step = set.header().step;
                 step_stamped(component, bus.instance(), set)?.publish(&outputs)?;
@@ -105,6 +114,19 @@ pub fn run_node<C: Component>(
             }
         }
     })?
+}
+
+/// Publishes a [`EventKind::Foreign`] event for each refused publisher.
+fn report_foreign(
+    bus: &Bus,
+    events: &Publisher<Event>,
+    foreign: impl IntoIterator<Item = Foreign>,
+) -> Result<(), BusError> {
+    for f in foreign {
+        let header = Header { sender: bus.instance(), ..Header::default() };
+        events.publish(&Event::new(header, EventKind::Foreign, bus.instance(), &f.describe()))?;
+    }
+    Ok(())
 }
 
 /// Whether a [`Stop`] addressed to this node has arrived (drains them all).
@@ -174,6 +196,11 @@ pub fn run_ahead<L: Lookahead>(
             if stop_requested(bus, &stop)? {
                 return Ok(NodeExit::Stopped);
             }
+            report_foreign(
+                bus,
+                &events,
+                inputs.take_foreign().into_iter().chain(stop.take_foreign()),
+            )?;
             let (mut newest, mut rewind) = (None, None);
             inputs.drain(|s| {
                 let step = s.header().step;

@@ -1,9 +1,15 @@
 //! Typed ports: a [`Publisher`] that sends a sample zero-copy and then rings the doorbells of
 //! the topic's waiters ([`crate::bells`]), and a [`Subscriber`] that a
-//! [`Waiter`](crate::Waiter) can sleep on. Both open their services with the same quality of
-//! service, so that every process of a run (and a foreign one) agrees on it.
+//! [`Waiter`](crate::Waiter) can sleep on and that drops the samples of publishers its
+//! [`Trust`] does not allow. Both open their services with the same quality of service, so
+//! that every process of a run (and a foreign one) agrees on it.
 
+use std::cell::{Cell, RefCell};
+use std::collections::HashMap;
 use std::sync::Arc;
+
+use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::service::port_factory::PortFactory as _;
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
@@ -11,6 +17,7 @@ use iceoryx2::prelude::*;
 use crate::bells::Doorbells;
 use crate::error::{BusError, ipc};
 use crate::topic::{Sample, Topic};
+use crate::trust::{Foreign, Trust, node_of};
 
 /// Quality of service of every service of a run: sized so that nothing is ever dropped in the
 /// lockstep (a live subscriber is at most a few steps behind) while a dead subscriber's full
@@ -97,35 +104,102 @@ pub trait Wakeable {
     fn doorbells(&self) -> &Doorbells;
     /// The topic whose publishers ring.
     fn topic(&self) -> Topic;
+    /// Publishers whose samples were refused since the last call.
+    fn take_foreign(&self) -> Vec<Foreign>;
 }
 
 /// Receives samples of type `T` from its topic of one run.
-#[derive(Debug)]
 pub struct Subscriber<T: Sample> {
     data: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
+    service: PubSubFactory<T>,
     bells: Arc<Doorbells>,
     name: String,
+    trust: Option<Arc<Trust>>,
+    /// Each publisher seen so far: whether its samples are taken.
+    verdicts: RefCell<HashMap<UniquePublisherId, bool>>,
+    /// Publishers refused since the last [`Subscriber::take_foreign`].
+    foreign: RefCell<Vec<Foreign>>,
+    refused: Cell<u64>,
+}
+
+impl<T: Sample> std::fmt::Debug for Subscriber<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Subscriber").field("name", &self.name).finish_non_exhaustive()
+    }
 }
 
 impl<T: Sample> Subscriber<T> {
-    /// Creates the subscriber of service `name` (`ballbot/<run_id>/<topic>`).
+    /// Creates the subscriber of service `name` (`ballbot/<run_id>/<topic>`), which takes only
+    /// the samples of publishers that `trust` allows (all, without one).
     pub(crate) fn create(
         node: &Node<ipc::Service>,
         bells: &Arc<Doorbells>,
         name: &str,
+        trust: Option<Arc<Trust>>,
     ) -> Result<Self, BusError> {
-        let data = open_data::<T>(node, name)?
+        let service = open_data::<T>(node, name)?;
+        let data = service
             .subscriber_builder()
             .buffer_size(qos::SUBSCRIBER_BUFFER)
             .create()
             .map_err(ipc("create subscriber", name))?;
-        Ok(Self { data, bells: Arc::clone(bells), name: name.to_owned() })
+        Ok(Self {
+            data,
+            service,
+            bells: Arc::clone(bells),
+            name: name.to_owned(),
+            trust,
+            verdicts: RefCell::default(),
+            foreign: RefCell::default(),
+            refused: Cell::new(0),
+        })
     }
 
-    /// The oldest sample not yet received, copied out of shared memory, or `None`.
+    /// The oldest sample not yet received from an allowed publisher, copied out of shared
+    /// memory, or `None`. Samples of other publishers are dropped and counted.
     pub fn receive(&self) -> Result<Option<T>, BusError> {
-        let sample = self.data.receive().map_err(ipc("receive", &self.name))?;
-        Ok(sample.map(|s| *s.payload()))
+        loop {
+            let Some(sample) = self.data.receive().map_err(ipc("receive", &self.name))? else {
+                return Ok(None);
+            };
+            if self.admits(sample.header().publisher_id()) {
+                return Ok(Some(*sample.payload()));
+            }
+            self.refused.set(self.refused.get() + 1);
+        }
+    }
+
+    /// Whether the samples of `publisher` are taken (decided once per publisher).
+    fn admits(&self, publisher: UniquePublisherId) -> bool {
+        let Some(trust) = &self.trust else { return true };
+        if let Some(verdict) = self.verdicts.borrow().get(&publisher) {
+            return *verdict;
+        }
+        let mut node = None;
+        self.service.dynamic_config().list_publishers(|p| {
+            if p.publisher_id == publisher {
+                node = Some(p.node_id);
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        let (pid, name) = node.as_ref().map_or((0, String::new()), node_of);
+        let verdict = node.is_some() && trust.allows(T::TOPIC, pid, &name);
+        if !verdict {
+            self.foreign.borrow_mut().push(Foreign { topic: T::TOPIC, pid, node: name });
+        }
+        self.verdicts.borrow_mut().insert(publisher, verdict);
+        verdict
+    }
+
+    /// Publishers refused since the last call (each reported once).
+    pub fn take_foreign(&self) -> Vec<Foreign> {
+        std::mem::take(&mut *self.foreign.borrow_mut())
+    }
+
+    /// Samples refused so far.
+    pub fn refused(&self) -> u64 {
+        self.refused.get()
     }
 
     /// Calls `f` on every sample waiting, oldest first; returns how many there were.
@@ -151,5 +225,9 @@ impl<T: Sample> Wakeable for Subscriber<T> {
 
     fn topic(&self) -> Topic {
         T::TOPIC
+    }
+
+    fn take_foreign(&self) -> Vec<Foreign> {
+        Subscriber::take_foreign(self)
     }
 }

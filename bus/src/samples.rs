@@ -152,6 +152,9 @@ pub enum EventKind {
     LogBackpressure = 7,
     /// Informational text.
     Info = 8,
+    /// Samples of a publisher that may not publish on their topic were refused (the first of
+    /// each such publisher; see `bus::trust`).
+    Foreign = 9,
 }
 
 /// Supervisor: something happened at step `k` (also written to the log).

@@ -3,23 +3,19 @@
 
 mod common;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use bus::samples::{Event, Header, Measurement, Tick};
 use bus::{Bus, SUPERVISOR_ROLE, cleanup_stale_nodes, members, qos, with_waiter};
-use common::{Echo, PATIENCE, await_ready, fresh_run, recv};
+use common::{Echo, PATIENCE, await_ready, fresh_run, open_when_ready, recv};
 
 #[test]
 fn nodes_exit_within_a_second_of_the_supervisor_being_killed() {
     let run = fresh_run("sk");
-    let observer = Bus::open(&run, "observer", 50).unwrap();
-    let events = observer.subscriber::<Event>().unwrap();
     let mut supervisor = Echo::spawn(&run, 1, "hold");
-    let start = Instant::now();
-    while !observer.is_alive(SUPERVISOR_ROLE).unwrap() {
-        assert!(start.elapsed() < PATIENCE, "the stand-in supervisor never joined");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    let observer = open_when_ready(&run, "observer", 50);
+    assert!(observer.is_alive(SUPERVISOR_ROLE).unwrap(), "its node exists before its page");
+    let events = observer.subscriber::<Event>().unwrap();
     let mut plant = Echo::spawn(&run, 2, "plant");
     let mut controller = Echo::spawn(&run, 3, "controller");
     with_waiter(&[&events], |w| {
@@ -50,7 +46,8 @@ fn a_node_leaves_its_loop_cleanly_on_sigterm() {
     assert!(waited < Duration::from_millis(500), "took {waited:?}");
     cleanup_stale_nodes().unwrap();
     let left = members(&run).unwrap();
-    assert_eq!(left, vec![bus::Member { role: SUPERVISOR_ROLE.into(), alive: true }]);
+    let me = bus::Member { role: SUPERVISOR_ROLE.into(), alive: true, pid: std::process::id() };
+    assert_eq!(left, vec![me]);
 }
 
 #[test]
@@ -89,9 +86,9 @@ fn services_of_a_killed_run_are_removed_and_its_id_is_reusable() {
     let run = fresh_run("rr");
     {
         let mut supervisor = Echo::spawn(&run, 1, "hold");
-        let mut plant = Echo::spawn(&run, 2, "plant");
-        let observer = Bus::open(&run, "observer", 3).unwrap();
+        let observer = open_when_ready(&run, "observer", 3);
         let events = observer.subscriber::<Event>().unwrap();
+        let mut plant = Echo::spawn(&run, 2, "plant");
         with_waiter(&[&events], |w| await_ready(w, &events, &[2])).unwrap();
         supervisor.kill();
         plant.kill();

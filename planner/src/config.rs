@@ -21,6 +21,17 @@ pub enum PlanMode {
     Rrt,
 }
 
+impl PlanMode {
+    /// The name as a scenario file spells it: `direct`, `obstacle`, `rrt`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanMode::Direct => "direct",
+            PlanMode::Obstacle => "obstacle",
+            PlanMode::Rrt => "rrt",
+        }
+    }
+}
+
 /// The rectangular map (room); the robot's centre keeps the footprint radius from its walls.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -39,6 +50,14 @@ impl Default for MapBounds {
     /// A 10 m x 10 m square around scenario 1's move from (0, 0) to (5, 5).
     fn default() -> Self {
         Self { x_min: -2.5, x_max: 7.5, y_min: -2.5, y_max: 7.5 }
+    }
+}
+
+impl std::fmt::Display for MapBounds {
+    /// `x in [x_min, x_max] m, y in [y_min, y_max] m`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let Self { x_min, x_max, y_min, y_max } = self;
+        write!(f, "x in [{x_min}, {x_max}] m, y in [{y_min}, {y_max}] m")
     }
 }
 
@@ -202,10 +221,10 @@ pub enum ConfigError {
         rule: &'static str,
     },
     /// The map bounds are empty or not finite (after keeping the footprint from the walls).
-    #[error("planner.map is empty once the footprint radius is kept from the walls: {0:?}")]
+    #[error("planner.map ({0}) is empty once the footprint radius is kept from the walls")]
     EmptyMap(MapBounds),
     /// The start or goal is outside the map (minus the footprint radius).
-    #[error("planner.{which} = {point:?} is outside the map {map:?} (minus the footprint radius)")]
+    #[error("planner.{which} = {point:?} is outside the map ({map}) minus the footprint radius")]
     OutsideMap {
         /// `start` or `goal`.
         which: &'static str,
@@ -256,7 +275,10 @@ pub enum ConfigError {
     #[error("planner.mode = \"direct\" ignores obstacles: use \"obstacle\" or \"rrt\"")]
     DirectWithObstacles,
     /// A non-rest boundary in a mode that plans through waypoints.
-    #[error("planner.mode = {0:?} plans rest to rest; start_velocity and goal_velocity must be 0")]
+    #[error(
+        "planner.mode = \"{}\" plans rest to rest; start_velocity and goal_velocity must be 0",
+        .0.name()
+    )]
     VelocityNeedsDirect(PlanMode),
 }
 

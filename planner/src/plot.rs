@@ -135,8 +135,8 @@ pub fn svg(plan: &Plan, config: &PlannerConfig) -> String {
     c.circle(config.start, 6.0, "fill:#0275d8");
     c.circle(config.goal, 6.0, "fill:#d9534f");
     let mut title = format!(
-        "{:?}: T* = {:.3} s (certified to {:.2} %)",
-        plan.mode,
+        "{}: T* = {:.3} s (certified to {:.2} %)",
+        plan.mode.name(),
         plan.duration_s,
         100.0 * plan.certificate.tolerance
     );

@@ -52,7 +52,15 @@ fn start_or_goal_outside_the_map() {
     c.goal = [5.0, 60.0];
     let e = plan_err(&c);
     assert!(matches!(e, PlanError::Config(ConfigError::OutsideMap { which: "goal", .. })), "{e}");
-    assert!(e.to_string().contains("goal"));
+    let m = c.map;
+    let bounds = format!("x in [{}, {}] m, y in [{}, {}] m", m.x_min, m.x_max, m.y_min, m.y_max);
+    assert!(e.to_string().contains("planner.goal = [5.0, 60.0]"), "{e}");
+    assert!(e.to_string().contains(&format!("the map ({bounds})")), "the bounds readably: {e}");
+    let mut c = base();
+    c.map.x_max = c.map.x_min;
+    let e = plan_err(&c);
+    assert!(matches!(e, PlanError::Config(ConfigError::EmptyMap(_))), "{e}");
+    assert!(e.to_string().contains("planner.map (x in ["), "{e}");
 }
 
 #[test]
@@ -107,7 +115,9 @@ fn bad_obstacles_and_inconsistent_modes() {
     assert_eq!(plan_err(&c), PlanError::Config(ConfigError::DirectWithObstacles));
     let mut c = base();
     c.start_velocity = [0.1, 0.0];
-    assert!(matches!(plan_err(&c), PlanError::Config(ConfigError::VelocityNeedsDirect(_))));
+    let e = plan_err(&c);
+    assert!(matches!(e, PlanError::Config(ConfigError::VelocityNeedsDirect(_))), "{e}");
+    assert!(e.to_string().starts_with(&format!("planner.mode = \"{}\" plans", c.mode.name())));
     let mut c = base();
     c.mode = PlanMode::Direct;
     c.obstacles.clear();

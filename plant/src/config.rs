@@ -105,17 +105,17 @@ impl PlantConfig {
         {
             return bad("plant.initial_q tilt angles must be within (-90, 90) degrees".into());
         }
-        if let Some(noise) = &self.noise {
-            if noise.std_dev.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
-                return bad(format!(
-                    "plant.noise.std_dev {:?} must be finite and >= 0",
-                    noise.std_dev
-                ));
-            }
+        if let Some(noise) = &self.noise
+            && noise.std_dev.iter().any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return bad(format!(
+                "plant.noise.std_dev = {:?} must be finite and >= 0",
+                noise.std_dev
+            ));
         }
         if self.quantization.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
             return bad(format!(
-                "plant.quantization {:?} must be finite and >= 0",
+                "plant.quantization = {:?} must be finite and >= 0",
                 self.quantization
             ));
         }
@@ -127,9 +127,10 @@ impl PlantConfig {
                 return bad(format!("plant.pushes[{i}].duration {} must be > 0", push.duration));
             }
         }
-        let f = self.friction;
-        if !(f.ball.is_finite() && f.ball >= 0.0 && f.body.is_finite() && f.body >= 0.0) {
-            return bad(format!("plant.friction {f:?} must be finite and >= 0"));
+        for (field, c) in [("ball", self.friction.ball), ("body", self.friction.body)] {
+            if !(c.is_finite() && c >= 0.0) {
+                return bad(format!("plant.friction.{field} = {c} must be finite and >= 0"));
+            }
         }
         Ok(())
     }

@@ -111,21 +111,55 @@ fn a_push_towards_plus_x_leans_the_body_towards_plus_x() {
 }
 
 #[test]
-fn friction_dissipates_energy() {
-    let config = PlantConfig {
+fn friction_dissipates_the_work_of_its_forces() {
+    // Rolling and spinning upright without torque. Viscous friction's generalised force is
+    // `-c_ball [x', y', 0, 0, 0] - c_body Jw^T Jw q'`, so the energy falls at the rate
+    // `c_ball (x'^2 + y'^2) + c_body |w_body|^2` (w_body = Jw q'), integrated here with the
+    // trapezoid rule on the 1 ms grid (O(h^2), about 1e-7 relative). The same start without
+    // friction keeps its energy, so a plant that ignored either coefficient would fail.
+    let friction = plant::Friction { ball: 0.5, body: 0.05 };
+    let start = PlantConfig {
         initial_q: [0.0; 5],
         initial_dq: [0.5, 0.3, 0.0, 0.0, 1.0],
-        friction: plant::Friction { ball: 0.5, body: 0.05 },
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&Params::default(), config, 1e-3).unwrap();
-    let mut e = plant.energy();
+    let h = 1e-3;
+    let params = Params::default();
+    let mut free = Plant::new(&params, start.clone(), h).unwrap();
+    let mut damped = Plant::new(&params, PlantConfig { friction, ..start }, h).unwrap();
+    let power = |plant: &Plant| {
+        let s = plant.state();
+        let w_body = plant.dynamics().body_jacobians(&s.q).angular * s.dq;
+        [friction.ball * (s.dq[0].powi(2) + s.dq[1].powi(2)), friction.body * w_body.norm_squared()]
+    };
+    let e0 = damped.energy();
+    assert_eq!(free.energy(), e0, "same start");
+    let (mut dissipated, mut p_prev) = ([0.0; 2], power(&damped));
+    let mut e = e0;
     for _ in 0..1000 {
-        plant.step(&[0.0; 3]).unwrap();
-        let next = plant.energy();
+        free.step(&[0.0; 3]).unwrap();
+        damped.step(&[0.0; 3]).unwrap();
+        let p = power(&damped);
+        for i in 0..2 {
+            dissipated[i] += 0.5 * (p_prev[i] + p[i]) * h;
+        }
+        p_prev = p;
+        let next = damped.energy();
         assert!(next <= e + 1e-12, "energy rose under friction: {e} -> {next}");
         e = next;
     }
+    let drift = (free.energy() - e0).abs();
+    assert!(drift < 1e-9 * e0, "without friction the energy stays: drift {drift:e} of {e0}");
+    let [ball, body] = dissipated;
+    let expected = ball + body;
+    let tolerance = 1e-5 * expected;
+    let lost = e0 - damped.energy();
+    // Each coefficient's share is far above the tolerance: dropping either one fails.
+    assert!(ball.min(body) > 1000.0 * tolerance, "shares {ball} J (ball), {body} J (body)");
+    assert!(
+        (lost - expected).abs() < tolerance,
+        "energy lost {lost} J, friction's work {expected} J (ball {ball}, body {body})"
+    );
 }
 
 #[test]
@@ -185,6 +219,13 @@ fn bad_configuration_names_the_field() {
                 ..PlantConfig::default()
             },
             "pushes[0].duration",
+        ),
+        (
+            PlantConfig {
+                friction: plant::Friction { ball: 0.1, body: -1.0 },
+                ..PlantConfig::default()
+            },
+            "plant.friction.body = -1 must be finite and >= 0",
         ),
     ];
     for (config, field) in cases {

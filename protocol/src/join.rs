@@ -2,14 +2,15 @@
 //!
 //! A controller the supervisor starts (the scenario's `[controller] exec`, an `[[events]]`
 //! swap, `ballbot swap --exec`) finds its run and instance id in the environment
-//! ([`RUN_ENV`], [`INSTANCE_ENV`], [`CPU_ENV`]). One the user starts by hand attaches with
-//! `--run <run-id>` and takes the instance id [`ATTACH_BASE`]` + pid`; it waits as a standby
-//! until `ballbot swap <run-id> --to <instance>` makes it active.
+//! ([`RUN_ENV`], [`INSTANCE_ENV`], [`CPU_ENV`]; `Bus::open` reads the run's doorbell page from
+//! [`bus::bells::PAGE_ENV`]). One the user starts by hand attaches with `--run <run-id>` and
+//! takes the instance id [`ATTACH_BASE`]` + pid`; it waits as a standby until
+//! `ballbot swap <run-id> --to <instance>` makes it active.
 
 use std::time::{Duration, Instant};
 
 use bus::samples::{Admission, Header, JoinRequest, PROTOCOL_VERSION};
-use bus::{Bus, BusError, RunId, SUPERVISOR_ROLE, Wake, with_waiter};
+use bus::{Bus, BusError, RunId, SUPERVISOR_ROLE, Wake, members, with_waiter};
 
 /// Environment variable with the run id, set by the supervisor for the processes it starts.
 pub const RUN_ENV: &str = "BALLBOT_RUN_ID";
@@ -40,6 +41,9 @@ pub struct Join {
     pub describe: String,
     /// The protocol version the controller was written for.
     pub protocol_version: u64,
+    /// Whether the supervisor started this process (then it is the process's parent); an
+    /// attached one finds the supervisor in the run's node list.
+    pub spawned: bool,
 }
 
 /// Why a controller could not join.
@@ -117,6 +121,7 @@ impl Join {
             cpu: None,
             describe: describe.to_owned(),
             protocol_version: PROTOCOL_VERSION,
+            spawned: false,
         })
     }
 
@@ -141,7 +146,31 @@ impl Join {
             cpu,
             describe: describe.to_owned(),
             protocol_version: PROTOCOL_VERSION,
+            spawned: true,
         })
+    }
+
+    /// The run's supervisor process: this process's parent if the supervisor started it, else
+    /// the one live supervisor node of the run.
+    pub fn supervisor_pid(&self) -> Result<u32, JoinError> {
+        if self.spawned {
+            // SAFETY: getppid has no preconditions.
+            return Ok(unsafe { libc::getppid() } as u32);
+        }
+        let supervisors: Vec<u32> = members(&self.run)?
+            .into_iter()
+            .filter(|m| m.alive && m.role == SUPERVISOR_ROLE)
+            .map(|m| m.pid)
+            .collect();
+        match supervisors[..] {
+            [pid] => Ok(pid),
+            [] => Err(JoinError::NoSupervisor(self.run.clone())),
+            _ => Err(JoinError::Malformed {
+                name: "--run",
+                value: self.run.to_string(),
+                reason: format!("the run has {} live supervisor nodes", supervisors.len()),
+            }),
+        }
     }
 
     /// Asks the run's supervisor to admit this controller; returns its admission.

@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick, command_flags};
 use bus::step_buffer::StepBuffer;
 use bus::{
-    Bus, BusError, Component, NodeError, NodeExit, Publisher, Sample, Subscriber, Wake, run_node,
+    Bus, BusError, Component, Foreign, NodeError, NodeExit, Publisher, Sample, Subscriber, Trust,
+    Wake, run_node,
 };
 use bus::{affinity, with_waiter};
 
@@ -54,7 +55,8 @@ pub fn serve<C: Controller>(
     controller: &mut C,
     join: &Join,
 ) -> Result<NodeExit, ServeError<C::Error>> {
-    let bus = Bus::open(&join.run, CONTROLLER_ROLE, join.instance)?;
+    let trust = Trust::new(&join.run, join.supervisor_pid()?);
+    let bus = Bus::open(&join.run, CONTROLLER_ROLE, join.instance)?.trusting(trust);
     let admission = join.handshake(&bus)?;
     if let Some(cpu) = join.cpu {
         affinity::pin_current_thread(cpu);
@@ -155,6 +157,12 @@ impl<C: Controller> Component for Node<'_, C> {
         self.references.subscribe(bus)
     }
 
+    fn foreign(&self) -> Vec<Foreign> {
+        let mut foreign = self.ticks.take_foreign();
+        foreign.extend(self.references.take_foreign());
+        foreign
+    }
+
     fn step(&mut self, (estimate,): (Estimate,)) -> Result<(Command,), Self::Error> {
         let k = estimate.header.step;
         // No tick of this step: it joined during the step and cannot be its active instance.
@@ -206,6 +214,11 @@ impl<T: Sample> SideInput<T> {
     fn subscribe(&mut self, bus: &Bus) -> Result<(), BusError> {
         self.subscriber = Some(bus.subscriber()?);
         Ok(())
+    }
+
+    /// Publishers its subscriber refused since the last call.
+    fn take_foreign(&self) -> Vec<Foreign> {
+        self.subscriber.as_ref().map_or_else(Vec::new, Subscriber::take_foreign)
     }
 
     /// The sample of `step`, if it has arrived (older ones are dropped, later ones kept).

@@ -13,11 +13,11 @@ pub const OUTPUTS: [&str; 5] = ["x", "y", "phi_x", "phi_y", "phi_z"];
 pub struct Criteria {
     /// `int e^2 dt`.
     pub ise: f64,
-    /// `int t e^2 dt`.
+    /// `int t e^2 dt`, `t` the simulated time in seconds.
     pub itse: f64,
     /// `int |e| dt`.
     pub iae: f64,
-    /// `int t |e| dt`.
+    /// `int t |e| dt`, `t` in seconds.
     pub itae: f64,
 }
 
@@ -134,4 +134,135 @@ pub struct Summary {
     pub rms_torque_nm: f64,
     /// Criteria per output.
     pub metrics: BTreeMap<String, Criteria>,
+}
+
+#[cfg(test)]
+mod tests {
+    //! The criteria against closed forms.
+    //!
+    //! The accumulator's rule: one sample per step at `t_k = k h`, `k = 0..=N` (a run of
+    //! `T = N h` has `N + 1` samples, both ends included), each weighted by `h`, so a criterion
+    //! is `S = h sum_k f(t_k)` for its integrand `f` (`e^2`, `t e^2`, `|e|`, `t |e|`). Two
+    //! bounds on `S - I`, `I = int_0^T f dt`, are checked:
+    //!
+    //! - for a nondecreasing `f` (all integrands here), `I + h f(0) <= S <= I + h f(T)`;
+    //! - for a polynomial `f` of degree <= 3 the Euler-Maclaurin formula is exact:
+    //!   `S = I + h (f(0) + f(T)) / 2 + h^2 (f'(T) - f'(0)) / 12`, checked to 1e-9 relative.
+    //!
+    //! With `h = 1 ms` and `T = 2 s` the first-order term is 2.5e-4 of `I` and the second-order
+    //! one 1.25e-7 (ramp ISE), both far above the tolerance, so time in milliseconds (ITSE and
+    //! ITAE 1000 times too large), a missing weight `h`, a trapezoid or midpoint rule or a
+    //! dropped end sample all fail.
+
+    use super::*;
+    use bus::samples::Header;
+
+    const H: f64 = 1e-3;
+    const N: u64 = 2000;
+    const T: f64 = N as f64 * H;
+    /// Each output's error is its scale times the common signal.
+    const SCALE: [f64; 5] = [1.0, -2.0, 0.5, -0.25, 3.0];
+    /// A reference away from zero: the error is `q - q_r`, not `q`.
+    const REFERENCE: [f64; 5] = [1.0, -2.0, 0.1, -0.1, 0.5];
+
+    /// One criterion's integrand: its exact integral over `[0, T]`, and `f` and `f'` at 0, T.
+    struct Integrand {
+        integral: f64,
+        f: [f64; 2],
+        df: [f64; 2],
+    }
+
+    impl Integrand {
+        fn scaled(&self, factor: f64) -> Self {
+            let Self { integral, f, df } = self;
+            Self {
+                integral: integral * factor,
+                f: f.map(|v| v * factor),
+                df: df.map(|v| v * factor),
+            }
+        }
+    }
+
+    /// The criteria of a run of `N + 1` steps whose output `i` has the error
+    /// `SCALE[i] * error(t)`.
+    fn accumulate(error: impl Fn(f64) -> f64) -> BTreeMap<String, Criteria> {
+        let mut acc = MetricsAccumulator::new(H, [10.0, 10.0], 0.05);
+        for k in 0..=N {
+            let header = Header { step: k, sim_time: k as f64 * H, sender: 0 };
+            let reference = Reference { header, q: REFERENCE, ..Reference::default() };
+            let q = std::array::from_fn(|i| REFERENCE[i] + SCALE[i] * error(header.sim_time));
+            acc.add(&PlantTruth { header, q, ..PlantTruth::default() }, &reference);
+        }
+        acc.criteria()
+    }
+
+    fn check(what: &str, sum: f64, integrand: Integrand) {
+        let Integrand { integral, f, df } = integrand;
+        let slack = 1e-12 * integral;
+        assert!(
+            sum >= integral + H * f[0] - slack && sum <= integral + H * f[1] + slack,
+            "{what} = {sum} outside [{}, {}] (closed form {integral})",
+            integral + H * f[0],
+            integral + H * f[1]
+        );
+        let euler_maclaurin = integral + H * (f[0] + f[1]) / 2.0 + H * H * (df[1] - df[0]) / 12.0;
+        assert!(
+            (sum - euler_maclaurin).abs() <= 1e-9 * integral,
+            "{what} = {sum}, the rectangle rule gives {euler_maclaurin} (closed form {integral})"
+        );
+    }
+
+    /// Checks every output against the unit signal's integrands (ISE, ITSE, IAE, ITAE order).
+    fn check_all(signal: &str, got: &BTreeMap<String, Criteria>, unit: [Integrand; 4]) {
+        for (name, s) in OUTPUTS.iter().zip(SCALE) {
+            let c = got[*name];
+            let sums = [c.ise, c.itse, c.iae, c.itae];
+            let factors = [s * s, s * s, s.abs(), s.abs()];
+            for (((criterion, sum), factor), integrand) in
+                ["ISE", "ITSE", "IAE", "ITAE"].iter().zip(sums).zip(factors).zip(&unit)
+            {
+                check(&format!("{signal}: {name} {criterion}"), sum, integrand.scaled(factor));
+            }
+        }
+    }
+
+    #[test]
+    fn a_constant_error_gives_the_closed_forms() {
+        // e = c: ISE = c^2 T, ITSE = c^2 T^2 / 2, IAE = |c| T, ITAE = |c| T^2 / 2.
+        let c: f64 = -0.3;
+        let (c2, ca) = (c * c, c.abs());
+        let unit = [
+            Integrand { integral: c2 * T, f: [c2, c2], df: [0.0, 0.0] },
+            Integrand { integral: c2 * T * T / 2.0, f: [0.0, c2 * T], df: [c2, c2] },
+            Integrand { integral: ca * T, f: [ca, ca], df: [0.0, 0.0] },
+            Integrand { integral: ca * T * T / 2.0, f: [0.0, ca * T], df: [ca, ca] },
+        ];
+        check_all("e = c", &accumulate(|_| c), unit);
+    }
+
+    #[test]
+    fn a_ramp_error_gives_the_closed_forms() {
+        // e = a t: ISE = a^2 T^3 / 3, ITSE = a^2 T^4 / 4, IAE = |a| T^2 / 2, ITAE = |a| T^3 / 3.
+        let a: f64 = -0.7;
+        let (a2, aa) = (a * a, a.abs());
+        let unit = [
+            Integrand {
+                integral: a2 * T.powi(3) / 3.0,
+                f: [0.0, a2 * T * T],
+                df: [0.0, 2.0 * a2 * T],
+            },
+            Integrand {
+                integral: a2 * T.powi(4) / 4.0,
+                f: [0.0, a2 * T.powi(3)],
+                df: [0.0, 3.0 * a2 * T * T],
+            },
+            Integrand { integral: aa * T * T / 2.0, f: [0.0, aa * T], df: [aa, aa] },
+            Integrand {
+                integral: aa * T.powi(3) / 3.0,
+                f: [0.0, aa * T * T],
+                df: [0.0, 2.0 * aa * T],
+            },
+        ];
+        check_all("e = a t", &accumulate(|t| a * t), unit);
+    }
 }

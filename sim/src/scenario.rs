@@ -13,8 +13,8 @@
 //! [[events]]      # scheduled controller swaps (to a law, or to an exec controller)
 //! ```
 
-use controller::{ControllerConfig, Law};
-use estimator::EstimatorConfig;
+use controller::{ControlError, Controller, ControllerConfig, Law};
+use estimator::{Estimator, EstimatorConfig};
 use model::Params;
 use plant::PlantConfig;
 use serde::{Deserialize, Serialize};
@@ -245,13 +245,20 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// Checks every section, naming the offending field.
+    /// Checks every section, naming the offending field, and builds the estimator and each
+    /// built-in controller of the run once (a period a law cannot be discretised at is refused).
     pub fn validate(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{name} = {v} must be > 0")) }
         };
         positive("duration_s", self.duration_s)?;
         positive("control_period_s", self.control_period_s)?;
+        if self.control_period_s > self.duration_s {
+            return Err(format!(
+                "control_period_s = {} must be <= duration_s = {}",
+                self.control_period_s, self.duration_s
+            ));
+        }
         positive("timing.step_deadline_ms", self.timing.step_deadline_ms)?;
         positive("timing.startup_deadline_ms", self.timing.startup_deadline_ms)?;
         self.params.validate().map_err(|e| format!("params: {e}"))?;
@@ -270,6 +277,41 @@ impl Scenario {
                 return Err(format!("events[{i}] needs exactly one of `controller` and `exec`"));
             }
             validate_exec(&format!("events[{i}].exec"), swap.exec.as_deref())?;
+        }
+        self.check_buildable()
+    }
+
+    /// Builds the estimator and every built-in controller the run may start (its first, the
+    /// scheduled swaps', the supervisor's fallback) once, so that a control period at which
+    /// one of them cannot be discretised is refused before any process starts.
+    fn check_buildable(&self) -> Result<(), String> {
+        let period = self.control_period_s;
+        Estimator::new(&self.params, &self.estimator, period)
+            .map_err(|e| format!("control_period_s = {period}: estimator: {e}"))?;
+        let mut laws = Vec::new();
+        if self.controller.exec.is_none() {
+            laws.push(("controller.law".to_owned(), self.controller.config.law));
+        }
+        for (i, swap) in self.events.iter().enumerate() {
+            if let Some(law) = swap.controller {
+                laws.push((format!("events[{i}].controller"), law));
+            }
+        }
+        laws.push(("timing.fallback_law".to_owned(), self.timing.fallback_law));
+        let mut built = Vec::new();
+        for (field, law) in laws {
+            if built.contains(&law) {
+                continue;
+            }
+            let config = ControllerConfig { law, ..self.controller.config };
+            Controller::new(&self.params, &config, period).map_err(|e| match e {
+                ControlError::PeriodTooLong { .. } => format!(
+                    "control_period_s = {period} is too long for {field} = \"{}\": {e}",
+                    law.name()
+                ),
+                _ => format!("{field} = \"{}\": {e}", law.name()),
+            })?;
+            built.push(law);
         }
         Ok(())
     }

@@ -143,7 +143,15 @@ fn main() {
         match kind {
             "bus" => {
                 let run = RunId::new(run).expect("run id");
-                let bus = Bus::open(&run, &format!("relay{hop}"), 1 + hop as u64).expect("bus");
+                // The driver, as the run's supervisor, creates the doorbell page: wait for it.
+                let end = Instant::now() + Duration::from_secs(10);
+                let bus = loop {
+                    match Bus::open(&run, &format!("relay{hop}"), 1 + hop as u64) {
+                        Ok(bus) => break bus,
+                        Err(e) if Instant::now() > end => panic!("relay {hop}: {e}"),
+                        Err(_) => std::thread::sleep(Duration::from_millis(5)),
+                    }
+                };
                 run_relay(ring, hop, &bus, last);
             }
             "iceoryx2" => bare::relay::<bare::Iceoryx2>(run, ring, hop, last),

@@ -45,6 +45,12 @@ struct DefaultRun {
 }
 
 fn main() -> ExitCode {
+    // iceoryx2 reads its configuration on first use and warns at its default log level when no
+    // config file exists ("No config file was loaded, a config with default values will be
+    // used."). That first use may precede any `Bus::open` (which lowers the level itself), e.g.
+    // the supervisor's stale-node cleanup or `ballbot ps`, so lower it here, for every command
+    // and component process: errors only, unless IOX2_LOG_LEVEL says otherwise.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let cli = Cli::parse();
     let command =
         cli.command.unwrap_or_else(|| Command::Run(DefaultRun::parse_from(["ballbot"]).args));

@@ -33,7 +33,7 @@ use crate::affinity;
 use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
 use bus::samples::{Estimate, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick};
-use bus::{Bus, BusError, Component, Lookahead, RunId, run_ahead, run_node};
+use bus::{Bus, BusError, Component, Lookahead, RunId, Trust, run_ahead, run_node};
 use controller::Law;
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
@@ -252,11 +252,20 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     }
     // Everything slow (planning, replaying) happens before the node joins the bus, so that its
     // ready event means "ready for the next step"; it then runs on the lockstep's CPU.
-    let join = |role: Role| {
+    // Only the run's supervisor (this process's parent) and the processes it started may feed
+    // this one (see `bus::trust`).
+    // SAFETY: getppid has no preconditions.
+    let trust = Trust::new(&run_id, unsafe { libc::getppid() } as u32);
+    let open = || {
+        Ok::<_, BusError>(
+            Bus::open(&run_id, args.role.name(), args.instance)?.trusting(trust.clone()),
+        )
+    };
+    let join = || {
         if let Some(cpu) = args.cpu {
             affinity::pin_current_thread(cpu);
         }
-        Bus::open(&run_id, role.name(), args.instance)
+        open()
     };
     let exit = match args.role {
         Role::Plant => {
@@ -266,7 +275,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                     stage.on_tick(&tick)?;
                 }
             }
-            let bus = join(args.role)?;
+            let bus = join()?;
             run_node(&bus, &mut PlantNode(stage, faults))?
         }
         Role::Estimator => {
@@ -276,13 +285,13 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                     stage.on_measurement(&m)?;
                 }
             }
-            let bus = join(args.role)?;
+            let bus = join()?;
             run_node(&bus, &mut EstimatorNode(stage, faults))?
         }
         Role::Planner => {
             let stage = PlannerStage::new(&scenario)?;
             // Off the lockstep, so not on its core.
-            let bus = Bus::open(&run_id, args.role.name(), args.instance)?;
+            let bus = open()?;
             let mut node = PlannerNode { stage, active: None, faults };
             run_ahead(&bus, &mut node, PLANNER_LEAD, PLANNER_POLL)?
         }
@@ -293,11 +302,12 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             };
             let stage = ControllerStage::new(&scenario, law, args.instance)?;
             let join = Join {
-                run: run_id,
+                run: run_id.clone(),
                 instance: args.instance,
                 cpu: args.cpu,
                 describe: law.name().to_owned(),
                 protocol_version: PROTOCOL_VERSION,
+                spawned: true,
             };
             std::thread::sleep(Duration::from_secs_f64(args.slow_join_ms.max(0.0) / 1e3));
             protocol::serve(&mut BuiltIn { stage, faults }, &join)?

@@ -72,6 +72,11 @@ fn scenario_1_runs_as_processes_and_every_channel_has_one_sample_per_step() {
     let finished = run(&all);
     finished.assert_ok("ballbot run");
     assert!(finished.stderr.contains("run id "), "prints its run id:\n{}", finished.stderr);
+    if std::env::var_os("IOX2_LOG_LEVEL").is_none() {
+        // iceoryx2 logs errors only: not its warning that it found no config file.
+        let warning = "No config file was loaded";
+        assert!(!finished.stderr.contains(warning), "{}", finished.stderr);
+    }
 
     let steps = 3000u64;
     let s = summary(&out);

@@ -2,6 +2,9 @@
 //! times each, at random steps; the plant too), a hung component, a component that keeps
 //! dying (a clear final error), the supervisor's own death (no orphans, the next run starts), a
 //! foreign process publishing commands, NaN commands, and a truncated log.
+//!
+//! The random kill times and cut points come from a seeded generator ([`TestRng`]): each test
+//! that draws them prints its seed, and `BALLBOT_TEST_SEED=N` replays the draws.
 
 mod cosim_common;
 
@@ -95,7 +98,7 @@ struct Killed {
     fault: (u64, u64, u64, String),
 }
 
-fn run_and_kill(dir: &TestDir, name: &str, role: &str) -> Killed {
+fn run_and_kill(dir: &TestDir, name: &str, role: &str, rng: &mut TestRng) -> Killed {
     let out = dir.join(name);
     let scenario = scenario("rest_to_rest");
     let mut live = Live::start(&[
@@ -112,7 +115,7 @@ fn run_and_kill(dir: &TestDir, name: &str, role: &str) -> Killed {
     ]);
     live.wait_for("all components ready", Duration::from_secs(60));
     let victim = node(live.child.id(), role, Duration::from_secs(5));
-    std::thread::sleep(Duration::from_secs_f64(0.02 + 0.38 * random_unit()));
+    std::thread::sleep(Duration::from_secs_f64(0.02 + 0.38 * rng.unit()));
     signal(victim, "KILL");
     let (status, stderr) = live.finish(Duration::from_secs(120));
     assert!(status.success(), "{name}: the run goes on after the kill:\n{stderr}");
@@ -156,11 +159,12 @@ fn median(mut v: Vec<f64>) -> f64 {
 #[test]
 fn controller_killed_at_random_steps_20_times() {
     let _turn = serial();
+    let mut rng = TestRng::seeded();
     let dir = TestDir::new("kill-controller");
     let mut noticed = Vec::new();
     for i in 0..20 {
         let name = format!("run-{i}");
-        let Killed { log, fault } = run_and_kill(&dir, &name, "controller");
+        let Killed { log, fault } = run_and_kill(&dir, &name, "controller", &mut rng);
         let k = fault.0;
         // The fallback commands the step of the crash (none if the process died after sending
         // its command), and only it.
@@ -187,12 +191,13 @@ fn controller_killed_at_random_steps_20_times() {
 #[test]
 fn estimator_killed_at_random_steps_20_times() {
     let _turn = serial();
+    let mut rng = TestRng::seeded();
     let dir = TestDir::new("kill-estimator");
     let scenario = Scenario::load(&scenario("rest_to_rest")).unwrap();
     let mut noticed = Vec::new();
     for i in 0..20 {
         let name = format!("run-{i}");
-        let Killed { log, fault } = run_and_kill(&dir, &name, "estimator");
+        let Killed { log, fault } = run_and_kill(&dir, &name, "estimator", &mut rng);
         let k = fault.0;
         let fallbacks = assert_complete(&log, STEPS);
         assert!(
@@ -225,11 +230,12 @@ fn estimator_killed_at_random_steps_20_times() {
 #[test]
 fn plant_killed_mid_run_resumes_in_the_exact_state() {
     let _turn = serial();
+    let mut rng = TestRng::seeded();
     let dir = TestDir::new("kill-plant");
     let scenario = Scenario::load(&scenario("rest_to_rest")).unwrap();
     for i in 0..5 {
         let name = format!("run-{i}");
-        let Killed { log, .. } = run_and_kill(&dir, &name, "plant");
+        let Killed { log, .. } = run_and_kill(&dir, &name, "plant", &mut rng);
         // The plant's step is retried: no step is lost, none needs the fallback.
         assert!(assert_complete(&log, STEPS).is_empty(), "{name}: no fallback needed");
         let mut plant = PlantStage::new(&scenario).unwrap();
@@ -341,6 +347,7 @@ fn a_component_that_keeps_dying_ends_the_run_with_a_clear_error() {
 #[test]
 fn supervisor_killed_20_times_leaves_no_orphans_and_the_next_run_starts() {
     let _turn = serial();
+    let mut rng = TestRng::seeded();
     let dir = TestDir::new("kill-supervisor");
     let scenario = scenario("rest_to_rest");
     let mut exits = Vec::new();
@@ -366,7 +373,7 @@ fn supervisor_killed_20_times_leaves_no_orphans_and_the_next_run_starts() {
         let pids: Vec<u32> = children(sup).into_iter().map(|(p, _)| p).collect();
         assert_eq!(pids.len(), 4, "run {i}: four component processes");
         // The first runs last long enough for the recorder to have closed a chunk.
-        let before = if i < 2 { 1.3 } else { 0.05 + 0.25 * random_unit() };
+        let before = if i < 2 { 1.3 } else { 0.05 + 0.25 * rng.unit() };
         std::thread::sleep(Duration::from_secs_f64(before));
         signal(sup, "KILL");
         let killed = Instant::now();
@@ -459,9 +466,17 @@ fn foreign_commands_are_refused_and_nan_commands_fall_back() {
     assert!(status.success(), "{stderr}");
     let log = Log::read(&out.join("run.mcap"));
     let refused = log.events_of(EventKind::CommandRefused);
-    let foreign: Vec<_> = refused.iter().filter(|e| e.2 == 666).collect();
-    assert_eq!(foreign.len(), 10, "every foreign command is refused and logged: {refused:?}");
-    assert!(foreign.iter().all(|e| e.3.contains("not a controller of this run")));
+    // The rogue's commands never reach the gate: its publisher is refused on receipt, logged
+    // once by name, and each of its samples counted.
+    let foreign: Vec<String> = log.events_of(EventKind::Foreign).into_iter().map(|e| e.3).collect();
+    let me =
+        format!("refused /command from pid {} (node ballbot/{run_id}/rogue)", std::process::id());
+    assert!(foreign.iter().any(|t| t.starts_with(&me)), "the rogue is named: {foreign:?}");
+    assert!(
+        foreign.iter().any(|t| t == "refused 10 samples of foreign publishers in all"),
+        "every foreign command is counted: {foreign:?}"
+    );
+    assert!(refused.iter().all(|e| e.2 != 666), "none reaches the gate: {refused:?}");
     let ticks = log.of("/tick");
     assert!(
         ticks.iter().all(|t| t.u64("source").unwrap() != 666),
@@ -480,19 +495,21 @@ fn foreign_commands_are_refused_and_nan_commands_fall_back() {
         assert_eq!(t.u64("source").unwrap(), instance::SUPERVISOR);
         assert!(t.f64s::<3>("tau_v").unwrap().iter().all(|v| v.is_finite()));
     }
-    assert_eq!(summary(&out)["faults"], 10 + 2, "foreign commands and refused NaN commands");
+    // The foreign commands are not faults of the run (they never reach it): the NaNs are.
+    assert_eq!(summary(&out)["faults"], 2, "the refused NaN commands");
 }
 
 #[test]
 fn a_truncated_log_replays_up_to_its_last_complete_chunk() {
     let _turn = serial();
+    let mut rng = TestRng::seeded();
     let dir = TestDir::new("truncated-run");
     let out = dir.join("out");
     run_scenario(&scenario("rest_to_rest"), &out, &["--duration", "6"]).assert_ok("ballbot run");
     let full = Log::read(&out.join("run.mcap"));
     let bytes = std::fs::read(out.join("run.mcap")).unwrap();
     for i in 0..4 {
-        let cut_at = (bytes.len() as f64 * (0.2 + 0.75 * random_unit())) as usize;
+        let cut_at = (bytes.len() as f64 * (0.2 + 0.75 * rng.unit())) as usize;
         let cut = dir.join(&format!("cut-{i}.mcap"));
         std::fs::write(&cut, &bytes[..cut_at]).unwrap();
         let rrd = dir.join(&format!("cut-{i}.rrd"));

@@ -79,3 +79,24 @@ fn bad_input_names_what_is_wrong() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("m_b") && err.contains("bad.toml"), "{err}");
 }
+
+#[test]
+fn value_lists_may_start_with_a_minus() {
+    // `-0.1,...` is not one number, so clap took it for the short flag `-0` unless the option
+    // accepts values that start with a hyphen.
+    let out = ballbot(&["model", "--q", "-0.1,0,0,0,0", "--dq", "-0.5,0,0,0,0", "--tau", "-1,0,0"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let first = |key: &str| v[key][0].as_f64().unwrap();
+    assert_eq!((first("q"), first("dq"), first("tau")), (-0.1, -0.5, -1.0));
+    // The `=` form has always worked and agrees.
+    let eq = ballbot(&["model", "--q=-0.1,0,0,0,0", "--dq=-0.5,0,0,0,0", "--tau=-1,0,0"]);
+    assert_eq!(eq.stdout, out.stdout);
+    // A value that is not a number is still refused, naming the option.
+    for (value, refused) in [("-x,0,0,0,0", "-x"), ("--dq", "--dq")] {
+        let out = ballbot(&["model", "--q", value]);
+        assert_eq!(out.status.code(), Some(2), "{value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("invalid value '{refused}' for '--q <Q>'")), "{err}");
+    }
+}

@@ -68,3 +68,62 @@ fn an_invalid_value_is_refused_naming_the_field() {
     assert!(stderr.contains("events[0].at = 5 must lie in [0, duration_s)"), "{stderr}");
     assert_eq!(children, 0);
 }
+
+#[test]
+fn a_control_period_longer_than_the_duration_is_refused() {
+    let dir = TestDir::new("scenario-period");
+    let text = "name = \"long\"\nduration_s = 0.5\ncontrol_period_s = 1.0\n";
+    let (code, stderr, children, out) = run_bad(&dir, "period", text);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("control_period_s = 1 must be <= duration_s = 0.5"), "{stderr}");
+    assert_eq!((children, out), (0, false), "no process started, no output written");
+}
+
+#[test]
+fn a_period_a_law_cannot_be_discretised_at_is_refused_naming_the_law() {
+    let dir = TestDir::new("scenario-discretise");
+    // At 10 ms the LQG yaw gain of HSMC-ESO and PD-ESO is unstable sampled (LQR-3D's still
+    // holds); at 50 ms LQR-3D's too. Each message names the field that chose the law.
+    let cases = [
+        (
+            "first",
+            "[controller]\nlaw = \"hsmc-eso\"\n",
+            0.01,
+            "controller.law = \"hsmc-eso\"",
+            "LQG yaw",
+        ),
+        (
+            "fallback",
+            "[controller]\nlaw = \"lqr-3d\"\n[timing]\nfallback_law = \"pd-eso\"\n",
+            0.01,
+            "timing.fallback_law = \"pd-eso\"",
+            "LQG yaw",
+        ),
+        (
+            "event",
+            "[controller]\nlaw = \"lqr-3d\"\n[timing]\nfallback_law = \"lqr-3d\"\n\n\
+             [[events]]\nat = 1.0\ncontroller = \"pd-eso\"\n",
+            0.01,
+            "events[0].controller = \"pd-eso\"",
+            "LQG yaw",
+        ),
+        (
+            "lqr",
+            "[controller]\nlaw = \"lqr-3d\"\n[timing]\nfallback_law = \"lqr-3d\"\n",
+            0.05,
+            "controller.law = \"lqr-3d\"",
+            "LQR-3D",
+        ),
+    ];
+    for (name, tables, period, field, gain) in cases {
+        let text =
+            format!("name = \"{name}\"\nduration_s = 2.0\ncontrol_period_s = {period}\n{tables}");
+        let (code, stderr, children, out) = run_bad(&dir, name, &text);
+        assert_eq!(code, Some(2), "{name}: {stderr}");
+        let expected =
+            format!("invalid value: control_period_s = {period} is too long for {field}");
+        assert!(stderr.contains(&expected), "{name}: {expected}:\n{stderr}");
+        assert!(stderr.contains(&format!("the {gain} gain is unstable")), "{name}: {stderr}");
+        assert_eq!((children, out), (0, false), "{name}: no process started, no run.mcap");
+    }
+}

@@ -8,7 +8,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::samples::{Event, EventKind};
-use bus::{RunId, Sample, Subscriber, Waiter, Wake};
+use bus::{Bus, BusError, RunId, Sample, Subscriber, Waiter, Wake};
 
 /// Generous bound for a process to start, or a sample to arrive, on a loaded 2-core machine.
 pub const PATIENCE: Duration = Duration::from_secs(10);
@@ -24,12 +24,23 @@ pub struct Echo(Option<Child>);
 impl Echo {
     /// Starts `bus-echo <run> <instance> <mode>`.
     pub fn spawn(run: &RunId, instance: u64, mode: &str) -> Self {
+        Self::spawn_with(run, instance, mode, &[])
+    }
+
+    /// Starts `bus-echo <run> <instance> <mode>` with the environment variables `env` added.
+    pub fn spawn_with(run: &RunId, instance: u64, mode: &str, env: &[(&str, &str)]) -> Self {
         let child = Command::new(env!("CARGO_BIN_EXE_bus-echo"))
             .args([run.as_str(), &instance.to_string(), mode])
+            .envs(env.iter().copied())
             .stdout(Stdio::piped())
             .spawn()
             .expect("bus-echo starts");
         Self(Some(child))
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.0.as_ref().expect("running").id()
     }
 
     /// Sends SIGKILL and reaps the process.
@@ -70,6 +81,21 @@ impl Echo {
 impl Drop for Echo {
     fn drop(&mut self) {
         self.kill();
+    }
+}
+
+/// Joins `run` as `role` once its supervisor (another process, just started) has created the
+/// run's doorbell page, waiting up to [`PATIENCE`] for it.
+pub fn open_when_ready(run: &RunId, role: &str, instance: u64) -> Bus {
+    let start = Instant::now();
+    loop {
+        match Bus::open(run, role, instance) {
+            Ok(bus) => return bus,
+            Err(BusError::NoPage { .. }) if start.elapsed() < PATIENCE => {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(e) => panic!("could not join run {run}: {e}"),
+        }
     }
 }
 

@@ -18,14 +18,16 @@ pub struct ModelArgs {
     /// Robot parameters (TOML, Table 1 field names); the paper's values when absent.
     #[arg(long)]
     pub params: Option<PathBuf>,
+    // The state's lists may start with a minus (`--q -0.1,0,0,0,0`): `allow_negative_numbers`
+    // would only admit a token that is one number, not a list.
     /// Configuration `x,y,phi_x,phi_y,phi_z` [m, rad].
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, default_value = "0,0,0,0,0")]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0,0,0")]
     pub q: Vec<f64>,
     /// Velocities `x',y',phi_x',phi_y',phi_z'`.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, default_value = "0,0,0,0,0")]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0,0,0")]
     pub dq: Vec<f64>,
     /// Wheel torques `t1,t2,t3` [N m].
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, default_value = "0,0,0")]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0")]
     pub tau: Vec<f64>,
     /// Diagonal of the LQR state weight (10 values); the paper's Eq. 97 when absent.
     #[arg(long, value_delimiter = ',', default_value = "5,5,9,9,3,5,5,9,9,3")]

@@ -14,13 +14,14 @@ use bus::samples::{
     JoinRequest, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 use bus::step_buffer::StepBuffer;
-use bus::{Bus, Publisher, Subscriber, Waiter, Wake, cleanup_stale_nodes};
+use bus::{Bus, Publisher, Subscriber, Trust, Waiter, Wake, Wakeable, cleanup_stale_nodes};
 use sim::Scenario;
 use sim::gate::{Approved, Gate, Refusal};
 use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule, tick};
 use sim::metrics::{MetricsAccumulator, Summary};
 use sim::scenario::{ControllerSpec, ExecSpec, MissPolicy};
 use sim::stages::{PlannerStage, instance};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// The supervisor's ports on the run's services.
@@ -93,6 +94,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     controllers: Controllers,
     /// What every admission carries (period, limits, `Omega`, deadline).
     admission: Admission,
+    /// Who may publish on the run's topics; attached controllers are admitted to it.
+    trust: Arc<Trust>,
     gate: Gate,
     metrics: MetricsAccumulator,
     summary: Summary,
@@ -136,6 +139,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         procs: Procs,
         planner: PlannerStage,
         sink: &'a mut S,
+        trust: Arc<Trust>,
     ) -> Result<Self> {
         let period = scenario.control_period_s;
         let steps = scenario.steps();
@@ -152,6 +156,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 swap_schedule(&scenario.events, period, steps),
             ),
             admission: admission_of(scenario),
+            trust,
             gate: Gate::new(scenario).map_err(|e| anyhow!("{e}"))?,
             metrics: MetricsAccumulator::new(period, goal, GOAL_TOLERANCE),
             summary: Summary {
@@ -186,6 +191,11 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         self.pacing_origin = self.run_start;
         for k in 0..=self.steps {
             self.step(w, k)?;
+        }
+        let foreign = self.foreign_samples();
+        if foreign > 0 {
+            let text = format!("refused {foreign} samples of foreign publishers in all");
+            self.emit(self.steps, EventKind::Foreign, 0, &text)?;
         }
         let s = &mut self.summary;
         s.wall_time_s = self.run_start.elapsed().as_secs_f64();
@@ -561,7 +571,34 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.summary.faults += 1;
             self.emit(slots.step, EventKind::CommandRefused, sender, &reason)?;
         }
-        self.drain_events()
+        self.drain_events()?;
+        self.report_foreign()
+    }
+
+    /// Logs each publisher the supervisor's subscribers refused since the last call.
+    fn report_foreign(&mut self) -> Result<()> {
+        let p = self.ports;
+        let sources: [&dyn Wakeable; 6] =
+            [&p.measurements, &p.truths, &p.estimates, &p.references, &p.commands, &p.events];
+        for foreign in sources.iter().flat_map(|s| s.take_foreign()) {
+            self.emit(self.current, EventKind::Foreign, 0, &foreign.describe())?;
+        }
+        Ok(())
+    }
+
+    /// Samples the supervisor's subscribers refused in the whole run.
+    fn foreign_samples(&self) -> u64 {
+        let p = self.ports;
+        [
+            p.measurements.refused(),
+            p.truths.refused(),
+            p.estimates.refused(),
+            p.references.refused(),
+            p.commands.refused(),
+            p.events.refused(),
+        ]
+        .iter()
+        .sum()
     }
 
     /// Takes events (components announcing themselves) and control requests.
@@ -611,6 +648,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         } else if id >= protocol::ATTACH_BASE && !self.controllers.is_known(id) {
             self.controllers.attach(id, join.text());
             self.procs.attach(id, join.pid as u32);
+            self.trust.admit(join.pid as u32);
             let text = format!("controller {id} attached as a standby: {}", join.text());
             self.emit(k, EventKind::Info, id, &text)?;
             None

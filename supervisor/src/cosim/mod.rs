@@ -63,7 +63,7 @@ mod standby;
 use crate::affinity::Pinned;
 use crate::roles::Role;
 use anyhow::{Context, Result};
-use bus::{Bus, RunId, SUPERVISOR_ROLE, Wakeable, cleanup_stale_nodes, with_waiter};
+use bus::{Bus, RunId, SUPERVISOR_ROLE, Trust, Wakeable, cleanup_stale_nodes, with_waiter};
 use lockstep::{Ports, Supervisor};
 use procs::{Launcher, Procs};
 use sim::Scenario;
@@ -116,7 +116,9 @@ pub fn run_multi_process<S: SampleSink>(
         Some(id) => RunId::new(id)?,
         None => RunId::generate(),
     };
-    let bus = Bus::open(&run, SUPERVISOR_ROLE, sim::stages::instance::SUPERVISOR)?;
+    let trust = Trust::new(&run, std::process::id());
+    let bus = Bus::open(&run, SUPERVISOR_ROLE, sim::stages::instance::SUPERVISOR)?
+        .trusting(trust.clone());
     let ports = Ports::open(&bus)?;
     eprintln!("run id {run} (swap its controller with `ballbot swap {run} --controller <law>`)");
     let pinned = Pinned::here();
@@ -130,7 +132,7 @@ pub fn run_multi_process<S: SampleSink>(
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;
     let planner = PlannerStage::with_source(source, scenario.control_period_s);
-    let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink)?;
+    let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink, trust)?;
     let sources: [&dyn Wakeable; 4] =
         [&ports.commands, &ports.events, &ports.control, &ports.joins];
     let outcome = with_waiter(&sources, |waiter| supervisor.run(waiter))?;

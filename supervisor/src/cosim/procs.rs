@@ -115,6 +115,9 @@ impl Procs {
             .args(["--instance", &instance.to_string()])
             .arg("--scenario")
             .arg(&l.scenario);
+        if let Some(page) = bus::bells::created_page(&l.run) {
+            command.env(bus::bells::PAGE_ENV, page);
+        }
         if let Some(law) = law {
             command.args(["--law", law]);
         }
@@ -135,8 +138,8 @@ impl Procs {
         self.start(role, instance, command, &what, catch_up)
     }
 
-    /// Starts an external controller as `instance`; it finds its run, instance id and CPU in
-    /// the environment (`protocol::RUN_ENV`, ...).
+    /// Starts an external controller as `instance`; it finds its run, instance id, CPU and
+    /// doorbell page in the environment (`protocol::RUN_ENV`, ..., `bus::bells::PAGE_ENV`).
     pub fn spawn_exec(&mut self, instance: u64, exec: &ExecSpec) -> Result<()> {
         let l = &self.launcher;
         let Some((program, args)) = exec.argv.split_first() else {
@@ -145,6 +148,9 @@ impl Procs {
         let mut command = std::process::Command::new(program);
         command.args(args).env(protocol::RUN_ENV, l.run.as_str());
         command.env(protocol::INSTANCE_ENV, instance.to_string());
+        if let Some(page) = bus::bells::created_page(&l.run) {
+            command.env(bus::bells::PAGE_ENV, page);
+        }
         if let Some(cwd) = &exec.cwd {
             command.current_dir(cwd);
         }

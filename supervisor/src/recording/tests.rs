@@ -285,6 +285,26 @@ pub(crate) fn have(program: &str) -> bool {
     Process::new(program).arg("--version").output().is_ok_and(|o| o.status.success())
 }
 
+/// Whether the calling test can run with `tool` (what it needs and how to install it), which
+/// is `available` or not. Without it the test is skipped (the caller returns on `false`) with a
+/// message, unless the environment variable `CI` is set and not empty: then this panics, so
+/// that a CI run without the tool fails instead of passing untested.
+pub(crate) fn require_tool(tool: &str, available: bool) -> bool {
+    if available {
+        return true;
+    }
+    // The test harness names each test's thread after the test.
+    let test = std::thread::current().name().unwrap_or("this test").to_owned();
+    if std::env::var_os("CI").is_some_and(|v| !v.is_empty()) {
+        panic!("{test} needs {tool}, which is missing; CI is set, so the test cannot be skipped");
+    }
+    eprintln!("\n\n*** SKIPPED {test}: needs {tool}, which is missing ***\n");
+    false
+}
+
+/// The `rerun` CLI, for [`require_tool`].
+pub(crate) const RERUN_CLI: &str = "the `rerun` CLI (pip install rerun-sdk==0.36.3)";
+
 const PY_DECODE: &str = r#"
 import json, sys
 from mcap.reader import make_reader
@@ -319,12 +339,9 @@ fn python_mcap_protobuf_decodes_every_message() {
         .args(["-c", "import mcap, mcap_protobuf, google.protobuf"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !ok {
-        eprintln!(
-            "\n\n*** SKIPPED python_mcap_protobuf_decodes_every_message: python3 with the PyPI \
-             packages mcap, mcap-protobuf-support and protobuf is not available \
-             (pip install mcap mcap-protobuf-support protobuf) ***\n"
-        );
+    let tool = "python3 with the PyPI packages mcap, mcap-protobuf-support and protobuf \
+                (pip install mcap mcap-protobuf-support protobuf)";
+    if !require_tool(tool, ok) {
         return;
     }
     let dir = TestDir::new("python");
@@ -371,11 +388,7 @@ fn python_mcap_protobuf_decodes_every_message() {
 /// channel into an entity carrying its protobuf message.
 #[test]
 fn rerun_cli_reads_the_mcap_file() {
-    if !have("rerun") {
-        eprintln!(
-            "\n\n*** SKIPPED rerun_cli_reads_the_mcap_file: the `rerun` CLI is not installed \
-             (pip install rerun-sdk==0.36.3) ***\n"
-        );
+    if !require_tool(RERUN_CLI, have("rerun")) {
         return;
     }
     let dir = TestDir::new("rerun-mcap");

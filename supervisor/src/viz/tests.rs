@@ -10,7 +10,7 @@ use model::Params;
 
 use super::scene::{body_rotation, quaternion_from_z, rotate, wheels};
 use super::*;
-use crate::recording::tests::{TestDir, have, samples_of_step};
+use crate::recording::tests::{RERUN_CLI, TestDir, have, require_tool, samples_of_step};
 use crate::recording::{Recorder, RecorderConfig, Sample, read_records};
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -172,11 +172,7 @@ fn entity_paths(rrd: &Path) -> BTreeSet<String> {
 
 #[test]
 fn saved_rrd_verifies_and_holds_every_entity() {
-    if !have("rerun") {
-        eprintln!(
-            "\n\n*** SKIPPED saved_rrd_verifies_and_holds_every_entity: the `rerun` CLI is not \
-             installed (pip install rerun-sdk==0.36.3) ***\n"
-        );
+    if !require_tool(RERUN_CLI, have("rerun")) {
         return;
     }
     let dir = TestDir::new("viz-rrd");
@@ -215,11 +211,7 @@ fn saved_rrd_verifies_and_holds_every_entity() {
 /// The replay of a run's MCAP file gives the same entities and data as the live stream.
 #[test]
 fn replay_from_mcap_matches_the_live_stream() {
-    if !have("rerun") {
-        eprintln!(
-            "\n\n*** SKIPPED replay_from_mcap_matches_the_live_stream: the `rerun` CLI is not \
-             installed (pip install rerun-sdk==0.36.3) ***\n"
-        );
+    if !require_tool(RERUN_CLI, have("rerun")) {
         return;
     }
     let dir = TestDir::new("viz-replay");

@@ -11,6 +11,8 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use supervisor::recording::{Message, read_records};
 
 /// The workspace root (scenario paths in tests are relative to it).
@@ -363,15 +365,34 @@ pub fn signal(pid: u32, signal: &str) {
     assert!(status.success(), "kill -s {signal} {pid}");
 }
 
-/// A pseudo-random number in `[0, 1)` from the clock (the tests' random steps need no seed
-/// to be reproducible: the step is in the log).
-pub fn random_unit() -> f64 {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap();
-    let mut x = nanos.as_nanos() as u64 ^ 0x9E37_79B9_7F4A_7C15;
-    x ^= x >> 33;
-    x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
-    x ^= x >> 33;
-    (x >> 11) as f64 / (1u64 << 53) as f64
+/// The random draws of one test (kill times, cut points), from a seeded generator so that a
+/// failing run's draws can be replayed: the seed is the environment variable
+/// `BALLBOT_TEST_SEED` if set, else derived from the clock. The draws repeat; where they land
+/// in a live run still depends on its wall-clock pace.
+pub struct TestRng(ChaCha8Rng);
+
+impl TestRng {
+    /// The generator of the calling test; prints `seed N: replay with BALLBOT_TEST_SEED=N`.
+    pub fn seeded() -> Self {
+        let seed = match std::env::var("BALLBOT_TEST_SEED") {
+            Ok(text) => text
+                .trim()
+                .parse()
+                .unwrap_or_else(|_| panic!("BALLBOT_TEST_SEED = {text:?} is not a u64")),
+            Err(std::env::VarError::NotPresent) => {
+                let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
+                now.unwrap().as_nanos() as u64
+            }
+            Err(e) => panic!("BALLBOT_TEST_SEED: {e}"),
+        };
+        eprintln!("seed {seed}: replay with BALLBOT_TEST_SEED={seed}");
+        Self(ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// A number in `[0, 1)`.
+    pub fn unit(&mut self) -> f64 {
+        self.0.random()
+    }
 }
 
 /// Whether a command exists on PATH and runs.

@@ -1,0 +1,152 @@
+//! The trust boundary: a rogue process of the same user publishes forged ticks, truth,
+//! measurements, estimates, references, commands and stops into a live run, each from a node
+//! named after the role that owns the topic and with that role's instance id as sender. The
+//! run finishes, its samples are bit-identical to the same run without the rogue, and every
+//! topic it forged is reported as refused in the run's events.
+
+mod cosim_common;
+
+use bus::samples::{
+    Command, Estimate, EventKind, Header, Measurement, PlantTruth, Reference, Stop, Tick,
+};
+use bus::{Bus, RunId, Sample};
+use cosim_common::*;
+use sim::stages::instance;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Forges every lockstep sample of the step after each tick it sees, until `done`.
+fn rogue(run: &RunId, done: &AtomicBool) {
+    let node = |role: &str| Bus::open(run, role, 7).expect("the rogue joins the run");
+    let (supervisor, plant, estimator, planner, controller) =
+        (node("supervisor"), node("plant"), node("estimator"), node("planner"), node("controller"));
+    let ticks_in = supervisor.subscriber::<Tick>().unwrap();
+    let ticks = supervisor.publisher::<Tick>().unwrap();
+    let stops = supervisor.publisher::<Stop>().unwrap();
+    let truths = plant.publisher::<PlantTruth>().unwrap();
+    let measurements = plant.publisher::<Measurement>().unwrap();
+    let estimates = estimator.publisher::<Estimate>().unwrap();
+    let references = planner.publisher::<Reference>().unwrap();
+    let commands = controller.publisher::<Command>().unwrap();
+    let header = |step: u64, sender: u64| Header { step, sim_time: step as f64 * 1e-3, sender };
+    let mut forged = 0u64;
+    while !done.load(Ordering::Relaxed) {
+        let mut newest = None;
+        ticks_in.drain(|t| newest = Some(t.header.step)).unwrap();
+        let Some(k) = newest else {
+            std::thread::sleep(Duration::from_micros(200));
+            continue;
+        };
+        let tick = Tick {
+            header: header(k + 1, instance::SUPERVISOR),
+            tau_v: [5.0, -5.0, 1.0],
+            source: instance::CONTROLLER,
+            active_controller: instance::CONTROLLER,
+        };
+        ticks.publish(&tick).unwrap();
+        let q = [1.0, -1.0, 0.3, -0.3, 2.0];
+        truths
+            .publish(&PlantTruth {
+                header: header(k + 1, instance::PLANT),
+                q,
+                ..Default::default()
+            })
+            .unwrap();
+        measurements
+            .publish(&Measurement {
+                header: header(k + 1, instance::PLANT),
+                y: q,
+                ..Default::default()
+            })
+            .unwrap();
+        estimates
+            .publish(&Estimate {
+                header: header(k + 1, instance::ESTIMATOR),
+                q,
+                ..Default::default()
+            })
+            .unwrap();
+        references
+            .publish(&Reference {
+                header: header(k + 1, instance::PLANNER),
+                q,
+                ..Default::default()
+            })
+            .unwrap();
+        let command = Command {
+            header: header(k + 1, instance::CONTROLLER),
+            tau_v: [3.0, 3.0, 3.0],
+            ..Default::default()
+        };
+        commands.publish(&command).unwrap();
+        if forged % 100 == 0 {
+            stops
+                .publish(&Stop { header: header(k, instance::SUPERVISOR), target: Stop::ALL })
+                .unwrap();
+        }
+        forged += 1;
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    assert!(forged > 100, "the rogue forged only {forged} steps");
+}
+
+#[test]
+fn a_rogue_process_cannot_steer_or_stop_a_run() {
+    let _turn = serial();
+    let dir = TestDir::new("rogue");
+    let scenario = scenario("rest_to_rest");
+    let (clean, attacked) = (dir.join("clean"), dir.join("attacked"));
+    let args = ["--duration", "3", "--realtime", "1"];
+    run_scenario(&scenario, &clean, &args).assert_ok("the run without the rogue");
+    let run_id = format!("rogue-{}", std::process::id());
+    let out = attacked.to_str().unwrap();
+    let mut live = Live::start(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--realtime",
+        "1",
+        "--rerun",
+        "off",
+        "--out",
+        out,
+        "--run-id",
+        &run_id,
+    ]);
+    live.wait_for("all components ready", Duration::from_secs(60));
+    let done = Arc::new(AtomicBool::new(false));
+    let run = RunId::new(&run_id).unwrap();
+    let attacker = {
+        let done = Arc::clone(&done);
+        std::thread::spawn(move || rogue(&run, &done))
+    };
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    done.store(true, Ordering::Relaxed);
+    attacker.join().expect("the rogue ran");
+    assert!(status.success(), "the attacked run finished: {stderr}");
+
+    let (a, b) = (Log::read(&clean.join("run.mcap")), Log::read(&attacked.join("run.mcap")));
+    assert_same_samples(&a, &b, "the run with a rogue against the run without");
+    let foreign = b.events_of(EventKind::Foreign);
+    let forged = [
+        Tick::TOPIC,
+        PlantTruth::TOPIC,
+        Measurement::TOPIC,
+        Estimate::TOPIC,
+        Reference::TOPIC,
+        Command::TOPIC,
+        Stop::TOPIC,
+    ];
+    for topic in forged {
+        let channel = topic.log_channel();
+        assert!(
+            foreign.iter().any(|e| e.3.starts_with(&format!("refused {channel} from pid"))),
+            "no refusal of the forged {channel}: {foreign:?}"
+        );
+    }
+    let total = foreign.iter().find(|e| e.3.contains("in all")).expect("the supervisor's count");
+    eprintln!("{} refusal events; {}", foreign.len(), total.3);
+    assert!(a.events_of(EventKind::Foreign).is_empty(), "nothing foreign in the clean run");
+}
