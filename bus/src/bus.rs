@@ -17,6 +17,13 @@ use crate::trust::Trust;
 /// Role name of the supervisor's node; nodes exit when no live node of their run has it.
 pub const SUPERVISOR_ROLE: &str = "supervisor";
 
+/// Sets iceoryx2's own log to errors only, unless `IOX2_LOG_LEVEL` says otherwise, before its
+/// first use in this process (which would otherwise warn that no config file was loaded).
+pub fn quiet_iceoryx2() {
+    static LOG_LEVEL: Once = Once::new();
+    LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+}
+
 /// Longest accepted role name.
 pub const MAX_ROLE_LEN: usize = 32;
 
@@ -43,8 +50,7 @@ impl Bus {
     /// iceoryx2's own log is set to errors only unless `IOX2_LOG_LEVEL` says otherwise.
     pub fn open(run: &RunId, role: &str, instance: u64) -> Result<Self, BusError> {
         validate_role(role)?;
-        static LOG_LEVEL: Once = Once::new();
-        LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+        quiet_iceoryx2();
         let node_name = run.scoped(role);
         let name = NodeName::new(&node_name).map_err(ipc("name a node", &node_name))?;
         let node = NodeBuilder::new()

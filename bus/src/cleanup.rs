@@ -60,6 +60,7 @@ pub struct SkippedPage {
 /// in place with a warning on stderr and listed in [`CleanupReport::skipped_pages`], so that
 /// a page another user planted never stops a run from starting.
 pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
+    crate::bus::quiet_iceoryx2();
     let mut report = CleanupReport::default();
     let config = Config::global_config();
 

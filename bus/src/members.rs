@@ -21,6 +21,7 @@ pub struct Member {
 
 /// The nodes of run `run`, alive or dead, in no particular order.
 pub fn members(run: &RunId) -> Result<Vec<Member>, BusError> {
+    crate::bus::quiet_iceoryx2();
     let prefix = run.scoped("");
     let mut found = Vec::new();
     Node::<ipc::Service>::list(Config::global_config(), |state| {

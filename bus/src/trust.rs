@@ -5,7 +5,7 @@
 //! The rule ([`Trust::allows`]): a topic has the role that publishes it ([`publishers`]);
 //! the publisher's node must be named `ballbot/<run>/<role>`, and its process must be the
 //! run's supervisor (for the supervisor's topics) or a process the supervisor started (its
-//! child) or admitted (an attached controller). A process of another user cannot open the
+//! descendant, through wrappers such as `sh -c`) or admitted (an attached controller). A process of another user cannot open the
 //! run's shared memory at all; a process of the same user that is not one of these can publish
 //! (shared memory cannot be protected from its own user), but every sample it sends is dropped
 //! before it reaches a component, counted, and reported as a [`Foreign`] publisher.
@@ -101,7 +101,7 @@ impl Trust {
     pub fn allows(&self, topic: Topic, pid: u32, node: &str) -> bool {
         let member = || {
             pid == self.supervisor
-                || parent_of(pid) == Some(self.supervisor)
+                || descends_from(pid, self.supervisor)
                 || self.admitted.lock().unwrap_or_else(|p| p.into_inner()).contains(&pid)
         };
         match publishers(topic) {
@@ -135,6 +135,23 @@ pub(crate) fn node_of(id: &iceoryx2::identifiers::UniqueNodeId) -> (u32, String)
     (pid, name)
 }
 
+/// How many generations up [`descends_from`] looks (wrappers such as `strace`, `sh -c` or a
+/// virtual-environment launcher put a few processes between the supervisor and a controller).
+const MAX_GENERATIONS: usize = 8;
+
+/// Whether process `pid` was started by process `ancestor`, directly or through wrappers.
+fn descends_from(pid: u32, ancestor: u32) -> bool {
+    let mut current = pid;
+    for _ in 0..MAX_GENERATIONS {
+        match parent_of(current) {
+            Some(parent) if parent == ancestor => return true,
+            Some(parent) if parent > 1 => current = parent,
+            _ => return false,
+        }
+    }
+    false
+}
+
 /// The parent of process `pid`, from `/proc/<pid>/stat`.
 fn parent_of(pid: u32) -> Option<u32> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
@@ -162,6 +179,15 @@ mod tests {
         // As its own supervisor, this process's children may publish; it itself may not.
         let trust = Trust::new(&run, me);
         let child = std::process::Command::new("sleep").arg("5").spawn().unwrap();
+        let wrapped =
+            std::process::Command::new("sh").args(["-c", "sleep 5; true"]).spawn().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let grandchild = std::fs::read_dir("/proc")
+            .unwrap()
+            .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
+            .find(|p| parent_of(*p) == Some(wrapped.id()))
+            .expect("sh started sleep");
+        assert!(trust.allows(Topic::Command, grandchild, &run.scoped("controller")), "wrapped");
         assert!(trust.allows(Topic::Truth, child.id(), &run.scoped("plant")));
         assert!(!trust.allows(Topic::Truth, child.id(), &run.scoped("estimator")));
         assert!(!trust.allows(Topic::Estimate, parent, &run.scoped("estimator")), "not a child");
@@ -170,8 +196,9 @@ mod tests {
         assert!(trust.allows(Topic::Control, 1, "anything"), "requests come from anyone");
         assert!(trust.allows(Topic::Event, child.id(), &run.scoped("plant")));
         assert!(!trust.allows(Topic::Event, 1, &run.scoped("plant")), "init is not a member");
-        let mut child = child;
-        let _ = child.kill();
-        let _ = child.wait();
+        for mut process in [child, wrapped] {
+            let _ = process.kill();
+            let _ = process.wait();
+        }
     }
 }

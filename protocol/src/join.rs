@@ -18,6 +18,9 @@ pub const RUN_ENV: &str = "BALLBOT_RUN_ID";
 pub const INSTANCE_ENV: &str = "BALLBOT_INSTANCE";
 /// Environment variable with the lockstep's CPU, likewise (absent: do not pin).
 pub const CPU_ENV: &str = "BALLBOT_CPU";
+/// Environment variable with the supervisor's process id, likewise (a controller started
+/// through a wrapper, `sh -c` or `strace`, is not the supervisor's child).
+pub const SUPERVISOR_ENV: &str = "BALLBOT_SUPERVISOR_PID";
 
 /// Instance ids of attached controllers start here: `ATTACH_BASE + pid`.
 pub const ATTACH_BASE: u64 = 1 << 40;
@@ -150,12 +153,19 @@ impl Join {
         })
     }
 
-    /// The run's supervisor process: this process's parent if the supervisor started it, else
-    /// the one live supervisor node of the run.
+    /// The run's supervisor process: as [`SUPERVISOR_ENV`] says (or this process's parent) if
+    /// the supervisor started it, else the one live supervisor node of the run.
     pub fn supervisor_pid(&self) -> Result<u32, JoinError> {
         if self.spawned {
-            // SAFETY: getppid has no preconditions.
-            return Ok(unsafe { libc::getppid() } as u32);
+            return match std::env::var(SUPERVISOR_ENV) {
+                Ok(pid) => pid.parse().map_err(|e: std::num::ParseIntError| JoinError::Malformed {
+                    name: SUPERVISOR_ENV,
+                    value: pid,
+                    reason: e.to_string(),
+                }),
+                // SAFETY: getppid has no preconditions.
+                Err(_) => Ok(unsafe { libc::getppid() } as u32),
+            };
         }
         let supervisors: Vec<u32> = members(&self.run)?
             .into_iter()

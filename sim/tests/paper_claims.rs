@@ -1,4 +1,5 @@
-//! The paper's claims about HSMC-ESO with the ECBF against PD-ESO and LQR-3D, on scenario 1.
+//! The paper's claims about HSMC-ESO with the ECBF against PD-ESO and LQR-3D, on scenarios 1
+//! and 3, as the README states them.
 //!
 //! With the paper's own settings (`rest_to_rest.toml`) the reference's combined tilt leaves the
 //! filter's cone, so the filter keeps HSMC-ESO inside the bound at the cost of tracking; with a
@@ -51,4 +52,46 @@ fn with_the_papers_box_reference_the_filter_trades_tracking_for_the_bound() {
     assert!(pd.max_tilt_rad > 0.1, "PD-ESO max tilt {}", pd.max_tilt_rad);
     // The filter refuses the reference's 0.141 rad combined tilt: HSMC-ESO falls behind.
     assert!(hsmc.metrics["x"].ise > 10.0 * pd.metrics["x"].ise);
+}
+
+/// Per law, in [`Law::ALL`] order, the runs of one scenario file.
+fn all(file: &str) -> [Summary; 3] {
+    Law::ALL.map(|l| run(file, l))
+}
+
+#[test]
+fn scenario_3_with_the_cone_config_hsmc_eso_tracks_best_arrives_first_and_everyone_stays_inside() {
+    let [hsmc, pd, lqr] = all("indoor_rrt_cone.toml");
+    for axis in ["x", "y", "phi_x", "phi_y"] {
+        let ise = |s: &Summary| s.metrics[axis].ise;
+        assert!(ise(&hsmc) < ise(&pd) && ise(&hsmc) < ise(&lqr), "{axis}");
+    }
+    for (s, name) in [(&hsmc, "HSMC-ESO"), (&pd, "PD-ESO"), (&lqr, "LQR-3D")] {
+        assert!(s.max_tilt_rad < 0.1, "{name} stays inside: {}", s.max_tilt_rad);
+    }
+    let arrival = |s: &Summary| s.time_to_goal_s.expect("arrives");
+    assert!(arrival(&hsmc) < arrival(&pd) && arrival(&hsmc) < arrival(&lqr));
+    let yaw = |s: &Summary| s.metrics["phi_z"].ise;
+    assert!(yaw(&lqr) < yaw(&hsmc) && yaw(&lqr) < yaw(&pd), "LQR-3D is best on yaw");
+}
+
+#[test]
+fn scenario_3_with_the_paper_config_only_hsmc_eso_stays_inside_but_it_tracks_worse() {
+    let [hsmc, pd, lqr] = all("indoor_rrt.toml");
+    assert!(hsmc.max_tilt_rad < 0.1, "HSMC-ESO max tilt {}", hsmc.max_tilt_rad);
+    assert!(pd.max_tilt_rad > 0.1 && lqr.max_tilt_rad > 0.1, "the baselines leave the bound");
+    for axis in ["x", "y", "phi_x", "phi_y"] {
+        let ise = |s: &Summary| s.metrics[axis].ise;
+        assert!(ise(&hsmc) > ise(&pd) && ise(&hsmc) > ise(&lqr), "{axis}");
+    }
+    let arrival = |s: &Summary| s.time_to_goal_s.expect("arrives");
+    assert!(arrival(&hsmc) > arrival(&pd) && arrival(&hsmc) > arrival(&lqr), "HSMC-ESO last");
+}
+
+#[test]
+fn scenario_1_with_the_paper_config_hsmc_eso_arrives_last() {
+    let [hsmc, pd, lqr] = all("rest_to_rest.toml");
+    let arrival = |s: &Summary| s.time_to_goal_s.expect("arrives");
+    assert!(arrival(&hsmc) > arrival(&pd) && arrival(&hsmc) > arrival(&lqr));
+    assert!(lqr.max_tilt_rad > 0.1, "LQR-3D leaves the bound too: {}", lqr.max_tilt_rad);
 }

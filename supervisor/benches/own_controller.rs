@@ -4,6 +4,9 @@
 //! time from `ballbot swap --exec` to the new controller commanding, for the Python and the
 //! Rust controller, in a live run at real time.
 //!
+//! The Python controller runs under the interpreter `python3` resolves to, and once more under
+//! `python3` as found on `PATH` (here a pyenv shim, which costs its own start-up).
+//!
 //! `cargo bench -p supervisor --bench own_controller [-- REPETITIONS]` (default 5; needs
 //! `pip install ./python` and `cargo build --release -p lqr-example`). Prints medians.
 
@@ -39,8 +42,8 @@ fn scenario(dir: &Path, name: &str, law: &str, exec: Option<&[&str]>) -> PathBuf
 
 /// Milliseconds from each `ballbot swap --exec <command>` to the new controller commanding,
 /// `count` swaps (alternating with swaps back to the built-in law) in one live run.
-fn swap_times(dir: &Path, command: &str, count: usize) -> Vec<f64> {
-    let run_id = format!("bench-swap-{}", std::process::id());
+fn swap_times(dir: &Path, tag: &str, command: &str, count: usize) -> Vec<f64> {
+    let run_id = format!("bench-swap-{tag}-{}", std::process::id());
     let mut live = ballbot()
         .args(["run", "scenarios/rest_to_rest.toml", "--rerun", "off", "--realtime", "1"])
         .args(["--duration", "25", "--run-id", &run_id, "--out"])
@@ -60,9 +63,9 @@ fn swap_times(dir: &Path, command: &str, count: usize) -> Vec<f64> {
     for _ in 0..count {
         let swap = ballbot().args(["swap", &run_id, "--exec", command]).output().unwrap();
         assert!(swap.status.success(), "{}", String::from_utf8_lossy(&swap.stderr));
-        // "controller 100 -> 101 (...), requested at step 400: 57 steps, 28.3 ms later"
+        // "controller 100 -> 101, requested at step 400: 57 steps, 28.3 ms later (...)"
         let text = String::from_utf8_lossy(&swap.stdout);
-        let ms = text.rsplit(", ").next().and_then(|t| t.split(' ').next()?.parse().ok());
+        let ms = text.split(" steps, ").nth(1).and_then(|t| t.split(' ').next()?.parse().ok());
         times.push(ms.unwrap_or_else(|| panic!("no latency in {text}")));
         let back = ballbot().args(["swap", &run_id, "--controller", "hsmc-eso"]).output().unwrap();
         assert!(back.status.success(), "{}", String::from_utf8_lossy(&back.stderr));
@@ -70,6 +73,13 @@ fn swap_times(dir: &Path, command: &str, count: usize) -> Vec<f64> {
     let _ = live.kill();
     let _ = live.wait();
     times
+}
+
+/// The interpreter `python3` runs, resolved (a `pyenv` shim in front of it is a shell script
+/// that alone takes about 70 ms to start here).
+fn python3() -> String {
+    let out = Command::new("python3").args(["-c", "import sys; print(sys.executable)"]).output();
+    String::from_utf8(out.expect("python3").stdout).unwrap().trim().to_owned()
 }
 
 fn main() {
@@ -80,7 +90,8 @@ fn main() {
     let lqr = root().join("target/release/lqr-example");
     assert!(lqr.exists(), "cargo build --release -p lqr-example first");
     let lqr = lqr.to_str().unwrap().to_owned();
-    let python = ["python3", "examples/python/pd_eso.py"];
+    let interpreter = python3();
+    let python = [interpreter.as_str(), "examples/python/pd_eso.py"];
     let configs: Vec<(&str, PathBuf)> = vec![
         ("built-in pd-eso", scenario(&dir, "pd", "pd-eso", None)),
         ("Python pd_eso.py", scenario(&dir, "py", "pd-eso", Some(&python))),
@@ -101,8 +112,12 @@ fn main() {
     }
     println!("  Python / built-in: {:.2}x", medians[1] / medians[0]);
     println!("  Rust example / built-in: {:.2}x", medians[3] / medians[2]);
-    for (name, command) in [("Python", python.join(" ")), ("Rust", lqr.clone())] {
-        let t = swap_times(&dir, &command, repetitions);
+    for (name, tag, command) in [
+        ("Python", "py", python.join(" ")),
+        ("Python via the python3 on PATH", "path", format!("python3 {}", python[1])),
+        ("Rust", "rs", lqr.clone()),
+    ] {
+        let t = swap_times(&dir, tag, &command, repetitions);
         let all: Vec<String> = t.iter().map(|x| format!("{x:.1}")).collect();
         println!(
             "swap --exec request to active, {name}: median {:.1} ms   [{}]",

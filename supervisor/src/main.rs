@@ -23,6 +23,9 @@ enum Command {
     Sweep(commands::sweep::SweepArgs),
     /// Plan a scenario's time-optimal reference; print the time and its optimality certificate.
     Plan(commands::plan::PlanArgs),
+    /// Regenerate every published result (README's generated section, docs/results.md), or
+    /// check with --check that they are what the code produces.
+    Results(commands::results::ResultsArgs),
     /// Show a recorded run in Rerun (or save the view as .rrd) from its MCAP file.
     Replay(commands::replay::ReplayArgs),
     /// Hot-swap the controller of a live run (its id is printed by `ballbot run`): to a
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => commands::sweep::run(args).map(|_| ()),
         Command::Plan(args) => commands::plan::run(args),
         Command::Replay(args) => commands::replay::run(args).map(|_| ()),
+        Command::Results(args) => commands::results::run(args),
         Command::Swap(args) => commands::swap::run(args).map(|_| ()),
         Command::Ps(args) => commands::swap::ps(args).map(|_| ()),
         Command::Model(args) => commands::model::run(args),

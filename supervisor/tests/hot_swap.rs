@@ -106,7 +106,7 @@ fn swaps_requested_from_a_second_process_during_a_live_run() {
         std::thread::sleep(Duration::from_millis(150));
         let swap = run(&["swap", &run_id, "--controller", law]);
         swap.assert_ok(&format!("ballbot swap --controller {law}"));
-        // "controller 100 -> 101 (pd-eso), requested at step 400: 57 steps, 28.3 ms later"
+        // "controller 100 -> 101, requested at step 400: 57 steps, 28.3 ms later (pd-eso)"
         let text = swap.stdout.trim().to_owned();
         let after = text.split("requested at step ").nth(1).unwrap_or_else(|| panic!("{text}"));
         let steps: u64 =

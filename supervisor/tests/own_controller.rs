@@ -234,8 +234,8 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
     let printed = printed.expect("the rerun CLI (pip install rerun-sdk==0.36.3)");
     let text = String::from_utf8_lossy(&printed.stdout);
     for swap in &swaps {
-        // "controller 100 -> 101 (...)": the viewer's table cuts long texts.
-        let head = swap.split(" (").next().unwrap();
+        // "controller 100 -> 101, requested ...": the viewer's table cuts long texts.
+        let head = swap.split([',', '(']).next().unwrap().trim_end();
         assert!(text.contains(head), "the Rerun event view lacks `{head}`");
     }
 }

@@ -329,17 +329,18 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         self.expire_requests(k)?;
         let procs = &self.procs;
         if let Some((old, next)) = self.controllers.activate(k, |id| procs.is_ready(id)) {
-            let mut text =
-                format!("controller {old} -> {} ({})", next.instance, next.kind.describe());
-            match next.why {
-                Why::Scheduled => {}
-                Why::Requested { step, at, .. } => text.push_str(&format!(
+            // What it is goes last: a long command line is what the event's text may cut.
+            let why = match next.why {
+                Why::Scheduled => String::new(),
+                Why::Requested { step, at, .. } => format!(
                     ", requested at step {step}: {} steps, {:.1} ms later",
                     k - step,
                     at.elapsed().as_secs_f64() * 1e3
-                )),
-                Why::Restart => text.push_str(", replacing a failed instance"),
-            }
+                ),
+                Why::Restart => ", replacing a failed instance".to_owned(),
+            };
+            let text =
+                format!("controller {old} -> {}{why} ({})", next.instance, next.kind.describe());
             self.emit(k, EventKind::Swap, next.instance, &text)?;
         }
         Ok(())

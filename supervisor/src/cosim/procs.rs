@@ -12,6 +12,10 @@ use std::path::PathBuf;
 use std::process::{Child, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+/// Environment variables that size the thread pools of numerical libraries; an external
+/// controller gets 1 for each that its environment does not set.
+const BLAS_THREAD_POOLS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
+
 /// How the supervisor holds a process.
 enum Handle {
     /// One it started: its child.
@@ -148,6 +152,7 @@ impl Procs {
         let mut command = std::process::Command::new(program);
         command.args(args).env(protocol::RUN_ENV, l.run.as_str());
         command.env(protocol::INSTANCE_ENV, instance.to_string());
+        command.env(protocol::SUPERVISOR_ENV, std::process::id().to_string());
         if let Some(page) = bus::bells::created_page(&l.run) {
             command.env(bus::bells::PAGE_ENV, page);
         }
@@ -157,6 +162,13 @@ impl Procs {
         if let Some((cpu, mask)) = &l.lockstep_cpu {
             command.env(protocol::CPU_ENV, cpu.to_string());
             mask.apply_to_child(&mut command);
+        }
+        // It runs on the lockstep's one core, where a numerical library's thread pool (NumPy's
+        // OpenBLAS starts a thread per CPU) can only compete with the controller itself.
+        for pool in BLAS_THREAD_POOLS {
+            if std::env::var_os(pool).is_none() {
+                command.env(pool, "1");
+            }
         }
         command.stdin(Stdio::null());
         let what = format!("the controller `{}`", exec.argv.join(" "));

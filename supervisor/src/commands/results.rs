@@ -1,0 +1,406 @@
+//! `ballbot results [--check]`: regenerates every result the README publishes, from the code as
+//! it is: Table 2 (scenario 3) in the paper's setting and in the cone-consistent one beside the
+//! paper's numbers, the findings the prose states (who tracks best, who stays inside the tilt
+//! bound, who arrives first, on scenarios 1 and 3), the disturbance peaks and the sweep's
+//! record. It writes `docs/results.md` and the README's section between the markers
+//! [`BEGIN`] and [`END`]; with `--check` it writes nothing and fails, naming the first line
+//! that differs, when either file is not what the code produces.
+//!
+//! Every run is in process (bit-identical to the multi-process runs, see
+//! `supervisor/tests/cosim_determinism.rs`), so the output is the same on every machine.
+
+use crate::commands::compare::with_law;
+use crate::commands::sweep::{Ranges, sweep};
+use crate::report::RunTrace;
+use crate::report::metrics::tilt;
+use anyhow::{Context, Result, bail};
+use controller::Law;
+use indicatif::ProgressBar;
+use sim::Scenario;
+use sim::lockstep::{Discard, run_in_process};
+use sim::metrics::Summary;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The line that opens the generated part of the README.
+pub const BEGIN: &str = "<!-- results:begin (written by `ballbot results`; do not edit) -->";
+/// The line that closes it.
+pub const END: &str = "<!-- results:end -->";
+
+/// Arguments of `ballbot results`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ResultsArgs {
+    /// Compare instead of writing: fail if a file differs from what the code produces.
+    #[arg(long)]
+    pub check: bool,
+    /// The results page.
+    #[arg(long, default_value = "docs/results.md")]
+    pub out: PathBuf,
+    /// The README whose generated section is rewritten.
+    #[arg(long, default_value = "README.md")]
+    pub readme: PathBuf,
+    /// The folder of the scenario files.
+    #[arg(long, default_value = "scenarios")]
+    pub scenarios: PathBuf,
+}
+
+/// Table 2 of the paper (scenario 3): ISE and IAE per output and controller, in the order of
+/// [`OUTPUTS`] and [`Law::ALL`], as printed.
+const PAPER_TABLE_2: [[(&str, &str); 3]; 5] = [
+    [("0.05", "2.001"), ("0.09", "2.464"), ("0.09", "2.651")],
+    [("0.10", "2.422"), ("0.24", "3.890"), ("0.25", "3.936")],
+    [("0.002", "0.3595"), ("0.003", "0.5235"), ("0.003", "0.4328")],
+    [("0.0003", "0.1138"), ("0.0002", "0.0970"), ("0.0002", "0.0969")],
+    [("4.4e-9", "0.0005"), ("7.4e-9", "0.0006"), ("1.4e-10", "8.6e-5")],
+];
+
+/// The outputs of Table 2, in its order.
+const OUTPUTS: [&str; 5] = ["x", "y", "phi_x", "phi_y", "phi_z"];
+
+/// The tilt outputs and positions the paper's tracking claim is about.
+const TRACKED: [&str; 4] = ["x", "y", "phi_x", "phi_y"];
+
+/// Seconds after the push's start in which the disturbance is looked at.
+const PUSH_WINDOW: f64 = 3.0;
+
+/// Seeds of the published sweep.
+const SWEEP_SEEDS: u64 = 100;
+
+/// `x` with 3 significant digits, as the tables print it (`0.000637`, `9.00e-5`).
+pub fn g3(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let exponent = x.abs().log10().floor() as i32;
+    if !(-4..3).contains(&exponent) {
+        return format!("{x:.2e}");
+    }
+    format!("{x:.*}", (2 - exponent).max(0) as usize)
+}
+
+/// One scenario run once per built-in law, in the order of [`Law::ALL`].
+struct Comparison {
+    summaries: Vec<Summary>,
+}
+
+impl Comparison {
+    fn of(scenario: &Scenario) -> Result<Self> {
+        let summaries = Law::ALL
+            .iter()
+            .map(|&law| run_in_process(&with_law(scenario, law), &mut Discard))
+            .collect::<Result<_, _>>()?;
+        Ok(Self { summaries })
+    }
+
+    fn ise(&self, law: usize, output: &str) -> f64 {
+        self.summaries[law].metrics[output].ise
+    }
+
+    fn iae(&self, law: usize, output: &str) -> f64 {
+        self.summaries[law].metrics[output].iae
+    }
+
+    /// The law with the lowest ISE on `output`.
+    fn best(&self, output: &str) -> usize {
+        (0..Law::ALL.len())
+            .min_by(|&a, &b| self.ise(a, output).total_cmp(&self.ise(b, output)))
+            .unwrap()
+    }
+
+    /// `HSMC-ESO tracks x, y, phi_x and phi_y best` or which law is best on which output.
+    fn tracking(&self) -> String {
+        let best: Vec<usize> = TRACKED.iter().map(|o| self.best(o)).collect();
+        if best.iter().all(|&b| b == best[0]) {
+            return format!("{} tracks x, y, phi_x and phi_y best", Law::ALL[best[0]].label());
+        }
+        let each: Vec<String> = TRACKED
+            .iter()
+            .zip(&best)
+            .map(|(o, &b)| format!("{o}: {}", Law::ALL[b].label()))
+            .collect();
+        format!("the best tracking is {}", each.join(", "))
+    }
+
+    /// `max tilt: HSMC-ESO 0.093 (inside), PD-ESO 0.100 (leaves it), ...`.
+    fn tilts(&self, bound: f64) -> String {
+        let each: Vec<String> = self
+            .summaries
+            .iter()
+            .zip(Law::ALL)
+            .map(|(s, law)| {
+                let verdict = if s.max_tilt_rad <= bound { "inside" } else { "leaves it" };
+                format!("{} {} ({verdict})", law.label(), g3(s.max_tilt_rad))
+            })
+            .collect();
+        format!("max tilt against the {bound} rad bound: {}", each.join(", "))
+    }
+
+    /// `arrival: HSMC-ESO first at 22.3 s, PD-ESO 24.0 s, ...`.
+    fn arrival(&self) -> String {
+        let times: Vec<Option<f64>> = self.summaries.iter().map(|s| s.time_to_goal_s).collect();
+        let first = (0..times.len())
+            .filter(|&i| times[i].is_some())
+            .min_by(|&a, &b| times[a].unwrap().total_cmp(&times[b].unwrap()));
+        let each: Vec<String> = Law::ALL
+            .iter()
+            .zip(&times)
+            .map(|(law, t)| match t {
+                Some(t) => format!("{} {t:.1} s", law.label()),
+                None => format!("{} does not arrive", law.label()),
+            })
+            .collect();
+        let lead = first.map_or("nobody arrives".to_owned(), |i| {
+            format!("{} arrives first", Law::ALL[i].label())
+        });
+        format!("{lead} ({})", each.join(", "))
+    }
+
+    /// `RMS wheel torque: ...` and who has the smallest.
+    fn torque(&self) -> String {
+        let each: Vec<String> = self
+            .summaries
+            .iter()
+            .zip(Law::ALL)
+            .map(|(s, law)| format!("{} {}", law.label(), g3(s.rms_torque_nm)))
+            .collect();
+        format!("RMS wheel torque (N m): {}", each.join(", "))
+    }
+
+    /// The findings of one scenario, as Markdown list items.
+    fn findings(&self, bound: f64) -> String {
+        let yaw = Law::ALL[self.best("phi_z")].label();
+        format!(
+            "  - {}\n  - {}\n  - {}\n  - {}\n  - {yaw} is best on yaw (phi_z ISE)\n",
+            self.tracking(),
+            self.tilts(bound),
+            self.arrival(),
+            self.torque()
+        )
+    }
+}
+
+/// Every published result.
+struct Results {
+    paper: Comparison,
+    cone: Comparison,
+    scenario1_paper: Comparison,
+    scenario1_cone: Comparison,
+    bound: f64,
+    /// Peak tilts in the window after the push: the three laws, then HSMC-ESO without ECBF.
+    push: [f64; 4],
+    push_force: f64,
+    /// Per law: runs inside the bound (with the sweep's allowance), runs, largest and median
+    /// peak tilt.
+    sweep: Vec<(String, usize, usize, f64, f64)>,
+}
+
+fn load(dir: &Path, file: &str) -> Result<Scenario> {
+    Scenario::load(&dir.join(file)).with_context(|| format!("loading {file}"))
+}
+
+/// Peak tilt of `scenario` in the window after `from`.
+fn window_peak(scenario: &Scenario, from: f64) -> Result<f64> {
+    let mut trace = RunTrace::new();
+    run_in_process(scenario, &mut trace)?;
+    Ok(trace
+        .truth
+        .iter()
+        .filter(|t| (from..=from + PUSH_WINDOW).contains(&t.header.sim_time))
+        .map(|t| tilt(&t.q))
+        .fold(0.0, f64::max))
+}
+
+impl Results {
+    fn compute(dir: &Path) -> Result<Self> {
+        let paper_config = load(dir, "indoor_rrt.toml")?;
+        let pushed = load(dir, "push_disturbance.toml")?;
+        let Some(push) = pushed.plant.pushes.first() else {
+            bail!("push_disturbance.toml has no push");
+        };
+        let (start, push_force) =
+            (push.start, push.force.iter().map(|f| f * f).sum::<f64>().sqrt());
+        let mut push_peaks = [0.0; 4];
+        for (i, &law) in Law::ALL.iter().enumerate() {
+            push_peaks[i] = window_peak(&with_law(&pushed, law), start)?;
+        }
+        let mut unfiltered = with_law(&pushed, Law::HsmcEso);
+        unfiltered.controller.config.ecbf.enabled = Some(false);
+        push_peaks[3] = window_peak(&unfiltered, start)?;
+        let swept = load(dir, "rest_to_rest_cone.toml")?;
+        let seeds: Vec<u64> = (1..=SWEEP_SEEDS).collect();
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let result =
+            sweep(&swept, &Law::ALL, &seeds, &Ranges::default(), threads, &ProgressBar::hidden());
+        let sweep = result
+            .distributions
+            .iter()
+            .map(|d| {
+                let tilt = d.metrics.iter().find(|m| m.metric == "max_tilt_rad");
+                let (max, median) =
+                    tilt.map_or((f64::NAN, f64::NAN), |m| (m.quantiles.max, m.quantiles.median));
+                (d.controller.clone(), d.inside_bound, d.runs, max, median)
+            })
+            .collect();
+        Ok(Self {
+            bound: paper_config.controller.config.theta_max,
+            paper: Comparison::of(&paper_config)?,
+            cone: Comparison::of(&load(dir, "indoor_rrt_cone.toml")?)?,
+            scenario1_paper: Comparison::of(&load(dir, "rest_to_rest.toml")?)?,
+            scenario1_cone: Comparison::of(&swept)?,
+            push: push_peaks,
+            push_force,
+            sweep,
+        })
+    }
+
+    /// Table 2, paper beside ours in both settings.
+    fn table(&self) -> String {
+        let mut out = String::from(
+            "| output | controller | ISE paper | ISE ours, paper config | ISE ours, cone config \
+             | IAE paper | IAE ours, paper config | IAE ours, cone config |\n\
+             |---|---|---|---|---|---|---|---|\n",
+        );
+        for (o, output) in OUTPUTS.iter().enumerate() {
+            for (l, law) in Law::ALL.iter().enumerate() {
+                let (ise, iae) = PAPER_TABLE_2[o][l];
+                let _ = writeln!(
+                    out,
+                    "| {output} | {} | {ise} | {} | {} | {iae} | {} | {} |",
+                    law.label(),
+                    g3(self.paper.ise(l, output)),
+                    g3(self.cone.ise(l, output)),
+                    g3(self.paper.iae(l, output)),
+                    g3(self.cone.iae(l, output)),
+                );
+            }
+        }
+        out
+    }
+
+    /// The README's generated section: the table and the findings.
+    fn readme_section(&self) -> String {
+        let b = self.bound;
+        format!(
+            "{BEGIN}\n{}\nWhat the table's runs show (`ballbot results` writes this from them):\n\n\
+             - Scenario 3, cone config:\n{}- Scenario 3, paper config:\n{}\
+             - Scenario 1, cone config (`rest_to_rest_cone.toml`):\n{}\
+             - Scenario 1, paper config (`rest_to_rest.toml`):\n{}\n\
+             **Disturbance** (`scenarios/push_disturbance.toml`, a {} N push on the body at \
+             t = 8 s): in the {PUSH_WINDOW} s after it the tilt peaks at {} rad with HSMC-ESO, {} \
+             with PD-ESO and {} with LQR-3D; with the ECBF switched off HSMC-ESO reaches {} rad.\n\
+             **Sweep** ({SWEEP_SEEDS} seeds of `rest_to_rest_cone.toml`, masses and inertias \
+             within +-20 %, one random 20-40 N push each): {}.\n{END}",
+            self.table(),
+            self.cone.findings(b),
+            self.paper.findings(b),
+            self.scenario1_cone.findings(b),
+            self.scenario1_paper.findings(b),
+            g3(self.push_force),
+            g3(self.push[0]),
+            g3(self.push[1]),
+            g3(self.push[2]),
+            g3(self.push[3]),
+            self.sweep
+                .iter()
+                .map(|(c, inside, runs, max, median)| format!(
+                    "{c} stays within {b} rad + 1 mrad in {inside} of {runs} runs (largest peak \
+                     {}, median {})",
+                    g3(*max),
+                    g3(*median)
+                ))
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    }
+
+    /// `docs/results.md`.
+    fn page(&self) -> String {
+        format!(
+            "# Published results\n\nWritten by `ballbot results` from in-process runs of the \
+             scenario files; `ballbot results --check` (run by the tests) fails when the code \
+             no longer produces them. The README includes the same section.\n\n{}\n",
+            self.readme_section()
+        )
+    }
+}
+
+/// The README with its generated section replaced by `section`.
+fn with_section(readme: &str, section: &str) -> Result<String> {
+    let (Some(start), Some(end)) = (readme.find(BEGIN), readme.find(END)) else {
+        bail!("the README has no `{BEGIN}` ... `{END}` section");
+    };
+    Ok(format!("{}{section}{}", &readme[..start], &readme[end + END.len()..]))
+}
+
+/// The first line where `ours` and `theirs` differ, for the message.
+fn first_difference(ours: &str, theirs: &str) -> String {
+    let (mut a, mut b) = (ours.lines(), theirs.lines());
+    for n in 1.. {
+        match (a.next(), b.next()) {
+            (Some(x), Some(y)) if x == y => continue,
+            (x, y) => {
+                return format!(
+                    "line {n}:\n  the code produces: {}\n  the file says:     {}",
+                    x.unwrap_or("(end)"),
+                    y.unwrap_or("(end)")
+                );
+            }
+        }
+    }
+    unreachable!()
+}
+
+/// Runs `ballbot results`.
+pub fn run(args: &ResultsArgs) -> Result<()> {
+    let results = Results::compute(&args.scenarios)?;
+    let readme_now = std::fs::read_to_string(&args.readme)
+        .with_context(|| format!("reading {}", args.readme.display()))?;
+    let readme = with_section(&readme_now, &results.readme_section())?;
+    let page = results.page();
+    for (path, text) in [(&args.readme, &readme), (&args.out, &page)] {
+        if args.check {
+            let now = std::fs::read_to_string(path).unwrap_or_default();
+            if now != *text {
+                bail!(
+                    "{} differs from the results: {}",
+                    path.display(),
+                    first_difference(text, &now)
+                );
+            }
+        } else {
+            std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    eprintln!(
+        "{} {} and {}",
+        if args.check { "checked" } else { "wrote" },
+        args.readme.display(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn three_significant_digits() {
+        assert_eq!(g3(0.000637), "0.000637");
+        assert_eq!(g3(0.0935), "0.0935");
+        assert_eq!(g3(2.001), "2.00");
+        assert_eq!(g3(22.34), "22.3");
+        assert_eq!(g3(9.0e-5), "9.00e-5");
+        assert_eq!(g3(1234.0), "1.23e3");
+    }
+
+    #[test]
+    fn the_section_is_replaced_and_a_difference_is_named() {
+        let readme = format!("intro\n{BEGIN}\nold\n{END}\noutro\n");
+        let new = with_section(&readme, &format!("{BEGIN}\nnew\n{END}")).unwrap();
+        assert_eq!(new, format!("intro\n{BEGIN}\nnew\n{END}\noutro\n"));
+        assert!(with_section("no markers", "x").is_err());
+        let diff = first_difference("a\nb 0.093\n", "a\nb 0.094\n");
+        assert!(diff.starts_with("line 2:") && diff.contains("0.093") && diff.contains("0.094"));
+    }
+}
