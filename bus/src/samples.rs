@@ -32,7 +32,7 @@ pub struct Tick {
     pub header: Header,
     /// Approved virtual torques `[tau_x, tau_y, tau_z]` for the interval ending at this step \[N m\].
     pub tau_v: [f64; 3],
-    /// Instance id of the controller whose command this is (0: the supervisor's fallback).
+    /// Instance id of the controller whose command this is (1: the supervisor's fallback).
     pub source: u64,
     /// Instance id of the controller that must answer this step.
     pub active_controller: u64,
@@ -67,7 +67,7 @@ pub struct PlantTruth {
     /// Total mechanical energy \[J\].
     pub energy: f64,
     /// True total disturbance of the planes `[f_x, f_phi_y, f_y, f_phi_x]`, the quantity the
-    /// ESO estimates: the plane's acceleration minus `g u` (SPEC section 4).
+    /// ESO estimates: the plane's acceleration minus `g u` (paper Eq. 22-23).
     pub disturbance: [f64; 4],
 }
 

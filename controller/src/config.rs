@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 /// Which law computes the tilt torques.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Law {
-    /// HSMC with ESO (SPEC section 5), LQG yaw, ECBF safety filter on by default.
+    /// HSMC with ESO (paper Section 3.2), LQG yaw, ECBF safety filter on by default.
     #[default]
     #[serde(rename = "hsmc-eso")]
     HsmcEso,
@@ -91,7 +91,7 @@ impl Default for ControllerConfig {
     }
 }
 
-/// The exponential CBF safety filter (SPEC section 6, Eq. 58-60) and its robust margin
+/// The exponential CBF safety filter (paper Section 3.3, Eq. 58-60) and its robust margin
 /// (Theorem 3, Eq. 64-78).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -131,7 +131,7 @@ impl Default for EcbfConfig {
     }
 }
 
-/// HSMC gains (SPEC section 5, Eq. 39-50), the same for both planes.
+/// HSMC gains (paper Section 3.2, Eq. 39-50), the same for both planes.
 ///
 /// Mapping of the paper's list `k1..k7 = 1, 5, 2, 3, -5, -1, 1` (Section 4, unlabelled): `k1`,
 /// `k2` are the first-layer slopes, `k3 = k_alpha`, `k4 = k_beta`, `k7 = k` the reaching gain.
@@ -204,7 +204,7 @@ impl Default for LqrWeights {
     }
 }
 
-/// LQG yaw (SPEC section 7): LQR on `[phi_z, phi_z']` plus the integral `w = k_i int e dt`.
+/// LQG yaw (paper Section 3.4): LQR on `[phi_z, phi_z']` plus the integral `w = k_i int e dt`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct YawGains {

@@ -1,4 +1,4 @@
-//! The exponential control barrier function on the tilt cone (SPEC section 6, Eq. 58-60) and
+//! The exponential control barrier function on the tilt cone (paper Section 3.3, Eq. 58-60) and
 //! the robust margin of Theorem 3 (Eq. 61-78).
 //!
 //! Safe set: `h = theta_max^2 - phi_x^2 - phi_y^2 >= 0` (the cone of Figure 3). With the ESO's

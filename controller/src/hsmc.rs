@@ -1,4 +1,4 @@
-//! Hierarchical sliding mode control on the ESO's estimates (SPEC section 5, Eq. 39-50).
+//! Hierarchical sliding mode control on the ESO's estimates (paper Section 3.2, Eq. 39-50).
 //!
 //! Per plane, with the errors of [`PlaneErrors`] and the ESO's `f_hat`:
 //! `s = k_alpha (e1' + k1 e1) + k_beta (e2' + k2 e2)` (Eq. 40-43) and

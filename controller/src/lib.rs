@@ -1,4 +1,5 @@
-//! HSMC-ESO with the ECBF-QP safety filter, LQG yaw, PD-ESO and LQR-3D (SPEC sections 5-8).
+//! HSMC-ESO with the ECBF-QP safety filter, LQG yaw, PD-ESO and LQR-3D (paper Sections 3.2-3.4
+//! and 4).
 //!
 //! [`Controller`] is the component: built from a [`ControllerConfig`] (the scenario's
 //! `[controller]` table), it maps an [`Estimate`] and a [`Reference`] to a [`Command`] each

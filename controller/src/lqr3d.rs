@@ -1,4 +1,4 @@
-//! LQR on the 3D model linearised at upright rest, the paper's second baseline (SPEC section 8,
+//! LQR on the 3D model linearised at upright rest, the paper's second baseline (paper Section 4,
 //! Eq. 97-98).
 //!
 //! `K` is computed from the model, `(A, B) = model::linear::linearize_upright` (state `[q, q']`,

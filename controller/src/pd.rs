@@ -1,4 +1,4 @@
-//! PD on the ESO's estimates, the paper's first baseline (SPEC section 8, Eq. 95-96).
+//! PD on the ESO's estimates, the paper's first baseline (paper Section 4, Eq. 95-96).
 //!
 //! Sign convention: the paper prints `u = kp1 e_x + kd1 e_x' + kp2 e_phi + kd2 e_phi'` with
 //! positive gains. In this model's convention that law is unstable (with the upright planar

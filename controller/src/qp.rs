@@ -1,4 +1,4 @@
-//! The safety filter: one QP over the three virtual torques (SPEC section 6, Eq. 59-60),
+//! The safety filter: one QP over the three virtual torques (paper Section 3.3, Eq. 59-60),
 //! solved with Clarabel.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! LQG yaw with integral action (SPEC section 7, paper Section 3.4, Eq. 79-81).
+//! LQG yaw with integral action (paper Section 3.4, Eq. 79-81).
 //!
 //! The plant is `phi_z'' = b tau_z` (Eq. 20, `b = gain / inertia` of
 //! [`model::planar::YawModel`]); the estimate `[phi_z_hat, phi_z_hat']` comes from the

@@ -1,4 +1,4 @@
-//! The extended state observer of one tilt plane (SPEC section 4, paper Eq. 22-38).
+//! The extended state observer of one tilt plane (paper Sections 3.1-3.2, Eq. 22-38).
 //!
 //! The plane `q1' = q2, q2' = f + g u` (Eq. 23) with `q1 = [pos, phi]` measured, `g = M^-1 J`
 //! (Eq. 22) and `f` the total disturbance. The ESO (Eq. 36-38) has identity gain blocks, so it

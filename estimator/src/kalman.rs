@@ -1,4 +1,4 @@
-//! Steady-state Kalman filter of the yaw plane (SPEC section 7, paper Eq. 20 and Eq. 80).
+//! Steady-state Kalman filter of the yaw plane (paper Section 3.4, Eq. 20 and Eq. 80).
 //!
 //! Model: `phi_z'' = b tau_z` with `b = gain / inertia` of [`model::planar::YawModel`] (the
 //! coupling `d_xy` is the process noise), state `x = [phi_z, phi_z']`, measurement `phi_z`.

@@ -1,4 +1,4 @@
-//! Extended state observers per tilt plane and the yaw Kalman filter (SPEC sections 4 and 7).
+//! Extended state observers per tilt plane and the yaw Kalman filter (paper Eq. 22-38 and 80).
 //!
 //! [`Estimator`] is the component: each control step it takes the measured
 //! `[x, y, phi_x, phi_y, phi_z]` and the virtual torques applied over the last period, and returns

@@ -3,7 +3,7 @@
 //! The plant is held upright by a PD on its *true* state (so the test does not depend on the
 //! controller crate) plus sinusoidal excitation torques, from a 0.05 rad tilt in both planes
 //! and a 0.1 rad yaw. The truth of the total disturbance is the plane's acceleration from the
-//! 3D model minus `g u` (SPEC section 4), `g` from the planar model at the true tilt.
+//! 3D model minus `g u` (paper Eq. 22-23), `g` from the planar model at the true tilt.
 
 use estimator::{EstimateOut, Estimator, EstimatorConfig};
 use model::Params;

@@ -3,7 +3,7 @@
 
     python3 model/derive/derive_eom.py > model/src/eom/generated.rs
 
-Conventions (SPEC section 2, also documented at `model::eom`):
+Conventions (paper Sections 2.1-2.2, Eq. 1-8; also documented at `model::eom`):
   q = [x, y, phi_x, phi_y, phi_z], R = Rz(phi_z) Ry(phi_y) Rx(phi_x), world z up;
   ball centre (x, y, r_b), body CoM at ball centre + R [0, 0, l];
   ball angular velocity (world) w_ball = [-y'/r_b, x'/r_b, 0];

@@ -1,4 +1,4 @@
-//! Differential flatness of the tilt planes (SPEC section 9, paper Eq. 82-93).
+//! Differential flatness of the tilt planes (paper Section 3.5, Eq. 82-93).
 //!
 //! Eliminating the torque from the xz plane (`r_b` times row 1 plus row 2 of Eq. 17) and taking
 //! small angles gives `S1 x'' + S2 phi'' = g l m_a phi` (Eq. 84). The flat output

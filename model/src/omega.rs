@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, Vector3};
 /// set of wheel torques in column j. For `alpha = 45 deg`, `beta = 120 deg` this is the printed
 /// matrix `[[2 sqrt2/3, 0, sqrt2/3], [-sqrt2/3, sqrt6/3, sqrt2/3], [-sqrt2/3, -sqrt6/3, sqrt2/3]]`,
 /// and with it the 3D model's input gains at upright are the planar `J_xz = [-1/r_w, r_b/r_w]`,
-/// `J_yz = [1/r_w, r_b/r_w]`, `J_xy = -r_b/r_w` (SPEC section 3; tested in `tests/planar.rs`).
+/// `J_yz = [1/r_w, r_b/r_w]`, `J_xy = -r_b/r_w` (paper Eq. 17-20; tested in `tests/planar.rs`).
 /// Built from the geometry so that other zenith and azimuth angles work too.
 pub fn omega(params: &Params) -> Matrix3<f64> {
     let (sa, ca) = params.alpha().sin_cos();

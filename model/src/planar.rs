@@ -1,4 +1,4 @@
-//! The planar models of SPEC section 3 (paper Eq. 17-20): xz, yz and yaw.
+//! The planar models of paper Section 2.3 (Eq. 17-20): xz, yz and yaw.
 //!
 //! Each plane reads `M [pos'', phi''] + N + d = J u` with `u` the plane's virtual torque
 //! (`tau_y` for xz, `tau_x` for yz). The coefficients follow the conventions of [`crate::eom`]:
@@ -60,7 +60,7 @@ impl PlanarModel {
         }
     }
 
-    /// Input gain `g = M^-1 J` of the ESO form `q'' = f + g u` (SPEC section 4).
+    /// Input gain `g = M^-1 J` of the ESO form `q'' = f + g u` (paper Eq. 23).
     pub fn input_gain(&self) -> Vector2<f64> {
         self.m.try_inverse().expect("planar inertia is positive definite") * self.j
     }

@@ -5,7 +5,7 @@ use model::linear::linearize_upright;
 use model::riccati::{care, care_residual, lqr};
 use nalgebra::{DMatrix, DVector};
 
-/// Eq. 98 as printed (SPEC section 8).
+/// Eq. 98 as printed (paper Section 4).
 const PAPER_K: [[f64; 10]; 3] = [
     [0.0, -1.05, 10.69, 0.0, -0.57, 0.0, -1.87, 2.79, 0.0, -0.58],
     [0.91, 0.52, -5.34, 9.25, -0.57, 1.62, 0.93, -1.37, 2.41, -0.58],

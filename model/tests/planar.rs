@@ -1,4 +1,5 @@
-//! The 3D model restricted to each plane reproduces the planar models of SPEC section 3.
+//! The 3D model restricted to each plane reproduces the planar models of paper Section 2.3
+//! (Eq. 17-20).
 
 use model::Params;
 use model::eom::{Dynamics, State};

@@ -1,5 +1,6 @@
 //! The in-process runner: every component in one process, the same stages and the same lockstep
-//! schedule as the co-simulation (DESIGN.md), so that both give bit-identical samples.
+//! schedule as the co-simulation (`docs/architecture.md`), so that both give bit-identical
+//! samples.
 
 use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Summary};

@@ -1,6 +1,6 @@
-//! Each component as a pure function of its input samples (DESIGN.md: components with declared
-//! inputs and outputs). The in-process runner and the co-simulation's processes both call these,
-//! which is what makes their samples bit-identical.
+//! Each component as a pure function of its input samples (components with declared inputs and
+//! outputs, see `docs/architecture.md`). The in-process runner and the co-simulation's processes
+//! both call these, which is what makes their samples bit-identical.
 //!
 //! Step `k` of the lockstep: the [`Tick`] carries the command approved for step `k - 1`; the
 //! plant integrates it (for `k > 0`) and publishes measurement and truth of step `k`; the

@@ -1,6 +1,6 @@
 //! The full 3D Euler-Lagrange model `M(q) q'' + N(q, q') = J(q)^T tau` (paper Eq. 4-9).
 //!
-//! `M`, `N` and `J` are derived symbolically from the Lagrangian of SPEC section 2 by
+//! `M`, `N` and `J` are derived symbolically from the Lagrangian of paper Section 2.2 by
 //! `model/derive/derive_eom.py` (sympy), which writes `generated`; nothing is linearised or
 //! dropped. The conventions are those of the crate root: `q = [x, y, phi_x, phi_y, phi_z]`,
 //! `R = Rz(phi_z) Ry(phi_y) Rx(phi_x)`, body CoM at ball centre `+ R [0, 0, l]`, ball angular

@@ -1,6 +1,6 @@
 //! The multi-process co-simulation: the supervisor launches one process per component, drives
 //! the lockstep over iceoryx2, enforces every step's deadline, swaps controllers and survives
-//! component crashes (DESIGN.md, issues 5 and 6).
+//! component crashes (see `docs/architecture.md`).
 //!
 //! # A step
 //!
