@@ -150,7 +150,11 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
     let dir = TestDir::new("live-own");
     let out = dir.join("out");
     let run_id = format!("own-live-{}", std::process::id());
-    let scenario = scenario("rest_to_rest");
+    // Not a test of deadlines: a generous one keeps a loaded machine's hiccup (an unpinned
+    // attached Python process, a cold first call) from turning a step into the fallback's.
+    let scenario = scenario_variant(&dir, "live.toml", "rest_to_rest", |t| {
+        set(t, "timing", "step_deadline_ms", 1000.0)
+    });
     let mut live = Live::start(&[
         "run",
         scenario.to_str().unwrap(),
