@@ -23,13 +23,14 @@ use crate::trust::{Foreign, Trust, node_of};
 /// lockstep (a live subscriber is at most a few steps behind) while a dead subscriber's full
 /// buffer never blocks a publisher.
 pub mod qos {
-    /// Publishers per topic: the owner, a second controller during a swap, restarted
-    /// components not yet cleaned up, a foreign process in tests; every node on `event`.
-    pub const MAX_PUBLISHERS: usize = 8;
+    /// Publishers per topic: the owner, controllers during a swap (each with two on `event`,
+    /// and a retired one may take a while to leave), restarted components not yet cleaned up,
+    /// a foreign process in tests; every node on `event`.
+    pub const MAX_PUBLISHERS: usize = 16;
     /// Subscribers per topic: the consumer(s), the supervisor, swap tools, tests.
     pub const MAX_SUBSCRIBERS: usize = 8;
     /// Processes that may open one service.
-    pub const MAX_NODES: usize = 16;
+    pub const MAX_NODES: usize = 32;
     /// Samples a subscriber buffers before a publisher discards new ones for it. In lockstep a
     /// subscriber holds at most a few; the margin covers a supervisor busy with logging.
     pub const SUBSCRIBER_BUFFER: usize = 64;

@@ -1,6 +1,7 @@
 """Write a ballbot controller in Python.
 
-A controller is any object with a ``step(inp)`` method. Every lockstep step it gets an
+A controller is any object with a ``step(inp)`` method, or a plain function ``f(inp)``.
+Every lockstep step it gets an
 :class:`Input` (the estimate, the reference, the torque applied over the last interval, the
 period and limits) and returns an :class:`Output` or just the 3 virtual torques ``tau_v``
 [N m]. :func:`run` serves it until the supervisor stops it::
@@ -27,9 +28,10 @@ SIGTERM end it (it returns None) instead of raising KeyboardInterrupt; other Pyt
 keep running between steps.
 """
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
-from ballbot._ballbot import PROTOCOL_VERSION, Input, JoinError, Output, run
+from ballbot._ballbot import PROTOCOL_VERSION, Input, JoinError, Output
+from ballbot._ballbot import run as _serve
 
 __all__ = ["PROTOCOL_VERSION", "Controller", "Input", "JoinError", "Output", "run"]
 
@@ -49,3 +51,31 @@ class Controller:
         restart it, with ``inp.taking_over`` set at its first step.
         """
         raise NotImplementedError(f"{type(self).__name__}.step(inp) is not implemented")
+
+
+class _Function:
+    """A plain function ``f(inp)`` served as a controller."""
+
+    def __init__(self, function: Callable[[Input], Output | Sequence[float]]):
+        self.step = function
+
+
+def run(
+    controller: "Controller | Callable[[Input], Output | Sequence[float]]",
+    *,
+    run: str | None = None,
+    protocol_version: int = PROTOCOL_VERSION,
+    describe: str | None = None,
+) -> None:
+    """Serves ``controller`` (an object with ``step(inp)``, or a function ``f(inp)``) in a run.
+
+    It joins the run given by ``run``, else by ``--run <run-id>`` on the command line (attach:
+    a standby until ``ballbot swap <run-id> --to <instance>``), else by the environment the
+    supervisor set when it started this process; says it speaks ``protocol_version``; and
+    serves every step until the supervisor stops it (then it returns None). ``describe`` is
+    what ``ballbot ps`` shows (the command line by default). A refused join raises
+    :class:`JoinError`; an exception of ``step`` propagates (after the step was reported).
+    """
+    if not hasattr(controller, "step") and callable(controller):
+        controller = _Function(controller)
+    _serve(controller, run=run, protocol_version=protocol_version, describe=describe)

@@ -114,6 +114,19 @@ fn the_rust_example_reproduces_lqr_3d() {
 }
 
 #[test]
+fn a_plain_python_function_is_a_controller_too() {
+    let _turn = serial();
+    let dir = TestDir::new("python-function");
+    let command = [python(), "supervisor/tests/python/function.py"];
+    let scenario = with_exec(&dir, "function.toml", "rest_to_rest", &command);
+    let out = dir.join("out");
+    run_scenario(&scenario, &out, &["--duration", "2"]).assert_ok("the run with a function");
+    let log = Log::read(&out.join("run.mcap"));
+    assert_eq!(log.steps("/command"), (0..2000).collect::<Vec<_>>(), "it commands every step");
+    assert!(log.events_of(EventKind::Fallback).is_empty());
+}
+
+#[test]
 fn an_exec_controller_in_process_is_refused_before_anything_starts() {
     let dir = TestDir::new("exec-in-process");
     let scenario = with_exec(&dir, "exec.toml", "rest_to_rest", &["python3", PD_ESO_PY]);
