@@ -43,6 +43,7 @@ pub mod error;
 pub mod members;
 pub mod node;
 pub mod ports;
+pub mod process;
 pub mod run_id;
 pub mod samples;
 pub mod step_buffer;

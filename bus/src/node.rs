@@ -74,7 +74,9 @@ pub enum NodeError<E: std::error::Error + 'static> {
 
 /// Runs `component` as a node of `bus`'s run until it is stopped. After its ports exist it
 /// publishes an [`Event`] of kind [`EventKind::ComponentStart`] whose `subject` is its
-/// instance id: the supervisor's signal that the node is ready for its first step.
+/// instance id: the supervisor's signal that the node is ready for its first step. A failed
+/// step is reported as an [`EventKind::ComponentFault`] event with the error's text before
+/// the error is returned.
 pub fn run_node<C: Component>(
     bus: &Bus,
     component: &mut C,
@@ -103,7 +105,10 @@ pub fn run_node<C: Component>(
             report_foreign(bus, &events, component.foreign())?;
             while let Some(set) = C::Inputs::take_ready(&mut buffers) {
                 let step = set.header().step;
-                step_stamped(component, bus.instance(), set)?.publish(&outputs)?;
+                match step_stamped(component, bus.instance(), set) {
+                    Ok(out) => out.publish(&outputs)?,
+                    Err(e) => return Err(report_failure(bus, &events, e)),
+                }
                 next = Some(step + 1);
             }
             if waiter.wait(LIVENESS_PERIOD)? == Wake::Terminate {
@@ -114,6 +119,28 @@ pub fn run_node<C: Component>(
             }
         }
     })?
+}
+
+/// How long a node whose step failed keeps its ports after reporting the failure, so that the
+/// supervisor (woken by the report) reads it before the process ends.
+const REPORT_LINGER: Duration = Duration::from_millis(100);
+
+/// Reports a failed step as an [`EventKind::ComponentFault`] event with the error's text
+/// (best effort: the failure is what is returned), then lingers [`REPORT_LINGER`].
+fn report_failure<E: std::error::Error>(
+    bus: &Bus,
+    events: &Publisher<Event>,
+    error: NodeError<E>,
+) -> NodeError<E> {
+    if let NodeError::Component { step, source } = &error {
+        let text = format!("{} {} failed at step {step}: {source}", bus.role(), bus.instance());
+        let header = Header { step: *step, sender: bus.instance(), ..Header::default() };
+        let event = Event::new(header, EventKind::ComponentFault, bus.instance(), &text);
+        if events.publish(&event).is_ok() {
+            std::thread::sleep(REPORT_LINGER);
+        }
+    }
+    error
 }
 
 /// Publishes a [`EventKind::Foreign`] event for each refused publisher.

@@ -107,6 +107,8 @@ pub trait Wakeable {
     fn topic(&self) -> Topic;
     /// Publishers whose samples were refused since the last call.
     fn take_foreign(&self) -> Vec<Foreign>;
+    /// Samples refused so far.
+    fn refused(&self) -> u64;
 }
 
 /// Receives samples of type `T` from its topic of one run.
@@ -230,5 +232,9 @@ impl<T: Sample> Wakeable for Subscriber<T> {
 
     fn take_foreign(&self) -> Vec<Foreign> {
         Subscriber::take_foreign(self)
+    }
+
+    fn refused(&self) -> u64 {
+        Subscriber::refused(self)
     }
 }

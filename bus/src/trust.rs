@@ -5,10 +5,11 @@
 //! The rule ([`Trust::allows`]): a topic has the role that publishes it ([`publishers`]);
 //! the publisher's node must be named `ballbot/<run>/<role>`, and its process must be the
 //! run's supervisor (for the supervisor's topics) or a process the supervisor started (its
-//! descendant, through wrappers such as `sh -c`) or admitted (an attached controller). A process of another user cannot open the
-//! run's shared memory at all; a process of the same user that is not one of these can publish
-//! (shared memory cannot be protected from its own user), but every sample it sends is dropped
-//! before it reaches a component, counted, and reported as a [`Foreign`] publisher.
+//! descendant, through wrappers such as `sh -c`) or admitted (an attached controller). A
+//! process of another user cannot open the run's shared memory at all; a process of the same
+//! user that is not one of these can publish (shared memory cannot be protected from its own
+//! user), but every sample it sends is dropped before it reaches a component, counted, and
+//! reported as a [`Foreign`] publisher.
 
 use std::sync::{Arc, Mutex};
 
@@ -16,6 +17,7 @@ use iceoryx2::node::{Node, NodeState, NodeView};
 use iceoryx2::prelude::*;
 
 use crate::bus::SUPERVISOR_ROLE;
+use crate::process::parent;
 use crate::run_id::RunId;
 use crate::topic::Topic;
 
@@ -143,21 +145,13 @@ const MAX_GENERATIONS: usize = 8;
 fn descends_from(pid: u32, ancestor: u32) -> bool {
     let mut current = pid;
     for _ in 0..MAX_GENERATIONS {
-        match parent_of(current) {
+        match parent(current) {
             Some(parent) if parent == ancestor => return true,
             Some(parent) if parent > 1 => current = parent,
             _ => return false,
         }
     }
     false
-}
-
-/// The parent of process `pid`, from `/proc/<pid>/stat`.
-fn parent_of(pid: u32) -> Option<u32> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // `pid (comm) state ppid ...`; the command name may hold spaces and parentheses.
-    let (_, rest) = stat.rsplit_once(')')?;
-    rest.split_whitespace().nth(1)?.parse().ok()
 }
 
 #[cfg(test)]
@@ -168,14 +162,14 @@ mod tests {
     fn only_the_expected_role_from_the_expected_process_may_publish() {
         let run = RunId::new("trust-test").unwrap();
         let me = std::process::id();
-        let parent = parent_of(me).expect("a parent");
+        let up = parent(me).expect("a parent");
         // This test process plays a component whose supervisor is its parent.
-        let trust = Trust::new(&run, parent);
-        assert!(trust.allows(Topic::Tick, parent, &run.scoped("supervisor")));
+        let trust = Trust::new(&run, up);
+        assert!(trust.allows(Topic::Tick, up, &run.scoped("supervisor")));
         assert!(!trust.allows(Topic::Tick, me, &run.scoped("supervisor")), "not the supervisor");
-        assert!(!trust.allows(Topic::Tick, parent, &run.scoped("plant")), "wrong node");
+        assert!(!trust.allows(Topic::Tick, up, &run.scoped("plant")), "wrong node");
         let other = RunId::new("trust-other").unwrap();
-        assert!(!trust.allows(Topic::Tick, parent, &other.scoped("supervisor")), "other run");
+        assert!(!trust.allows(Topic::Tick, up, &other.scoped("supervisor")), "other run");
         // As its own supervisor, this process's children may publish; it itself may not.
         let trust = Trust::new(&run, me);
         let child = std::process::Command::new("sleep").arg("5").spawn().unwrap();
@@ -185,14 +179,14 @@ mod tests {
         let grandchild = std::fs::read_dir("/proc")
             .unwrap()
             .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
-            .find(|p| parent_of(*p) == Some(wrapped.id()))
+            .find(|p| parent(*p) == Some(wrapped.id()))
             .expect("sh started sleep");
         assert!(trust.allows(Topic::Command, grandchild, &run.scoped("controller")), "wrapped");
         assert!(trust.allows(Topic::Truth, child.id(), &run.scoped("plant")));
         assert!(!trust.allows(Topic::Truth, child.id(), &run.scoped("estimator")));
-        assert!(!trust.allows(Topic::Estimate, parent, &run.scoped("estimator")), "not a child");
-        trust.admit(parent);
-        assert!(trust.allows(Topic::Command, parent, &run.scoped("controller")), "admitted");
+        assert!(!trust.allows(Topic::Estimate, up, &run.scoped("estimator")), "not a child");
+        trust.admit(up);
+        assert!(trust.allows(Topic::Command, up, &run.scoped("controller")), "admitted");
         assert!(trust.allows(Topic::Control, 1, "anything"), "requests come from anyone");
         assert!(trust.allows(Topic::Event, child.id(), &run.scoped("plant")));
         assert!(!trust.allows(Topic::Event, 1, &run.scoped("plant")), "init is not a member");

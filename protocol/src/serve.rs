@@ -8,11 +8,11 @@
 
 use std::time::{Duration, Instant};
 
-use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick, command_flags};
+use bus::samples::{Command, Estimate, Header, Reference, Tick, command_flags};
 use bus::step_buffer::StepBuffer;
 use bus::{
-    Bus, BusError, Component, Foreign, NodeError, NodeExit, Publisher, Sample, Subscriber, Trust,
-    Wake, run_node,
+    Bus, BusError, Component, Foreign, NodeError, NodeExit, Sample, Subscriber, Trust, Wake,
+    run_node,
 };
 use bus::{affinity, with_waiter};
 
@@ -70,7 +70,6 @@ pub fn serve<C: Controller>(
         started: false,
         ticks: SideInput::unsubscribed(),
         references: SideInput::unsubscribed(),
-        reports: None,
     };
     match run_node(&bus, &mut node) {
         Ok(exit) => Ok(exit),
@@ -78,16 +77,10 @@ pub fn serve<C: Controller>(
             Err(e.into())
         }
         Err(NodeError::Component { step, source: NodeFailure::Controller(source) }) => {
-            // The node reported the failure; its port must outlive the supervisor's next read.
-            std::thread::sleep(REPORT_LINGER);
             Err(ServeError::Step { step, source })
         }
     }
 }
-
-/// How long a failed controller keeps its ports after reporting the failure, so that the
-/// supervisor (woken by the report) reads it before the process ends.
-const REPORT_LINGER: Duration = Duration::from_millis(100);
 
 /// A failure inside one step of the node: its side inputs, or the controller.
 #[derive(Debug, thiserror::Error)]
@@ -110,8 +103,6 @@ struct Node<'c, C: Controller> {
     started: bool,
     ticks: SideInput<Tick>,
     references: SideInput<Reference>,
-    /// Where a failed step is reported (a `ComponentFault` event with the error's text).
-    reports: Option<Publisher<Event>>,
 }
 
 /// The command of an instance that is not active for the step.
@@ -120,15 +111,6 @@ fn idle() -> Command {
 }
 
 impl<C: Controller> Node<'_, C> {
-    /// Publishes a `ComponentFault` event with the text of the step's failure.
-    fn report(&self, input: &Input, error: &C::Error) -> Result<(), BusError> {
-        let Some(reports) = &self.reports else { return Ok(()) };
-        let text = format!("controller {} failed at step {}: {error}", self.instance, input.step);
-        let header = Header { step: input.step, sim_time: input.time, sender: self.instance };
-        reports.publish(&Event::new(header, EventKind::ComponentFault, self.instance, &text))?;
-        Ok(())
-    }
-
     /// The command of `output`, with its absent diagnostics derived.
     fn command(&self, input: &Input, output: &Output) -> Command {
         Command {
@@ -152,7 +134,6 @@ impl<C: Controller> Component for Node<'_, C> {
     /// input subscribed earlier could fill its buffer meanwhile (a publisher discards what a
     /// full buffer cannot take), losing the tick of its first active step.
     fn join(&mut self, bus: &Bus) -> Result<(), BusError> {
-        self.reports = Some(bus.publisher()?);
         self.ticks.subscribe(bus)?;
         self.references.subscribe(bus)
     }
@@ -189,13 +170,8 @@ impl<C: Controller> Component for Node<'_, C> {
             taking_over: !self.started && self.takes_over,
         };
         self.started = true;
-        match self.controller.step(&input) {
-            Ok(output) => Ok((self.command(&input, &output),)),
-            Err(e) => {
-                self.report(&input, &e).map_err(NodeFailure::Bus)?;
-                Err(NodeFailure::Controller(e))
-            }
-        }
+        let output = self.controller.step(&input).map_err(NodeFailure::Controller)?;
+        Ok((self.command(&input, &output),))
     }
 }
 

@@ -13,12 +13,13 @@ use crate::commands::compare::with_law;
 use crate::commands::sweep::{Ranges, sweep};
 use crate::report::RunTrace;
 use crate::report::metrics::tilt;
+use crate::report::table::significant;
 use anyhow::{Context, Result, bail};
 use controller::Law;
 use indicatif::ProgressBar;
 use sim::Scenario;
 use sim::lockstep::{Discard, run_in_process};
-use sim::metrics::Summary;
+use sim::metrics::{OUTPUTS, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -45,7 +46,7 @@ pub struct ResultsArgs {
 }
 
 /// Table 2 of the paper (scenario 3): ISE and IAE per output and controller, in the order of
-/// [`OUTPUTS`] and [`Law::ALL`], as printed.
+/// `sim::metrics::OUTPUTS` and [`Law::ALL`], as printed.
 const PAPER_TABLE_2: [[(&str, &str); 3]; 5] = [
     [("0.05", "2.001"), ("0.09", "2.464"), ("0.09", "2.651")],
     [("0.10", "2.422"), ("0.24", "3.890"), ("0.25", "3.936")],
@@ -53,9 +54,6 @@ const PAPER_TABLE_2: [[(&str, &str); 3]; 5] = [
     [("0.0003", "0.1138"), ("0.0002", "0.0970"), ("0.0002", "0.0969")],
     [("4.4e-9", "0.0005"), ("7.4e-9", "0.0006"), ("1.4e-10", "8.6e-5")],
 ];
-
-/// The outputs of Table 2, in its order.
-const OUTPUTS: [&str; 5] = ["x", "y", "phi_x", "phi_y", "phi_z"];
 
 /// The tilt outputs and positions the paper's tracking claim is about.
 const TRACKED: [&str; 4] = ["x", "y", "phi_x", "phi_y"];
@@ -65,18 +63,6 @@ const PUSH_WINDOW: f64 = 3.0;
 
 /// Seeds of the published sweep.
 const SWEEP_SEEDS: u64 = 100;
-
-/// `x` with 3 significant digits, as the tables print it (`0.000637`, `9.00e-5`).
-pub fn g3(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let exponent = x.abs().log10().floor() as i32;
-    if !(-4..3).contains(&exponent) {
-        return format!("{x:.2e}");
-    }
-    format!("{x:.*}", (2 - exponent).max(0) as usize)
-}
 
 /// One scenario run once per built-in law, in the order of [`Law::ALL`].
 struct Comparison {
@@ -129,7 +115,7 @@ impl Comparison {
             .zip(Law::ALL)
             .map(|(s, law)| {
                 let verdict = if s.max_tilt_rad <= bound { "inside" } else { "leaves it" };
-                format!("{} {} ({verdict})", law.label(), g3(s.max_tilt_rad))
+                format!("{} {} ({verdict})", law.label(), significant(s.max_tilt_rad))
             })
             .collect();
         format!("max tilt against the {bound} rad bound: {}", each.join(", "))
@@ -161,7 +147,7 @@ impl Comparison {
             .summaries
             .iter()
             .zip(Law::ALL)
-            .map(|(s, law)| format!("{} {}", law.label(), g3(s.rms_torque_nm)))
+            .map(|(s, law)| format!("{} {}", law.label(), significant(s.rms_torque_nm)))
             .collect();
         format!("RMS wheel torque (N m): {}", each.join(", "))
     }
@@ -267,10 +253,10 @@ impl Results {
                     out,
                     "| {output} | {} | {ise} | {} | {} | {iae} | {} | {} |",
                     law.label(),
-                    g3(self.paper.ise(l, output)),
-                    g3(self.cone.ise(l, output)),
-                    g3(self.paper.iae(l, output)),
-                    g3(self.cone.iae(l, output)),
+                    significant(self.paper.ise(l, output)),
+                    significant(self.cone.ise(l, output)),
+                    significant(self.paper.iae(l, output)),
+                    significant(self.cone.iae(l, output)),
                 );
             }
         }
@@ -295,18 +281,18 @@ impl Results {
             self.paper.findings(b),
             self.scenario1_cone.findings(b),
             self.scenario1_paper.findings(b),
-            g3(self.push_force),
-            g3(self.push[0]),
-            g3(self.push[1]),
-            g3(self.push[2]),
-            g3(self.push[3]),
+            significant(self.push_force),
+            significant(self.push[0]),
+            significant(self.push[1]),
+            significant(self.push[2]),
+            significant(self.push[3]),
             self.sweep
                 .iter()
                 .map(|(c, inside, runs, max, median)| format!(
                     "{c} stays within {b} rad + 1 mrad in {inside} of {runs} runs (largest peak \
                      {}, median {})",
-                    g3(*max),
-                    g3(*median)
+                    significant(*max),
+                    significant(*median)
                 ))
                 .collect::<Vec<_>>()
                 .join("; "),
@@ -383,16 +369,6 @@ pub fn run(args: &ResultsArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn three_significant_digits() {
-        assert_eq!(g3(0.000637), "0.000637");
-        assert_eq!(g3(0.0935), "0.0935");
-        assert_eq!(g3(2.001), "2.00");
-        assert_eq!(g3(22.34), "22.3");
-        assert_eq!(g3(9.0e-5), "9.00e-5");
-        assert_eq!(g3(1234.0), "1.23e3");
-    }
 
     #[test]
     fn the_section_is_replaced_and_a_difference_is_named() {

@@ -46,6 +46,12 @@ pub struct Ports {
 }
 
 impl Ports {
+    /// The subscribers whose publishers the run's trust restricts.
+    fn guarded(&self) -> [&dyn Wakeable; 6] {
+        let p = self;
+        [&p.measurements, &p.truths, &p.estimates, &p.references, &p.commands, &p.events]
+    }
+
     /// Opens every port (before any component starts: there is no history).
     pub fn open(bus: &Bus) -> Result<Self> {
         Ok(Self {
@@ -578,10 +584,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Logs each publisher the supervisor's subscribers refused since the last call.
     fn report_foreign(&mut self) -> Result<()> {
-        let p = self.ports;
-        let sources: [&dyn Wakeable; 6] =
-            [&p.measurements, &p.truths, &p.estimates, &p.references, &p.commands, &p.events];
-        for foreign in sources.iter().flat_map(|s| s.take_foreign()) {
+        for foreign in self.ports.guarded().iter().flat_map(|s| s.take_foreign()) {
             self.emit(self.current, EventKind::Foreign, 0, &foreign.describe())?;
         }
         Ok(())
@@ -589,17 +592,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Samples the supervisor's subscribers refused in the whole run.
     fn foreign_samples(&self) -> u64 {
-        let p = self.ports;
-        [
-            p.measurements.refused(),
-            p.truths.refused(),
-            p.estimates.refused(),
-            p.references.refused(),
-            p.commands.refused(),
-            p.events.refused(),
-        ]
-        .iter()
-        .sum()
+        self.ports.guarded().iter().map(|s| s.refused()).sum()
     }
 
     /// Takes events (components announcing themselves) and control requests.
@@ -663,14 +656,10 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             takes_over: u64::from(id != instance::CONTROLLER),
             ..self.admission
         };
-        let Some(reason) = refusal else {
-            self.sink.record(&answer);
-            self.ports.admissions.publish(&answer)?;
-            return Ok(());
-        };
-        let answer = answer.with_text(&reason);
+        let answer = answer.with_text(refusal.as_deref().unwrap_or_default());
         self.sink.record(&answer);
         self.ports.admissions.publish(&answer)?;
+        let Some(reason) = refusal else { return Ok(()) };
         let text = format!("refused controller {id}: {reason}");
         self.summary.faults += 1;
         self.emit(k, EventKind::CommandRefused, id, &text)?;

@@ -62,17 +62,6 @@ impl Exit {
     }
 }
 
-/// Whether process `pid` has ended (gone, or a zombie waiting for its parent).
-fn pid_ended(pid: u32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        // The state follows the command name in parentheses, which may itself hold spaces.
-        Ok(stat) => {
-            stat.rsplit_once(')').is_none_or(|(_, rest)| rest.trim_start().starts_with('Z'))
-        }
-        Err(_) => true,
-    }
-}
-
 /// How processes are started.
 #[derive(Clone, Debug)]
 pub struct Launcher {
@@ -238,7 +227,7 @@ impl Procs {
                     Ok(Some(status)) => Some(Some(status)),
                     _ => None,
                 },
-                Handle::Attached(pid) => pid_ended(*pid).then_some(None),
+                Handle::Attached(pid) => bus::process::has_ended(*pid).then_some(None),
             };
             match status {
                 Some(status) => {
