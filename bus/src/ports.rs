@@ -32,8 +32,10 @@ pub mod qos {
     /// Processes that may open one service.
     pub const MAX_NODES: usize = 32;
     /// Samples a subscriber buffers before a publisher discards new ones for it. In lockstep a
-    /// subscriber holds at most a few; the margin covers a supervisor busy with logging.
-    pub const SUBSCRIBER_BUFFER: usize = 64;
+    /// subscriber holds at most a few; the margin covers a supervisor busy with logging and a
+    /// standby controller that lags while it starts (its side inputs must still hold the tick
+    /// of the step it takes over: 256 ticks are 64 ms at 4x real time).
+    pub const SUBSCRIBER_BUFFER: usize = 256;
 }
 
 type PubSubFactory<T> =

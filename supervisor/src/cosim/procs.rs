@@ -164,11 +164,12 @@ impl Procs {
         self.start(Role::Controller, instance, command, &what, None)
     }
 
-    /// Holds an attached controller process (pid `pid`) as `instance`, ready.
+    /// Holds an attached controller process (pid `pid`) as `instance`; it is ready once its
+    /// node announces itself (after its admission it still has to create its ports).
     pub fn attach(&mut self, instance: u64, pid: u32) {
         let handle = Handle::Attached(pid);
         let started = Instant::now();
-        self.procs.push(Proc { role: Role::Controller, instance, handle, ready: true, started });
+        self.procs.push(Proc { role: Role::Controller, instance, handle, ready: false, started });
     }
 
     /// Starts `command` and writes `catch_up` to its stdin.
