@@ -20,7 +20,7 @@ enum Command {
     /// Run a scenario once per controller and write the paper's table and figures.
     Compare(commands::compare::CompareArgs),
     /// Run many varied copies of a scenario in parallel and report the metrics' distribution.
-    Sweep(commands::sweep::SweepArgs),
+    Sweep(commands::sweep::SweepCommand),
     /// Plan a scenario's time-optimal reference; print the time and its optimality certificate.
     Plan(commands::plan::PlanArgs),
     /// Regenerate every published result (README's generated section, docs/results.md), or
@@ -60,7 +60,7 @@ fn main() -> ExitCode {
     let result = match &command {
         Command::Run(args) => commands::run::run(args).map(|_| ()),
         Command::Compare(args) => commands::compare::run(args).map(|_| ()),
-        Command::Sweep(args) => commands::sweep::run(args).map(|_| ()),
+        Command::Sweep(args) => commands::sweep::run_command(args),
         Command::Plan(args) => commands::plan::run(args),
         Command::Replay(args) => commands::replay::run(args).map(|_| ()),
         Command::Results(args) => commands::results::run(args),

@@ -1,13 +1,20 @@
-//! `ballbot sweep` is reproducible: the same seeds give the same numbers, whatever the number of
-//! threads, and other seeds give other numbers.
+//! `ballbot sweep` is reproducible, and splits into shards without changing a number: the same
+//! seeds give the same numbers whatever the number of threads; shards merged give the
+//! single-machine `sweep.json` byte for byte; a shard killed mid-way and resumed loses nothing;
+//! a merge that misses runs or meets two different results of one run says so and writes
+//! nothing.
 
+mod cosim_common;
+
+use cosim_common::*;
 use std::path::{Path, PathBuf};
-use supervisor::commands::sweep::{self, SweepArgs};
+use std::time::{Duration, Instant};
+use supervisor::commands::sweep::{self, MergeArgs, Shard, SweepArgs};
 
-fn args(out: PathBuf, first_seed: u64, threads: usize) -> SweepArgs {
+fn args(out: PathBuf, first_seed: u64, seeds: u64, threads: usize) -> SweepArgs {
     SweepArgs {
-        scenario: Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/rest_to_rest.toml"),
-        seeds: 3,
+        scenario: Some(scenario("rest_to_rest")),
+        seeds: Some(seeds),
         first_seed,
         controllers: vec!["hsmc-eso".into(), "lqr-3d".into()],
         out: Some(out),
@@ -16,25 +23,41 @@ fn args(out: PathBuf, first_seed: u64, threads: usize) -> SweepArgs {
         max_push: 40.0,
         param_spread: 0.2,
         noise: true,
+        shard: None,
+        resume: false,
+        slurm: None,
     }
+}
+
+fn whole(args: &SweepArgs) -> sweep::SweepResult {
+    sweep::run(args).expect("sweep").expect("a whole sweep has a result")
+}
+
+fn shard(mut args: SweepArgs, index: u64, count: u64) -> SweepArgs {
+    args.shard = Some(Shard { index, count });
+    args
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<sweep::SweepResult> {
+    sweep::merge_folders(&MergeArgs { dirs: dirs.to_vec(), out: Some(out.to_path_buf()) })
 }
 
 #[test]
 fn same_seeds_same_numbers_on_any_number_of_threads() {
-    let dir = std::env::temp_dir().join(format!("ballbot-sweep-{}", std::process::id()));
-    let one = sweep::run(&args(dir.join("one"), 11, 1)).expect("sweep on 1 thread");
-    let two = sweep::run(&args(dir.join("two"), 11, 2)).expect("sweep on 2 threads");
-    let other = sweep::run(&args(dir.join("other"), 12, 2)).expect("sweep from seed 12");
+    let dir = TestDir::new("sweep-threads");
+    let one = whole(&args(dir.join("one"), 11, 3, 1));
+    let two = whole(&args(dir.join("two"), 11, 3, 2));
+    let other = whole(&args(dir.join("other"), 12, 3, 2));
 
     assert_eq!(one.runs.len(), 6);
     assert!(one.runs.iter().all(|r| r.result.is_some()), "{:?}", one.runs);
     assert_eq!(one, two, "same seeds, different thread counts");
-    let read = |sub: &str| std::fs::read(dir.join(sub).join("sweep.json")).expect("sweep.json");
-    assert_eq!(read("one"), read("two"), "sweep.json byte for byte");
-    assert_eq!(
-        std::fs::read(dir.join("one/sweep.md")).expect("md"),
-        std::fs::read(dir.join("two/sweep.md")).expect("md")
-    );
+    assert_eq!(read(&dir.join("one/sweep.json")), read(&dir.join("two/sweep.json")));
+    assert_eq!(read(&dir.join("one/sweep.md")), read(&dir.join("two/sweep.md")));
 
     // Seeds 12, 13 are shared with the first sweep (11, 12, 13): same variation, same result.
     for seed in [12, 13] {
@@ -61,5 +84,123 @@ fn same_seeds_same_numbers_on_any_number_of_threads() {
         assert_eq!(d.inside_bound, inside, "{}", d.controller);
         assert_eq!(d.fraction_inside_bound, inside as f64 / 3.0);
     }
-    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Shards 0/3, 1/3 and 2/3 (each on its own thread count), merged, are the whole sweep; and a
+/// merge short of a shard, or with one run's result changed in a copy, fails naming them.
+#[test]
+fn shards_merged_are_the_whole_sweep_byte_for_byte() {
+    let dir = TestDir::new("sweep-shards");
+    let base = args(dir.join("whole"), 5, 7, 2);
+    let single = whole(&base);
+    let shards: Vec<PathBuf> =
+        (0..3).map(|i| dir.join("shards").join(format!("shard-{i}"))).collect();
+    for (i, out) in shards.iter().enumerate() {
+        let mut a = shard(base.clone(), i as u64, 3);
+        a.out = Some(out.clone());
+        a.threads = Some(1 + i % 2);
+        assert!(sweep::run(&a).expect("shard").is_none(), "a shard has no result of its own");
+        let folder = sweep::ShardFolder::read(out).expect("shard folder");
+        let mut indices: Vec<u64> = folder.lines.iter().map(|l| l.index).collect();
+        indices.sort_unstable();
+        indices.dedup();
+        let expected: Vec<u64> = (0..7).filter(|k| k % 3 == i as u64).collect();
+        assert_eq!(indices, expected, "shard {i}/3 runs its own indices only");
+        assert_eq!(folder.lines.len() as u64, folder.total_runs());
+    }
+    let merged = merge(&[dir.join("shards")], &dir.join("merged")).expect("merge");
+    assert_eq!(merged, single);
+    assert_eq!(read(&dir.join("merged/sweep.json")), read(&dir.join("whole/sweep.json")));
+    assert_eq!(read(&dir.join("merged/sweep.md")), read(&dir.join("whole/sweep.md")));
+
+    let short = merge(&shards[..2], &dir.join("short")).expect_err("shard 2 is missing");
+    let text = format!("{short:#}");
+    assert!(text.contains("hsmc-eso: 2 of 7 runs missing (indices 2, 5)"), "{text}");
+    assert!(!dir.join("short/sweep.json").exists(), "nothing written");
+
+    // A copy of shard 1 is counted once; the copy with one metric changed is refused.
+    let copy = dir.join("copy");
+    std::fs::create_dir_all(&copy).unwrap();
+    for file in ["manifest.json", "runs.jsonl"] {
+        std::fs::copy(shards[1].join(file), copy.join(file)).unwrap();
+    }
+    let mut all = shards.clone();
+    all.push(copy.clone());
+    assert_eq!(merge(&all, &dir.join("twice")).expect("a copy merges"), single);
+    let lines = String::from_utf8(read(&copy.join("runs.jsonl"))).unwrap();
+    let changed = lines.replacen("\"max_tilt_rad\":0.", "\"max_tilt_rad\":1.", 1);
+    assert_ne!(changed, lines);
+    std::fs::write(copy.join("runs.jsonl"), changed).unwrap();
+    let text = format!("{:#}", merge(&all, &dir.join("conflict")).expect_err("two results"));
+    assert!(text.contains("with different results"), "{text}");
+}
+
+/// The runs in a shard's journal, and whether its last line is cut short.
+fn journal(dir: &Path) -> (usize, bool) {
+    let bytes = std::fs::read(dir.join("runs.jsonl")).unwrap_or_default();
+    (bytes.iter().filter(|&&b| b == b'\n').count(), bytes.last().is_some_and(|&b| b != b'\n'))
+}
+
+/// A shard run by the binary, killed with SIGKILL after its first runs, then cut mid-line as a
+/// kill in a write would leave it: `status` says so, a restart without --resume is refused
+/// and changes nothing, one with --resume of another sweep is refused, and --resume finishes
+/// it; merged with the other shards it is the whole sweep.
+#[test]
+fn a_killed_shard_resumes_to_the_same_result() {
+    let _serial = serial();
+    let dir = TestDir::new("sweep-kill");
+    let base = args(dir.join("whole"), 21, 9, 2);
+    whole(&base);
+    let killed = dir.join("shards/shard-1");
+    let cli = |extra: &[&str]| {
+        let mut a = vec!["sweep", "scenarios/rest_to_rest.toml", "--seeds", "9", "--first-seed"];
+        a.extend(["21", "--controllers", "hsmc-eso,lqr-3d", "--duration", "8", "--noise"]);
+        a.extend(["--threads", "1", "--shard", "1/3", "--out", killed.to_str().unwrap()]);
+        a.extend(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let mut child = ballbot()
+        .args(cli(&[]))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start shard");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while journal(&killed).0 < 2 {
+        assert!(Instant::now() < deadline, "the shard wrote no runs in 60 s");
+        assert!(child.try_wait().unwrap().is_none(), "the shard ended before it was killed");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    signal(child.id(), "KILL");
+    child.wait().unwrap();
+    let (done, _) = journal(&killed);
+    assert!(done < 6, "killed before its 6 runs were done ({done})");
+    let text = String::from_utf8(read(&killed.join("runs.jsonl"))).unwrap();
+    let first = text.lines().next().unwrap();
+    let cut = format!("{text}{}", &first[..first.len() / 2]);
+    std::fs::write(killed.join("runs.jsonl"), &cut).unwrap();
+
+    let status = run(&["sweep", "status", dir.join("shards").to_str().unwrap()]);
+    status.assert_ok("sweep status");
+    assert!(status.stdout.contains(&format!("shard 1/3, {done}/6 runs done")), "{}", status.stdout);
+    assert!(status.stdout.contains("cut short"), "{}", status.stdout);
+
+    let refused = run(&cli(&[]).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!refused.status.success());
+    assert!(refused.stderr.contains("pass --resume"), "{}", refused.stderr);
+    assert_eq!(String::from_utf8(read(&killed.join("runs.jsonl"))).unwrap(), cut, "unchanged");
+    let mut other = cli(&["--resume"]);
+    other[3] = "30".into(); // --seeds 30
+    let other = run(&other.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(other.stderr.contains("holds another sweep: the seeds differ"), "{}", other.stderr);
+
+    run(&cli(&["--resume"]).iter().map(String::as_str).collect::<Vec<_>>()).assert_ok("resume");
+    assert_eq!(journal(&killed), (6, false), "every run once, the cut line redone");
+    for i in [0, 2] {
+        let mut a = shard(base.clone(), i, 3);
+        a.out = Some(dir.join("shards").join(format!("shard-{i}")));
+        sweep::run(&a).expect("shard");
+    }
+    merge(&[dir.join("shards")], &dir.join("merged")).expect("merge");
+    assert_eq!(read(&dir.join("merged/sweep.json")), read(&dir.join("whole/sweep.json")));
 }

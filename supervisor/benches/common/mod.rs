@@ -1,4 +1,7 @@
-//! What the co-simulation benchmarks share: running `ballbot run` and taking medians.
+//! What the co-simulation benchmarks share: running `ballbot run` and taking medians (each
+//! bench uses part of it).
+
+#![allow(dead_code)]
 
 use std::path::Path;
 use std::process::Command;

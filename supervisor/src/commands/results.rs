@@ -10,7 +10,7 @@
 //! `supervisor/tests/cosim_determinism.rs`), so the output is the same on every machine.
 
 use crate::commands::compare::with_law;
-use crate::commands::sweep::{Ranges, sweep};
+use crate::commands::sweep::{Definition, Ranges, sweep};
 use crate::report::RunTrace;
 use crate::report::metrics::tilt;
 use crate::report::table::significant;
@@ -213,10 +213,15 @@ impl Results {
         unfiltered.controller.config.ecbf.enabled = Some(false);
         push_peaks[3] = window_peak(&unfiltered, start)?;
         let swept = load(dir, "rest_to_rest_cone.toml")?;
-        let seeds: Vec<u64> = (1..=SWEEP_SEEDS).collect();
+        let definition = Definition {
+            scenario: swept.clone(),
+            ranges: Ranges::default(),
+            controllers: Law::ALL.iter().map(|l| l.name().to_owned()).collect(),
+            first_seed: 1,
+            seeds: SWEEP_SEEDS,
+        };
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let result =
-            sweep(&swept, &Law::ALL, &seeds, &Ranges::default(), threads, &ProgressBar::hidden());
+        let result = sweep(&definition, threads, &ProgressBar::hidden())?;
         let sweep = result
             .distributions
             .iter()

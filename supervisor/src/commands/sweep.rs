@@ -4,12 +4,22 @@
 //! over `std::thread::scope`), and the distribution of the metrics and the fraction of runs that
 //! stayed inside the tilt bound are reported per controller (`sweep.md`, `sweep.json`).
 //!
-//! The results depend on the seeds only: each run is a pure function of its scenario, and they
-//! are stored by job index, not in completion order.
+//! The results depend on the seeds only: run index `i` has seed `first-seed + i`, each run is a
+//! pure function of its scenario, and the report orders them by index, not by completion.
+//! So a sweep can be split into shards (`--shard I/K`, [`shard`]) on any number of machines,
+//! each appending its finished runs to its folder ([`journal`], resumable with `--resume`), and
+//! merged ([`merge`]) into the `sweep.json` a single machine writes, byte for byte. `--slurm K`
+//! writes the job array that does this on a Slurm cluster ([`slurm`]).
 
+pub mod journal;
+pub mod merge;
+pub mod shard;
+pub mod slurm;
 pub mod stats;
 pub mod variation;
 
+pub use journal::{Definition, RunLine, ShardFolder};
+pub use shard::Shard;
 pub use stats::Quantiles;
 pub use variation::{Ranges, Variation};
 
@@ -18,41 +28,83 @@ use crate::report::table::significant;
 use anyhow::{Context, Result, bail};
 use controller::Law;
 use indicatif::ProgressBar;
+use journal::{Journal, Manifest};
 use serde::{Deserialize, Serialize};
 use sim::Scenario;
 use sim::lockstep::{Discard, run_in_process_with};
 use sim::metrics::{Criteria, OUTPUTS, Summary};
 use sim::reference::ReferenceSource;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Measurement noise of `--noise`: 1 mm on `x`, `y`, 1 mrad on the angles.
 pub const NOISE_STD: [f64; 5] = [1e-3, 1e-3, 1e-3, 1e-3, 1e-3];
 
-/// Arguments of `ballbot sweep`.
+/// `ballbot sweep`: a sweep (or its shard), or one of the subcommands on its folders.
+#[derive(Debug, Clone, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepCommand {
+    /// `merge` or `status`; a sweep when absent.
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The sweep.
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+}
+
+/// The subcommands of `ballbot sweep`.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum SweepAction {
+    /// Merge shard folders (or sweep folders holding them) into sweep.md and sweep.json.
+    Merge(MergeArgs),
+    /// Runs done out of the total, per shard folder.
+    Status(StatusArgs),
+}
+
+/// Arguments of `ballbot sweep merge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MergeArgs {
+    /// Shard folders, or folders whose subfolders are shard folders.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where sweep.md and sweep.json go: the one folder given, or the first shard's parent.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `ballbot sweep status`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct StatusArgs {
+    /// Shard folders, or folders whose subfolders are shard folders.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+}
+
+/// Arguments of a sweep.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SweepArgs {
     /// The scenario file (TOML).
-    pub scenario: PathBuf,
-    /// Number of seeds (variations).
-    #[arg(long)]
-    pub seeds: u64,
-    /// First seed; the seeds are `first-seed .. first-seed + seeds`.
+    #[arg(required = true)]
+    pub scenario: Option<PathBuf>,
+    /// Number of seeds (run indices; every controller runs each).
+    #[arg(long, required = true)]
+    pub seeds: Option<u64>,
+    /// The seed of run index 0; run `i` has seed `first-seed + i`.
     #[arg(long, default_value_t = 1)]
     pub first_seed: u64,
     /// Controllers to run, comma-separated (`hsmc-eso`, `pd-eso`, `lqr-3d`).
     #[arg(long, value_delimiter = ',', default_value = DEFAULT_CONTROLLERS)]
     pub controllers: Vec<String>,
-    /// Output folder; `reports/<scenario name>-sweep` when absent.
+    /// Output folder; `reports/<scenario name>-sweep` when absent (its `shard-I` with --shard).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Simulated duration in seconds instead of the scenario's.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Worker threads; all cores when absent.
+    /// Worker threads; all cores when absent (one per array task with --slurm).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Largest push force in newtons (drawn from half of it to all of it, in a random direction).
@@ -64,6 +116,15 @@ pub struct SweepArgs {
     /// Add measurement noise (1 mm on x, y; 1 mrad on the angles).
     #[arg(long)]
     pub noise: bool,
+    /// Run only shard I of K: the run indices i with i mod K = I (merge with `sweep merge`).
+    #[arg(long, value_name = "I/K", conflicts_with = "slurm")]
+    pub shard: Option<Shard>,
+    /// Continue the sweep or shard in --out: skip the runs it has, redo a line cut short.
+    #[arg(long)]
+    pub resume: bool,
+    /// Write a Slurm job array of K shards and its merge job into --out instead of running.
+    #[arg(long, value_name = "K")]
+    pub slurm: Option<u64>,
 }
 
 /// What one run reports in a sweep (the summary without its wall-clock fields).
@@ -81,6 +142,13 @@ pub struct RunResult {
     pub faults: u64,
     /// ISE, ITSE, IAE, ITAE per output.
     pub metrics: BTreeMap<String, Criteria>,
+}
+
+impl RunResult {
+    /// Whether every number in it is finite.
+    pub fn is_finite(&self) -> bool {
+        metric_values(self).iter().all(|(_, v)| v.is_none_or(f64::is_finite))
+    }
 }
 
 impl From<&Summary> for RunResult {
@@ -203,51 +271,124 @@ pub fn parallel_map<T: Sync, R: Send>(
     slots.into_inner().unwrap_or_else(|e| e.into_inner()).into_iter().flatten().collect()
 }
 
-/// A seed's scenario and its planned reference (planned once, shared by the controllers).
+/// A run index's scenario and its planned reference (planned once, shared by the
+/// controllers).
 struct Prepared {
+    index: u64,
+    variation: Variation,
     scenario: Scenario,
     source: Result<ReferenceSource, String>,
 }
 
-fn prepare(base: &Scenario, variation: &Variation) -> Prepared {
-    let scenario = variation.apply(base);
+fn prepare(definition: &Definition, index: u64) -> Prepared {
+    let variation = definition.variation(index);
+    let scenario = variation.apply(&definition.scenario);
     let source = scenario
         .validate()
         .map_err(|e| format!("varied scenario: {e}"))
         .and_then(|()| ReferenceSource::plan(&scenario).map_err(|e| e.to_string()));
-    Prepared { scenario, source }
+    Prepared { index, variation, scenario, source }
 }
 
-/// One run: a prepared seed under a law.
-fn run_job(prepared: &Prepared, seed: u64, law: Law) -> RunRecord {
+/// One run: a prepared index under a law. Metrics that are not finite (a run that diverged
+/// without an error) make it a failed run: they have no place in the statistics, nor in JSON.
+fn run_job(prepared: &Prepared, law: Law) -> RunLine {
     let outcome = prepared.source.clone().and_then(|source| {
         run_in_process_with(&with_law(&prepared.scenario, law), source, &mut Discard)
             .map_err(|e| e.to_string())
     });
-    let (result, error) = match outcome {
-        Ok(summary) => (Some(RunResult::from(&summary)), None),
+    let (result, error) = match outcome.map(|summary| RunResult::from(&summary)) {
+        Ok(result) if result.is_finite() => (Some(result), None),
+        Ok(_) => (None, Some("a metric is not finite (the run diverged)".to_owned())),
         Err(e) => (None, Some(e)),
     };
-    RunRecord { seed, controller: law.name().to_owned(), result, error }
+    RunLine {
+        index: prepared.index,
+        variation: prepared.variation.clone(),
+        run: RunRecord {
+            seed: prepared.variation.seed,
+            controller: law.name().to_owned(),
+            result,
+            error,
+        },
+    }
 }
 
-/// Plans every variation, then runs every `(seed, law)` pair, both on `threads` workers,
-/// advancing `progress` by one per run; returns the records in job order (seed-major).
-pub fn run_all(
-    base: &Scenario,
-    variations: &[Variation],
+/// Runs every `(index, law)` of `indices` x `laws` that `done` does not hold: plans each index
+/// that has a run to do, then runs, both on `threads` workers. Each line goes to `finished` as
+/// its run ends; the first error of `finished` stops the workers taking new runs and is
+/// returned.
+pub fn run_indices(
+    definition: &Definition,
     laws: &[Law],
+    indices: impl Iterator<Item = u64>,
+    done: &BTreeSet<(u64, String)>,
+    threads: usize,
+    finished: impl Fn(RunLine) -> Result<()> + Sync,
+) -> Result<()> {
+    let todo = |i: u64, law: Law| !done.contains(&(i, law.name().to_owned()));
+    let wanted: Vec<u64> = indices.filter(|&i| laws.iter().any(|&l| todo(i, l))).collect();
+    let prepared = parallel_map(&wanted, threads, |&i| prepare(definition, i));
+    let jobs: Vec<(&Prepared, Law)> = prepared
+        .iter()
+        .flat_map(|p| laws.iter().filter(|&&l| todo(p.index, l)).map(move |&l| (p, l)))
+        .collect();
+    let stop = AtomicBool::new(false);
+    let failure = Mutex::new(None);
+    parallel_map(&jobs, threads, |&(p, law)| {
+        if stop.load(Ordering::Relaxed) {
+            return;
+        }
+        if let Err(e) = finished(run_job(p, law)) {
+            stop.store(true, Ordering::Relaxed);
+            failure.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e);
+        }
+    });
+    failure.into_inner().unwrap_or_else(|e| e.into_inner()).map_or(Ok(()), Err)
+}
+
+/// The whole sweep of `definition` in memory (no folder), on `threads` workers, advancing
+/// `progress` by one per run.
+pub fn sweep(
+    definition: &Definition,
     threads: usize,
     progress: &ProgressBar,
-) -> Vec<RunRecord> {
-    let prepared = parallel_map(variations, threads, |v| prepare(base, v));
-    let jobs: Vec<(usize, Law)> =
-        (0..variations.len()).flat_map(|i| laws.iter().map(move |&law| (i, law))).collect();
-    parallel_map(&jobs, threads, |&(i, law)| {
-        let record = run_job(&prepared[i], variations[i].seed, law);
+) -> Result<SweepResult> {
+    let laws = parse_laws(&definition.controllers)?;
+    let lines = Mutex::new(Vec::new());
+    run_indices(definition, &laws, 0..definition.seeds, &BTreeSet::new(), threads, |line| {
+        lines.lock().unwrap_or_else(|e| e.into_inner()).push(line);
         progress.inc(1);
-        record
-    })
+        Ok(())
+    })?;
+    merge::assemble(definition, lines.into_inner().unwrap_or_else(|e| e.into_inner()))
+}
+
+/// Runs `shard` of `definition` into the folder `dir`, appending each run to its journal as it
+/// ends; with `resume` it continues the shard there. Returns the folder as it is after.
+pub fn run_shard(
+    definition: &Definition,
+    shard: Shard,
+    dir: &Path,
+    resume: bool,
+    threads: usize,
+    progress: &ProgressBar,
+) -> Result<ShardFolder> {
+    let laws = parse_laws(&definition.controllers)?;
+    let manifest = Manifest { format: journal::FORMAT, shard, definition: definition.clone() };
+    let (journal, had) = Journal::open(dir, &manifest, resume)?;
+    let done: BTreeSet<(u64, String)> =
+        had.iter().map(|l| (l.index, l.run.controller.clone())).collect();
+    let total = shard.indices(definition.seeds).count() as u64 * laws.len() as u64;
+    progress.set_length(total);
+    progress.set_position(done.len() as u64);
+    let journal = Mutex::new(journal);
+    run_indices(definition, &laws, shard.indices(definition.seeds), &done, threads, |line| {
+        journal.lock().unwrap_or_else(|e| e.into_inner()).append(&line)?;
+        progress.inc(1);
+        Ok(())
+    })?;
+    ShardFolder::read(dir)
 }
 
 /// The distribution of each controller's records.
@@ -292,30 +433,6 @@ pub fn distributions(
             }
         })
         .collect()
-}
-
-/// Runs a sweep of `base` over `seeds` for `laws`.
-pub fn sweep(
-    base: &Scenario,
-    laws: &[Law],
-    seeds: &[u64],
-    ranges: &Ranges,
-    threads: usize,
-    progress: &ProgressBar,
-) -> SweepResult {
-    let variations: Vec<Variation> =
-        seeds.iter().map(|&s| Variation::draw(s, base.duration_s, ranges)).collect();
-    let runs = run_all(base, &variations, laws, threads, progress);
-    let tilt_bound = base.controller.config.theta_max;
-    SweepResult {
-        scenario: base.name.clone(),
-        duration_s: base.duration_s,
-        tilt_bound_rad: tilt_bound,
-        ranges: *ranges,
-        variations,
-        distributions: distributions(&runs, laws, tilt_bound),
-        runs,
-    }
 }
 
 /// `sweep.md`: the tilt bound's record, then each controller's distributions.
@@ -387,51 +504,176 @@ pub fn markdown(result: &SweepResult) -> String {
     out
 }
 
-/// Runs `ballbot sweep`: writes `sweep.md` and `sweep.json` and prints the Markdown.
-pub fn run(args: &SweepArgs) -> Result<SweepResult> {
-    if args.seeds == 0 {
-        bail!("--seeds must be at least 1");
+/// Runs `ballbot sweep` and its subcommands.
+pub fn run_command(command: &SweepCommand) -> Result<()> {
+    match &command.action {
+        None => run(&command.sweep).map(|_| ()),
+        Some(SweepAction::Merge(args)) => merge_folders(args).map(|_| ()),
+        Some(SweepAction::Status(args)) => {
+            let folders = read_shards(&args.dirs)?;
+            print!("{}", merge::status(&folders));
+            Ok(())
+        }
     }
-    let loaded = Scenario::load(&args.scenario)?;
-    let base = shortened(&loaded, args.duration, &args.scenario)?;
-    let laws = parse_laws(&args.controllers)?;
-    let ranges = Ranges {
-        push_force_max: args.max_push,
-        param_spread: args.param_spread,
-        noise: args.noise.then_some(NOISE_STD),
-        ..Ranges::default()
+}
+
+impl SweepArgs {
+    /// The sweep these arguments describe (scenario loaded, ranges and seeds checked).
+    pub fn definition(&self) -> Result<Definition> {
+        let (Some(path), Some(seeds)) = (&self.scenario, self.seeds) else {
+            bail!("a sweep needs a scenario file and --seeds N");
+        };
+        if seeds == 0 {
+            bail!("--seeds must be at least 1");
+        }
+        self.first_seed.checked_add(seeds).context("--first-seed + --seeds overflows")?;
+        let loaded = Scenario::load(path)?;
+        let scenario = shortened(&loaded, self.duration, path)?;
+        let controllers =
+            parse_laws(&self.controllers)?.iter().map(|l| l.name().to_owned()).collect();
+        let ranges = Ranges {
+            push_force_max: self.max_push,
+            param_spread: self.param_spread,
+            noise: self.noise.then_some(NOISE_STD),
+            ..Ranges::default()
+        };
+        ranges.validate().map_err(|e| anyhow::anyhow!("sweep variation: {e}"))?;
+        Ok(Definition { scenario, ranges, controllers, first_seed: self.first_seed, seeds })
+    }
+
+    /// The sweep's folder (the shard's, with --shard).
+    fn out_dir(&self, definition: &Definition) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| {
+            let sweep =
+                PathBuf::from("reports").join(format!("{}-sweep", definition.scenario.name));
+            match self.shard {
+                Some(shard) => sweep.join(format!("shard-{}", shard.index)),
+                None => sweep,
+            }
+        })
+    }
+
+    /// The command line of this sweep for one shard, without the shard, folder and threads.
+    fn shard_arguments(&self) -> Result<Vec<String>> {
+        let scenario = self.scenario.as_ref().context("a sweep needs a scenario file")?;
+        let scenario = std::path::absolute(scenario).context("the scenario's absolute path")?;
+        let mut args = vec![
+            scenario.to_string_lossy().into_owned(),
+            format!("--seeds={}", self.seeds.unwrap_or_default()),
+            format!("--first-seed={}", self.first_seed),
+            format!("--controllers={}", self.controllers.join(",")),
+            format!("--max-push={}", self.max_push),
+            format!("--param-spread={}", self.param_spread),
+        ];
+        args.extend(self.duration.map(|d| format!("--duration={d}")));
+        args.extend(self.noise.then(|| "--noise".to_owned()));
+        Ok(args)
+    }
+}
+
+/// Runs a sweep, its shard (`--shard`), or writes its Slurm job array (`--slurm`). A whole
+/// sweep writes `sweep.md` and `sweep.json` and returns its result; a shard leaves its runs in
+/// its folder for `sweep merge`.
+pub fn run(args: &SweepArgs) -> Result<Option<SweepResult>> {
+    let definition = args.definition()?;
+    let threads = match args.threads {
+        Some(0) => bail!("--threads must be at least 1"),
+        Some(n) => n,
+        None if args.slurm.is_some() => 1,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
-    ranges.validate().map_err(|e| anyhow::anyhow!("sweep variation: {e}"))?;
-    let last =
-        args.first_seed.checked_add(args.seeds).context("--first-seed + --seeds overflows")?;
-    let seeds: Vec<u64> = (args.first_seed..last).collect();
-    let threads =
-        args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        bail!("--threads must be at least 1");
+    let out = args.out_dir(&definition);
+    if let Some(shards) = args.slurm {
+        if shards == 0 {
+            bail!("--slurm must be at least 1 (the number of array tasks)");
+        }
+        let files = slurm::write(&out, shards, threads, &args.shard_arguments()?)?;
+        // The shards' folders now, so that `sweep status` counts them from the start.
+        for index in 0..shards {
+            let shard = Shard { index, count: shards };
+            let manifest =
+                Manifest { format: journal::FORMAT, shard, definition: definition.clone() };
+            Journal::open(&out.join(format!("shard-{index}")), &manifest, args.resume)?;
+        }
+        println!(
+            "wrote {}, {} and {}\nsubmit with: bash {} [sbatch options, e.g. -p PARTITION]\n\
+             follow with: ballbot sweep status {}",
+            files.array.display(),
+            files.merge.display(),
+            files.submit.display(),
+            files.submit.display(),
+            out.display()
+        );
+        return Ok(None);
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("reports").join(format!("{}-sweep", base.name)));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
     let started = std::time::Instant::now();
-    let bar = progress_bar(seeds.len() as u64 * laws.len() as u64, "sweep", "runs");
-    let result = sweep(&base, &laws, &seeds, &ranges, threads, &bar);
+    let bar = progress_bar(0, "sweep", "runs");
+    let folder = run_shard(&definition, shard, &out, args.resume, threads, &bar)?;
     bar.finish();
-    let text = markdown(&result);
+    let elapsed = started.elapsed().as_secs_f64();
+    if !shard.is_whole() {
+        println!(
+            "sweep shard {shard}: {}/{} runs done on {threads} threads in {elapsed:.1} s; in {}\n\
+             merge the shards with: ballbot sweep merge <their folders>",
+            folder.lines.len(),
+            folder.total_runs(),
+            out.display()
+        );
+        return Ok(None);
+    }
+    let result = merge::assemble(&definition, folder.lines)?;
+    let text = write_result(&out, &result)?;
+    println!("{text}");
+    println!(
+        "sweep: {} runs on {threads} threads in {elapsed:.1} s; written to {}",
+        result.runs.len(),
+        out.display()
+    );
+    Ok(Some(result))
+}
+
+/// Writes `sweep.md` and `sweep.json` into `out`; returns the Markdown.
+fn write_result(out: &Path, result: &SweepResult) -> Result<String> {
+    let text = markdown(result);
     let write = |name: &str, body: String| {
         let path = out.join(name);
         std::fs::write(&path, body).with_context(|| format!("writing {}", path.display()))
     };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     write("sweep.md", text.clone())?;
-    write("sweep.json", serde_json::to_string_pretty(&result)? + "\n")?;
+    write("sweep.json", serde_json::to_string_pretty(result)? + "\n")?;
+    Ok(text)
+}
+
+/// The shard folders named by `dirs`, read.
+fn read_shards(dirs: &[PathBuf]) -> Result<Vec<ShardFolder>> {
+    merge::find_shards(dirs)?.iter().map(|d| ShardFolder::read(d)).collect()
+}
+
+/// `ballbot sweep merge`: writes the merged `sweep.md` and `sweep.json`, returns the result.
+pub fn merge_folders(args: &MergeArgs) -> Result<SweepResult> {
+    let folders = read_shards(&args.dirs)?;
+    let merged = merge::merge(&folders)?;
+    for note in &merged.notes {
+        eprintln!("note: {note}");
+    }
+    let out = match (&args.out, args.dirs.as_slice()) {
+        (Some(out), _) => out.clone(),
+        (None, [one]) if !ShardFolder::is_shard(one) => one.clone(),
+        _ => folders[0]
+            .dir
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
+    };
+    let text = write_result(&out, &merged.result)?;
     println!("{text}");
     println!(
-        "sweep: {} runs on {threads} threads in {:.1} s; written to {}",
-        result.runs.len(),
-        started.elapsed().as_secs_f64(),
+        "merged {} runs from {} shard folders into {}",
+        merged.result.runs.len(),
+        folders.len(),
         out.display()
     );
-    Ok(result)
+    Ok(merged.result)
 }

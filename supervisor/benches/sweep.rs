@@ -1,0 +1,65 @@
+//! Throughput of `ballbot sweep` (in process) on scenario 3 (`indoor_rrt.toml`, 40 s, RRT*
+//! waypoints, the three controllers, the default variations with noise), on one thread and on
+//! all cores, and from the one-thread rate the projected wall time of the issue's robustness
+//! study, 10 000 seeds x 3 controllers, on 1, 8 and 64 cores (shards scale without
+//! communication: a shard needs nothing from another until the merge).
+//!
+//! `cargo bench -p supervisor --bench sweep [-- SEEDS [REPETITIONS]]` (default 4 seeds, 3
+//! repetitions; medians printed).
+
+mod common;
+
+use common::{median, root};
+use indicatif::ProgressBar;
+use sim::Scenario;
+use std::time::Instant;
+use supervisor::commands::sweep::{Definition, NOISE_STD, Ranges, sweep};
+
+/// Runs per second of one sweep of `definition` on `threads` workers.
+fn runs_per_second(definition: &Definition, threads: usize) -> f64 {
+    let started = Instant::now();
+    let result = sweep(definition, threads, &ProgressBar::hidden()).expect("sweep");
+    let runs = result.runs.len() as f64;
+    assert!(result.runs.iter().all(|r| r.result.is_some()), "every run completes");
+    runs / started.elapsed().as_secs_f64()
+}
+
+fn main() {
+    let numbers: Vec<u64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let seeds = numbers.first().copied().unwrap_or(4).max(1);
+    let repetitions = numbers.get(1).copied().unwrap_or(3).max(1);
+    let scenario = Scenario::load(&root().join("scenarios/indoor_rrt.toml")).expect("scenario 3");
+    let definition = Definition {
+        scenario,
+        ranges: Ranges { noise: Some(NOISE_STD), ..Ranges::default() },
+        controllers: ["hsmc-eso", "pd-eso", "lqr-3d"].map(String::from).to_vec(),
+        first_seed: 1,
+        seeds,
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (mut one, mut all) = (Vec::new(), Vec::new());
+    for _ in 0..repetitions {
+        one.push(runs_per_second(&definition, 1));
+        all.push(runs_per_second(&definition, cores));
+    }
+    let (one, all) = (median(one), median(all));
+    println!(
+        "sweep of scenario 3 (indoor_rrt, 40 s at 1 kHz), {seeds} seeds x 3 controllers, \
+         {repetitions} repetitions, medians:"
+    );
+    println!("  1 thread:   {one:.2} runs/s ({:.2} s per run)", 1.0 / one);
+    println!(
+        "  {cores} threads:  {all:.2} runs/s ({:.2} runs/s per core, {:.0} % of linear)",
+        all / cores as f64,
+        100.0 * all / (one * cores as f64)
+    );
+    let study = 10_000.0 * 3.0;
+    for n in [1.0, 8.0, 64.0] {
+        let seconds = study / (one * n);
+        println!(
+            "  10 000 seeds x 3 controllers on {n:>2} cores: {:6.2} h ({:.0} min)",
+            seconds / 3600.0,
+            seconds / 60.0
+        );
+    }
+}
