@@ -21,6 +21,17 @@ macro_rules! any_sample {
                 match self { $(AnySample::$variant(_) => Topic::$variant,)* }
             }
 
+            /// The log channel this sample is written to: its topic's, except that an event
+            /// that depends on the wall clock goes to [`crate::topic::WALL_EVENT_CHANNEL`].
+            pub fn log_channel(&self) -> &'static str {
+                match self {
+                    AnySample::Event(e) if crate::samples::EventKind::is_wall_clock(e.kind) => {
+                        crate::topic::WALL_EVENT_CHANNEL
+                    }
+                    other => other.topic().log_channel(),
+                }
+            }
+
             /// The sample's header.
             pub fn header(&self) -> &Header {
                 match self { $(AnySample::$variant(s) => s.header(),)* }

@@ -157,6 +157,19 @@ pub enum EventKind {
     Foreign = 9,
 }
 
+impl EventKind {
+    /// Whether events of kind `kind` depend on the wall clock rather than on the simulation: a
+    /// process announcing itself (it arrives at whatever step the lockstep has reached), the log
+    /// writer's back-pressure, and informational answers to requests made in wall time. They
+    /// are logged on the channel [`crate::topic::WALL_EVENT_CHANNEL`], so that `/event` holds
+    /// only what repeats bit for bit from run to run.
+    pub fn is_wall_clock(kind: u64) -> bool {
+        [EventKind::ComponentStart, EventKind::LogBackpressure, EventKind::Info]
+            .iter()
+            .any(|k| *k as u64 == kind)
+    }
+}
+
 /// Supervisor: something happened at step `k` (also written to the log).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]

@@ -12,6 +12,10 @@ use crate::samples::{
     PlantTruth, Record, Reference, StepTiming, Stop, Tick,
 };
 
+/// The log channel of the events that depend on the wall clock
+/// ([`crate::samples::EventKind::is_wall_clock`]); the other events are on `/event`.
+pub const WALL_EVENT_CHANNEL: &str = "/event/wall";
+
 /// The services of a run; each carries one sample type (see [`Sample::TOPIC`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
@@ -76,8 +80,10 @@ impl Topic {
         }
     }
 
-    /// The topic's channel name in run logs (MCAP), e.g. `/truth`; wall-clock timings are
-    /// `/timing/wall`, named as such because they alone are not deterministic.
+    /// The topic's channel name in run logs (MCAP), e.g. `/truth`. The channels whose content
+    /// depends on the wall clock end in `/wall`: the timings, the controller handshake (a
+    /// controller joins at whatever step the lockstep has reached, and says its pid), and the
+    /// wall-clock events ([`WALL_EVENT_CHANNEL`]); every other channel repeats bit for bit.
     pub fn log_channel(self) -> &'static str {
         match self {
             Topic::Tick => "/tick",
@@ -90,13 +96,16 @@ impl Topic {
             Topic::Timing => "/timing/wall",
             Topic::Control => "/control",
             Topic::Stop => "/stop",
-            Topic::Join => "/join",
-            Topic::Admission => "/admission",
+            Topic::Join => "/join/wall",
+            Topic::Admission => "/admission/wall",
         }
     }
 
-    /// The topic whose log channel is `name`.
+    /// The topic whose log channel is `name` ([`WALL_EVENT_CHANNEL`] is [`Topic::Event`]).
     pub fn from_log_channel(name: &str) -> Option<Topic> {
+        if name == WALL_EVENT_CHANNEL {
+            return Some(Topic::Event);
+        }
         Topic::ALL.into_iter().find(|t| t.log_channel() == name)
     }
 

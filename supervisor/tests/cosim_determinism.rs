@@ -1,16 +1,25 @@
-//! Issue 5, "Show": the multi-process run and the in-process run give bit-identical samples
-//! on every deterministic channel for every step; two multi-process runs likewise. (`/event`
-//! differs by design: the processes announce themselves; `/timing/wall` is wall time.)
+//! Issue 5, "Show", and issue 14: the multi-process run and the in-process run give the same
+//! messages, bit for bit, on every channel but the wall-clock ones (`/timing/wall`,
+//! `/event/wall`, `/join/wall`, `/admission/wall`), `/event` included, for every step; two
+//! multi-process runs likewise. The scenario swaps controllers half-way, so that `/event` has
+//! something to agree on.
 
 mod cosim_common;
 
+use bus::samples::EventKind;
 use cosim_common::*;
 
 #[test]
 fn multi_process_and_in_process_runs_give_bit_identical_samples() {
     let _turn = serial();
     let dir = TestDir::new("determinism");
-    let scenario = scenario("rest_to_rest");
+    let scenario = scenario_variant(&dir, "swap.toml", "rest_to_rest", |t| {
+        let swap = toml::Table::from_iter([
+            ("at".to_owned(), toml::Value::from(1.5)),
+            ("controller".to_owned(), toml::Value::from("pd-eso")),
+        ]);
+        t.insert("events".to_owned(), toml::Value::Array(vec![toml::Value::Table(swap)]));
+    });
     let outs = ["multi-a", "multi-b", "in-process"].map(|n| dir.join(n));
     for (out, extra) in outs.iter().zip([&[][..], &[][..], &["--in-process"][..]]) {
         let mut args = vec!["--duration", "3"];
@@ -22,6 +31,13 @@ fn multi_process_and_in_process_runs_give_bit_identical_samples() {
         assert_eq!(log.steps("/truth").len(), 3001);
         assert_eq!(log.steps("/command").len(), 3000);
     }
+    let swaps = a.events_of(EventKind::Swap);
+    assert_eq!(swaps.len(), 1, "{:?}", a.events());
+    assert_eq!(a.of("/event").len(), 1, "only the swap is a deterministic event");
+    assert!(
+        !a.of("/event/wall").is_empty() && !a.of("/join/wall").is_empty(),
+        "the processes' start-up and join are logged, on wall-clock channels"
+    );
     assert_same_samples(&a, &inproc, "multi-process vs in-process");
     assert_same_samples(&a, &b, "two multi-process runs");
     assert!(a.of("/timing/wall").len() == 3001 && inproc.of("/timing/wall").is_empty());

@@ -128,7 +128,7 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
     assert!(status.success(), "the attacked run finished: {stderr}");
 
     let (a, b) = (Log::read(&clean.join("run.mcap")), Log::read(&attacked.join("run.mcap")));
-    assert_same_samples(&a, &b, "the run with a rogue against the run without");
+    assert_same_physics(&a, &b, "the run with a rogue against the run without");
     let foreign = b.events_of(EventKind::Foreign);
     let forged = [
         Tick::TOPIC,

@@ -75,7 +75,7 @@ impl Message {
         let mut fields = Vec::new();
         sample.visit(&mut |name, value| fields.push((name.to_owned(), value.into())));
         Ok(Self {
-            topic: sample.topic().log_channel().to_owned(),
+            topic: sample.log_channel().to_owned(),
             log_time_ns: crate::recording::codec::sim_time_ns(sample.header())?,
             fields,
         })

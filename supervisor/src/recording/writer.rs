@@ -1,7 +1,8 @@
-//! The background MCAP writer: a thread fed by a bounded queue, so that logging costs the
-//! lockstep only the time to queue a sample.
+//! The background MCAP writer: a thread fed by a bounded queue of batches, so that logging
+//! costs the lockstep only the copy of a sample into the open batch (and one queue operation
+//! per [`BATCH`] samples); encoding, compression and I/O happen on the writer thread.
 //!
-//! A full queue is never a silent drop: [`Recorder::log`] then waits until the sample fits,
+//! A full queue is never a silent drop: [`Recorder::log`] then waits until the batch fits,
 //! counts the wait in [`RecorderStats`], writes an [`EventKind::LogBackpressure`] event to the
 //! file, and hands that event back so the caller can show and count it. Chunks are closed at
 //! about [`RecorderConfig::chunk_size`] bytes and at least every
@@ -18,6 +19,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use bus::samples::{Event, EventKind, Header};
+use bus::topic::WALL_EVENT_CHANNEL;
 use mcap::records::{MessageHeader, Metadata};
 
 use super::codec::{self, TimeError};
@@ -27,7 +29,8 @@ use super::schema::{ENCODING, MessageLayout};
 /// Settings of a [`Recorder`].
 #[derive(Clone, Debug)]
 pub struct RecorderConfig {
-    /// Capacity of the queue between the caller and the writer thread \[samples\].
+    /// Capacity of the queue between the caller and the writer thread \[samples\], batches
+    /// included.
     pub queue_capacity: usize,
     /// Target uncompressed chunk size \[bytes\].
     pub chunk_size: u64,
@@ -39,6 +42,8 @@ pub struct RecorderConfig {
     pub metadata: BTreeMap<String, String>,
     /// Instance id written as the sender of the recorder's own events.
     pub sender: u64,
+    /// zstd compression level of the chunks (1 to 22).
+    pub zstd_level: u32,
 }
 
 impl Default for RecorderConfig {
@@ -50,6 +55,7 @@ impl Default for RecorderConfig {
             scenario_text: String::new(),
             metadata: BTreeMap::new(),
             sender: 0,
+            zstd_level: ZSTD_LEVEL,
         }
     }
 }
@@ -108,9 +114,22 @@ pub enum RecorderError {
 }
 
 enum Command {
-    Sample(Sample),
+    Samples(Vec<Sample>),
     Metadata(Metadata),
 }
+
+/// Samples per batch handed to the writer thread (fewer when the queue is smaller).
+pub const BATCH: usize = 256;
+
+/// The default zstd level of the chunks ([`RecorderConfig::zstd_level`]). Level 1, zstd's
+/// fastest positive level, costs the writer about half of what the library's default (3) does
+/// for files a few percent larger: `cargo bench -p supervisor --bench recorder` measures each
+/// level's cost per step and file size on a real run's samples.
+pub const ZSTD_LEVEL: u32 = 1;
+
+/// How long a sample may wait in the open batch before the batch is handed over even if not
+/// full (a slow or paused run still reaches the file within about a flush interval).
+const BATCH_AGE: Duration = Duration::from_millis(100);
 
 /// Records samples to one MCAP file from a background thread. Dropping it finishes the file
 /// too, but only [`Recorder::finish`] reports errors.
@@ -119,12 +138,26 @@ pub struct Recorder {
     sender: u64,
     tx: Option<SyncSender<Command>>,
     thread: Option<JoinHandle<Result<RecorderStats, RecorderError>>>,
+    /// Samples not handed to the writer thread yet.
+    batch: Vec<Sample>,
+    /// The batch's capacity.
+    batch_size: usize,
+    /// When the open batch got its first sample.
+    batch_opened: Instant,
     backpressure_events: u64,
     backpressure_wait: Duration,
 }
 
-/// Channel ids of [`Topic::ALL`], in that order.
-type ChannelIds = [u16; Topic::ALL.len()];
+/// Channel ids of [`Topic::ALL`], in that order, then of the wall-clock events.
+type ChannelIds = [u16; Topic::ALL.len() + 1];
+
+/// The index in [`ChannelIds`] of the channel `sample` is written to.
+fn channel_index(sample: &Sample) -> usize {
+    if sample.log_channel() == WALL_EVENT_CHANNEL {
+        return Topic::ALL.len();
+    }
+    Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0)
+}
 
 impl Recorder {
     /// Creates `path`, writes the run metadata and the schema and channel of every [`Topic`],
@@ -135,6 +168,12 @@ impl Recorder {
                 "queue_capacity and chunk_size must be positive".to_owned(),
             ));
         }
+        if !(1..=22).contains(&config.zstd_level) {
+            return Err(RecorderError::Config(format!(
+                "zstd_level {} is not a zstd level (1 to 22)",
+                config.zstd_level
+            )));
+        }
         let path = path.to_path_buf();
         let io = |source| RecorderError::Io { path: path.clone(), source };
         let mc = |source| RecorderError::Mcap { path: path.clone(), source };
@@ -143,20 +182,31 @@ impl Recorder {
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(config.chunk_size))
             .compression_threads(0)
+            .compression_level(config.zstd_level)
             .library(format!("ballbot {}", env!("CARGO_PKG_VERSION")));
         let mut writer = mcap::Writer::with_options(BufWriter::new(file), options).map_err(mc)?;
         writer.write_metadata(&run_metadata(&config)).map_err(mc)?;
-        let mut ids: ChannelIds = [0; Topic::ALL.len()];
-        for (id, topic) in ids.iter_mut().zip(Topic::ALL) {
-            let layout = MessageLayout::of(topic);
-            let schema = writer
-                .add_schema(&layout.type_name, ENCODING, &layout.schema_data())
-                .map_err(mc)?;
-            *id = writer
-                .add_channel(schema, topic.log_channel(), ENCODING, &BTreeMap::new())
-                .map_err(mc)?;
+        let mut ids: ChannelIds = [0; Topic::ALL.len() + 1];
+        let channels = Topic::ALL
+            .iter()
+            .map(|t| (*t, t.log_channel()))
+            .chain([(Topic::Event, WALL_EVENT_CHANNEL)]);
+        let mut schemas = BTreeMap::new();
+        for (id, (topic, channel)) in ids.iter_mut().zip(channels) {
+            let schema = match schemas.get(&topic) {
+                Some(&schema) => schema,
+                None => {
+                    let layout = MessageLayout::of(topic);
+                    let schema = writer
+                        .add_schema(&layout.type_name, ENCODING, &layout.schema_data())
+                        .map_err(mc)?;
+                    *schemas.entry(topic).or_insert(schema)
+                }
+            };
+            *id = writer.add_channel(schema, channel, ENCODING, &BTreeMap::new()).map_err(mc)?;
         }
-        let (tx, rx) = sync_channel(config.queue_capacity);
+        let batch_size = BATCH.min(config.queue_capacity);
+        let (tx, rx) = sync_channel((config.queue_capacity / batch_size).max(1));
         let thread_path = path.clone();
         let (capacity, flush_interval) = (config.queue_capacity, config.flush_interval);
         let thread = std::thread::Builder::new()
@@ -168,6 +218,9 @@ impl Recorder {
             sender: config.sender,
             tx: Some(tx),
             thread: Some(thread),
+            batch: Vec::with_capacity(batch_size),
+            batch_size,
+            batch_opened: Instant::now(),
             backpressure_events: 0,
             backpressure_wait: Duration::ZERO,
         })
@@ -178,21 +231,31 @@ impl Recorder {
         &self.path
     }
 
-    /// Queues one sample. If the queue was full, waits for room, logs a
-    /// [`EventKind::LogBackpressure`] event and returns it (`Ok(None)` otherwise).
+    /// Queues one sample. If it completes a batch and the queue was full, waits for room,
+    /// logs a [`EventKind::LogBackpressure`] event and returns it (`Ok(None)` otherwise).
     pub fn log(&mut self, sample: impl Into<Sample>) -> Result<Option<Event>, RecorderError> {
         let sample = sample.into();
         let header = *sample.header();
         codec::sim_time_ns(&header)
             .map_err(|source| RecorderError::Time { path: self.path.clone(), source })?;
-        let Some(waited) = self.send(Command::Sample(sample))? else {
+        if self.batch.is_empty() {
+            self.batch_opened = Instant::now();
+        }
+        self.batch.push(sample);
+        let full = self.batch.len() >= self.batch_size;
+        // The clock is read every 16 samples only: a batch is never much older than BATCH_AGE.
+        let old = self.batch.len() % 16 == 0 && self.batch_opened.elapsed() >= BATCH_AGE;
+        if !(full || old) {
+            return Ok(None);
+        }
+        let Some(waited) = self.hand_over()? else {
             return Ok(None);
         };
         self.backpressure_events += 1;
         self.backpressure_wait += waited;
         let text = format!(
             "log queue full: {} step {} waited {:.3} ms",
-            sample.topic().log_channel(),
+            sample.log_channel(),
             header.step,
             waited.as_secs_f64() * 1e3
         );
@@ -202,9 +265,19 @@ impl Recorder {
             header.sender,
             &text,
         );
-        // Not counted again if this one waits too: the event describes the first wait.
-        self.send(Command::Sample(event.into()))?;
+        // Opens the next batch: not counted again if that one waits too.
+        self.batch.push(event.into());
         Ok(Some(event))
+    }
+
+    /// Hands the open batch to the writer thread; returns how long it waited if the queue was
+    /// full.
+    fn hand_over(&mut self) -> Result<Option<Duration>, RecorderError> {
+        if self.batch.is_empty() {
+            return Ok(None);
+        }
+        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(self.batch_size));
+        self.send(Command::Samples(batch))
     }
 
     /// Writes a further metadata record `name` (e.g. the planned scene, known after start-up).
@@ -213,6 +286,7 @@ impl Recorder {
         name: &str,
         metadata: BTreeMap<String, String>,
     ) -> Result<(), RecorderError> {
+        self.hand_over()?;
         self.send(Command::Metadata(Metadata { name: name.to_owned(), metadata }))?;
         Ok(())
     }
@@ -244,6 +318,7 @@ impl Recorder {
     }
 
     fn close(&mut self) -> Result<RecorderStats, RecorderError> {
+        let handed = self.hand_over();
         drop(self.tx.take());
         let thread = self
             .thread
@@ -252,6 +327,7 @@ impl Recorder {
         let mut stats = thread
             .join()
             .map_err(|_| RecorderError::WriterStopped { path: self.path.clone() })??;
+        handed?;
         stats.backpressure_events = self.backpressure_events;
         stats.backpressure_wait = self.backpressure_wait;
         Ok(stats)
@@ -296,7 +372,8 @@ fn write_loop(
 ) -> Result<RecorderStats, RecorderError> {
     let mc = |source| RecorderError::Mcap { path: path.clone(), source };
     let mut stats = RecorderStats::default();
-    let mut sequence = [0u32; Topic::ALL.len()];
+    let mut sequence = [0u32; Topic::ALL.len() + 1];
+    let mut counts = [0u64; Topic::ALL.len() + 1];
     let mut buf = Vec::with_capacity(512);
     let mut dirty_since: Option<Instant> = None;
     // Commands taken since the thread last slept: a queue's worth means the caller may be
@@ -323,23 +400,25 @@ fn write_loop(
             }
         };
         match command {
-            Some(Command::Sample(sample)) => {
-                let index = Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0);
-                let time = codec::sim_time_ns(sample.header())
-                    .map_err(|source| RecorderError::Time { path: path.clone(), source })?;
-                buf.clear();
-                codec::encode(&sample, &mut buf);
-                let header = MessageHeader {
-                    channel_id: ids[index],
-                    sequence: sequence[index],
-                    log_time: time,
-                    publish_time: time,
-                };
-                sequence[index] = sequence[index].wrapping_add(1);
-                writer.write_to_known_channel(&header, &buf).map_err(mc)?;
-                *stats.messages.entry(sample.topic()).or_default() += 1;
+            Some(Command::Samples(batch)) => {
+                for sample in &batch {
+                    let index = channel_index(sample);
+                    let time = codec::sim_time_ns(sample.header())
+                        .map_err(|source| RecorderError::Time { path: path.clone(), source })?;
+                    buf.clear();
+                    codec::encode(sample, &mut buf);
+                    let header = MessageHeader {
+                        channel_id: ids[index],
+                        sequence: sequence[index],
+                        log_time: time,
+                        publish_time: time,
+                    };
+                    sequence[index] = sequence[index].wrapping_add(1);
+                    writer.write_to_known_channel(&header, &buf).map_err(mc)?;
+                    counts[index] += 1;
+                }
                 dirty_since.get_or_insert_with(Instant::now);
-                taken += 1;
+                taken += batch.len();
             }
             Some(Command::Metadata(metadata)) => {
                 writer.write_metadata(&metadata).map_err(mc)?;
@@ -354,6 +433,11 @@ fn write_loop(
         }
     }
     writer.finish().map_err(mc)?;
+    for (topic, count) in Topic::ALL.iter().chain([&Topic::Event]).zip(counts) {
+        if count > 0 {
+            *stats.messages.entry(*topic).or_default() += count;
+        }
+    }
     let file = writer
         .into_inner()
         .into_inner()

@@ -161,15 +161,20 @@ impl Log {
         self.topics.get(topic).map_or(&[], Vec::as_slice)
     }
 
-    /// Events as `(step, kind, subject, text)`.
+    /// Events of both event channels (`/event`, `/event/wall`) as `(step, kind, subject,
+    /// text)`, in step order.
     pub fn events(&self) -> Vec<(u64, u64, u64, String)> {
-        self.of("/event")
+        let mut events: Vec<_> = self
+            .of("/event")
             .iter()
+            .chain(self.of(bus::topic::WALL_EVENT_CHANNEL))
             .map(|m| {
                 let text = m.text("text").unwrap().to_owned();
                 (m.step().unwrap(), m.u64("kind").unwrap(), m.u64("subject").unwrap(), text)
             })
-            .collect()
+            .collect();
+        events.sort_by_key(|e| e.0);
+        events
     }
 
     /// Events of one kind.
@@ -192,16 +197,40 @@ pub fn max_tilt(log: &Log) -> f64 {
     log.of("/truth").iter().map(tilt).fold(0.0, f64::max)
 }
 
-/// The topics whose samples are deterministic (all but `/timing/wall` and `/event`).
-pub const DETERMINISTIC: [&str; 6] =
+/// The channels of the simulated robot, present in every run.
+pub const PHYSICAL: [&str; 6] =
     ["/tick", "/measurement", "/truth", "/estimate", "/reference", "/command"];
 
-/// Asserts that two logs hold bit-identical samples on every deterministic topic.
+/// Whether a log channel's content depends on the wall clock (its name ends in `/wall`).
+pub fn is_wall_clock(channel: &str) -> bool {
+    channel.ends_with("/wall")
+}
+
+/// Asserts that two logs hold the same messages, bit for bit, on every channel but the
+/// wall-clock ones, `/event` included: what a run without faults must repeat.
 pub fn assert_same_samples(a: &Log, b: &Log, what: &str) {
-    for topic in DETERMINISTIC {
+    let channels: std::collections::BTreeSet<&str> =
+        a.topics.keys().chain(b.topics.keys()).map(String::as_str).collect();
+    let compared: Vec<&str> = channels.into_iter().filter(|c| !is_wall_clock(c)).collect();
+    for physical in PHYSICAL {
+        assert!(compared.contains(&physical), "{what}: no {physical} channel");
+    }
+    assert_same_on(a, b, &compared, what);
+}
+
+/// Asserts that two logs hold bit-identical samples on the [`PHYSICAL`] channels (for runs
+/// whose events differ by design, e.g. one with an intruder).
+pub fn assert_same_physics(a: &Log, b: &Log, what: &str) {
+    assert_same_on(a, b, &PHYSICAL, what);
+}
+
+fn assert_same_on(a: &Log, b: &Log, channels: &[&str], what: &str) {
+    for &topic in channels {
         let (x, y) = (a.of(topic), b.of(topic));
-        assert!(!x.is_empty(), "{what}: {topic} is empty");
         assert_eq!(x.len(), y.len(), "{what}: {topic} sample count");
+        if PHYSICAL.contains(&topic) {
+            assert!(!x.is_empty(), "{what}: {topic} is empty");
+        }
         for (m, n) in x.iter().zip(y) {
             // Message equality compares f64 values; compare bits so that -0.0 and NaN count.
             assert_eq!(bits(m), bits(n), "{what}: {topic} differs at step {:?}", m.step());
