@@ -125,6 +125,12 @@ pub fn run_node<C: Component>(
 /// supervisor (woken by the report) reads it before the process ends.
 const REPORT_LINGER: Duration = Duration::from_millis(100);
 
+/// The text of the event that reports a failed step of a component (also what the in-process
+/// runner logs for the same failure).
+pub fn failure_text(role: &str, instance: u64, step: u64, error: &dyn std::fmt::Display) -> String {
+    format!("{role} {instance} failed at step {step}: {error}")
+}
+
 /// Reports a failed step as an [`EventKind::ComponentFault`] event with the error's text
 /// (best effort: the failure is what is returned), then lingers [`REPORT_LINGER`].
 fn report_failure<E: std::error::Error>(
@@ -133,7 +139,7 @@ fn report_failure<E: std::error::Error>(
     error: NodeError<E>,
 ) -> NodeError<E> {
     if let NodeError::Component { step, source } = &error {
-        let text = format!("{} {} failed at step {step}: {source}", bus.role(), bus.instance());
+        let text = failure_text(bus.role(), bus.instance(), *step, source);
         let header = Header { step: *step, sender: bus.instance(), ..Header::default() };
         let event = Event::new(header, EventKind::ComponentFault, bus.instance(), &text);
         if events.publish(&event).is_ok() {

@@ -76,6 +76,25 @@ pub enum ParamsError {
 }
 
 impl Params {
+    /// The names of the geometry and environment parameters: what is fixed by how the robot is
+    /// built and where it runs. Every other parameter is a mass property
+    /// ([`Self::mass_properties_mut`]); a test checks that each field is one or the other.
+    pub const GEOMETRY: [&'static str; 6] = ["r_b", "r_w", "l", "alpha_deg", "beta_deg", "g"];
+
+    /// The masses and inertias of Table 1 by name, in declaration order: what a robustness
+    /// sweep varies.
+    pub fn mass_properties_mut(&mut self) -> [(&'static str, &mut f64); 7] {
+        [
+            ("m_a", &mut self.m_a),
+            ("j_ax", &mut self.j_ax),
+            ("j_ay", &mut self.j_ay),
+            ("j_az", &mut self.j_az),
+            ("m_b", &mut self.m_b),
+            ("j_b", &mut self.j_b),
+            ("j_w", &mut self.j_w),
+        ]
+    }
+
     /// Parses and validates parameters from TOML text (missing fields take Table 1's values).
     pub fn from_toml_str(text: &str) -> Result<Self, ParamsError> {
         let params: Params = toml::from_str(text).map_err(|e| ParamsError::Parse(e.to_string()))?;
@@ -156,6 +175,18 @@ impl fmt::Display for Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_parameter_is_a_mass_property_or_geometry() {
+        let table = toml::Table::try_from(Params::default()).expect("params as a table");
+        let mut fields: Vec<&str> = table.keys().map(String::as_str).collect();
+        let mut classified: Vec<&str> =
+            Params::default().mass_properties_mut().iter().map(|(n, _)| *n).collect();
+        classified.extend(Params::GEOMETRY);
+        fields.sort_unstable();
+        classified.sort_unstable();
+        assert_eq!(fields, classified, "a new parameter must be classified");
+    }
 
     #[test]
     fn defaults_are_table_1_and_valid() {

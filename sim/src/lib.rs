@@ -8,6 +8,8 @@
 //! - [`lockstep`]: the in-process runner of the lockstep schedule;
 //! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary.
 
+pub mod decision;
+pub mod faults;
 pub mod gate;
 pub mod lockstep;
 pub mod metrics;

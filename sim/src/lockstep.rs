@@ -2,6 +2,8 @@
 //! schedule as the co-simulation (`docs/architecture.md`), so that both give bit-identical
 //! samples.
 
+use crate::decision;
+use crate::faults;
 use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Summary};
 use crate::reference::ReferenceSource;
@@ -11,7 +13,7 @@ use crate::stages::{
 };
 use bus::Sample;
 use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Receives every sample of a run, in lockstep order.
 pub trait SampleSink {
@@ -130,23 +132,33 @@ pub fn run_in_process_with<S: SampleSink>(
     let planner = PlannerStage::with_source(source, period);
     let mut gate = Gate::new(scenario).map_err(at(0))?;
     let mut controllers_started = 0;
+    let mut law = scenario.controller.config.law;
     let mut controller =
-        ControllerStage::new(scenario, scenario.controller.config.law, instance::CONTROLLER)
-            .map_err(at(0))?;
+        ControllerStage::new(scenario, law, instance::CONTROLLER).map_err(at(0))?;
     let steps = scenario.steps();
     let mut swaps = swap_schedule(&scenario.events, period, steps)
         .into_iter()
         .filter_map(|(k, spec)| Some((k, spec.law()?)))
         .peekable();
+    let deadline = Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3);
+    let (max_restarts, mut restarts) = (scenario.timing.max_restarts, 0);
+    // The step at which the replacement of a failed controller takes over.
+    let mut replacement_due = None;
     let mut metrics = MetricsAccumulator::new(period, planner.source().goal(), GOAL_TOLERANCE);
     let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
     summary.controller = scenario.controller.first().describe();
     let mut approved = Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None };
     let start = Instant::now();
     for k in 0..=steps {
-        // The tick names the instance that answers the step: after a swap, the new one.
-        let swap = swaps.next_if(|(step, _)| *step == k);
-        let active = match swap {
+        // The tick names the instance that answers the step: after a swap or a restart, the
+        // new one (a restart first, as the supervisor switches at most once per step).
+        let switch = if replacement_due == Some(k) {
+            replacement_due = None;
+            Some((law, decision::REPLACING_FAILED))
+        } else {
+            swaps.next_if(|(step, _)| *step == k).map(|(_, next)| (next, ""))
+        };
+        let active = match switch {
             Some(_) => instance::CONTROLLER + controllers_started + 1,
             None => controller.instance(),
         };
@@ -163,53 +175,68 @@ pub fn run_in_process_with<S: SampleSink>(
         if k == steps {
             break;
         }
-        if let Some((_, law)) = swap {
+        if let Some((next_law, why)) = switch {
             controllers_started += 1;
-            let id = active;
-            let mut next = ControllerStage::new(scenario, law, id).map_err(at(k))?;
+            let mut next = ControllerStage::new(scenario, next_law, active).map_err(at(k))?;
             next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
-            let text = format!("controller {} -> {} ({})", controller.instance(), id, law.name());
-            sink.record(&event(k, period, EventKind::Swap, id, &text));
-            controller = next;
+            let text = decision::swap(controller.instance(), active, why, next_law.name());
+            sink.record(&event(k, period, EventKind::Swap, active, &text));
+            (controller, law) = (next, next_law);
         }
-        let command: Option<Command> = match controller.on_inputs(&estimate, &reference) {
-            Ok(c) => {
+        // The controller's step, as its process would take it: a step past the deadline is
+        // not waited for, a failed one ends the instance.
+        let asked = Instant::now();
+        let result =
+            faults::controller_step(&mut controller, &scenario.faults, k, &estimate, &reference);
+        let mut failed = false;
+        let command: Option<Command> = match result {
+            Ok(c) if asked.elapsed() <= deadline => {
                 sink.record(&c);
                 Some(c)
             }
+            Ok(_) => None,
             Err(e) => {
-                let text = format!("controller error: {e}");
-                sink.record(&event(
-                    k,
-                    period,
-                    EventKind::ComponentFault,
-                    controller.instance(),
-                    &text,
-                ));
+                failed = true;
+                let text = bus::node::failure_text("controller", active, k, &e);
+                let h = Header { step: k, sim_time: k as f64 * period, sender: active };
+                sink.record(&Event::new(h, EventKind::ComponentFault, active, &text));
                 None
             }
         };
-        approved =
-            match gate.approve(controller.instance(), command.as_ref(), &estimate, &reference) {
-                Ok(a) => a,
-                Err((refusal, cause)) => {
-                    let reason = cause.map_or(refusal.describe(), |e| {
-                        format!("{}; fallback: {e}", refusal.describe())
-                    });
-                    return Err(RunError::Aborted { step: k, reason });
-                }
-            };
-        if let Some(refusal) = approved.refusal {
+        if command.is_none() {
+            summary.deadline_misses += 1;
+            let text = decision::deadline_miss(k, &["command"], "controller");
+            sink.record(&event(k, period, EventKind::DeadlineMiss, active, &text));
+        }
+        let decided = decision::decide(&mut gate, active, command.as_ref(), &estimate, &reference)
+            .map_err(|(_, reason)| RunError::Aborted { step: k, reason })?;
+        for note in &decided.notes {
+            sink.record(&event(k, period, note.kind, note.subject, &note.text));
+        }
+        summary.faults += u64::from(decided.is_fault());
+        approved = decided.approved;
+        if failed {
+            restarts += 1;
+            if restarts > max_restarts {
+                return Err(RunError::Aborted {
+                    step: k,
+                    reason: format!(
+                        "the controller failed {restarts} times, more than \
+                         timing.max_restarts = {max_restarts}"
+                    ),
+                });
+            }
             summary.faults += 1;
-            let subject = command.map_or(controller.instance(), |c| c.header.sender);
-            sink.record(&event(k, period, refusal.event_kind(), subject, &refusal.describe()));
-            sink.record(&event(
+            let text = decision::component_fault(
+                "controller",
+                active,
+                decision::FAILED_STEP,
                 k,
-                period,
-                EventKind::Fallback,
-                instance::SUPERVISOR,
-                "fallback commands this step",
-            ));
+                restarts,
+                max_restarts,
+            );
+            sink.record(&event(k, period, EventKind::ComponentFault, active, &text));
+            replacement_due = Some(k + 1);
         }
         summary.steps = k + 1;
     }

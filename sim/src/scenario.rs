@@ -52,6 +52,9 @@ pub struct Scenario {
     /// Scheduled controller swaps.
     #[serde(default)]
     pub events: Vec<ScheduledSwap>,
+    /// Faults injected into the built-in controller (tests of the lockstep's fault handling).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<crate::faults::InjectedFault>,
 }
 
 /// The `[controller]` table: the settings of the built-in laws (also those of the supervisor's
@@ -277,6 +280,9 @@ impl Scenario {
                 return Err(format!("events[{i}] needs exactly one of `controller` and `exec`"));
             }
             validate_exec(&format!("events[{i}].exec"), swap.exec.as_deref())?;
+        }
+        for (i, fault) in self.faults.iter().enumerate() {
+            fault.validate(i)?;
         }
         self.check_buildable()
     }

@@ -46,6 +46,9 @@ pub enum StageError {
     /// The planner could not plan.
     #[error("planner: {0}")]
     Planner(String),
+    /// A fault injected by the scenario (`[[faults]]`, kind `error`).
+    #[error("injected fault: the controller's step fails")]
+    Injected,
     /// A sample arrived for the wrong step.
     #[error("expected step {expected}, got {got}")]
     OutOfStep {

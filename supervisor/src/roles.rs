@@ -37,6 +37,7 @@ use bus::{Bus, BusError, Component, Lookahead, RunId, Trust, run_ahead, run_node
 use controller::Law;
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
+use sim::faults::{self, InjectedFault};
 use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use std::io::Read;
 use std::path::PathBuf;
@@ -115,9 +116,6 @@ pub struct NodeArgs {
     /// are created, in milliseconds (a slow start-up, during which the lockstep runs on).
     #[arg(long, default_value_t = 0.0, hide = true)]
     pub slow_join_ms: f64,
-    /// Test only (controller): command NaN torques at this step (repeatable).
-    #[arg(long, hide = true)]
-    pub nan_at_step: Vec<u64>,
 }
 
 /// Parses a law name as written in scenario files (`hsmc-eso`, `pd-eso`, `lqr-3d`).
@@ -137,12 +135,12 @@ pub enum RoleError {
     Bus(#[from] BusError),
 }
 
-/// Test-only artificial faults of a stage.
+/// Test-only artificial slowness of a stage (`--slow-ms`; a controller's scripted faults are
+/// the scenario's `[[faults]]`).
 #[derive(Clone, Debug, Default)]
 struct TestFaults {
     delay: Duration,
     slow_from: u64,
-    nan_at: Vec<u64>,
 }
 
 impl TestFaults {
@@ -153,8 +151,17 @@ impl TestFaults {
     }
 }
 
-struct PlantNode(PlantStage, TestFaults);
-struct EstimatorNode(EstimatorStage, TestFaults);
+/// The plant stage as a node.
+struct PlantNode {
+    stage: PlantStage,
+    faults: TestFaults,
+}
+
+/// The estimator stage as a node.
+struct EstimatorNode {
+    stage: EstimatorStage,
+    faults: TestFaults,
+}
 struct PlannerNode {
     stage: PlannerStage,
     /// The active controller of the newest tick.
@@ -162,9 +169,11 @@ struct PlannerNode {
     faults: TestFaults,
 }
 
-/// A built-in law as a controller of the protocol, with the test faults.
+/// A built-in law as a controller of the protocol, with the scenario's injected faults and the
+/// test slowness.
 struct BuiltIn {
     stage: ControllerStage,
+    injected: Vec<InjectedFault>,
     faults: TestFaults,
 }
 
@@ -176,8 +185,8 @@ impl Component for PlantNode {
     type Outputs = (PlantTruth, Measurement);
     type Error = RoleError;
     fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, RoleError> {
-        self.1.slow_down(tick.header.step);
-        let (measurement, truth) = self.0.on_tick(&tick)?;
+        self.faults.slow_down(tick.header.step);
+        let (measurement, truth) = self.stage.on_tick(&tick)?;
         Ok((truth, measurement))
     }
 }
@@ -187,8 +196,8 @@ impl Component for EstimatorNode {
     type Outputs = (Estimate,);
     type Error = RoleError;
     fn step(&mut self, (m,): (Measurement,)) -> Result<Self::Outputs, RoleError> {
-        self.1.slow_down(m.header.step);
-        Ok((self.0.on_measurement(&m)?,))
+        self.faults.slow_down(m.header.step);
+        Ok((self.stage.on_measurement(&m)?,))
     }
 }
 
@@ -218,12 +227,10 @@ impl Controller for BuiltIn {
         if input.taking_over {
             self.stage.take_over(e, r, &input.applied_tau_v)?;
         }
-        let c = self.stage.on_inputs(e, r)?;
-        let nan = self.faults.nan_at.contains(&input.step);
-        let pick = |v: [f64; 3]| if nan { [f64::NAN; 3] } else { v };
+        let c = faults::controller_step(&mut self.stage, &self.injected, input.step, e, r)?;
         Ok(Output {
-            tau_v: pick(c.tau_v),
-            tau: Some(pick(c.tau)),
+            tau_v: c.tau_v,
+            tau: Some(c.tau),
             nominal_tau_v: Some(c.nominal_tau_v),
             barrier: Some(c.barrier),
             flags: c.flags,
@@ -245,7 +252,6 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     let faults = TestFaults {
         delay: Duration::from_secs_f64(args.slow_ms.max(0.0) / 1e3),
         slow_from: args.slow_from_step,
-        nan_at: args.nan_at_step.clone(),
     };
     if args.catch_up && !matches!(args.role, Role::Plant | Role::Estimator) {
         bail!("--catch-up is for the plant and the estimator only");
@@ -276,7 +282,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 }
             }
             let bus = join()?;
-            run_node(&bus, &mut PlantNode(stage, faults))?
+            run_node(&bus, &mut PlantNode { stage, faults })?
         }
         Role::Estimator => {
             let mut stage = EstimatorStage::new(&scenario)?;
@@ -286,7 +292,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 }
             }
             let bus = join()?;
-            run_node(&bus, &mut EstimatorNode(stage, faults))?
+            run_node(&bus, &mut EstimatorNode { stage, faults })?
         }
         Role::Planner => {
             let stage = PlannerStage::new(&scenario)?;
@@ -310,7 +316,8 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 spawned: true,
             };
             std::thread::sleep(Duration::from_secs_f64(args.slow_join_ms.max(0.0) / 1e3));
-            protocol::serve(&mut BuiltIn { stage, faults }, &join)?
+            let injected = scenario.faults.clone();
+            protocol::serve(&mut BuiltIn { stage, injected, faults }, &join)?
         }
     };
     if exit == bus::NodeExit::SupervisorGone {

@@ -86,16 +86,20 @@ fn assert_complete(log: &Log, steps: u64) -> Vec<u64> {
     fallbacks
 }
 
-/// The "noticed .. ms after the tick" of a fault event.
-fn noticed_ms(text: &str) -> f64 {
-    let after = text.split("noticed ").nth(1).expect("noticed ...");
-    after.split(" ms").next().unwrap().parse().unwrap()
+/// The "noticed .. ms after the tick" of the wall-clock event that accompanies a fault.
+fn noticed_ms(log: &Log) -> f64 {
+    let events = log.events_of(EventKind::Info);
+    let text = events.iter().find_map(|e| e.3.split("its end noticed ").nth(1));
+    let text = text.unwrap_or_else(|| panic!("no \"its end noticed\" event: {events:?}"));
+    text.split(" ms").next().unwrap().parse().unwrap()
 }
 
 /// A run of scenario 1 in which `role` is killed once at a random moment of the lockstep.
 struct Killed {
     log: Log,
     fault: (u64, u64, u64, String),
+    /// How long after the tick the kill was noticed \[ms\].
+    noticed: f64,
 }
 
 fn run_and_kill(dir: &TestDir, name: &str, role: &str, rng: &mut TestRng) -> Killed {
@@ -133,7 +137,7 @@ fn run_and_kill(dir: &TestDir, name: &str, role: &str, rng: &mut TestRng) -> Kil
         "{name}: the fault and its fallbacks are counted"
     );
     assert!(max_tilt(&log) < 0.1, "{name}: stays balanced, max tilt {}", max_tilt(&log));
-    Killed { fault: faults[0].clone(), log }
+    Killed { fault: faults[0].clone(), noticed: noticed_ms(&log), log }
 }
 
 /// Whether two series are equal bit for bit.
@@ -164,7 +168,8 @@ fn controller_killed_at_random_steps_20_times() {
     let mut noticed = Vec::new();
     for i in 0..20 {
         let name = format!("run-{i}");
-        let Killed { log, fault } = run_and_kill(&dir, &name, "controller", &mut rng);
+        let Killed { log, fault, noticed: after } =
+            run_and_kill(&dir, &name, "controller", &mut rng);
         let k = fault.0;
         // The fallback commands the step of the crash (none if the process died after sending
         // its command), and only it.
@@ -183,7 +188,7 @@ fn controller_killed_at_random_steps_20_times() {
         assert_eq!(next.u64("active_controller").unwrap(), 101);
         let source = if fallbacks.is_empty() { 100 } else { instance::SUPERVISOR };
         assert_eq!(next.u64("source").unwrap(), source, "{name}: who commanded step {k}");
-        noticed.push(noticed_ms(&fault.3));
+        noticed.push(after);
     }
     report_noticed("controller", &noticed);
 }
@@ -197,7 +202,8 @@ fn estimator_killed_at_random_steps_20_times() {
     let mut noticed = Vec::new();
     for i in 0..20 {
         let name = format!("run-{i}");
-        let Killed { log, fault } = run_and_kill(&dir, &name, "estimator", &mut rng);
+        let Killed { log, fault, noticed: after } =
+            run_and_kill(&dir, &name, "estimator", &mut rng);
         let k = fault.0;
         let fallbacks = assert_complete(&log, STEPS);
         assert!(
@@ -222,7 +228,7 @@ fn estimator_killed_at_random_steps_20_times() {
             assert!(same_bits(&got, &expected.disturbance), "{name}: estimate {step}");
         }
         assert!(log.events_of(EventKind::Swap).is_empty(), "{name}: the controller is untouched");
-        noticed.push(noticed_ms(&fault.3));
+        noticed.push(after);
     }
     report_noticed("estimator", &noticed);
 }
@@ -429,7 +435,9 @@ fn foreign_commands_are_refused_and_nan_commands_fall_back() {
     use bus::samples::Command;
     let _turn = serial();
     let dir = TestDir::new("rogue");
-    let scenario = scenario("rest_to_rest");
+    let scenario = scenario_variant(&dir, "nan.toml", "rest_to_rest", |t| {
+        t.insert("faults".to_owned(), injected(&[(1200, "nan"), (1201, "nan")]));
+    });
     let out = dir.join("out");
     let run_id = format!("rogue-{}", std::process::id());
     let mut live = Live::start(&[
@@ -445,10 +453,6 @@ fn foreign_commands_are_refused_and_nan_commands_fall_back() {
         out.to_str().unwrap(),
         "--run-id",
         &run_id,
-        "--node-arg",
-        "controller=--nan-at-step=1200",
-        "--node-arg",
-        "controller=--nan-at-step=1201",
     ]);
     live.wait_for("all components ready", Duration::from_secs(60));
     let bus = bus::Bus::open(&bus::RunId::new(&run_id).unwrap(), "rogue", 666).unwrap();

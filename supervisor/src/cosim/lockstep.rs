@@ -3,7 +3,7 @@
 
 use super::controllers::{Controllers, Kind, Pending, Why};
 use super::procs::{Exit, Procs};
-use super::slots::{CHAIN, StepSlots, Verdict, chain_index, judge};
+use super::slots::{CHAIN, PerRole, StepSlots, Verdict, judge};
 use super::standby::Standby;
 use super::{CoSimOptions, EXIT_CHECK_STEPS, HUNG_DEADLINES, SLICE, SPAWN_AHEAD};
 use crate::catch_up;
@@ -16,11 +16,13 @@ use bus::samples::{
 use bus::step_buffer::StepBuffer;
 use bus::{Bus, Publisher, Subscriber, Trust, Waiter, Wake, Wakeable, cleanup_stale_nodes};
 use sim::Scenario;
+use sim::decision;
 use sim::gate::{Approved, Gate, Refusal};
 use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule, tick};
 use sim::metrics::{MetricsAccumulator, Summary};
-use sim::scenario::{ControllerSpec, ExecSpec, MissPolicy};
+use sim::scenario::{ControllerSpec, ExecSpec};
 use sim::stages::{PlannerStage, instance};
+use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -114,8 +116,10 @@ pub struct Supervisor<'a, S: SampleSink> {
     references: StepBuffer<Reference>,
     /// Ended processes not handled yet.
     ended: Vec<Ended>,
-    /// Consecutive completely silent missed deadlines, per [`CHAIN`] role.
-    silent: [u32; 4],
+    /// Instances that reported a failed step (they end; see [`Self::end_failed_controller`]).
+    failed_steps: BTreeSet<u64>,
+    /// Consecutive completely silent missed deadlines, per role.
+    silent: PerRole<u32>,
     /// The lockstep has started (a process that ends before is a start-up error).
     running: bool,
     /// The step being run (or, before its tick, about to be).
@@ -177,7 +181,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             startup_deadline: Duration::from_secs_f64(scenario.timing.startup_deadline_ms / 1e3),
             references: StepBuffer::default(),
             ended: Vec::new(),
-            silent: [0; 4],
+            failed_steps: BTreeSet::new(),
+            silent: PerRole::default(),
             running: false,
             current: 0,
             ticked: false,
@@ -286,18 +291,17 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             .filter_map(|(name, gone)| gone.then_some(*name))
             .collect();
             let subject = self.instance_of(culprit);
-            let text = format!(
-                "no {} for step {k} after {:.1} ms (from the {})",
-                missing.join(", "),
-                self.step_start.elapsed().as_secs_f64() * 1e3,
-                culprit.name()
-            );
+            let text = decision::deadline_miss(k, &missing, culprit.name());
             self.emit(k, EventKind::DeadlineMiss, subject, &text)?;
+            let waited = self.step_start.elapsed().as_secs_f64() * 1e3;
+            let text = format!("step {k}: waited {waited:.1} ms for the {}", culprit.name());
+            self.emit(k, EventKind::Info, subject, &text)?;
         }
         if missed {
             self.summary.deadline_misses += 1;
         }
         self.decide(k, slots.command.as_ref(), &estimate, &reference)?;
+        self.end_failed_controller();
         self.check_hung(&slots);
         if k % EXIT_CHECK_STEPS == 0 {
             self.poll_exits();
@@ -335,7 +339,6 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         self.expire_requests(k)?;
         let procs = &self.procs;
         if let Some((old, next)) = self.controllers.activate(k, |id| procs.is_ready(id)) {
-            // What it is goes last: a long command line is what the event's text may cut.
             let why = match next.why {
                 Why::Scheduled => String::new(),
                 Why::Requested { step, at, .. } => format!(
@@ -343,10 +346,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                     k - step,
                     at.elapsed().as_secs_f64() * 1e3
                 ),
-                Why::Restart => ", replacing a failed instance".to_owned(),
+                Why::Restart => decision::REPLACING_FAILED.to_owned(),
             };
-            let text =
-                format!("controller {old} -> {}{why} ({})", next.instance, next.kind.describe());
+            let text = decision::swap(old, next.instance, &why, &next.kind.describe());
             self.emit(k, EventKind::Swap, next.instance, &text)?;
         }
         Ok(())
@@ -470,7 +472,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let mut missed = false;
         let mut silent = 0;
         loop {
-            slots.heard[0] = false;
+            slots.heard.plant = false;
             self.collect(w, slots, deadline)?;
             if slots.plant_done() {
                 return Ok(missed);
@@ -479,12 +481,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 self.ended.remove(i)
             } else {
                 missed = true;
-                let text = format!(
-                    "no plant output for step {k} after {:.1} ms",
-                    self.step_start.elapsed().as_secs_f64() * 1e3
-                );
+                let text = decision::deadline_miss(k, &["plant output"], Role::Plant.name());
                 self.emit(k, EventKind::DeadlineMiss, instance::PLANT, &text)?;
-                silent = if slots.heard[0] { 0 } else { silent + 1 };
+                let waited = self.step_start.elapsed().as_secs_f64() * 1e3;
+                let text = format!("step {k}: waited {waited:.1} ms for the plant");
+                self.emit(k, EventKind::Info, instance::PLANT, &text)?;
+                silent = if slots.heard.plant { 0 } else { silent + 1 };
                 if silent < HUNG_DEADLINES {
                     deadline += self.step_deadline;
                     continue;
@@ -515,7 +517,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 return Ok(());
             }
             if let Some(culprit) = slots.culprit()
-                && self.has_ended(culprit)
+                && (self.has_ended(culprit) || self.reported_failure(culprit))
             {
                 return Ok(());
             }
@@ -528,6 +530,24 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
             }
+        }
+    }
+
+    /// Whether the active controller reported a failed step (it is ending: the step is not
+    /// waited for any longer).
+    fn reported_failure(&self, role: Role) -> bool {
+        role == Role::Controller && self.failed_steps.contains(&self.controllers.active())
+    }
+
+    /// Ends the active controller if it reported a failed step, so that it is restarted at
+    /// this step, whenever its process would have exited.
+    fn end_failed_controller(&mut self) {
+        let active = self.controllers.active();
+        if self.failed_steps.contains(&active)
+            && self.procs.is_running(active)
+            && let Some(exit) = self.procs.kill(active)
+        {
+            self.ended.push(Ended { exit, hung: false, noticed: Instant::now() });
         }
     }
 
@@ -547,7 +567,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         p.estimates.drain(|s| slots.put_estimate(s, at()))?;
         let held = &mut self.references;
         p.references.drain(|s| {
-            slots.heard[2] = true;
+            slots.heard.planner = true;
             held.push(s, Some(slots.step));
         })?;
         if slots.reference.is_none()
@@ -560,7 +580,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let mut refused = Vec::new();
         p.commands.drain(|c| {
             if c.header.sender == active {
-                slots.heard[3] = true;
+                slots.heard.controller = true;
             }
             match judge(
                 &c,
@@ -612,6 +632,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.sink.record(&e);
             if e.kind == EventKind::ComponentStart as u64 {
                 self.procs.mark_ready(e.subject);
+            }
+            if e.kind == EventKind::ComponentFault as u64 {
+                self.failed_steps.insert(e.header.sender);
             }
         }
         let mut joins = Vec::new();
@@ -768,7 +791,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         Ok(())
     }
 
-    /// Decides the actuation of step `k` with the gate and logs refusals and fallbacks.
+    /// Decides the actuation of step `k` with the gate ([`decision::decide`]) and logs its
+    /// events.
     fn decide(
         &mut self,
         k: u64,
@@ -777,43 +801,33 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         reference: &Reference,
     ) -> Result<()> {
         let active = self.controllers.active();
-        self.approved = match self.gate.approve(active, command, estimate, reference) {
-            Ok(a) => a,
-            Err((refusal, cause)) => {
-                let reason = cause.map_or(refusal.describe(), |e| {
-                    format!("{}; fallback: {e}", refusal.describe())
-                });
+        let decided = match decision::decide(&mut self.gate, active, command, estimate, reference) {
+            Ok(decided) => decided,
+            Err((refusal, reason)) => {
                 if refusal != Refusal::Missing {
                     self.emit(k, refusal.event_kind(), active, &reason)?;
                 }
                 bail!("step {k}: aborted by the miss policy: {reason}");
             }
         };
-        if let Some(refusal) = self.approved.refusal {
-            self.summary.faults += 1;
-            if refusal != Refusal::Missing {
-                let subject = command.map_or(active, |c| c.header.sender);
-                self.emit(k, refusal.event_kind(), subject, &refusal.describe())?;
-            }
-            let text = match self.gate.policy() {
-                MissPolicy::Hold => "the last command is held this step",
-                _ => "fallback commands this step",
-            };
-            self.emit(k, EventKind::Fallback, instance::SUPERVISOR, text)?;
+        for note in &decided.notes {
+            self.emit(k, note.kind, note.subject, &note.text)?;
         }
+        self.summary.faults += u64::from(decided.is_fault());
+        self.approved = decided.approved;
         Ok(())
     }
 
     /// Counts deadlines a blamed component stayed completely silent; kills it when hung.
     fn check_hung(&mut self, slots: &StepSlots) {
         let culprit = slots.culprit();
-        for role in &CHAIN[1..] {
-            let i = chain_index(*role);
-            let id = self.instance_of(*role);
-            let blamed = culprit == Some(*role) && self.procs.is_running(id);
-            self.silent[i] = if blamed && !slots.heard[i] { self.silent[i] + 1 } else { 0 };
-            if self.silent[i] >= HUNG_DEADLINES {
-                self.silent[i] = 0;
+        for role in CHAIN[1..].iter().copied() {
+            let id = self.instance_of(role);
+            let blamed = culprit == Some(role) && self.procs.is_running(id);
+            let silent = &mut self.silent[role];
+            *silent = if blamed && !slots.heard[role] { *silent + 1 } else { 0 };
+            if *silent >= HUNG_DEADLINES {
+                *silent = 0;
                 if let Some(exit) = self.procs.kill(id) {
                     self.ended.push(Ended { exit, hung: true, noticed: Instant::now() });
                 }
@@ -859,19 +873,23 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let role = exit.role;
         let cause = if hung {
             format!("hung (no output for {HUNG_DEADLINES} deadlines) and was killed")
+        } else if self.failed_steps.remove(&exit.instance) {
+            decision::FAILED_STEP.to_owned()
         } else {
             exit.describe()
         };
         let after_tick = noticed.saturating_duration_since(self.step_start).as_secs_f64() * 1e3;
         let restarts = self.procs.restarts(role) + 1;
-        let text = format!(
-            "{} {} {cause} at step {k}, noticed {after_tick:.1} ms after the tick; restart {restarts} of {}",
-            role.name(),
-            exit.instance,
-            self.procs.max_restarts()
-        );
+        let max = self.procs.max_restarts();
+        let text = decision::component_fault(role.name(), exit.instance, &cause, k, restarts, max);
         self.summary.faults += 1;
         self.emit(k, EventKind::ComponentFault, exit.instance, &text)?;
+        let text = format!(
+            "{} {}: its end noticed {after_tick:.1} ms after the tick of step {k}",
+            role.name(),
+            exit.instance
+        );
+        self.emit(k, EventKind::Info, exit.instance, &text)?;
         self.procs.charge_restart(role, k)?;
         cleanup_stale_nodes()?;
         match role {

@@ -22,17 +22,48 @@ pub struct StepSlots {
     pub command: Option<Command>,
     /// Wall time from the tick to the measurement, estimate, reference and command \[ns\].
     pub arrival_ns: [u64; 4],
-    /// Roles that sent anything at all (of any step) while this step was collected, in
-    /// [`CHAIN`] order; a late component is heard, a hung one is not.
-    pub heard: [bool; 4],
+    /// Whether each role sent anything at all (of any step) while this step was collected; a
+    /// late component is heard, a hung one is not.
+    pub heard: PerRole<bool>,
 }
 
 /// The roles in the order a step flows through them.
 pub const CHAIN: [Role; 4] = [Role::Plant, Role::Estimator, Role::Planner, Role::Controller];
 
-/// Index of `role` in [`CHAIN`].
-pub fn chain_index(role: Role) -> usize {
-    CHAIN.iter().position(|r| *r == role).expect("every role is in the chain")
+/// One value per role of the chain, indexed by [`Role`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PerRole<T> {
+    /// The plant's.
+    pub plant: T,
+    /// The estimator's.
+    pub estimator: T,
+    /// The planner's.
+    pub planner: T,
+    /// The active controller's.
+    pub controller: T,
+}
+
+impl<T> std::ops::Index<Role> for PerRole<T> {
+    type Output = T;
+    fn index(&self, role: Role) -> &T {
+        match role {
+            Role::Plant => &self.plant,
+            Role::Estimator => &self.estimator,
+            Role::Planner => &self.planner,
+            Role::Controller => &self.controller,
+        }
+    }
+}
+
+impl<T> std::ops::IndexMut<Role> for PerRole<T> {
+    fn index_mut(&mut self, role: Role) -> &mut T {
+        match role {
+            Role::Plant => &mut self.plant,
+            Role::Estimator => &mut self.estimator,
+            Role::Planner => &mut self.planner,
+            Role::Controller => &mut self.controller,
+        }
+    }
 }
 
 /// Keeps `sample` in `slot` if it is of `step` and the slot is empty; true if kept.
@@ -81,7 +112,7 @@ impl StepSlots {
 
     /// Takes a measurement.
     pub fn put_measurement(&mut self, m: Measurement, at_ns: u64) {
-        self.heard[0] = true;
+        self.heard.plant = true;
         if put(&mut self.measurement, self.step, m.header.step, m) {
             self.arrival_ns[0] = at_ns;
         }
@@ -89,13 +120,13 @@ impl StepSlots {
 
     /// Takes a truth sample.
     pub fn put_truth(&mut self, t: PlantTruth) {
-        self.heard[0] = true;
+        self.heard.plant = true;
         put(&mut self.truth, self.step, t.header.step, t);
     }
 
     /// Takes an estimate.
     pub fn put_estimate(&mut self, e: Estimate, at_ns: u64) {
-        self.heard[1] = true;
+        self.heard.estimator = true;
         if put(&mut self.estimate, self.step, e.header.step, e) {
             self.arrival_ns[1] = at_ns;
         }
@@ -103,7 +134,7 @@ impl StepSlots {
 
     /// Takes a reference.
     pub fn put_reference(&mut self, r: Reference, at_ns: u64) {
-        self.heard[2] = true;
+        self.heard.planner = true;
         if put(&mut self.reference, self.step, r.header.step, r) {
             self.arrival_ns[2] = at_ns;
         }
@@ -219,7 +250,7 @@ mod tests {
             3,
         );
         assert_eq!(slots.culprit(), Some(Role::Estimator), "a stale estimate is heard, not taken");
-        assert!(slots.heard[1]);
+        assert!(slots.heard.estimator);
         slots.put_estimate(
             Estimate { header: Header { step: 3, ..Header::default() }, ..Default::default() },
             4,

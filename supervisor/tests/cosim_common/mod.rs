@@ -86,6 +86,20 @@ pub fn set(table: &mut toml::Table, section: &str, key: &str, value: impl Into<t
     entry.as_table_mut().expect("a section").insert(key.to_owned(), value.into());
 }
 
+/// A scenario's `[[faults]]` array: `(step, kind)` pairs (`slow` steps take 150 ms longer).
+pub fn injected(faults: &[(u64, &str)]) -> toml::Value {
+    let table = |&(step, kind): &(u64, &str)| {
+        let mut t = toml::Table::new();
+        t.insert("step".to_owned(), toml::Value::Integer(step as i64));
+        t.insert("kind".to_owned(), toml::Value::from(kind));
+        if kind == "slow" {
+            t.insert("ms".to_owned(), toml::Value::from(150.0));
+        }
+        toml::Value::Table(t)
+    };
+    toml::Value::Array(faults.iter().map(table).collect())
+}
+
 /// A finished `ballbot` process.
 pub struct Finished {
     /// Exit status.

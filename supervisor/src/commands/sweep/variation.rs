@@ -11,6 +11,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use sim::Scenario;
+use std::collections::BTreeMap;
 
 /// The ranges the variations are drawn from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,24 +79,9 @@ impl Ranges {
     }
 }
 
-/// Multiplicative factors on the masses and inertias of Table 1.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ParamScales {
-    /// On `m_a` (body and omniwheels).
-    pub m_a: f64,
-    /// On `J_ax`.
-    pub j_ax: f64,
-    /// On `J_ay`.
-    pub j_ay: f64,
-    /// On `J_az`.
-    pub j_az: f64,
-    /// On `m_b` (ball).
-    pub m_b: f64,
-    /// On `J_b`.
-    pub j_b: f64,
-    /// On `J_w`.
-    pub j_w: f64,
-}
+/// Multiplicative factors on the masses and inertias of Table 1, by parameter name (every
+/// one of `model::Params::mass_properties_mut`, so a new one is varied too).
+pub type ParamScales = BTreeMap<String, f64>;
 
 /// One seed's variation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,15 +102,11 @@ impl Variation {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let spread = ranges.param_spread;
         let mut factor = || 1.0 + spread * (2.0 * rng.random::<f64>() - 1.0);
-        let scales = ParamScales {
-            m_a: factor(),
-            j_ax: factor(),
-            j_ay: factor(),
-            j_az: factor(),
-            m_b: factor(),
-            j_b: factor(),
-            j_w: factor(),
-        };
+        let scales: ParamScales = model::Params::default()
+            .mass_properties_mut()
+            .into_iter()
+            .map(|(name, _)| (name.to_owned(), factor()))
+            .collect();
         let mut within = |r: [f64; 2]| r[0] + (r[1] - r[0]) * rng.random::<f64>();
         let angle = within([0.0, std::f64::consts::TAU]);
         let magnitude = ranges.push_force_max * within([0.5, 1.0]);
@@ -144,14 +126,9 @@ impl Variation {
     /// pushes, the noise replacing the scenario's (if any is drawn).
     pub fn apply(&self, scenario: &Scenario) -> Scenario {
         let mut s = scenario.clone();
-        let (p, k) = (&mut s.params, &self.scales);
-        p.m_a *= k.m_a;
-        p.j_ax *= k.j_ax;
-        p.j_ay *= k.j_ay;
-        p.j_az *= k.j_az;
-        p.m_b *= k.m_b;
-        p.j_b *= k.j_b;
-        p.j_w *= k.j_w;
+        for (name, value) in s.params.mass_properties_mut() {
+            *value *= self.scales.get(name).copied().unwrap_or(1.0);
+        }
         s.plant.pushes.push(self.push.clone());
         if let Some(noise) = &self.noise {
             s.plant.noise = Some(noise.clone());
@@ -176,9 +153,9 @@ mod tests {
         let r = Ranges::default();
         for seed in 0..200 {
             let v = Variation::draw(seed, 20.0, &r);
-            let k = v.scales;
-            for f in [k.m_a, k.j_ax, k.j_ay, k.j_az, k.m_b, k.j_b, k.j_w] {
-                assert!((0.8..=1.2).contains(&f), "seed {seed}: factor {f}");
+            assert_eq!(v.scales.len(), 7, "every mass property is varied");
+            for f in v.scales.values() {
+                assert!((0.8..=1.2).contains(f), "seed {seed}: factor {f}");
             }
             let force = v.push.force[0].hypot(v.push.force[1]);
             assert!((20.0..=40.0).contains(&force) && v.push.force[2] == 0.0);
