@@ -11,11 +11,11 @@
 mod common;
 
 use common::{median, root};
+use recording::writer::ZSTD_LEVEL;
+use recording::{Recorder, RecorderConfig, Sample};
 use sim::Scenario;
 use sim::lockstep::{SampleSink, run_in_process};
 use std::time::Instant;
-use supervisor::recording::writer::ZSTD_LEVEL;
-use supervisor::recording::{Recorder, RecorderConfig, Sample};
 
 /// Keeps every sample of a run.
 struct Collect(Vec<Sample>);

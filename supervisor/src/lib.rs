@@ -1,11 +1,9 @@
-//! The `ballbot` supervisor: scenario files, process launch, the lockstep clock, deadlines,
-//! hot-swap, faults, MCAP recording, Rerun visualisation, metrics and replay.
+//! The `ballbot` supervisor and command line: process launch, the lockstep clock, deadlines,
+//! hot-swap, faults, and the commands that run scenarios, compare, sweep and replay them. The
+//! run log is crate `recording`, the viewer crate `viz`, the comparison report crate `report`.
 
 pub use bus::affinity;
 pub mod catch_up;
 pub mod commands;
 pub mod cosim;
-pub mod recording;
-pub mod report;
 pub mod roles;
-pub mod viz;

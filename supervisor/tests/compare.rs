@@ -1,12 +1,12 @@
 //! `ballbot compare` on scenario 1, shortened and in process: the report folder holds the table
 //! and every figure, and the table's values are the runner's own metrics.
 
+use report::plot::FONT_PATH;
 use sim::Scenario;
 use sim::metrics::{Criteria, OUTPUTS};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use supervisor::commands::compare::{self, CompareArgs};
-use supervisor::report::plot::FONT_PATH;
 
 const CONTROLLERS: [(&str, &str); 3] =
     [("hsmc-eso", "HSMC-ESO"), ("pd-eso", "PD-ESO"), ("lqr-3d", "LQR-3D")];
@@ -17,7 +17,7 @@ fn scenario_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name)
 }
 
-fn run_compare(out: &Path) -> supervisor::report::folder::Report {
+fn run_compare(out: &Path) -> report::folder::Report {
     let _ = std::fs::remove_dir_all(out);
     let args = CompareArgs {
         scenario: scenario_path("rest_to_rest.toml"),
@@ -33,7 +33,7 @@ fn run_compare(out: &Path) -> supervisor::report::folder::Report {
 fn criteria_from_mcap(path: &Path, index: usize, period: f64) -> [f64; 4] {
     let mut truth = BTreeMap::new();
     let mut reference = BTreeMap::new();
-    let mut reader = supervisor::recording::read_records(path).expect("run.mcap opens");
+    let mut reader = recording::read_records(path).expect("run.mcap opens");
     for m in reader.by_ref() {
         match m.topic.as_str() {
             "/truth" => {

@@ -6,10 +6,10 @@ mod cosim_common;
 
 use bus::samples::EventKind;
 use cosim_common::*;
+use recording::{FieldValue, Message};
 use serde_json::json;
 use sim::stages::instance;
 use std::process::Command;
-use supervisor::recording::{FieldValue, Message};
 
 /// Decodes every message of the file given as argument with its stored protobuf schema and
 /// prints, per topic, the count and each message's header and the bits of its first float

@@ -10,10 +10,10 @@ mod cosim_common;
 
 use bus::samples::{EventKind, Header, Measurement, Tick};
 use cosim_common::*;
+use recording::Message;
 use sim::Scenario;
 use sim::stages::{EstimatorStage, PlantStage, instance};
 use std::time::{Duration, Instant};
-use supervisor::recording::Message;
 
 /// Simulated seconds of the fault runs (scenario 1, shortened) and their pace.
 const DURATION: &str = "2";

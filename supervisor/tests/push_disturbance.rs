@@ -3,11 +3,11 @@
 //! without the ECBF).
 
 use controller::Law;
+use report::RunTrace;
+use report::metrics::tilt;
 use sim::Scenario;
 use sim::lockstep::run_in_process;
 use std::path::Path;
-use supervisor::report::RunTrace;
-use supervisor::report::metrics::tilt;
 
 /// Seconds after the push's start in which its effect is looked at.
 const WINDOW: f64 = 3.0;

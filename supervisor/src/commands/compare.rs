@@ -1,19 +1,19 @@
 //! `ballbot compare <scenario>`: runs the scenario once per controller (as separate processes
 //! by default, `--in-process` for speed) with a progress bar, then writes the report folder of
-//! [`crate::report`]: Table 2 (Markdown, CSV), one `summary.json` per controller and the
+//! [`report`]: Table 2 (Markdown, CSV), one `summary.json` per controller and the
 //! paper's figures (SVG, PNG).
 
 use crate::commands::run::RunSinks;
 use crate::cosim::{CoSimOptions, run_multi_process};
-use crate::recording::{Recorder, RecorderConfig};
-use crate::report::folder::Report;
-use crate::report::{ControllerRun, RunTrace, Tee, write_report};
 use crate::roles::parse_law;
 use anyhow::{Context, Result, bail};
 use bus::Sample;
 use bus::samples::Tick;
 use controller::Law;
 use indicatif::{ProgressBar, ProgressStyle};
+use recording::{Recorder, RecorderConfig};
+use report::folder::Report;
+use report::{ControllerRun, RunTrace, Tee, write_report};
 use sim::Scenario;
 use sim::lockstep::{Discard, SampleSink, run_in_process_with};
 use sim::metrics::Summary;

@@ -1,10 +1,10 @@
 //! `ballbot replay <run.mcap>`: the run's Rerun view rebuilt from its log, through the same
-//! sink as the live view ([`crate::viz::VizSink`]), live in the viewer or saved as `.rrd`.
+//! sink as the live view ([`viz::VizSink`]), live in the viewer or saved as `.rrd`.
 
-use crate::recording::{read_metadata, read_records};
-use crate::viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink};
 use anyhow::{Context, Result, anyhow};
+use recording::{read_metadata, read_records};
 use std::path::PathBuf;
+use viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink};
 
 /// Arguments of `ballbot replay`.
 #[derive(Debug, Clone, clap::Args)]

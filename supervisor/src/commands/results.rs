@@ -11,12 +11,12 @@
 
 use crate::commands::compare::with_law;
 use crate::commands::sweep::{Definition, Ranges, sweep};
-use crate::report::RunTrace;
-use crate::report::metrics::tilt;
-use crate::report::table::significant;
 use anyhow::{Context, Result, bail};
 use controller::Law;
 use indicatif::ProgressBar;
+use report::RunTrace;
+use report::metrics::tilt;
+use report::table::significant;
 use sim::Scenario;
 use sim::lockstep::{Discard, run_in_process};
 use sim::metrics::{OUTPUTS, Summary};

@@ -2,15 +2,15 @@
 //! recorded to MCAP, shown in Rerun, summarised on the terminal and in `summary.json`.
 
 use crate::cosim::{CoSimOptions, run_multi_process};
-use crate::recording::{Recorder, RecorderConfig};
-use crate::viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
 use anyhow::{Context, Result};
 use bus::Sample as BusSample;
+use recording::{Recorder, RecorderConfig};
 use sim::Scenario;
 use sim::lockstep::{SampleSink, run_in_process_with};
 use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
+use viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
 
 /// Arguments of `ballbot run`.
 #[derive(Debug, Clone, clap::Args)]

@@ -24,11 +24,11 @@ pub use stats::Quantiles;
 pub use variation::{Ranges, Variation};
 
 use super::compare::{DEFAULT_CONTROLLERS, parse_laws, progress_bar, shortened, with_law};
-use crate::report::table::significant;
 use anyhow::{Context, Result, bail};
 use controller::Law;
 use indicatif::ProgressBar;
 use journal::{Journal, Manifest};
+use report::table::significant;
 use serde::{Deserialize, Serialize};
 use sim::Scenario;
 use sim::lockstep::{Discard, run_in_process_with};

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use supervisor::recording::{Message, read_records};
+use recording::{Message, read_records};
 
 /// The workspace root (scenario paths in tests are relative to it).
 pub fn root() -> PathBuf {
@@ -39,31 +39,7 @@ pub fn serial() -> MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// A fresh directory for one test's files, removed when the test passes (kept on failure).
-pub struct TestDir(pub PathBuf);
-
-impl TestDir {
-    /// Creates `$TMPDIR/ballbot-<name>-<pid>`.
-    pub fn new(name: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("ballbot-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create test dir");
-        Self(dir)
-    }
-
-    /// A path inside the directory.
-    pub fn join(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
+pub use recording::testing::TestDir;
 
 /// Writes scenario `base` with `edit` applied to its TOML table into `dir/<file>`.
 pub fn scenario_variant(
@@ -254,7 +230,7 @@ fn assert_same_on(a: &Log, b: &Log, channels: &[&str], what: &str) {
 
 /// Every field value of a message as bits.
 pub fn bits(m: &Message) -> Vec<(String, Vec<u64>)> {
-    use supervisor::recording::FieldValue;
+    use recording::FieldValue;
     m.fields
         .iter()
         .map(|(name, v)| {

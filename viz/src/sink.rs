@@ -21,7 +21,7 @@ use rerun::components::FillMode;
 
 use super::VizError;
 use super::scene::{Scene, body_rotation, quaternion_from_z, rotate, wheels};
-use crate::recording::{Message, Sample, Topic};
+use recording::{Message, Sample, Topic};
 
 /// Root of the 3D scene.
 pub const WORLD: &str = "world";

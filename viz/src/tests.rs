@@ -10,8 +10,8 @@ use model::Params;
 
 use super::scene::{body_rotation, quaternion_from_z, rotate, wheels};
 use super::*;
-use crate::recording::tests::{RERUN_CLI, TestDir, have, require_tool, samples_of_step};
-use crate::recording::{Recorder, RecorderConfig, Sample, read_records};
+use recording::testing::{RERUN_CLI, TestDir, have, require_tool, samples_of_step};
+use recording::{Recorder, RecorderConfig, Sample, read_records};
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

@@ -71,12 +71,12 @@ pub struct Message {
 
 impl Message {
     /// The message form of a live sample (log time = its simulated time).
-    pub fn from_sample(sample: &Sample) -> Result<Self, crate::recording::codec::TimeError> {
+    pub fn from_sample(sample: &Sample) -> Result<Self, crate::codec::TimeError> {
         let mut fields = Vec::new();
         sample.visit(&mut |name, value| fields.push((name.to_owned(), value.into())));
         Ok(Self {
             topic: sample.log_channel().to_owned(),
-            log_time_ns: crate::recording::codec::sim_time_ns(sample.header())?,
+            log_time_ns: crate::codec::sim_time_ns(sample.header())?,
             fields,
         })
     }

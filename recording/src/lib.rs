@@ -51,6 +51,8 @@ pub mod codec;
 pub mod reader;
 pub mod sample;
 pub mod schema;
+#[cfg(any(test, feature = "testing"))]
+pub mod testing;
 pub mod writer;
 
 pub use reader::{ReadError, RecordReader, read_metadata, read_records};
@@ -61,4 +63,4 @@ pub use writer::{Recorder, RecorderConfig, RecorderError, RecorderStats};
 pub const RUN_METADATA: &str = "ballbot";
 
 #[cfg(test)]
-pub(crate) mod tests;
+mod tests;

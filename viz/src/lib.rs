@@ -1,7 +1,7 @@
 //! Rerun visualisation of a run, live or replayed from its MCAP file, through one code path:
-//! [`VizSink`] consumes [`crate::recording::Message`]s (a live sample becomes one with
-//! [`crate::recording::Message::from_sample`], a replayed one comes from
-//! [`crate::recording::read_records`]) and logs them to a `rerun::RecordingStream`.
+//! [`VizSink`] consumes [`recording::Message`]s (a live sample becomes one with
+//! [`recording::Message::from_sample`], a replayed one comes from
+//! [`recording::read_records`]) and logs them to a `rerun::RecordingStream`.
 //!
 //! [`RerunMode`] is the `--rerun off|auto|spawn|save|connect <addr>` choice and opens the
 //! stream (with the viewer layout of [`mode::blueprint`]); [`Scene`] is the static part of the
@@ -30,7 +30,7 @@ pub enum VizError {
     Rerun(String),
     /// A message lacks a field the view needs.
     #[error("visualisation: {0}")]
-    Field(#[from] crate::recording::FieldError),
+    Field(#[from] recording::FieldError),
     /// A message is unusable (e.g. a non-finite simulated time).
     #[error("visualisation: {0}")]
     Message(String),
