@@ -2,19 +2,7 @@
 
 use crate::scenario::Scenario;
 use crate::stages::StageError;
-
-/// One reference sample in the model's coordinates.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ReferencePoint {
-    /// `q_r`.
-    pub q: [f64; 5],
-    /// `q_r'`.
-    pub dq: [f64; 5],
-    /// `q_r''`.
-    pub ddq: [f64; 5],
-    /// Feedforward virtual torques.
-    pub tau_ff: [f64; 3],
-}
+use controller::Reference;
 
 /// The reference of a run.
 #[derive(Clone, Debug)]
@@ -41,13 +29,13 @@ impl ReferenceSource {
         }
     }
 
-    /// The reference at time `t`.
-    pub fn at(&self, t: f64) -> ReferencePoint {
+    /// The reference at time `t`, in the model's coordinates (the controllers' reference).
+    pub fn at(&self, t: f64) -> Reference {
         match self {
-            Self::Hold(q) => ReferencePoint { q: *q, ..ReferencePoint::default() },
+            Self::Hold(q) => Reference::rest_at(*q),
             Self::Planned(plan) => {
                 let s = plan.trajectory.sample(t);
-                ReferencePoint {
+                Reference {
                     q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
                     dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
                     ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
