@@ -56,6 +56,11 @@ fn same_seeds_same_numbers_on_any_number_of_threads() {
     assert_eq!(one.runs.len(), 6);
     assert!(one.runs.iter().all(|r| r.result.is_some()), "{:?}", one.runs);
     assert_eq!(one, two, "same seeds, different thread counts");
+    assert_eq!(
+        whole(&args(dir.join("one"), 11, 3, 2)),
+        one,
+        "the same sweep again, from its folder"
+    );
     assert_eq!(read(&dir.join("one/sweep.json")), read(&dir.join("two/sweep.json")));
     assert_eq!(read(&dir.join("one/sweep.md")), read(&dir.join("two/sweep.md")));
 
@@ -187,6 +192,11 @@ fn a_killed_shard_resumes_to_the_same_result() {
 
     let refused = run(&cli(&[]).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(!refused.status.success());
+    assert!(
+        refused.stderr.contains(&format!("already holds {done} of the 6 runs")),
+        "{}",
+        refused.stderr
+    );
     assert!(refused.stderr.contains("pass --resume"), "{}", refused.stderr);
     assert_eq!(String::from_utf8(read(&killed.join("runs.jsonl"))).unwrap(), cut, "unchanged");
     let mut other = cli(&["--resume"]);
@@ -196,6 +206,9 @@ fn a_killed_shard_resumes_to_the_same_result() {
 
     run(&cli(&["--resume"]).iter().map(String::as_str).collect::<Vec<_>>()).assert_ok("resume");
     assert_eq!(journal(&killed), (6, false), "every run once, the cut line redone");
+    // A complete shard started again (the same command, without --resume) runs nothing.
+    run(&cli(&[]).iter().map(String::as_str).collect::<Vec<_>>()).assert_ok("rerun");
+    assert_eq!(journal(&killed), (6, false), "nothing run twice");
     for i in [0, 2] {
         let mut a = shard(base.clone(), i, 3);
         a.out = Some(dir.join("shards").join(format!("shard-{i}")));

@@ -190,32 +190,39 @@ pub struct Journal {
 }
 
 impl Journal {
-    /// Starts shard `manifest` in `dir`, or with `resume` continues the one there: returns the
-    /// journal and the runs it already has. Without `resume` a folder that holds runs is
-    /// refused (nothing is overwritten); with it, a folder of another sweep or shard is.
+    /// Starts shard `manifest` in `dir`, or continues the one there: returns the journal and
+    /// the runs it already has. A folder of another sweep or shard is refused (nothing is
+    /// overwritten); one of the same shard is continued with `resume`, and without it only if
+    /// it is complete (then there is nothing to run and the report is written again).
     pub fn open(dir: &Path, manifest: &Manifest, resume: bool) -> Result<(Journal, Vec<RunLine>)> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let path = dir.join(RUNS);
         let done = if ShardFolder::is_shard(dir) {
             let existing = ShardFolder::read(dir)?;
-            if !resume {
-                bail!(
-                    "{} already holds shard {} of a sweep ({} runs): pass --resume to continue \
-                     it, or choose another --out",
-                    dir.display(),
-                    existing.manifest.shard,
-                    existing.lines.len()
-                );
-            }
             if let Some(why) = manifest.definition.difference(&existing.manifest.definition) {
-                bail!("--resume: {} holds another sweep: {why}", dir.display());
+                bail!(
+                    "{} holds another sweep: {why}; choose another --out or remove the folder",
+                    dir.display()
+                );
             }
             if existing.manifest.shard != manifest.shard {
                 bail!(
-                    "--resume: {} holds shard {}, not {}",
+                    "{} holds shard {}, not {}; choose another --out",
                     dir.display(),
                     existing.manifest.shard,
                     manifest.shard
+                );
+            }
+            let complete =
+                !existing.cut_short && existing.lines.len() as u64 == existing.total_runs();
+            if !(resume || complete) {
+                bail!(
+                    "{} already holds {} of the {} runs of shard {}: pass --resume to continue \
+                     it, or choose another --out",
+                    dir.display(),
+                    existing.lines.len(),
+                    existing.total_runs(),
+                    existing.manifest.shard
                 );
             }
             if existing.cut_short {
