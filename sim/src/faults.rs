@@ -1,22 +1,34 @@
-//! Faults injected into a run's built-in controller at given steps (the scenario's
-//! `[[faults]]`), applied the same way by both runners, so that what the lockstep does with a
-//! failing controller can be tested, in process as across processes:
+//! Faults injected into a run's components at given steps (the scenario's `[[faults]]`), to
+//! test what the lockstep does with them:
 //!
 //! ```toml
 //! [[faults]]
 //! step = 300
-//! kind = "error"   # the controller's step returns an error (its process fails)
+//! kind = "error"        # the controller's step returns an error (its process fails)
 //! [[faults]]
 //! step = 400
-//! kind = "slow"    # the step takes `ms` longer (past the step deadline, a deadline miss)
+//! kind = "slow"         # the step takes `ms` longer (past the step deadline, a deadline miss)
 //! ms = 150.0
 //! [[faults]]
 //! step = 500
-//! kind = "nan"     # the command's torques are NaN (refused by the gate)
+//! kind = "nan"          # the command's torques are NaN (refused by the gate)
+//! [[faults]]
+//! role = "estimator"    # any role may be slow; `last_step` makes a fault last
+//! step = 1970
+//! last_step = 2000
+//! kind = "slow"
+//! ms = 80.0
+//! [[faults]]
+//! step = 0
+//! kind = "slow-start"   # every controller process takes `ms` to join
+//! ms = 50.0
 //! ```
 //!
-//! A fault applies to whichever built-in controller instance computes that step; an external
-//! controller (`exec`) is the user's to make fail.
+//! Faults of the controller (`error`, `slow`, `nan`) act the same in both runners (a fault
+//! applies to whichever built-in controller instance computes that step; an external
+//! controller is the user's to make fail). Faults of the other roles and slow starts concern
+//! processes, so only a multi-process run has them: the in-process runner refuses a scenario
+//! that asks for one.
 
 use crate::stages::{ControllerStage, StageError};
 use bus::samples::{Command, Estimate, Reference};
@@ -27,23 +39,47 @@ use std::time::Duration;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FaultKind {
-    /// The step returns an error ([`StageError::Injected`]).
+    /// The controller's step returns an error ([`StageError::Injected`]).
     Error,
     /// The step takes [`InjectedFault::ms`] longer.
     Slow,
     /// The command's `tau_v` and `tau` are NaN.
     Nan,
+    /// Every controller process of the run takes [`InjectedFault::ms`] after joining the bus
+    /// before it subscribes (the lockstep runs on meanwhile); written with `step = 0`.
+    SlowStart,
+}
+
+/// The component a fault is injected into.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultRole {
+    /// The plant.
+    Plant,
+    /// The estimator.
+    Estimator,
+    /// The planner.
+    Planner,
+    /// The controller computing the step.
+    #[default]
+    Controller,
 }
 
 /// One injected fault.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InjectedFault {
-    /// The step whose controller step goes wrong.
+    /// The component (the controller when absent).
+    #[serde(default)]
+    pub role: FaultRole,
+    /// The (first) step that goes wrong.
     pub step: u64,
+    /// The last step that goes wrong (`step` alone when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_step: Option<u64>,
     /// How.
     pub kind: FaultKind,
-    /// `slow` only: how much longer the step takes \[ms\].
+    /// `slow` and `slow-start`: how much longer \[ms\].
     #[serde(default, skip_serializing_if = "is_zero")]
     pub ms: f64,
 }
@@ -55,16 +91,47 @@ fn is_zero(v: &f64) -> bool {
 impl InjectedFault {
     /// Checks the fault (`faults[i]` in messages).
     pub fn validate(&self, i: usize) -> Result<(), String> {
-        match self.kind {
-            FaultKind::Slow if !(self.ms.is_finite() && self.ms > 0.0) => {
-                Err(format!("faults[{i}]: a slow fault needs ms > 0, not {}", self.ms))
-            }
-            FaultKind::Error | FaultKind::Nan if self.ms != 0.0 => {
-                Err(format!("faults[{i}]: ms is for kind = \"slow\" only"))
-            }
-            _ => Ok(()),
+        let timed = matches!(self.kind, FaultKind::Slow | FaultKind::SlowStart);
+        if timed && !(self.ms.is_finite() && self.ms > 0.0) {
+            return Err(format!("faults[{i}]: kind {:?} needs ms > 0, not {}", self.kind, self.ms));
         }
+        if !timed && self.ms != 0.0 {
+            return Err(format!("faults[{i}]: ms is for the slow kinds only"));
+        }
+        if self.role != FaultRole::Controller && self.kind != FaultKind::Slow {
+            return Err(format!("faults[{i}]: a {:?} can only be slow", self.role));
+        }
+        if self.kind == FaultKind::SlowStart && (self.step != 0 || self.last_step.is_some()) {
+            return Err(format!("faults[{i}]: a slow start is for every controller: step = 0"));
+        }
+        if self.last_step.is_some_and(|l| l < self.step) {
+            return Err(format!("faults[{i}]: last_step must be >= step = {}", self.step));
+        }
+        Ok(())
     }
+
+    /// Whether it hits `role` at `step`.
+    pub fn hits(&self, role: FaultRole, step: u64) -> bool {
+        self.role == role && (self.step..=self.last_step.unwrap_or(self.step)).contains(&step)
+    }
+
+    /// Whether only a multi-process run can have it (see the module documentation).
+    pub fn needs_processes(&self) -> bool {
+        self.role != FaultRole::Controller || self.kind == FaultKind::SlowStart
+    }
+}
+
+/// Sleeps as long as the slow faults of `role` at `step` ask.
+pub fn slow_down(faults: &[InjectedFault], role: FaultRole, step: u64) {
+    for f in faults.iter().filter(|f| f.kind == FaultKind::Slow && f.hits(role, step)) {
+        std::thread::sleep(Duration::from_secs_f64(f.ms / 1e3));
+    }
+}
+
+/// How long a controller process waits after joining the bus.
+pub fn start_delay(faults: &[InjectedFault]) -> Duration {
+    let ms: f64 = faults.iter().filter(|f| f.kind == FaultKind::SlowStart).map(|f| f.ms).sum();
+    Duration::from_secs_f64(ms / 1e3)
 }
 
 /// The controller's step at `step` with the faults of `faults` applied: slowed down before
@@ -77,11 +144,12 @@ pub fn controller_step(
     reference: &Reference,
 ) -> Result<Command, StageError> {
     let mut nan = false;
-    for fault in faults.iter().filter(|f| f.step == step) {
+    for fault in faults.iter().filter(|f| f.hits(FaultRole::Controller, step)) {
         match fault.kind {
             FaultKind::Error => return Err(StageError::Injected),
             FaultKind::Slow => std::thread::sleep(Duration::from_secs_f64(fault.ms / 1e3)),
             FaultKind::Nan => nan = true,
+            FaultKind::SlowStart => {}
         }
     }
     let mut command = stage.on_inputs(estimate, reference)?;

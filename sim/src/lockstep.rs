@@ -45,6 +45,12 @@ pub enum RunError {
          (the in-process runner hosts the built-in laws only)"
     )]
     ExternalController(String),
+    /// The scenario injects a fault that only processes can have.
+    #[error(
+        "the scenario's fault {0} concerns processes (another role than the controller, or a \
+         slow start): run it without --in-process"
+    )]
+    ProcessFault(String),
     /// The miss policy is abort and a command was refused.
     #[error("step {step}: aborted: {reason}")]
     Aborted {
@@ -124,6 +130,9 @@ pub fn run_in_process_with<S: SampleSink>(
 ) -> Result<Summary, RunError> {
     if let Some(command) = scenario.external_controller() {
         return Err(RunError::ExternalController(command));
+    }
+    if let Some(fault) = scenario.faults.iter().find(|f| f.needs_processes()) {
+        return Err(RunError::ProcessFault(format!("{fault:?}")));
     }
     let period = scenario.control_period_s;
     let at = |step| move |source| RunError::Stage { step, source };

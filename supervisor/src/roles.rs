@@ -37,7 +37,7 @@ use bus::{Bus, BusError, Component, Lookahead, RunId, Trust, run_ahead, run_node
 use controller::Law;
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
-use sim::faults::{self, InjectedFault};
+use sim::faults::{self, FaultRole, InjectedFault};
 use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use std::io::Read;
 use std::path::PathBuf;
@@ -106,16 +106,6 @@ pub struct NodeArgs {
     /// Pin the process to this CPU once it joins the lockstep (see `crate::affinity`).
     #[arg(long, hide = true)]
     pub cpu: Option<usize>,
-    /// Test only: sleep this long in every step from `--slow-from-step` on, in milliseconds.
-    #[arg(long, default_value_t = 0.0, hide = true)]
-    pub slow_ms: f64,
-    /// Test only: first step that is slowed down.
-    #[arg(long, default_value_t = 0, hide = true)]
-    pub slow_from_step: u64,
-    /// Test only (controller): sleep this long after joining the bus, before the node's ports
-    /// are created, in milliseconds (a slow start-up, during which the lockstep runs on).
-    #[arg(long, default_value_t = 0.0, hide = true)]
-    pub slow_join_ms: f64,
 }
 
 /// Parses a law name as written in scenario files (`hsmc-eso`, `pd-eso`, `lqr-3d`).
@@ -135,46 +125,41 @@ pub enum RoleError {
     Bus(#[from] BusError),
 }
 
-/// Test-only artificial slowness of a stage (`--slow-ms`; a controller's scripted faults are
-/// the scenario's `[[faults]]`).
-#[derive(Clone, Debug, Default)]
-struct TestFaults {
-    delay: Duration,
-    slow_from: u64,
+/// The scenario's injected faults (`[[faults]]`), as one role's process applies them.
+#[derive(Clone, Debug)]
+struct Faults {
+    role: FaultRole,
+    injected: Vec<InjectedFault>,
 }
 
-impl TestFaults {
+impl Faults {
     fn slow_down(&self, step: u64) {
-        if step >= self.slow_from && !self.delay.is_zero() {
-            std::thread::sleep(self.delay);
-        }
+        faults::slow_down(&self.injected, self.role, step);
     }
 }
 
 /// The plant stage as a node.
 struct PlantNode {
     stage: PlantStage,
-    faults: TestFaults,
+    faults: Faults,
 }
 
 /// The estimator stage as a node.
 struct EstimatorNode {
     stage: EstimatorStage,
-    faults: TestFaults,
+    faults: Faults,
 }
 struct PlannerNode {
     stage: PlannerStage,
     /// The active controller of the newest tick.
     active: Option<u64>,
-    faults: TestFaults,
+    faults: Faults,
 }
 
-/// A built-in law as a controller of the protocol, with the scenario's injected faults and the
-/// test slowness.
+/// A built-in law as a controller of the protocol, with the scenario's injected faults.
 struct BuiltIn {
     stage: ControllerStage,
     injected: Vec<InjectedFault>,
-    faults: TestFaults,
 }
 
 /// The truth goes out before the measurement: the supervisor sleeps only on the command, so
@@ -223,7 +208,6 @@ impl Controller for BuiltIn {
     type Error = StageError;
     fn step(&mut self, input: &Input) -> Result<Output, StageError> {
         let (e, r) = (&input.estimate, &input.reference);
-        self.faults.slow_down(input.step);
         if input.taking_over {
             self.stage.take_over(e, r, &input.applied_tau_v)?;
         }
@@ -249,10 +233,13 @@ fn read_history<T: Replayable>() -> Result<Vec<T>> {
 pub fn run(args: &NodeArgs) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
     let run_id = RunId::new(&args.run_id)?;
-    let faults = TestFaults {
-        delay: Duration::from_secs_f64(args.slow_ms.max(0.0) / 1e3),
-        slow_from: args.slow_from_step,
+    let role = match args.role {
+        Role::Plant => FaultRole::Plant,
+        Role::Estimator => FaultRole::Estimator,
+        Role::Planner => FaultRole::Planner,
+        Role::Controller => FaultRole::Controller,
     };
+    let faults = Faults { role, injected: scenario.faults.clone() };
     if args.catch_up && !matches!(args.role, Role::Plant | Role::Estimator) {
         bail!("--catch-up is for the plant and the estimator only");
     }
@@ -315,9 +302,8 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 protocol_version: PROTOCOL_VERSION,
                 spawned: true,
             };
-            std::thread::sleep(Duration::from_secs_f64(args.slow_join_ms.max(0.0) / 1e3));
-            let injected = scenario.faults.clone();
-            protocol::serve(&mut BuiltIn { stage, injected, faults }, &join)?
+            std::thread::sleep(faults::start_delay(&scenario.faults));
+            protocol::serve(&mut BuiltIn { stage, injected: faults.injected }, &join)?
         }
     };
     if exit == bus::NodeExit::SupervisorGone {

@@ -1,5 +1,5 @@
-//! Issue 5, "Show": a component made artificially slow (the hidden test flag `--slow-ms` of
-//! `ballbot node`, passed with `ballbot run --node-arg`) trips the step deadline
+//! Issue 5, "Show": a component made slow (a `slow` fault of the scenario's `[[faults]]`) trips
+//! the step deadline
 //! (`[timing] step_deadline_ms`), and the scenario's policy acts as configured: `fallback`
 //! (the supervisor's controller commands the late steps), `hold` (the last command is applied
 //! again), `abort` (the run stops with an error).
@@ -16,15 +16,20 @@ const STEPS: u64 = 2000;
 
 /// Runs 2 s of scenario 1 with `role` sleeping 80 ms per step from step 1970 on (deadline 50 ms).
 fn slow_run(dir: &TestDir, policy: &str, role: &str) -> (Finished, std::path::PathBuf) {
-    let scenario = scenario_variant(dir, &format!("{policy}.toml"), "rest_to_rest", |t| {
+    let file = format!("{policy}-{role}.toml");
+    let scenario = scenario_variant(dir, &file, "rest_to_rest", |t| {
         set(t, "timing", "step_deadline_ms", DEADLINE_MS);
         set(t, "timing", "policy", policy);
+        let mut fault = toml::Table::new();
+        fault.insert("role".to_owned(), toml::Value::from(role));
+        fault.insert("step".to_owned(), toml::Value::Integer(SLOW_FROM as i64));
+        fault.insert("last_step".to_owned(), toml::Value::Integer(STEPS as i64));
+        fault.insert("kind".to_owned(), toml::Value::from("slow"));
+        fault.insert("ms".to_owned(), toml::Value::from(80.0));
+        t.insert("faults".to_owned(), toml::Value::Array(vec![toml::Value::Table(fault)]));
     });
     let out = dir.join(&format!("{policy}-{role}"));
-    let slow = format!("{role}=--slow-ms=80");
-    let from = format!("{role}=--slow-from-step={SLOW_FROM}");
-    let args = ["--duration", "2", "--node-arg", &slow, "--node-arg", &from];
-    (run_scenario(&scenario, &out, &args), out)
+    (run_scenario(&scenario, &out, &["--duration", "2"]), out)
 }
 
 /// The steps of an event kind.

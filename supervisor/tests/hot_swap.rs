@@ -77,7 +77,15 @@ fn scripted_swaps_switch_at_their_step_with_one_command_per_step() {
 fn swaps_requested_from_a_second_process_during_a_live_run() {
     let _turn = serial();
     let dir = TestDir::new("requested-swap");
-    let scenario = scenario("rest_to_rest");
+    // Each new controller takes 50 ms (100 steps) to start after joining the bus: no sample it
+    // needs may be lost meanwhile.
+    let scenario = scenario_variant(&dir, "slow-start.toml", "rest_to_rest", |t| {
+        let mut fault = toml::Table::new();
+        fault.insert("step".to_owned(), toml::Value::Integer(0));
+        fault.insert("kind".to_owned(), toml::Value::from("slow-start"));
+        fault.insert("ms".to_owned(), toml::Value::from(50.0));
+        t.insert("faults".to_owned(), toml::Value::Array(vec![toml::Value::Table(fault)]));
+    });
     let out = dir.join("out");
     let run_id = format!("swap-test-{}", std::process::id());
     let mut live = Live::start(&[
@@ -93,10 +101,6 @@ fn swaps_requested_from_a_second_process_during_a_live_run() {
         out.to_str().unwrap(),
         "--run-id",
         &run_id,
-        // Each new controller takes 50 ms (100 steps) to start after joining the bus: no
-        // sample it needs may be lost meanwhile.
-        "--node-arg",
-        "controller=--slow-join-ms=50",
     ]);
     assert_eq!(live.run_id(), run_id, "the supervisor prints its run id");
     live.wait_for("all components ready", Duration::from_secs(60));

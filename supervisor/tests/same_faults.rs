@@ -73,3 +73,30 @@ fn the_same_faults_give_the_same_run_in_process_and_across_processes() {
         assert_eq!(sm["faults"], 4, "three refused or missing commands and one restart");
     }
 }
+
+/// A fault only processes can have is refused in process, before anything runs; a fault that
+/// makes no sense is refused with its index.
+#[test]
+fn faults_the_in_process_runner_cannot_have_are_refused_with_a_reason() {
+    let dir = TestDir::new("process-faults");
+    let slow_estimator = scenario_variant(&dir, "estimator.toml", "rest_to_rest", |t| {
+        let mut fault = toml::Table::new();
+        fault.insert("role".to_owned(), toml::Value::from("estimator"));
+        fault.insert("step".to_owned(), toml::Value::Integer(10));
+        fault.insert("kind".to_owned(), toml::Value::from("slow"));
+        fault.insert("ms".to_owned(), toml::Value::from(5.0));
+        t.insert("faults".to_owned(), toml::Value::Array(vec![toml::Value::Table(fault)]));
+    });
+    let refused = run_scenario(&slow_estimator, &dir.join("in"), &["--in-process"]);
+    assert_eq!(refused.status.code(), Some(2), "{}", refused.stderr);
+    assert!(refused.stderr.contains("run it without --in-process"), "{}", refused.stderr);
+
+    let no_ms = scenario_variant(&dir, "no-ms.toml", "rest_to_rest", |t| {
+        t.insert("faults".to_owned(), injected(&[(10, "error"), (20, "nan")]));
+        let faults = t["faults"].as_array_mut().unwrap();
+        faults[1].as_table_mut().unwrap().insert("kind".to_owned(), toml::Value::from("slow"));
+    });
+    let refused = run_scenario(&no_ms, &dir.join("no-ms"), &["--in-process"]);
+    assert_eq!(refused.status.code(), Some(2), "{}", refused.stderr);
+    assert!(refused.stderr.contains("faults[1]: kind Slow needs ms > 0"), "{}", refused.stderr);
+}

@@ -43,23 +43,6 @@ pub struct RunArgs {
     /// Use this run id (for `ballbot swap`) instead of a generated one.
     #[arg(long)]
     pub run_id: Option<String>,
-    /// Test only: pass `ARG` to the processes of `ROLE`, written `ROLE=ARG` (repeatable), e.g.
-    /// `controller=--slow-ms=150`.
-    #[arg(long, hide = true, value_name = "ROLE=ARG")]
-    pub node_arg: Vec<String>,
-}
-
-/// The `--node-arg ROLE=ARG` pairs.
-fn node_args(pairs: &[String]) -> Result<Vec<(crate::roles::Role, Vec<String>)>> {
-    pairs
-        .iter()
-        .map(|pair| {
-            let (role, arg) = pair.split_once('=').unwrap_or((pair, ""));
-            let role = crate::roles::Role::from_name(role)
-                .with_context(|| format!("--node-arg {pair}: unknown role `{role}`"))?;
-            Ok((role, vec![arg.to_owned()]))
-        })
-        .collect()
 }
 
 /// Every sample of a run goes to the MCAP recorder and the Rerun sink.
@@ -187,11 +170,7 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     let summary = if args.in_process {
         run_in_process_with(&scenario, source, &mut sinks)?
     } else {
-        let options = CoSimOptions {
-            realtime: args.realtime,
-            extra_args: node_args(&args.node_arg)?,
-            run_id: args.run_id.clone(),
-        };
+        let options = CoSimOptions { realtime: args.realtime, run_id: args.run_id.clone() };
         run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)?
     };
     sinks.finish()?;

@@ -61,7 +61,6 @@ mod slots;
 mod standby;
 
 use crate::affinity::Pinned;
-use crate::roles::Role;
 use anyhow::{Context, Result};
 use bus::{Bus, RunId, SUPERVISOR_ROLE, Trust, Wakeable, cleanup_stale_nodes, with_waiter};
 use lockstep::{Ports, Supervisor};
@@ -94,8 +93,6 @@ pub struct CoSimOptions {
     /// Pace steps to the wall clock at this factor (1.0 = real time); as fast as possible when
     /// absent.
     pub realtime: Option<f64>,
-    /// Extra arguments per role, for tests (e.g. `--slow-ms`).
-    pub extra_args: Vec<(Role, Vec<String>)>,
     /// Use this run id instead of a generated one.
     pub run_id: Option<String>,
 }
@@ -126,7 +123,6 @@ pub fn run_multi_process<S: SampleSink>(
         exe: std::env::current_exe().context("locating the ballbot executable")?,
         scenario: scenario_path.to_path_buf(),
         run,
-        extra_args: options.extra_args.clone(),
         lockstep_cpu: pinned.as_ref().map(|p| (p.cpu(), p.original())),
     };
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);

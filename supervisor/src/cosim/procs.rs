@@ -71,8 +71,6 @@ pub struct Launcher {
     pub scenario: PathBuf,
     /// The run.
     pub run: RunId,
-    /// Extra arguments per role (tests).
-    pub extra_args: Vec<(Role, Vec<String>)>,
     /// The CPU of the lockstep, which every process pins itself to once it has joined (see
     /// [`crate::affinity`]), and the mask it starts with (the supervisor's before pinning).
     pub lockstep_cpu: Option<(usize, CpuMask)>,
@@ -120,11 +118,6 @@ impl Procs {
         if let Some((cpu, mask)) = &l.lockstep_cpu {
             command.args(["--cpu", &cpu.to_string()]);
             mask.apply_to_child(&mut command);
-        }
-        for (r, args) in &l.extra_args {
-            if *r == role {
-                command.args(args);
-            }
         }
         command.stdin(if catch_up.is_some() { Stdio::piped() } else { Stdio::null() });
         let what = format!("the {} process ({})", role.name(), l.exe.display());
