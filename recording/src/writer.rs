@@ -191,18 +191,13 @@ impl Recorder {
             .iter()
             .map(|t| (*t, t.log_channel()))
             .chain([(Topic::Event, WALL_EVENT_CHANNEL)]);
-        let mut schemas = BTreeMap::new();
         for (id, (topic, channel)) in ids.iter_mut().zip(channels) {
-            let schema = match schemas.get(&topic) {
-                Some(&schema) => schema,
-                None => {
-                    let layout = MessageLayout::of(topic);
-                    let schema = writer
-                        .add_schema(&layout.type_name, ENCODING, &layout.schema_data())
-                        .map_err(mc)?;
-                    *schemas.entry(topic).or_insert(schema)
-                }
-            };
+            // The writer keeps one schema record per distinct schema (both event channels share
+            // one).
+            let layout = MessageLayout::of(topic);
+            let schema = writer
+                .add_schema(&layout.type_name, ENCODING, &layout.schema_data())
+                .map_err(mc)?;
             *id = writer.add_channel(schema, channel, ENCODING, &BTreeMap::new()).map_err(mc)?;
         }
         let batch_size = BATCH.min(config.queue_capacity);

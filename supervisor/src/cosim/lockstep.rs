@@ -116,7 +116,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     references: StepBuffer<Reference>,
     /// Ended processes not handled yet.
     ended: Vec<Ended>,
-    /// Instances that reported a failed step (they end; see [`Self::end_failed_controller`]).
+    /// Instances that reported a failed step (ended by [`Self::drain_events`], restarted with
+    /// that cause).
     failed_steps: BTreeSet<u64>,
     /// Consecutive completely silent missed deadlines, per role.
     silent: PerRole<u32>,
@@ -301,7 +302,6 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.summary.deadline_misses += 1;
         }
         self.decide(k, slots.command.as_ref(), &estimate, &reference)?;
-        self.end_failed_controller();
         self.check_hung(&slots);
         if k % EXIT_CHECK_STEPS == 0 {
             self.poll_exits();
@@ -517,7 +517,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 return Ok(());
             }
             if let Some(culprit) = slots.culprit()
-                && (self.has_ended(culprit) || self.reported_failure(culprit))
+                && self.has_ended(culprit)
             {
                 return Ok(());
             }
@@ -530,24 +530,6 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
             }
-        }
-    }
-
-    /// Whether the active controller reported a failed step (it is ending: the step is not
-    /// waited for any longer).
-    fn reported_failure(&self, role: Role) -> bool {
-        role == Role::Controller && self.failed_steps.contains(&self.controllers.active())
-    }
-
-    /// Ends the active controller if it reported a failed step, so that it is restarted at
-    /// this step, whenever its process would have exited.
-    fn end_failed_controller(&mut self) {
-        let active = self.controllers.active();
-        if self.failed_steps.contains(&active)
-            && self.procs.is_running(active)
-            && let Some(exit) = self.procs.kill(active)
-        {
-            self.ended.push(Ended { exit, hung: false, noticed: Instant::now() });
         }
     }
 
@@ -633,8 +615,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             if e.kind == EventKind::ComponentStart as u64 {
                 self.procs.mark_ready(e.subject);
             }
-            if e.kind == EventKind::ComponentFault as u64 {
-                self.failed_steps.insert(e.header.sender);
+            // A node whose step failed exits after its report: it has ended now, so that the
+            // step is not waited for and the restart happens at the step of the failure.
+            if e.kind == EventKind::ComponentFault as u64
+                && self.failed_steps.insert(e.header.sender)
+                && let Some(exit) = self.procs.kill(e.header.sender)
+            {
+                self.ended.push(Ended { exit, hung: false, noticed: Instant::now() });
             }
         }
         let mut joins = Vec::new();
