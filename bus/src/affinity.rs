@@ -1,13 +1,15 @@
-//! Keeping the lockstep on one core: the supervisor's lockstep thread and every component
-//! process run on the same CPU once they have joined the lockstep.
+//! Keeping the lockstep's chain on one core and the supervisor beside it.
 //!
-//! The lockstep is a chain (tick, measurement, estimate, command): exactly one of its processes
-//! works at a time, so one core is all it can use, and a hand-over between two processes on the
-//! same core is a plain context switch. Across cores each hand-over wakes an idle core, which
-//! costs several times more (on the 2-core VM this was measured on: 117 us against 42 us per
-//! step of scenario 1). Start-up work (planning, catch-up replay) runs before a process pins
-//! itself, anywhere, and threads off the lockstep (the MCAP writer, the Rerun sink) keep the
-//! whole mask, so they run on the other cores.
+//! The chain of a step (plant, estimator, controller) has exactly one process working at a
+//! time, so one core is all it can use, and a hand-over between two processes on the same
+//! core is a plain context switch; across cores each hand-over wakes an idle core, which costs
+//! several times more (on the 2-core VM this was measured on: 117 us against 42 us per step of
+//! scenario 1). The supervisor is not a hand-over of the chain (the plant takes its commands
+//! directly), so its lockstep thread runs on another core, deciding each step while the chain
+//! runs the next (except under `--realtime`, where each step waits for the supervisor anyway
+//! and waking an idle core across cores every step costs more than the step). Start-up work (planning, catch-up replay) runs before a process pins itself,
+//! anywhere, and threads off the lockstep (the MCAP writer, the Rerun sink, the planner) keep
+//! the whole mask.
 //!
 //! Pinning is best effort: where the system refuses it, the run goes on unpinned.
 
@@ -62,6 +64,15 @@ impl CpuMask {
                 Ok(())
             });
         }
+    }
+}
+
+impl CpuMask {
+    /// A CPU of the mask other than `cpu` (the lowest), if it has one.
+    pub fn other_than(&self, cpu: usize) -> Option<usize> {
+        // SAFETY: CPU_ISSET reads the initialised set within its size.
+        (0..libc::CPU_SETSIZE as usize)
+            .find(|c| *c != cpu && unsafe { libc::CPU_ISSET(*c, &self.0) })
     }
 }
 

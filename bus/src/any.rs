@@ -2,7 +2,7 @@
 //! viewers, the lockstep runners' sinks).
 
 use crate::samples::{
-    Admission, Command, ControlRequest, Estimate, Event, Header, JoinRequest, Measurement,
+    Admission, Command, ControlRequest, Estimate, Event, Go, Header, JoinRequest, Measurement,
     PlantTruth, Record, Reference, StepTiming, Stop, Tick, Value,
 };
 use crate::topic::Topic;
@@ -63,6 +63,7 @@ macro_rules! any_sample {
 
 any_sample!(
     Tick(Tick),
+    Go(Go),
     Measurement(Measurement),
     Truth(PlantTruth),
     Estimate(Estimate),

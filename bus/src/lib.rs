@@ -59,7 +59,7 @@ pub use error::BusError;
 pub use members::{Member, members};
 pub use node::{
     Component, Inputs, LIVENESS_PERIOD, Lookahead, NodeError, NodeExit, Outputs, run_ahead,
-    run_node, step_stamped,
+    run_node, run_node_with, step_stamped,
 };
 pub use ports::{Publisher, Subscriber, Wakeable, qos};
 pub use run_id::RunId;

@@ -77,9 +77,20 @@ pub enum NodeError<E: std::error::Error + 'static> {
 /// instance id: the supervisor's signal that the node is ready for its first step. A failed
 /// step is reported as an [`EventKind::ComponentFault`] event with the error's text before
 /// the error is returned.
-pub fn run_node<C: Component>(
+pub fn run_node<C: Component>(bus: &Bus, component: &mut C) -> Result<NodeExit, NodeError<C::Error>>
+where
+    <C::Inputs as Inputs>::Buffers: Default,
+{
+    run_node_with(bus, component, Default::default())
+}
+
+/// [`run_node`] for inputs whose buffers decide by rules of their own when a step is ready
+/// (the plant's arbitration between a command and the supervisor's decision), set up by the
+/// caller.
+pub fn run_node_with<C: Component>(
     bus: &Bus,
     component: &mut C,
+    mut buffers: <C::Inputs as Inputs>::Buffers,
 ) -> Result<NodeExit, NodeError<C::Error>> {
     let inputs = C::Inputs::subscribe(bus)?;
     let stop = bus.subscriber::<Stop>()?;
@@ -93,7 +104,6 @@ pub fn run_node<C: Component>(
         if announce(bus, waiter, &events)? == Wake::Terminate {
             return Ok(NodeExit::Terminated);
         }
-        let mut buffers = <C::Inputs as Inputs>::Buffers::default();
         let mut next = None;
         let mut watch = SupervisorWatch::new();
         loop {
@@ -315,12 +325,13 @@ pub fn step_stamped<C: Component>(
     Ok(out)
 }
 
-/// A tuple of sample types that a component needs, all of the same step.
+/// What a component needs for one step: for a tuple of sample types, one sample of each, all
+/// of the same step.
 pub trait Inputs: Sized {
     /// One subscriber per element.
     type Subscribers;
-    /// One [`StepBuffer`] per element.
-    type Buffers: Default;
+    /// Where received samples wait (for a tuple, one [`StepBuffer`] per element).
+    type Buffers;
     /// Creates the subscribers.
     fn subscribe(bus: &Bus) -> Result<Self::Subscribers, BusError>;
     /// The subscribers as wait-set sources.
@@ -331,9 +342,10 @@ pub trait Inputs: Sized {
         bufs: &mut Self::Buffers,
         next: Option<u64>,
     ) -> Result<(), BusError>;
-    /// The earliest step every buffer holds, taken out.
+    /// The next complete set of inputs, taken out (for a tuple: of the earliest step every
+    /// buffer holds).
     fn take_ready(bufs: &mut Self::Buffers) -> Option<Self>;
-    /// The header of the first element.
+    /// The header the outputs are stamped with (for a tuple, the first element's).
     fn header(&self) -> Header;
 }
 

@@ -24,18 +24,45 @@ pub struct Header {
     pub sender: u64,
 }
 
-/// Supervisor -> plant, planner: step `k` begins; apply `tau_v` over `[t_{k-1}, t_k]`.
+/// Plant -> controllers, planner, supervisor: step `k` begins. The plant publishes it before it
+/// integrates: it says what the plant applies over `[t_{k-1}, t_k]`, on whose decision, and
+/// which controller must answer step `k` (from the step's [`Go`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct Tick {
-    /// Step and sender (the supervisor).
+    /// Step and sender (the plant).
     pub header: Header,
-    /// Approved virtual torques `[tau_x, tau_y, tau_z]` for the interval ending at this step \[N m\].
+    /// Applied virtual torques `[tau_x, tau_y, tau_z]` for the interval ending at this step \[N m\].
     pub tau_v: [f64; 3],
-    /// Instance id of the controller whose command this is (1: the supervisor's fallback).
+    /// Instance id of the controller whose command this is (1: the supervisor's fallback or
+    /// held command, and the zero torque of step 0).
     pub source: u64,
     /// Instance id of the controller that must answer this step.
     pub active_controller: u64,
+}
+
+/// Supervisor -> plant: step `k` may run. Either the supervisor has decided what the plant
+/// applies over `[t_{k-1}, t_k]` (`decided = 1`: a fallback or held command, the first step,
+/// a restarted plant's step), or it leaves the decision to the plant (`decided = 0`): the
+/// plant takes the command of step `k - 1` of the controller active at `k - 1` if it passes
+/// the gate's check, and otherwise waits for a decided `Go` of step `k`. A decided `Go`
+/// voids the undecided ones of later steps.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct Go {
+    /// Step and sender (the supervisor).
+    pub header: Header,
+    /// Instance id of the controller that must answer step `k`.
+    pub active_controller: u64,
+    /// Its process id: the plant takes commands from this process (an attached controller
+    /// is not a child of the supervisor, so the plant learns it here).
+    pub active_pid: u64,
+    /// 1 if `tau_v` and `source` are the supervisor's decision, 0 if the plant decides.
+    pub decided: u64,
+    /// The decided virtual torques \[N m\] (when `decided = 1`).
+    pub tau_v: [f64; 3],
+    /// Who produced them (when `decided = 1`), as [`Tick::source`].
+    pub source: u64,
 }
 
 /// Plant -> estimator: the sensor reading at step `k`.
@@ -465,6 +492,9 @@ macro_rules! record {
 }
 
 record!(Tick, "ballbot.Tick", { tau_v: F64s, source: U64, active_controller: U64 });
+record!(Go, "ballbot.Go", {
+    active_controller: U64, active_pid: U64, decided: U64, tau_v: F64s, source: U64
+});
 record!(Measurement, "ballbot.Measurement", { y: F64s, applied_tau_v: F64s });
 record!(PlantTruth, "ballbot.PlantTruth", {
     q: F64s, dq: F64s, tau: F64s, push: F64s, energy: F64, disturbance: F64s

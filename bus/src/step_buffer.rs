@@ -48,6 +48,21 @@ impl<T: Record> StepBuffer<T> {
         self.pending.contains_key(&step)
     }
 
+    /// How many samples are held.
+    pub fn len(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Whether none is held.
+    pub fn is_empty(&self) -> bool {
+        self.pending.is_empty()
+    }
+
+    /// The sample of `step`, if held (left in place).
+    pub fn get(&self, step: u64) -> Option<&T> {
+        self.pending.get(&step)
+    }
+
     /// Removes and returns the sample of `step`, discarding every older one.
     pub fn take(&mut self, step: u64) -> Option<T> {
         while let Some(oldest) = self.pending.first_entry()

@@ -8,7 +8,7 @@ use crate::any::AnySample;
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::samples::{
-    Admission, Command, ControlRequest, Estimate, Event, Header, JoinRequest, Measurement,
+    Admission, Command, ControlRequest, Estimate, Event, Go, Header, JoinRequest, Measurement,
     PlantTruth, Record, Reference, StepTiming, Stop, Tick,
 };
 
@@ -19,8 +19,10 @@ pub const WALL_EVENT_CHANNEL: &str = "/event/wall";
 /// The services of a run; each carries one sample type (see [`Sample::TOPIC`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
-    /// [`Tick`]: supervisor -> plant, planner.
+    /// [`Tick`]: plant -> controllers, planner, supervisor.
     Tick,
+    /// [`Go`]: supervisor -> plant.
+    Go,
     /// [`Measurement`]: plant -> estimator.
     Measurement,
     /// [`PlantTruth`]: plant -> supervisor.
@@ -29,7 +31,7 @@ pub enum Topic {
     Estimate,
     /// [`Reference`]: planner -> controller.
     Reference,
-    /// [`Command`]: controller -> supervisor.
+    /// [`Command`]: controller -> plant, supervisor.
     Command,
     /// [`Event`]: any node -> supervisor (and the supervisor's own log).
     Event,
@@ -47,8 +49,9 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 12] = [
+    pub const ALL: [Topic; 13] = [
         Topic::Tick,
+        Topic::Go,
         Topic::Measurement,
         Topic::Truth,
         Topic::Estimate,
@@ -66,6 +69,7 @@ impl Topic {
     pub fn name(self) -> &'static str {
         match self {
             Topic::Tick => "tick",
+            Topic::Go => "go",
             Topic::Measurement => "measurement",
             Topic::Truth => "truth",
             Topic::Estimate => "estimate",
@@ -81,12 +85,14 @@ impl Topic {
     }
 
     /// The topic's channel name in run logs (MCAP), e.g. `/truth`. The channels whose content
-    /// depends on the wall clock end in `/wall`: the timings, the controller handshake (a
+    /// depends on the wall clock end in `/wall`: the timings, the go-aheads (whether a step's
+    /// was decided ahead depends on how the processes raced), the controller handshake (a
     /// controller joins at whatever step the lockstep has reached, and says its pid), and the
     /// wall-clock events ([`WALL_EVENT_CHANNEL`]); every other channel repeats bit for bit.
     pub fn log_channel(self) -> &'static str {
         match self {
             Topic::Tick => "/tick",
+            Topic::Go => "/go/wall",
             Topic::Measurement => "/measurement",
             Topic::Truth => "/truth",
             Topic::Estimate => "/estimate",
@@ -142,6 +148,7 @@ macro_rules! sample {
 
 sample!(
     Tick => Tick,
+    Go => Go,
     Measurement => Measurement,
     PlantTruth => Truth,
     Estimate => Estimate,

@@ -35,10 +35,10 @@ pub enum Publishers {
 /// Who may publish on `topic`.
 pub fn publishers(topic: Topic) -> Publishers {
     match topic {
-        Topic::Tick | Topic::Stop | Topic::Timing | Topic::Admission => {
+        Topic::Go | Topic::Stop | Topic::Timing | Topic::Admission => {
             Publishers::Role(SUPERVISOR_ROLE)
         }
-        Topic::Measurement | Topic::Truth => Publishers::Role("plant"),
+        Topic::Tick | Topic::Measurement | Topic::Truth => Publishers::Role("plant"),
         Topic::Estimate => Publishers::Role("estimator"),
         Topic::Reference => Publishers::Role("planner"),
         Topic::Command => Publishers::Role("controller"),
@@ -94,9 +94,13 @@ impl Trust {
         self.supervisor
     }
 
-    /// Admits process `pid` (an attached controller) as if the supervisor had started it.
+    /// Admits process `pid` (an attached controller) as if the supervisor had started it
+    /// (once; pid 0, which stands for an unknown process, never).
     pub fn admit(&self, pid: u32) {
-        self.admitted.lock().unwrap_or_else(|p| p.into_inner()).push(pid);
+        let mut admitted = self.admitted.lock().unwrap_or_else(|p| p.into_inner());
+        if pid != 0 && !admitted.contains(&pid) {
+            admitted.push(pid);
+        }
     }
 
     /// Whether a publisher in process `pid` whose node is named `node` may publish on `topic`.
@@ -165,11 +169,12 @@ mod tests {
         let up = parent(me).expect("a parent");
         // This test process plays a component whose supervisor is its parent.
         let trust = Trust::new(&run, up);
-        assert!(trust.allows(Topic::Tick, up, &run.scoped("supervisor")));
-        assert!(!trust.allows(Topic::Tick, me, &run.scoped("supervisor")), "not the supervisor");
-        assert!(!trust.allows(Topic::Tick, up, &run.scoped("plant")), "wrong node");
+        assert!(trust.allows(Topic::Go, up, &run.scoped("supervisor")));
+        assert!(!trust.allows(Topic::Go, me, &run.scoped("supervisor")), "not the supervisor");
+        assert!(!trust.allows(Topic::Go, up, &run.scoped("plant")), "wrong node");
+        assert!(!trust.allows(Topic::Tick, up, &run.scoped("supervisor")), "the plant's topic");
         let other = RunId::new("trust-other").unwrap();
-        assert!(!trust.allows(Topic::Tick, up, &other.scoped("supervisor")), "other run");
+        assert!(!trust.allows(Topic::Go, up, &other.scoped("supervisor")), "other run");
         // As its own supervisor, this process's children may publish; it itself may not.
         let trust = Trust::new(&run, me);
         let child = std::process::Command::new("sleep").arg("5").spawn().unwrap();

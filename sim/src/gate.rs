@@ -54,33 +54,18 @@ pub struct Approved {
     pub refusal: Option<Refusal>,
 }
 
-/// Checks commands and holds the fallback controller.
+/// The check every command passes before the plant applies it: from the instance active for
+/// the step, for that step, finite, and within the wheel torque limit. The supervisor's gate
+/// and the plant's arbiter ([`crate::arbiter`]) share it, so both judge a command alike.
 #[derive(Clone, Debug)]
-pub struct Gate {
+pub struct CommandCheck {
     torque: TorqueMap,
-    policy: MissPolicy,
-    fallback: ControllerStage,
-    last: [f64; 3],
 }
 
-impl Gate {
-    /// The gate of a scenario.
-    pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
-        Ok(Self {
-            torque: TorqueMap::new(&scenario.params, scenario.controller.config.tau_max),
-            policy: scenario.timing.policy,
-            fallback: ControllerStage::new(
-                scenario,
-                scenario.timing.fallback_law,
-                instance::SUPERVISOR,
-            )?,
-            last: [0.0; 3],
-        })
-    }
-
-    /// The policy applied to missing or refused commands.
-    pub fn policy(&self) -> MissPolicy {
-        self.policy
+impl CommandCheck {
+    /// The check of a scenario (its `Omega` and `tau_max`).
+    pub fn new(scenario: &Scenario) -> Self {
+        Self { torque: TorqueMap::new(&scenario.params, scenario.controller.config.tau_max) }
     }
 
     /// Checks `command` (if any) against step `step` and the active instance.
@@ -102,6 +87,47 @@ impl Gate {
         }
         Ok(())
     }
+}
+
+/// Checks commands and holds the fallback controller.
+#[derive(Clone, Debug)]
+pub struct Gate {
+    check: CommandCheck,
+    policy: MissPolicy,
+    fallback: ControllerStage,
+    last: [f64; 3],
+}
+
+impl Gate {
+    /// The gate of a scenario.
+    pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
+        Ok(Self {
+            check: CommandCheck::new(scenario),
+            policy: scenario.timing.policy,
+            fallback: ControllerStage::new(
+                scenario,
+                scenario.timing.fallback_law,
+                instance::SUPERVISOR,
+            )?,
+            last: [0.0; 3],
+        })
+    }
+
+    /// The check a command passes.
+    pub fn command_check(&self) -> &CommandCheck {
+        &self.check
+    }
+
+    /// The policy applied to missing or refused commands.
+    pub fn policy(&self) -> MissPolicy {
+        self.policy
+    }
+
+    /// Makes `tau_v` the last applied torque (what `hold` applies again): the plant applied a
+    /// command the gate did not approve, because it arrived as the deadline passed.
+    pub fn applied(&mut self, tau_v: [f64; 3]) {
+        self.last = tau_v;
+    }
 
     /// Decides the actuation of a step. The fallback controller runs every step (so its
     /// internal states stay warm and a takeover is smooth); its output is used only when the
@@ -114,7 +140,7 @@ impl Gate {
         reference: &Reference,
     ) -> Result<Approved, (Refusal, Option<StageError>)> {
         let fallback = self.fallback.on_inputs(estimate, reference);
-        let approved = match self.check(estimate.header.step, active, command) {
+        let approved = match self.check.check(estimate.header.step, active, command) {
             Ok(()) => {
                 let c = command.expect("checked");
                 Approved { tau_v: c.tau_v, source: active, refusal: None }

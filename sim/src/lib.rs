@@ -4,10 +4,12 @@
 //! - [`stages`]: each component wrapped as a function from its input samples to its output
 //!   samples (no IPC), the single definition that both the in-process runner and the processes
 //!   of the co-simulation execute;
-//! - [`gate`]: the supervisor's check of every command and its fallback controller;
+//! - [`gate`]: the check of every command and the supervisor's fallback controller;
+//! - [`arbiter`]: what the plant applies each step (a command or the supervisor's decision);
 //! - [`lockstep`]: the in-process runner of the lockstep schedule;
 //! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary.
 
+pub mod arbiter;
 pub mod decision;
 pub mod faults;
 pub mod gate;

@@ -64,10 +64,10 @@ pub enum RunError {
 /// Tolerance on the ball's distance to the goal for `time_to_goal_s` \[m\].
 pub const GOAL_TOLERANCE: f64 = 0.05;
 
-/// The next tick: step `k` carrying the actuation approved for step `k - 1`.
+/// The plant's tick of step `k`: the actuation approved for step `k - 1` and who answers `k`.
 pub fn tick(step: u64, period: f64, approved: &Approved, active: u64) -> Tick {
     Tick {
-        header: Header { step, sim_time: step as f64 * period, sender: instance::SUPERVISOR },
+        header: Header { step, sim_time: step as f64 * period, sender: instance::PLANT },
         tau_v: approved.tau_v,
         source: approved.source,
         active_controller: active,

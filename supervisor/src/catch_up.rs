@@ -57,6 +57,24 @@ pub fn words_per_sample<T: Record>() -> usize {
     n
 }
 
+/// The history a restarted process gets: its inputs so far, encoded, and whether the last one
+/// is a live input (the dead process never published that step's output, and the plant has
+/// already moved on from it, so the new process steps it after it joins instead of replaying it).
+#[derive(Clone, Debug)]
+pub struct History {
+    /// The samples in the wire format.
+    pub bytes: Vec<u8>,
+    /// Whether the last sample is the first live input.
+    pub last_is_live: bool,
+}
+
+impl History {
+    /// A history of `samples`, all to replay.
+    pub fn replay<T: Record>(samples: &[T]) -> Self {
+        Self { bytes: encode(samples), last_is_live: false }
+    }
+}
+
 /// Encodes `samples` in the wire format.
 pub fn encode<T: Record>(samples: &[T]) -> Vec<u8> {
     let mut bytes = Vec::with_capacity(samples.len() * words_per_sample::<T>() * 8);

@@ -3,6 +3,7 @@
 //! run log is crate `recording`, the viewer crate `viz`, the comparison report crate `report`.
 
 pub use bus::affinity;
+pub mod actuation;
 pub mod catch_up;
 pub mod commands;
 pub mod cosim;

@@ -29,15 +29,18 @@
 //! idle commands, and an instance that replaces another takes over at its first active step
 //! from that step's estimate, reference and applied torque, as the in-process runner's swap does.
 
+use crate::actuation::{Actuation, ActuationBuffers};
 use crate::affinity;
 use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
 use bus::samples::{Estimate, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick};
-use bus::{Bus, BusError, Component, Lookahead, RunId, Trust, run_ahead, run_node};
+use bus::{Bus, BusError, Component, Inputs, Lookahead, RunId, Trust, run_ahead, run_node_with};
 use controller::Law;
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
+use sim::arbiter::Arbiter;
 use sim::faults::{self, FaultRole, InjectedFault};
+use sim::gate::CommandCheck;
 use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use std::io::Read;
 use std::path::PathBuf;
@@ -103,6 +106,10 @@ pub struct NodeArgs {
     /// measurements of every earlier step; see `catch_up`).
     #[arg(long, hide = true)]
     pub catch_up: bool,
+    /// The history's last measurement is the estimator's first live input: its estimate was
+    /// never published (see `catch_up::History`).
+    #[arg(long, hide = true, requires = "catch_up")]
+    pub last_is_live: bool,
     /// Pin the process to this CPU once it joins the lockstep (see `crate::affinity`).
     #[arg(long, hide = true)]
     pub cpu: Option<usize>,
@@ -162,17 +169,18 @@ struct BuiltIn {
     injected: Vec<InjectedFault>,
 }
 
-/// The truth goes out before the measurement: the supervisor sleeps only on the command, so
-/// every sample of the step it drains must be published before the chain moves on (a plant
-/// preempted between its two publishes would otherwise leave the truth behind the command).
+/// The tick goes out first (a controller reads it when the step's estimate wakes it), the
+/// truth before the measurement: the supervisor sleeps only on the command, so every sample
+/// of the step it drains must be published before the chain moves on (a plant preempted
+/// between two publishes would otherwise leave the truth behind the command).
 impl Component for PlantNode {
-    type Inputs = (Tick,);
-    type Outputs = (PlantTruth, Measurement);
+    type Inputs = Actuation;
+    type Outputs = (Tick, PlantTruth, Measurement);
     type Error = RoleError;
-    fn step(&mut self, (tick,): (Tick,)) -> Result<Self::Outputs, RoleError> {
+    fn step(&mut self, Actuation(tick): Actuation) -> Result<Self::Outputs, RoleError> {
         self.faults.slow_down(tick.header.step);
         let (measurement, truth) = self.stage.on_tick(&tick)?;
-        Ok((truth, measurement))
+        Ok((tick, truth, measurement))
     }
 }
 
@@ -243,6 +251,9 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     if args.catch_up && !matches!(args.role, Role::Plant | Role::Estimator) {
         bail!("--catch-up is for the plant and the estimator only");
     }
+    if args.last_is_live && args.role != Role::Estimator {
+        bail!("--last-is-live is for the estimator only");
+    }
     // Everything slow (planning, replaying) happens before the node joins the bus, so that its
     // ready event means "ready for the next step"; it then runs on the lockstep's CPU.
     // Only the run's supervisor (this process's parent) and the processes it started may feed
@@ -263,23 +274,32 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     let exit = match args.role {
         Role::Plant => {
             let mut stage = PlantStage::new(&scenario)?;
-            if args.catch_up {
-                for tick in read_history::<Tick>()? {
-                    stage.on_tick(&tick)?;
-                }
+            let check = CommandCheck::new(&scenario);
+            let history = if args.catch_up { read_history::<Tick>()? } else { Vec::new() };
+            for tick in &history {
+                stage.on_tick(tick)?;
             }
+            let arbiter = match history.last() {
+                Some(last) => Arbiter::new(check, last.header.step + 1, last.active_controller),
+                None => Arbiter::fresh(check),
+            };
             let bus = join()?;
-            run_node(&bus, &mut PlantNode { stage, faults })?
+            let buffers = ActuationBuffers::new(arbiter, trust.clone());
+            run_node_with(&bus, &mut PlantNode { stage, faults }, buffers)?
         }
         Role::Estimator => {
             let mut stage = EstimatorStage::new(&scenario)?;
-            if args.catch_up {
-                for m in read_history::<Measurement>()? {
-                    stage.on_measurement(&m)?;
-                }
+            let mut history = if args.catch_up { read_history()? } else { Vec::new() };
+            let live = if args.last_is_live { history.pop() } else { None };
+            for m in &history {
+                stage.on_measurement(m)?;
             }
             let bus = join()?;
-            run_node(&bus, &mut EstimatorNode { stage, faults })?
+            let mut buffers = <(Measurement,) as Inputs>::Buffers::default();
+            if let Some(m) = live {
+                buffers.0.push(m, None);
+            }
+            run_node_with(&bus, &mut EstimatorNode { stage, faults }, buffers)?
         }
         Role::Planner => {
             let stage = PlannerStage::new(&scenario)?;

@@ -96,7 +96,7 @@ fn scenario_1_runs_as_processes_and_every_channel_has_one_sample_per_step() {
     }
     assert_eq!(log.steps("/command"), (0..steps).collect::<Vec<_>>(), "/command");
     let senders = [
-        ("/tick", instance::SUPERVISOR),
+        ("/tick", instance::PLANT),
         ("/measurement", instance::PLANT),
         ("/truth", instance::PLANT),
         ("/estimate", instance::ESTIMATOR),

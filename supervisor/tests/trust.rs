@@ -1,5 +1,5 @@
-//! The trust boundary: a rogue process of the same user publishes forged ticks, truth,
-//! measurements, estimates, references, commands and stops into a live run, each from a node
+//! The trust boundary: a rogue process of the same user publishes forged go-aheads, ticks,
+//! truth, measurements, estimates, references, commands and stops into a live run, each from a node
 //! named after the role that owns the topic and with that role's instance id as sender. The
 //! run finishes, its samples are bit-identical to the same run without the rogue, and every
 //! topic it forged is reported as refused in the run's events.
@@ -7,7 +7,7 @@
 mod cosim_common;
 
 use bus::samples::{
-    Command, Estimate, EventKind, Header, Measurement, PlantTruth, Reference, Stop, Tick,
+    Command, Estimate, EventKind, Go, Header, Measurement, PlantTruth, Reference, Stop, Tick,
 };
 use bus::{Bus, RunId, Sample};
 use cosim_common::*;
@@ -22,7 +22,8 @@ fn rogue(run: &RunId, done: &AtomicBool) {
     let (supervisor, plant, estimator, planner, controller) =
         (node("supervisor"), node("plant"), node("estimator"), node("planner"), node("controller"));
     let ticks_in = supervisor.subscriber::<Tick>().unwrap();
-    let ticks = supervisor.publisher::<Tick>().unwrap();
+    let gos = supervisor.publisher::<Go>().unwrap();
+    let ticks = plant.publisher::<Tick>().unwrap();
     let stops = supervisor.publisher::<Stop>().unwrap();
     let truths = plant.publisher::<PlantTruth>().unwrap();
     let measurements = plant.publisher::<Measurement>().unwrap();
@@ -38,8 +39,17 @@ fn rogue(run: &RunId, done: &AtomicBool) {
             std::thread::sleep(Duration::from_micros(200));
             continue;
         };
-        let tick = Tick {
+        let go = Go {
             header: header(k + 1, instance::SUPERVISOR),
+            active_controller: instance::CONTROLLER,
+            active_pid: u64::from(std::process::id()),
+            decided: 1,
+            tau_v: [5.0, -5.0, 1.0],
+            source: instance::CONTROLLER,
+        };
+        gos.publish(&go).unwrap();
+        let tick = Tick {
+            header: header(k + 1, instance::PLANT),
             tau_v: [5.0, -5.0, 1.0],
             source: instance::CONTROLLER,
             active_controller: instance::CONTROLLER,
@@ -131,6 +141,7 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
     assert_same_physics(&a, &b, "the run with a rogue against the run without");
     let foreign = b.events_of(EventKind::Foreign);
     let forged = [
+        Go::TOPIC,
         Tick::TOPIC,
         PlantTruth::TOPIC,
         Measurement::TOPIC,

@@ -197,6 +197,16 @@ impl Controllers {
         self.pending.iter().filter(|p| p.due.is_none()).map(|p| p.instance)
     }
 
+    /// Whether the active instance stays active at `step`: no instance is due by then, none
+    /// started without a due step is `ready` (it becomes active at the next boundary), and no
+    /// scripted swap falls on or before it.
+    pub fn keeps_active(&self, step: u64, ready: impl Fn(u64) -> bool) -> bool {
+        self.pending.iter().all(|p| match p.due {
+            Some(due) => due > step,
+            None => !ready(p.instance),
+        }) && self.scheduled.front().is_none_or(|(due, _)| *due > step)
+    }
+
     /// The next scripted swap to start a process for, if its step is at most `ahead` steps after
     /// `step` and the one before it has been started already.
     pub fn next_scheduled(&mut self, step: u64, ahead: u64) -> Option<(u64, ControllerSpec)> {

@@ -3,14 +3,14 @@
 
 use super::controllers::{Controllers, Kind, Pending, Why};
 use super::procs::{Exit, Procs};
-use super::slots::{CHAIN, PerRole, StepSlots, Verdict, judge};
+use super::slots::{CHAIN, Early, PerRole, StepSlots, Verdict, judge};
 use super::standby::Standby;
-use super::{CoSimOptions, EXIT_CHECK_STEPS, HUNG_DEADLINES, SLICE, SPAWN_AHEAD};
+use super::{CoSimOptions, EXIT_CHECK_STEPS, GO_AHEAD, HUNG_DEADLINES, POLL, SLICE, SPAWN_AHEAD};
 use crate::catch_up;
 use crate::roles::{Role, parse_law};
 use anyhow::{Result, anyhow, bail};
 use bus::samples::{
-    Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header,
+    Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Go, Header,
     JoinRequest, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 use bus::step_buffer::StepBuffer;
@@ -18,7 +18,7 @@ use bus::{Bus, Publisher, Subscriber, Trust, Waiter, Wake, Wakeable, cleanup_sta
 use sim::Scenario;
 use sim::decision;
 use sim::gate::{Approved, Gate, Refusal};
-use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule, tick};
+use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule};
 use sim::metrics::{MetricsAccumulator, Summary};
 use sim::scenario::{ControllerSpec, ExecSpec};
 use sim::stages::{PlannerStage, instance};
@@ -28,10 +28,11 @@ use std::time::{Duration, Instant};
 
 /// The supervisor's ports on the run's services.
 pub struct Ports {
-    ticks: Publisher<Tick>,
+    gos: Publisher<Go>,
     stops: Publisher<Stop>,
     timings: Publisher<StepTiming>,
     events_out: Publisher<Event>,
+    ticks: Subscriber<Tick>,
     measurements: Subscriber<Measurement>,
     truths: Subscriber<PlantTruth>,
     estimates: Subscriber<Estimate>,
@@ -49,18 +50,19 @@ pub struct Ports {
 
 impl Ports {
     /// The subscribers whose publishers the run's trust restricts.
-    fn guarded(&self) -> [&dyn Wakeable; 6] {
+    fn guarded(&self) -> [&dyn Wakeable; 7] {
         let p = self;
-        [&p.measurements, &p.truths, &p.estimates, &p.references, &p.commands, &p.events]
+        [&p.ticks, &p.measurements, &p.truths, &p.estimates, &p.references, &p.commands, &p.events]
     }
 
     /// Opens every port (before any component starts: there is no history).
     pub fn open(bus: &Bus) -> Result<Self> {
         Ok(Self {
-            ticks: bus.publisher()?,
+            gos: bus.publisher()?,
             stops: bus.publisher()?,
             timings: bus.publisher()?,
             events_out: bus.publisher()?,
+            ticks: bus.subscriber()?,
             measurements: bus.subscriber()?,
             truths: bus.subscriber()?,
             estimates: bus.subscriber()?,
@@ -73,6 +75,10 @@ impl Ports {
         })
     }
 }
+
+/// How long the plant's measurements must have stopped before a dead estimator's history is
+/// complete (the plant stops a step after the estimator's last estimate).
+const QUIET: Duration = Duration::from_millis(5);
 
 /// The instance id of a role that has exactly one process.
 fn fixed_instance(role: Role) -> u64 {
@@ -90,6 +96,9 @@ struct Ended {
     /// Killed by the supervisor because it hung.
     hung: bool,
     noticed: Instant,
+    /// The step it ended at: the one being collected when it was noticed, or the later step
+    /// whose failure it reported (the chain runs ahead of the supervisor); handled then.
+    step: u64,
 }
 
 /// The state of a multi-process run.
@@ -112,8 +121,18 @@ pub struct Supervisor<'a, S: SampleSink> {
     steps: u64,
     step_deadline: Duration,
     startup_deadline: Duration,
-    /// References of steps not collected yet (the planner publishes ahead, see [`crate::roles`]).
-    references: StepBuffer<Reference>,
+    /// Samples of steps not collected yet (the planner publishes ahead, see [`crate::roles`];
+    /// the plant runs up to one step ahead).
+    early: Early,
+    /// Events of the nodes about steps not collected yet, logged when their step is.
+    early_events: Vec<Event>,
+    /// The newest step whose [`Go`] is out since the last decided one.
+    go_out: Option<u64>,
+    /// Whether the command of the step being collected passed the gate (the plant then runs
+    /// the next step on it, if that step's `Go` is out).
+    command_taken: bool,
+    /// The first step of the newest restarted plant (its first `Go` must be decided).
+    plant_resumes: u64,
     /// Ended processes not handled yet.
     ended: Vec<Ended>,
     /// Instances that reported a failed step (ended by [`Self::drain_events`], restarted with
@@ -123,10 +142,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     silent: PerRole<u32>,
     /// The lockstep has started (a process that ends before is a start-up error).
     running: bool,
-    /// The step being run (or, before its tick, about to be).
+    /// The step being collected and decided.
     current: u64,
-    /// Whether the tick of `current` is out.
-    ticked: bool,
     run_start: Instant,
     pacing_origin: Instant,
     paused: Duration,
@@ -180,13 +197,16 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             steps,
             step_deadline: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
             startup_deadline: Duration::from_secs_f64(scenario.timing.startup_deadline_ms / 1e3),
-            references: StepBuffer::default(),
+            early: Early::default(),
+            early_events: Vec::new(),
+            go_out: None,
+            command_taken: false,
+            plant_resumes: 0,
             ended: Vec::new(),
             failed_steps: BTreeSet::new(),
             silent: PerRole::default(),
             running: false,
             current: 0,
-            ticked: false,
             run_start: now,
             pacing_origin: now,
             paused: Duration::ZERO,
@@ -196,11 +216,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Waits for every process, runs every step, and returns the summary.
     pub fn run(&mut self, w: &mut Waiter<'_>) -> Result<Summary> {
-        self.await_ready(w)?;
+        self.await_ready(w, 0)?;
         eprintln!("all components ready; running {} steps", self.steps);
         self.running = true;
         self.run_start = Instant::now();
         self.pacing_origin = self.run_start;
+        self.boundary(w, 0)?;
+        self.publish_go(0, Some(self.approved))?;
         for k in 0..=self.steps {
             self.step(w, k)?;
         }
@@ -241,23 +263,72 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         Ok(())
     }
 
+    /// Publishes the [`Go`] of `step`: with the supervisor's decision, or, without, leaving
+    /// the step's actuation to the plant ([`sim::arbiter`]).
+    fn publish_go(&mut self, step: u64, decided: Option<Approved>) -> Result<()> {
+        let active = self.controllers.active();
+        let go = Go {
+            header: self.header(step),
+            active_controller: active,
+            active_pid: self.procs.pid_of(active).map_or(0, u64::from),
+            decided: u64::from(decided.is_some()),
+            tau_v: decided.map_or([0.0; 3], |a| a.tau_v),
+            source: decided.map_or(0, |a| a.source),
+        };
+        self.ports.gos.publish(&go)?;
+        self.go_out = Some(step);
+        Ok(())
+    }
+
+    /// Lets the plant run ahead of the supervisor's decisions: publishes the undecided `Go` of
+    /// every step up to [`GO_AHEAD`] steps after the current one (when half of them are used)
+    /// whose boundary has nothing to do. The supervisor then decides each step beside the
+    /// chain instead of in it.
+    fn go_ahead(&mut self) -> Result<()> {
+        let k = self.current;
+        let Some(mut out) = self.go_out else { return Ok(()) };
+        if out >= k + GO_AHEAD / 2 {
+            return Ok(());
+        }
+        let last = (k + GO_AHEAD).min(self.steps);
+        while out < last && self.keeps_going(out + 1) {
+            out += 1;
+            self.publish_go(out, None)?;
+        }
+        Ok(())
+    }
+
+    /// Whether the boundary of `step` has nothing to do: no process starting, restarting or
+    /// due, no switch of the active controller, no pacing, not a restarted plant's first step.
+    fn keeps_going(&self, step: u64) -> bool {
+        step > self.plant_resumes
+            && self.options.realtime.is_none()
+            && self.ended.is_empty()
+            && self.controllers.keeps_active(step, |id| self.procs.is_ready(id))
+            && self.unready(step).next().is_none()
+    }
+
     /// One lockstep step.
     fn step(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
-        (self.current, self.ticked) = (k, false);
-        self.boundary(w, k)?;
-        self.pace(k);
-        let t = tick(k, self.period, &self.approved, self.controllers.active());
-        self.standby.push_tick(t);
-        self.sink.record(&t);
+        (self.current, self.command_taken) = (k, false);
         self.step_start = Instant::now();
-        self.ports.ticks.publish(&t)?;
-        self.ticked = true;
+        let (now, later) = std::mem::take(&mut self.early_events)
+            .into_iter()
+            .partition::<Vec<_>, _>(|e| e.header.step <= k);
+        self.early_events = later;
+        now.iter().for_each(|e| self.sink.record(e));
+        self.go_ahead()?;
         let mut slots = StepSlots::new(k);
         let mut missed = self.collect_plant(w, &mut slots)?;
-        let (Some(measurement), Some(truth)) = (slots.measurement, slots.truth) else {
+        let (Some(tick), Some(measurement), Some(truth)) =
+            (slots.tick, slots.measurement, slots.truth)
+        else {
             bail!("step {k}: no plant output");
         };
+        self.check_applied(&tick)?;
+        self.standby.push_tick(tick);
         self.standby.push_measurement(measurement);
+        self.sink.record(&tick);
         self.sink.record(&measurement);
         self.sink.record(&truth);
         let estimate = match slots.estimate {
@@ -302,11 +373,24 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.summary.deadline_misses += 1;
         }
         self.decide(k, slots.command.as_ref(), &estimate, &reference)?;
+        self.command_taken = self.approved.refusal.is_none();
         self.check_hung(&slots);
         if k % EXIT_CHECK_STEPS == 0 {
             self.poll_exits();
         }
         self.handle_ended()?;
+        self.start_scheduled(k + 1)?;
+        self.expire_requests(k + 1)?;
+        // The plant runs step k + 1 on its own only on an approved command and a go-ahead;
+        // a process that is starting again is waited for.
+        if !self.command_taken
+            || self.go_out.is_none_or(|out| out <= k)
+            || self.unready(k + 1).next().is_some()
+        {
+            self.boundary(w, k + 1)?;
+            self.pace(k + 1);
+            self.publish_go(k + 1, Some(self.approved))?;
+        }
         for old in self.controllers.take_retiring() {
             if self.procs.is_running(old) {
                 self.ports.stops.publish(&Stop { header: self.header(k), target: old })?;
@@ -314,6 +398,27 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         }
         self.summary.steps = k + 1;
         Ok(())
+    }
+
+    /// Compares the tick of the step with the actuation the supervisor decided: they differ
+    /// only when a command arrived as its deadline passed and reached the plant before the
+    /// decided [`Go`] (the plant applies whichever comes first). The plant's tick is what
+    /// happened: it is logged, and a held command is the one applied.
+    fn check_applied(&mut self, tick: &Tick) -> Result<()> {
+        let k = tick.header.step;
+        if k == 0 || (tick.tau_v, tick.source) == (self.approved.tau_v, self.approved.source) {
+            return Ok(());
+        }
+        self.gate.applied(tick.tau_v);
+        self.approved.tau_v = tick.tau_v;
+        self.approved.source = tick.source;
+        let text = format!(
+            "step {}: the plant applied the command of controller {} that arrived as the \
+             deadline passed",
+            k - 1,
+            tick.source
+        );
+        self.emit(k, EventKind::Info, tick.source, &text)
     }
 
     /// The instance currently serving `role`.
@@ -327,15 +432,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Before tick `k`: starts scripted swaps' processes ahead of time, waits for every process
     /// the step needs, and switches the active controller when a swap is due.
     fn boundary(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
-        let ahead = self.steps_ahead(k);
-        if let Some((due, spec)) = self.controllers.next_scheduled(k, ahead) {
-            let id = self.controllers.new_instance();
-            spawn_controller(&mut self.procs, id, &spec)?;
-            let kind = Kind::Spawned(spec);
-            let pending = Pending { instance: id, kind, due: Some(due), why: Why::Scheduled };
-            self.controllers.add_pending(pending);
-        }
-        self.await_ready(w)?;
+        self.start_scheduled(k)?;
+        self.await_ready(w, k)?;
         self.expire_requests(k)?;
         let procs = &self.procs;
         if let Some((old, next)) = self.controllers.activate(k, |id| procs.is_ready(id)) {
@@ -350,6 +448,20 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             };
             let text = decision::swap(old, next.instance, &why, &next.kind.describe());
             self.emit(k, EventKind::Swap, next.instance, &text)?;
+        }
+        Ok(())
+    }
+
+    /// Starts the process of the next scripted swap when its step is about [`SPAWN_AHEAD`]
+    /// of wall time after step `k`.
+    fn start_scheduled(&mut self, k: u64) -> Result<()> {
+        let ahead = self.steps_ahead(k);
+        if let Some((due, spec)) = self.controllers.next_scheduled(k, ahead) {
+            let id = self.controllers.new_instance();
+            spawn_controller(&mut self.procs, id, &spec)?;
+            let kind = Kind::Spawned(spec);
+            let pending = Pending { instance: id, kind, due: Some(due), why: Why::Scheduled };
+            self.controllers.add_pending(pending);
         }
         Ok(())
     }
@@ -376,13 +488,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         }
     }
 
-    /// Processes that must be ready before the next tick: restarted components, the
-    /// controllers due by the current step, and at start-up everyone.
-    fn unready(&self) -> impl Iterator<Item = u64> + '_ {
+    /// Processes that must be ready before the `Go` of `step`: restarted components, the
+    /// controllers due by that step, and at start-up everyone.
+    fn unready(&self, step: u64) -> impl Iterator<Item = u64> + '_ {
         [instance::PLANT, instance::ESTIMATOR, instance::PLANNER]
             .into_iter()
             .chain(std::iter::once(self.controllers.active()))
-            .chain(self.controllers.due_by(self.current))
+            .chain(self.controllers.due_by(step))
             .filter(|id| self.procs.is_running(*id) && !self.procs.is_ready(*id))
     }
 
@@ -392,14 +504,15 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     fn poll_exits(&mut self) {
         let noticed = Instant::now();
         let exits = self.procs.exited();
-        self.ended.extend(exits.into_iter().map(|exit| Ended { exit, hung: false, noticed }));
+        let step = self.current;
+        self.ended.extend(exits.into_iter().map(|exit| Ended { exit, hung: false, noticed, step }));
     }
 
     /// Waits (simulated time standing still) until [`Self::unready`] is empty, restarting what
     /// dies meanwhile; fails when a process is not ready within the start-up deadline.
-    fn await_ready(&mut self, w: &mut Waiter<'_>) -> Result<()> {
+    fn await_ready(&mut self, w: &mut Waiter<'_>, step: u64) -> Result<()> {
         self.handle_ended()?;
-        if self.unready().next().is_none() {
+        if self.unready(step).next().is_none() {
             return Ok(());
         }
         let start = Instant::now();
@@ -412,11 +525,11 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 bail!("the {} process {} during start-up", e.exit.role.name(), e.exit.describe());
             }
             self.handle_ended()?;
-            if self.unready().next().is_none() {
+            if self.unready(step).next().is_none() {
                 break;
             }
             let late = self
-                .unready()
+                .unready(step)
                 .find(|id| self.procs.age(*id).is_some_and(|a| a > self.startup_deadline));
             if let Some(late) = late {
                 let role = self.procs.role_of(late).map_or("?", Role::name);
@@ -494,11 +607,14 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 let Some(exit) = self.procs.kill(instance::PLANT) else {
                     bail!("step {k}: the plant process is gone");
                 };
-                Ended { exit, hung: true, noticed: Instant::now() }
+                Ended { exit, hung: true, noticed: Instant::now(), step: k }
             };
             self.restart(hung)?;
-            self.await_ready(w)?;
-            self.ports.ticks.publish(&self.standby.ticks()[k as usize])?;
+            self.await_ready(w, k)?;
+            // The new plant replayed the steps before k: it runs k on the decided actuation
+            // of k - 1, and may run k + 1 on its own.
+            self.publish_go(k, Some(self.approved))?;
+            self.go_ahead()?;
             deadline = Instant::now() + self.step_deadline;
         }
     }
@@ -525,7 +641,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             if now >= deadline {
                 return Ok(());
             }
-            match w.wait((deadline - now).min(SLICE))? {
+            let slice = if self.options.realtime.is_some() { SLICE } else { POLL };
+            match w.wait((deadline - now).min(slice))? {
                 Wake::Terminate => bail!("terminated (SIGINT/SIGTERM) at step {}", slots.step),
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
@@ -539,46 +656,43 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         self.ended.iter().any(|e| e.exit.role == role && e.exit.instance == id)
     }
 
-    /// Takes every sample waiting, keeps those of the step, judges commands.
+    /// Takes every sample waiting, keeps those of the step (and of the next, for later),
+    /// judges commands.
     fn drain(&mut self, slots: &mut StepSlots) -> Result<()> {
         let p = self.ports;
-        let start = self.step_start;
-        let at = || start.elapsed().as_nanos() as u64;
-        p.measurements.drain(|s| slots.put_measurement(s, at()))?;
-        p.truths.drain(|s| slots.put_truth(s))?;
-        p.estimates.drain(|s| slots.put_estimate(s, at()))?;
-        let held = &mut self.references;
-        p.references.drain(|s| {
-            slots.heard.planner = true;
-            held.push(s, Some(slots.step));
-        })?;
-        if slots.reference.is_none()
-            && let Some(r) = held.take(slots.step)
-        {
-            slots.put_reference(r, at());
-        }
+        let (k, early) = (slots.step, &mut self.early);
+        let heard = &mut slots.heard;
+        take_into(&p.ticks, &mut early.ticks, &mut heard.plant, k)?;
+        take_into(&p.measurements, &mut early.measurements, &mut heard.plant, k)?;
+        take_into(&p.truths, &mut early.truths, &mut heard.plant, k)?;
+        take_into(&p.estimates, &mut early.estimates, &mut heard.estimator, k)?;
+        take_into(&p.references, &mut early.references, &mut heard.planner, k)?;
+        let at = self.step_start.elapsed().as_nanos() as u64;
+        slots.fill_from(early, at);
+        let mut commands = std::mem::take(&mut early.commands);
+        p.commands.drain(|c| commands.push(c))?;
         let active = self.controllers.active();
-        let controllers = &self.controllers;
         let mut refused = Vec::new();
-        p.commands.drain(|c| {
-            if c.header.sender == active {
+        for c in commands {
+            let sender = c.header.sender;
+            if sender == active {
                 slots.heard.controller = true;
             }
-            match judge(
-                &c,
-                slots.step,
-                active,
-                |id| controllers.is_known(id),
-                slots.command.is_some(),
-            ) {
-                Verdict::Accept => slots.put_command(c, at()),
-                Verdict::Ignore => {}
-                Verdict::Refuse(reason) => refused.push((c.header.sender, reason)),
+            let known = self.controllers.is_known(sender);
+            if c.header.step > k && c.header.step <= k + GO_AHEAD && known {
+                self.early.commands.push(c);
+                continue;
             }
-        })?;
+            match judge(&c, k, active, |id| self.controllers.is_known(id), slots.command.is_some())
+            {
+                Verdict::Accept => slots.put_command(c, at),
+                Verdict::Ignore => {}
+                Verdict::Refuse(reason) => refused.push((sender, reason)),
+            }
+        }
         for (sender, reason) in refused {
             self.summary.faults += 1;
-            self.emit(slots.step, EventKind::CommandRefused, sender, &reason)?;
+            self.emit(k, EventKind::CommandRefused, sender, &reason)?;
         }
         self.drain_events()?;
         self.report_foreign()
@@ -606,12 +720,16 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
         })?;
         for e in events {
-            // Logged at the step it arrived in (a node does not know the step when it starts).
-            let e = Event {
-                header: Header { sender: e.header.sender, ..self.header(self.current) },
-                ..e
-            };
-            self.sink.record(&e);
+            // Logged at the step it arrived in (a node does not know the step when it starts),
+            // or at its own step if that is later (a node of the chain running ahead): then
+            // when the supervisor gets to that step.
+            let step = e.header.step.max(self.current);
+            let e = Event { header: Header { sender: e.header.sender, ..self.header(step) }, ..e };
+            if step > self.current {
+                self.early_events.push(e);
+            } else {
+                self.sink.record(&e);
+            }
             if e.kind == EventKind::ComponentStart as u64 {
                 self.procs.mark_ready(e.subject);
             }
@@ -621,7 +739,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 && self.failed_steps.insert(e.header.sender)
                 && let Some(exit) = self.procs.kill(e.header.sender)
             {
-                self.ended.push(Ended { exit, hung: false, noticed: Instant::now() });
+                self.ended.push(Ended { exit, hung: false, noticed: Instant::now(), step });
             }
         }
         let mut joins = Vec::new();
@@ -816,7 +934,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             if *silent >= HUNG_DEADLINES {
                 *silent = 0;
                 if let Some(exit) = self.procs.kill(id) {
-                    self.ended.push(Ended { exit, hung: true, noticed: Instant::now() });
+                    let step = self.current;
+                    self.ended.push(Ended { exit, hung: true, noticed: Instant::now(), step });
                 }
             }
         }
@@ -825,7 +944,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Restarts (or forgets) every process that has ended.
     fn handle_ended(&mut self) -> Result<()> {
         let k = self.current;
-        for e in std::mem::take(&mut self.ended) {
+        let (due, later) = std::mem::take(&mut self.ended).into_iter().partition(|e| e.step <= k);
+        self.ended = later;
+        for e in due {
             let id = e.exit.instance;
             let expected = e.exit.role == Role::Controller
                 && self.controllers.is_retired(id)
@@ -851,12 +972,76 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         Ok(())
     }
 
+    /// The ticks of every step the plant completed (its tick, truth and measurement are in):
+    /// the decided steps', and those it ran ahead on its own.
+    fn plant_history(&mut self) -> Vec<Tick> {
+        let done = self.standby.measurements().len();
+        let mut ticks = self.standby.ticks()[..done].to_vec();
+        let e = &self.early;
+        while let Some(t) = e.ticks.get(ticks.len() as u64) {
+            let step = t.header.step;
+            if !(e.measurements.has(step) && e.truths.has(step)) {
+                break;
+            }
+            ticks.push(*t);
+        }
+        ticks
+    }
+
+    /// Every measurement the plant published: the decided steps', and those it ran ahead. The
+    /// plant runs at most one step past the dead estimator's last estimate (the next needs a
+    /// command, which needs an estimate), so its measurements are taken until none has come
+    /// for [`QUIET`]. If the dead estimator did not answer the last one and the supervisor has
+    /// not decided that step, it is the new estimator's first live input.
+    fn estimator_history(&mut self) -> Result<catch_up::History> {
+        let mut measurements = self.standby.measurements().to_vec();
+        let mut quiet_since = Instant::now();
+        loop {
+            let early = &mut self.early;
+            let before = early.measurements.len();
+            self.ports.measurements.drain(|m| early.measurements.push(m, None))?;
+            self.ports.estimates.drain(|e| early.estimates.push(e, None))?;
+            if early.measurements.len() != before {
+                quiet_since = Instant::now();
+            } else if quiet_since.elapsed() >= QUIET {
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        while let Some(m) = self.early.measurements.get(measurements.len() as u64) {
+            measurements.push(*m);
+        }
+        let last = measurements.last().map_or(0, |m| m.header.step);
+        let last_is_live = last > self.current && !self.early.estimates.has(last);
+        Ok(catch_up::History { bytes: catch_up::encode(&measurements), last_is_live })
+    }
+
+    /// The first step whose actuation the supervisor still decides: the plant runs a step on
+    /// its own when its undecided `Go` is out and the command of the step before passed the
+    /// gate's check.
+    fn first_step_to_decide(&self) -> u64 {
+        let (k, active) = (self.current, self.controllers.active());
+        let check = self.gate.command_check();
+        let passed = |step: u64| {
+            (step == k && self.command_taken)
+                || (step > k
+                    && self.early.commands.iter().any(|c| {
+                        c.header.step == step && check.check(step, active, Some(c)).is_ok()
+                    }))
+        };
+        let mut step = k + 1;
+        while self.go_out.is_some_and(|out| step <= out) && passed(step - 1) {
+            step += 1;
+        }
+        step
+    }
+
     /// Logs the fault of an ended process and starts its replacement: the plant and the
     /// estimator with the history of their inputs, a controller as a new instance that takes
     /// over from the current estimate at the first step whose tick is not out yet.
     fn restart(&mut self, e: Ended) -> Result<()> {
         let k = self.current;
-        let Ended { exit, hung, noticed } = e;
+        let Ended { exit, hung, noticed, .. } = e;
         let role = exit.role;
         let cause = if hung {
             format!("hung (no output for {HUNG_DEADLINES} deadlines) and was killed")
@@ -881,12 +1066,16 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         cleanup_stale_nodes()?;
         match role {
             Role::Plant => {
-                let done = self.standby.measurements().len();
-                let history = catch_up::encode(&self.standby.ticks()[..done]);
+                let history = self.plant_history();
+                self.plant_resumes = history.len() as u64;
+                // The commands the old plant was waiting for are gone: the new one's first
+                // step is decided by the supervisor.
+                self.go_out = None;
+                let history = catch_up::History::replay(&history);
                 self.procs.spawn(role, instance::PLANT, None, Some(history))
             }
             Role::Estimator => {
-                let history = catch_up::encode(self.standby.measurements());
+                let history = self.estimator_history()?;
                 self.procs.spawn(role, instance::ESTIMATOR, None, Some(history))
             }
             Role::Planner => self.procs.spawn(role, instance::PLANNER, None, None),
@@ -896,7 +1085,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                     Some(Pending { kind: Kind::Spawned(spec), due, why, .. }) => (spec, due, why),
                     _ => (
                         self.controllers.replacement(),
-                        Some(k + u64::from(self.ticked)),
+                        Some(self.first_step_to_decide()),
                         Why::Restart,
                     ),
                 };
@@ -908,6 +1097,20 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
         }
     }
+}
+
+/// Moves every sample waiting on `subscriber` into `buffer` (those of steps before `k` are
+/// stale) and notes whether its role was `heard`.
+fn take_into<T: bus::Sample>(
+    subscriber: &Subscriber<T>,
+    buffer: &mut StepBuffer<T>,
+    heard: &mut bool,
+    k: u64,
+) -> Result<()> {
+    if subscriber.drain(|s| buffer.push(s, Some(k)))? > 0 {
+        *heard = true;
+    }
+    Ok(())
 }
 
 /// Starts controller `id` as `spec` says: `ballbot node controller --law ...` or the external

@@ -4,18 +4,21 @@
 //!
 //! # A step
 //!
-//! Step `k`: publish [`Tick`](bus::samples::Tick) `k` (carrying the actuation approved for
-//! `k - 1` and the instance that must answer `k`); sleep on the commands, events and control
-//! requests (one doorbell, [`bus::bells`])
-//! until measurement, truth, estimate, reference and command of `k` are in (the processes form
-//! one chain, see [`crate::roles`], so the command is always the last to come), or the step's
-//! deadline `timing.step_deadline_ms` passes; log the samples in lockstep order; check the
-//! command with [`sim::gate::Gate`] (its fallback controller lives here, so it cannot die with
-//! the components).
+//! Step `k`: the plant runs once it has the [`Go`](bus::samples::Go) of `k` and, unless that
+//! `Go` is decided, the command of `k - 1` passing the gate's check ([`sim::arbiter`]); it
+//! publishes the [`Tick`](bus::samples::Tick) (what it applies, who answers `k`), truth and
+//! measurement; the estimator and the controller follow. The supervisor is beside the chain,
+//! on another core: as it begins to collect step `k` it publishes the undecided `Go` of `k + 1`
+//! when that boundary has nothing to do; it sleeps on the commands, events and control
+//! requests (one doorbell, [`bus::bells`]) until the samples of `k` are in (the command is the
+//! last to come) or the deadline `timing.step_deadline_ms` passes; it logs the samples in
+//! lockstep order and runs [`sim::gate::Gate`] (its fallback controller lives here, so it
+//! cannot die with the components). A missing or refused command, a boundary with work to do
+//! or pacing make it publish a decided `Go` of `k + 1` after the decision.
 //!
-//! The lockstep thread and the processes of the chain run on one core ([`crate::affinity`]):
-//! the chain has one process working at a time, and a hand-over on one core is a plain context
-//! switch, where across cores it wakes an idle core. The planner runs ahead, off that core
+//! The processes of the chain run on one core ([`crate::affinity`]): the chain has one process
+//! working at a time, and a hand-over on one core is a plain context switch, where across
+//! cores it wakes an idle core. The lockstep thread runs on another, and the planner runs ahead
 //! (see [`crate::roles`]).
 //!
 //! # Faults
@@ -31,7 +34,7 @@
 //!   counted), a dead or hung one is restarted and the step retried.
 //! - **Crash** (SIGKILL, error exit): noticed within one deadline (the supervisor checks its
 //!   children whenever nothing arrived for [`SLICE`]); the step is decided as for a miss; the
-//!   process is restarted before the next tick, at most `timing.max_restarts` times per role,
+//!   process is restarted before the next step, at most `timing.max_restarts` times per role,
 //!   then the run ends with an error naming the role. Simulated time stands still while a
 //!   process restarts (lockstep), so the fallback commands exactly the step of the crash; with
 //!   `--realtime` the pacing resumes after the pause. A restarted plant or estimator gets the
@@ -45,7 +48,7 @@
 //! # Hot swap
 //!
 //! A new controller process gets a new instance id (`instance::CONTROLLER + n`); it idles until
-//! the supervisor makes it the active instance in a tick, then takes over from that step's
+//! the supervisor makes it the active instance in a `Go` (the plant's tick says so), then takes over from that step's
 //! estimate ([`crate::roles`]); the old one is stopped with a targeted `Stop` after that step.
 //! Scripted swaps (`[[events]]`) switch at the step [`sim::lockstep::swap_schedule`] gives, as
 //! in the in-process runner (bit-identical samples); their process is started about
@@ -78,8 +81,19 @@ pub use slots::{Verdict, judge};
 /// Consecutive deadlines a component may stay completely silent before it counts as hung.
 pub const HUNG_DEADLINES: u32 = 3;
 
-/// How often the supervisor checks its children while it waits and nothing arrives.
+/// How often the supervisor checks its children while it waits and nothing arrives, when the
+/// commands wake it (with `--realtime`, where every step waits for its decided `Go`).
 pub const SLICE: Duration = Duration::from_millis(10);
+
+/// How often the supervisor looks at the chain when the commands do not wake it (as fast as
+/// possible, the plant runs ahead on undecided go-aheads and nothing in the chain waits for the
+/// supervisor, so no process of the chain pays for waking it on the other core).
+pub const POLL: Duration = Duration::from_micros(200);
+
+/// Steps the plant may run ahead of the supervisor's decisions: undecided go-aheads are
+/// published up to this many steps ahead, refilled when half of them are used, so that a
+/// supervisor held up on its core for a while does not hold up the chain.
+pub const GO_AHEAD: u64 = 64;
 
 /// Steps between checks for processes that exited while nothing waited for them.
 pub const EXIT_CHECK_STEPS: u64 = 64;
@@ -95,6 +109,17 @@ pub struct CoSimOptions {
     pub realtime: Option<f64>,
     /// Use this run id instead of a generated one.
     pub run_id: Option<String>,
+}
+
+/// The CPU of the chain's processes: another than the lockstep thread's, so that the
+/// supervisor decides beside the chain; under `--realtime` the same, because there every step
+/// waits for the supervisor's decided `Go`, and waking the chain's core from idle across cores
+/// each step costs more than the step.
+fn chain_cpu(pinned: &Pinned, options: &CoSimOptions) -> usize {
+    match options.realtime {
+        Some(_) => pinned.cpu(),
+        None => pinned.original().other_than(pinned.cpu()).unwrap_or(pinned.cpu()),
+    }
 }
 
 /// Runs a scenario as separate processes, sending every sample to `sink`. `scenario` is the
@@ -123,14 +148,16 @@ pub fn run_multi_process<S: SampleSink>(
         exe: std::env::current_exe().context("locating the ballbot executable")?,
         scenario: scenario_path.to_path_buf(),
         run,
-        lockstep_cpu: pinned.as_ref().map(|p| (p.cpu(), p.original())),
+        chain_cpu: pinned.as_ref().map(|p| (chain_cpu(p, options), p.original())),
     };
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;
     let planner = PlannerStage::with_source(source, scenario.control_period_s);
     let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink, trust)?;
-    let sources: [&dyn Wakeable; 4] =
-        [&ports.commands, &ports.events, &ports.control, &ports.joins];
+    let mut sources: Vec<&dyn Wakeable> = vec![&ports.events, &ports.control, &ports.joins];
+    if options.realtime.is_some() {
+        sources.push(&ports.commands);
+    }
     let outcome = with_waiter(&sources, |waiter| supervisor.run(waiter))?;
     supervisor.stop_all();
     outcome

@@ -3,6 +3,7 @@
 //! restart budget.
 
 use crate::affinity::CpuMask;
+use crate::catch_up::History;
 use crate::roles::Role;
 use anyhow::{Context, Result, bail};
 use bus::RunId;
@@ -71,9 +72,10 @@ pub struct Launcher {
     pub scenario: PathBuf,
     /// The run.
     pub run: RunId,
-    /// The CPU of the lockstep, which every process pins itself to once it has joined (see
-    /// [`crate::affinity`]), and the mask it starts with (the supervisor's before pinning).
-    pub lockstep_cpu: Option<(usize, CpuMask)>,
+    /// The CPU of the lockstep's chain, which every component process pins itself to once it
+    /// has joined (see [`crate::affinity`]; not the supervisor's), and the mask it starts with
+    /// (the supervisor's before pinning).
+    pub chain_cpu: Option<(usize, CpuMask)>,
 }
 
 /// Every process of a run that has not been seen to exit; killed when dropped.
@@ -97,7 +99,7 @@ impl Procs {
         role: Role,
         instance: u64,
         law: Option<&str>,
-        catch_up: Option<Vec<u8>>,
+        catch_up: Option<History>,
     ) -> Result<()> {
         let l = &self.launcher;
         let mut command = std::process::Command::new(&l.exe);
@@ -112,16 +114,19 @@ impl Procs {
         if let Some(law) = law {
             command.args(["--law", law]);
         }
-        if catch_up.is_some() {
+        if let Some(history) = &catch_up {
             command.arg("--catch-up");
+            if history.last_is_live {
+                command.arg("--last-is-live");
+            }
         }
-        if let Some((cpu, mask)) = &l.lockstep_cpu {
+        if let Some((cpu, mask)) = &l.chain_cpu {
             command.args(["--cpu", &cpu.to_string()]);
             mask.apply_to_child(&mut command);
         }
         command.stdin(if catch_up.is_some() { Stdio::piped() } else { Stdio::null() });
         let what = format!("the {} process ({})", role.name(), l.exe.display());
-        self.start(role, instance, command, &what, catch_up)
+        self.start(role, instance, command, &what, catch_up.map(|h| h.bytes))
     }
 
     /// Starts an external controller as `instance`; it finds its run, instance id, CPU and
@@ -141,7 +146,7 @@ impl Procs {
         if let Some(cwd) = &exec.cwd {
             command.current_dir(cwd);
         }
-        if let Some((cpu, mask)) = &l.lockstep_cpu {
+        if let Some((cpu, mask)) = &l.chain_cpu {
             command.env(protocol::CPU_ENV, cpu.to_string());
             mask.apply_to_child(&mut command);
         }
@@ -243,6 +248,11 @@ impl Procs {
             };
             (p.role, p.instance, pid, p.ready)
         })
+    }
+
+    /// The process id of `instance`, if it runs.
+    pub fn pid_of(&self, instance: u64) -> Option<u32> {
+        self.list().find(|(_, id, ..)| *id == instance).map(|(_, _, pid, _)| pid)
     }
 
     /// SIGKILLs `instance` and reaps it.

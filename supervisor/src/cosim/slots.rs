@@ -1,15 +1,18 @@
-//! The samples of one lockstep step as they arrive, who was heard from, and the verdict on each
-//! command.
+//! The samples of one lockstep step as they arrive, those that came early, who was heard from,
+//! and the verdict on each command.
 
 use crate::roles::Role;
 use bus::samples::command_flags::IDLE as IDLE_FLAG;
-use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference};
+use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference, Tick};
+use bus::step_buffer::StepBuffer;
 
 /// The samples of step `step` received so far.
 #[derive(Clone, Debug, Default)]
 pub struct StepSlots {
     /// The step.
     pub step: u64,
+    /// Plant output: what it applied, and who answers the step.
+    pub tick: Option<Tick>,
     /// Plant output.
     pub measurement: Option<Measurement>,
     /// Plant output.
@@ -20,7 +23,9 @@ pub struct StepSlots {
     pub reference: Option<Reference>,
     /// The active controller's command.
     pub command: Option<Command>,
-    /// Wall time from the tick to the measurement, estimate, reference and command \[ns\].
+    /// Wall time from the start of the step's collection to the arrival of its measurement,
+    /// estimate, reference and command \[ns\] (0: it came before, while the step before was
+    /// decided).
     pub arrival_ns: [u64; 4],
     /// Whether each role sent anything at all (of any step) while this step was collected; a
     /// late component is heard, a hung one is not.
@@ -66,13 +71,36 @@ impl<T> std::ops::IndexMut<Role> for PerRole<T> {
     }
 }
 
-/// Keeps `sample` in `slot` if it is of `step` and the slot is empty; true if kept.
-fn put<T>(slot: &mut Option<T>, step: u64, sample_step: u64, sample: T) -> bool {
-    let keep = sample_step == step && slot.is_none();
-    if keep {
-        *slot = Some(sample);
+/// Samples that arrived before their step's collection began: the references the planner
+/// publishes ahead, and the plant's, estimator's and controller's outputs of the step after
+/// the one being collected (the plant may run one step ahead of the supervisor's decisions).
+#[derive(Debug, Default)]
+pub struct Early {
+    /// Ticks.
+    pub ticks: StepBuffer<Tick>,
+    /// Measurements.
+    pub measurements: StepBuffer<Measurement>,
+    /// Truth samples.
+    pub truths: StepBuffer<PlantTruth>,
+    /// Estimates.
+    pub estimates: StepBuffer<Estimate>,
+    /// References.
+    pub references: StepBuffer<Reference>,
+    /// Commands of the next step, judged when it is collected.
+    pub commands: Vec<Command>,
+}
+
+/// Moves the sample of `step` from `early` into an empty `slot`; true if it did.
+fn fill<T: bus::samples::Record>(
+    slot: &mut Option<T>,
+    early: &mut StepBuffer<T>,
+    step: u64,
+) -> bool {
+    if slot.is_none() {
+        *slot = early.take(step);
+        return slot.is_some();
     }
-    keep
+    false
 }
 
 impl StepSlots {
@@ -81,9 +109,28 @@ impl StepSlots {
         Self { step, ..Self::default() }
     }
 
-    /// Whether both plant outputs are in (without them the step cannot go on).
+    /// Takes the samples of the step that are in `early`, stamped as arrived at `at_ns`.
+    pub fn fill_from(&mut self, early: &mut Early, at_ns: u64) {
+        let k = self.step;
+        fill(&mut self.tick, &mut early.ticks, k);
+        fill(&mut self.truth, &mut early.truths, k);
+        for (i, arrived) in [
+            fill(&mut self.measurement, &mut early.measurements, k),
+            fill(&mut self.estimate, &mut early.estimates, k),
+            fill(&mut self.reference, &mut early.references, k),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if arrived {
+                self.arrival_ns[i] = at_ns;
+            }
+        }
+    }
+
+    /// Whether the plant's outputs are in (without them the step cannot go on).
     pub fn plant_done(&self) -> bool {
-        self.measurement.is_some() && self.truth.is_some()
+        self.tick.is_some() && self.measurement.is_some() && self.truth.is_some()
     }
 
     /// Whether every sample of the step is in.
@@ -108,36 +155,6 @@ impl StepSlots {
     /// to blame for a miss (the roles after it had nothing to work on).
     pub fn culprit(&self) -> Option<Role> {
         CHAIN.into_iter().find(|r| self.waits_for(*r))
-    }
-
-    /// Takes a measurement.
-    pub fn put_measurement(&mut self, m: Measurement, at_ns: u64) {
-        self.heard.plant = true;
-        if put(&mut self.measurement, self.step, m.header.step, m) {
-            self.arrival_ns[0] = at_ns;
-        }
-    }
-
-    /// Takes a truth sample.
-    pub fn put_truth(&mut self, t: PlantTruth) {
-        self.heard.plant = true;
-        put(&mut self.truth, self.step, t.header.step, t);
-    }
-
-    /// Takes an estimate.
-    pub fn put_estimate(&mut self, e: Estimate, at_ns: u64) {
-        self.heard.estimator = true;
-        if put(&mut self.estimate, self.step, e.header.step, e) {
-            self.arrival_ns[1] = at_ns;
-        }
-    }
-
-    /// Takes a reference.
-    pub fn put_reference(&mut self, r: Reference, at_ns: u64) {
-        self.heard.planner = true;
-        if put(&mut self.reference, self.step, r.header.step, r) {
-            self.arrival_ns[2] = at_ns;
-        }
     }
 
     /// Takes the accepted command (see [`judge`]).
@@ -225,36 +242,27 @@ mod tests {
 
     #[test]
     fn the_culprit_is_the_first_role_of_the_chain_without_output() {
+        let h = |step| Header { step, ..Header::default() };
         let mut slots = StepSlots::new(3);
+        let mut early = Early::default();
         assert_eq!(slots.culprit(), Some(Role::Plant));
-        slots.put_measurement(
-            Measurement { header: Header { step: 3, ..Header::default() }, ..Default::default() },
-            1,
-        );
-        slots.put_truth(PlantTruth {
-            header: Header { step: 3, ..Header::default() },
-            ..Default::default()
-        });
-        assert_eq!(slots.culprit(), Some(Role::Estimator));
-        slots.put_reference(
-            Reference { header: Header { step: 3, ..Header::default() }, ..Default::default() },
-            2,
-        );
+        early.measurements.push(Measurement { header: h(3), ..Default::default() }, None);
+        early.truths.push(PlantTruth { header: h(3), ..Default::default() }, None);
+        slots.fill_from(&mut early, 1);
+        assert_eq!(slots.culprit(), Some(Role::Plant), "no tick: the plant is not done");
+        early.ticks.push(Tick { header: h(3), ..Default::default() }, None);
+        early.references.push(Reference { header: h(3), ..Default::default() }, None);
+        early.estimates.push(Estimate { header: h(4), ..Default::default() }, None);
+        slots.fill_from(&mut early, 2);
         assert_eq!(
             slots.culprit(),
             Some(Role::Estimator),
-            "a reference does not clear the estimator"
+            "a reference does not clear the estimator, nor an estimate of the next step"
         );
-        slots.put_estimate(
-            Estimate { header: Header { step: 2, ..Header::default() }, ..Default::default() },
-            3,
-        );
-        assert_eq!(slots.culprit(), Some(Role::Estimator), "a stale estimate is heard, not taken");
-        assert!(slots.heard.estimator);
-        slots.put_estimate(
-            Estimate { header: Header { step: 3, ..Header::default() }, ..Default::default() },
-            4,
-        );
+        assert_eq!(slots.arrival_ns, [1, 0, 2, 0]);
+        early.estimates.push(Estimate { header: h(3), ..Default::default() }, None);
+        slots.fill_from(&mut early, 3);
         assert_eq!(slots.culprit(), Some(Role::Controller));
+        assert!(early.estimates.has(4), "the next step's estimate waits for its step");
     }
 }
