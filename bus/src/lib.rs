@@ -1,5 +1,6 @@
-//! Zero-copy sample types, per-run service names and the generic iceoryx2 node loop that turns
-//! any component's `step` into a process.
+//! The transport of a run: per-run service names, zero-copy publishers and subscribers of the
+//! sample types (crate `samples`), doorbells, trust, and the generic iceoryx2 node loop that
+//! turns any component's `step` into a process.
 //!
 //! - [`RunId`] namespaces every service (`ballbot/<run_id>/<topic>`, one per [`Topic`]) and
 //!   node (`ballbot/<run_id>/<role>`), so two runs never see each other.
@@ -35,7 +36,6 @@
 //! ```
 
 pub mod affinity;
-pub mod any;
 pub mod bells;
 pub mod bus;
 pub mod cleanup;
@@ -45,11 +45,12 @@ pub mod node;
 pub mod ports;
 pub mod process;
 pub mod run_id;
-pub mod samples;
-pub mod step_buffer;
-pub mod topic;
 pub mod trust;
 pub mod waiter;
+
+/// The sample types (crate `samples`, with `zero-copy`), under the names the bus had for them.
+pub use ::samples;
+pub use ::samples::{any, step_buffer, topic};
 
 pub use any::AnySample;
 pub use bells::Doorbells;

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use crate::bus::{Bus, SUPERVISOR_ROLE};
 use crate::error::BusError;
 use crate::ports::{Publisher, Subscriber, Wakeable};
-use crate::samples::{Event, EventKind, Header, Record, Stop};
+use crate::samples::{Event, EventKind, Header, Record, Stop, failure_text};
 use crate::step_buffer::{StepBuffer, ready_step};
 use crate::topic::Sample;
 use crate::trust::Foreign;
@@ -134,12 +134,6 @@ pub fn run_node_with<C: Component>(
 /// How long a node whose step failed keeps its ports after reporting the failure, so that the
 /// supervisor (woken by the report) reads it before the process ends.
 const REPORT_LINGER: Duration = Duration::from_millis(100);
-
-/// The text of the event that reports a failed step of a component (also what the in-process
-/// runner logs for the same failure).
-pub fn failure_text(role: &str, instance: u64, step: u64, error: &dyn std::fmt::Display) -> String {
-    format!("{role} {instance} failed at step {step}: {error}")
-}
 
 /// Reports a failed step as an [`EventKind::ComponentFault`] event with the error's text
 /// (best effort: the failure is what is returned), then lingers [`REPORT_LINGER`].

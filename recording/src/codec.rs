@@ -1,9 +1,9 @@
 //! Protobuf wire format of the samples, written and read generically from the field list
 //! (no generated code: the schema is the [`MessageLayout`]).
 
-use bus::samples::{Header, Value};
 use prost::bytes::{Buf, BufMut};
 use prost::encoding::{self, WireType};
+use samples::{Header, Value};
 
 use super::sample::{FieldValue, Sample};
 use super::schema::{FieldKind, MessageLayout};

@@ -6,10 +6,10 @@
 //! One channel per service (topic = service name, see [`Topic`]): `/tick`, `/measurement`,
 //! `/truth`, `/estimate`, `/reference`, `/command`, `/event`; the channels whose content depends
 //! on the wall clock end in `/wall`: the timings (`/timing/wall`), the events of that kind
-//! (`/event/wall`, see `bus::samples::EventKind::is_wall_clock`), and the controller handshake
+//! (`/event/wall`, see `samples::EventKind::is_wall_clock`), and the controller handshake
 //! (`/join/wall`, `/admission/wall`). Each channel has a
 //! self-describing schema: encoding `protobuf`, schema data a serialized
-//! `google.protobuf.FileDescriptorSet` built from the sample's [`bus::samples::Record`] field
+//! `google.protobuf.FileDescriptorSet` built from the sample's [`samples::Record`] field
 //! list (U64 -> `uint64`, F64 -> `double`, F64s -> packed `repeated double`, U64s -> packed
 //! `repeated uint64`, Text -> `string`; field numbers 1, 2, ... in declaration order), so any
 //! protobuf-aware MCAP reader decodes it without this project's code. Log time and publish time

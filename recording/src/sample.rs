@@ -1,11 +1,11 @@
 //! The logged channels, the sample of any channel ([`Sample`]) and its owned, decoded form
 //! ([`Message`]) that the replay reader yields and the viewer consumes.
 
-use bus::samples::Value;
+use samples::Value;
 
 /// A sample of any logged channel: every bus topic is logged, each on its own channel
 /// ([`Topic::log_channel`]).
-pub use bus::{AnySample as Sample, Topic};
+pub use samples::{AnySample as Sample, Topic};
 
 /// One field value of a [`Message`] (the owned form of [`Value`]).
 #[derive(Clone, Debug, PartialEq)]

@@ -1,12 +1,12 @@
 //! Protobuf schemas of the logged channels: built from a sample type's field list (writer) and
 //! parsed back from a file's `google.protobuf.FileDescriptorSet` (reader).
 
-use bus::samples::Value;
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{
     DescriptorProto, FieldDescriptorProto, FieldOptions, FileDescriptorProto, FileDescriptorSet,
 };
+use samples::Value;
 
 use super::sample::Topic;
 
@@ -92,10 +92,10 @@ pub enum SchemaError {
 }
 
 impl MessageLayout {
-    /// The layout of a channel's sample type, from its [`bus::samples::Record`] field list.
+    /// The layout of a channel's sample type, from its [`samples::Record`] field list.
     pub fn of(topic: Topic) -> Self {
         let mut fields = Vec::new();
-        bus::AnySample::default_of(topic).visit(&mut |name, value| {
+        samples::AnySample::default_of(topic).visit(&mut |name, value| {
             let number = fields.len() as u32 + 1;
             fields.push(FieldSpec { name: name.to_owned(), number, kind: FieldKind::of(&value) });
         });

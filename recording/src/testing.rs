@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 use std::process::Command as Process;
 
-use bus::samples::{
-    Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Header,
+use samples::{
+    Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Go, Header,
     JoinRequest, Measurement, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 
@@ -50,7 +50,16 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
     let a4 = |o| <[f64; 4]>::try_from(arr(4, o)).unwrap();
     let a5 = |o| <[f64; 5]>::try_from(arr(5, o)).unwrap();
     let mut samples = vec![
-        Sample::from(Tick { header: header(k, 1), tau_v: a3(0), source: 3, active_controller: 3 }),
+        Sample::from(Tick { header: header(k, 2), tau_v: a3(0), source: 3, active_controller: 3 }),
+        Go {
+            header: header(k, 1),
+            active_controller: 3,
+            active_pid: 4242 + k,
+            decided: k % 2,
+            tau_v: a3(20),
+            source: 1,
+        }
+        .into(),
         Measurement { header: header(k, 2), y: a5(1), applied_tau_v: a3(2) }.into(),
         PlantTruth {
             header: header(k, 2),

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command as Process;
 
-use bus::samples::{Event, EventKind, Header, Tick};
+use samples::{Event, EventKind, Header, Tick};
 
 use super::codec::{decode, encode};
 use super::schema::MessageLayout;
@@ -166,7 +166,7 @@ fn full_queue_waits_counts_and_logs_backpressure_never_drops() {
     assert_eq!(read, written, "nothing dropped, events in place");
     let backpressure: Vec<&Message> = read
         .iter()
-        .filter(|m| m.topic == bus::topic::WALL_EVENT_CHANNEL)
+        .filter(|m| m.topic == samples::topic::WALL_EVENT_CHANNEL)
         .filter(|m| m.u64("kind").unwrap() == EventKind::LogBackpressure as u64)
         .collect();
     assert_eq!(backpressure.len() as u64, stats.backpressure_events);

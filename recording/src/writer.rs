@@ -18,9 +18,9 @@ use std::sync::mpsc::{
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use bus::samples::{Event, EventKind, Header};
-use bus::topic::WALL_EVENT_CHANNEL;
 use mcap::records::{MessageHeader, Metadata};
+use samples::topic::WALL_EVENT_CHANNEL;
+use samples::{Event, EventKind, Header};
 
 use super::codec::{self, TimeError};
 use super::sample::{Sample, Topic};

@@ -7,10 +7,10 @@ use super::map::MapDrawing;
 use super::metrics::tilt;
 use super::plot::{Area, Figure, Level, Line, Mark, Panel, Rgb, thin_path, thin_series};
 use super::slow_reference::QuinticAlongPath;
-use bus::samples::PlantTruth;
 use controller::Law;
 use planner::geometry::Point;
 use planner::{Plan, PlanMode, PlannerConfig};
+use samples::PlantTruth;
 use sim::Scenario;
 use sim::reference::ReferenceSource;
 
@@ -98,10 +98,7 @@ fn run_lines(runs: &[ControllerRun], f: impl Fn(&PlantTruth) -> f64) -> Vec<Line
 }
 
 /// The reference's line of one quantity (the same for every run: taken from the first).
-fn reference_line(
-    runs: &[ControllerRun],
-    f: impl Fn(&bus::samples::Reference) -> f64,
-) -> Option<Line> {
+fn reference_line(runs: &[ControllerRun], f: impl Fn(&samples::Reference) -> f64) -> Option<Line> {
     let run = runs.first()?;
     let points: Vec<(f64, f64)> =
         run.trace.reference.iter().map(|r| (r.header.sim_time, f(r))).collect();

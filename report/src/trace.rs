@@ -1,7 +1,7 @@
 //! The time series of one run, collected through the lockstep's [`SampleSink`].
 
-use bus::Sample;
-use bus::samples::{Command, Estimate, Event, PlantTruth, Reference};
+use samples::Sample;
+use samples::{Command, Estimate, Event, PlantTruth, Reference};
 use sim::lockstep::SampleSink;
 use std::any::Any;
 

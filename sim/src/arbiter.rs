@@ -11,7 +11,7 @@
 
 use std::collections::BTreeMap;
 
-use bus::samples::{Command, Go, Header, Tick};
+use samples::{Command, Go, Header, Tick};
 
 use crate::gate::CommandCheck;
 use crate::stages::instance;

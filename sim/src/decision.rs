@@ -7,7 +7,7 @@
 use crate::gate::{Approved, Gate, Refusal};
 use crate::scenario::MissPolicy;
 use crate::stages::instance;
-use bus::samples::{Command, Estimate, EventKind, Reference};
+use samples::{Command, Estimate, EventKind, Reference};
 
 /// An event to log: its kind, the instance it is about, its text.
 #[derive(Clone, Debug, PartialEq)]

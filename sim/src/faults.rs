@@ -31,7 +31,7 @@
 //! that asks for one.
 
 use crate::stages::{ControllerStage, StageError};
-use bus::samples::{Command, Estimate, Reference};
+use samples::{Command, Estimate, Reference};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 

@@ -4,8 +4,8 @@
 
 use crate::scenario::{MissPolicy, Scenario};
 use crate::stages::{ControllerStage, StageError, instance};
-use bus::samples::{Command, Estimate, EventKind, Reference};
 use controller::torque::TorqueMap;
+use samples::{Command, Estimate, EventKind, Reference};
 
 /// Why a command was refused.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -11,8 +11,8 @@ use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
 use crate::stages::{
     ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
 };
-use bus::Sample;
-use bus::samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
+use samples::Sample;
+use samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
 use std::time::{Duration, Instant};
 
 /// Receives every sample of a run, in lockstep order.
@@ -206,7 +206,7 @@ pub fn run_in_process_with<S: SampleSink>(
             Ok(_) => None,
             Err(e) => {
                 failed = true;
-                let text = bus::node::failure_text("controller", active, k, &e);
+                let text = samples::failure_text("controller", active, k, &e);
                 let h = Header { step: k, sim_time: k as f64 * period, sender: active };
                 sink.record(&Event::new(h, EventKind::ComponentFault, active, &text));
                 None

@@ -1,6 +1,6 @@
 //! Tracking metrics (paper Section 4): ISE, ITSE, IAE and ITAE per output, and the run summary.
 
-use bus::samples::{PlantTruth, Reference};
+use samples::{PlantTruth, Reference};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -155,7 +155,7 @@ mod tests {
     //! dropped end sample all fail.
 
     use super::*;
-    use bus::samples::Header;
+    use samples::Header;
 
     const H: f64 = 1e-3;
     const N: u64 = 2000;

@@ -9,12 +9,12 @@
 
 use crate::reference::ReferenceSource;
 use crate::scenario::Scenario;
-use bus::samples::{Command, Estimate, Header, Measurement, PlantTruth, Reference, Tick};
 use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{Vector3, Vector5};
 use plant::Plant;
+use samples::{Command, Estimate, Header, Measurement, PlantTruth, Reference, Tick};
 
 /// Deterministic instance ids of the roles (a sample's `sender`): the same in every run and in
 /// both hostings, so samples repeat bit for bit.

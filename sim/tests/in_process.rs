@@ -1,7 +1,7 @@
 //! The in-process runner: balancing and tracking work, and a run repeats bit for bit.
 
-use bus::Sample;
-use bus::samples::Value;
+use samples::Sample;
+use samples::Value;
 use sim::Scenario;
 use sim::lockstep::{SampleSink, run_in_process};
 use std::path::Path;

@@ -15,9 +15,9 @@
 
 use std::collections::{BTreeMap, HashSet};
 
-use bus::samples::{EventKind, command_flags};
 use rerun::RecordingStream;
 use rerun::components::FillMode;
+use samples::{EventKind, command_flags};
 
 use super::VizError;
 use super::scene::{Scene, body_rotation, quaternion_from_z, rotate, wheels};

@@ -5,8 +5,8 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Command as Process;
 
-use bus::samples::{Event, EventKind, Header, PlantTruth};
 use model::Params;
+use samples::{Event, EventKind, Header, PlantTruth};
 
 use super::scene::{body_rotation, quaternion_from_z, rotate, wheels};
 use super::*;

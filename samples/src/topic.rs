@@ -5,15 +5,26 @@ use std::fmt::Debug;
 
 use crate::any::AnySample;
 
-use iceoryx2::prelude::ZeroCopySend;
+/// What a sample type needs to travel: iceoryx2's `ZeroCopySend` with the `zero-copy`
+/// feature, nothing without it.
+#[cfg(feature = "zero-copy")]
+pub use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend as Transfer;
 
-use crate::samples::{
+/// What a sample type needs to travel: iceoryx2's `ZeroCopySend` with the `zero-copy`
+/// feature, nothing without it.
+#[cfg(not(feature = "zero-copy"))]
+pub trait Transfer {}
+
+#[cfg(not(feature = "zero-copy"))]
+impl<T> Transfer for T {}
+
+use crate::{
     Admission, Command, ControlRequest, Estimate, Event, Go, Header, JoinRequest, Measurement,
     PlantTruth, Record, Reference, StepTiming, Stop, Tick,
 };
 
 /// The log channel of the events that depend on the wall clock
-/// ([`crate::samples::EventKind::is_wall_clock`]); the other events are on `/event`.
+/// ([`crate::EventKind::is_wall_clock`]); the other events are on `/event`.
 pub const WALL_EVENT_CHANNEL: &str = "/event/wall";
 
 /// The services of a run; each carries one sample type (see [`Sample::TOPIC`]).
@@ -123,7 +134,7 @@ impl Topic {
 
 /// A sample type that travels on the bus: fixed-size, `#[repr(C)]`, zero-copy sendable, with a
 /// [`Header`] and a topic of its own.
-pub trait Sample: Record + ZeroCopySend + Debug {
+pub trait Sample: Record + Transfer + Debug {
     /// The service this type is published on.
     const TOPIC: Topic;
     /// The header, for stamping step, simulated time and sender.

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::collections::btree_map::Entry;
 
-use crate::samples::Record;
+use crate::Record;
 
 /// The pending samples of one input, keyed by their header's step. The first sample of a step
 /// wins; later ones of the same step are counted as duplicates and dropped.
@@ -95,7 +95,7 @@ pub fn ready_step(firsts: &[Option<u64>], has: impl Fn(u64) -> bool) -> Option<u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::samples::{Header, Tick};
+    use crate::{Header, Tick};
 
     fn tick(step: u64) -> Tick {
         Tick { header: Header { step, ..Header::default() }, ..Tick::default() }

@@ -1,11 +1,11 @@
 //! [`AnySample`]: a sample of any topic, for code that handles every topic alike (loggers,
 //! viewers, the lockstep runners' sinks).
 
-use crate::samples::{
+use crate::topic::Topic;
+use crate::{
     Admission, Command, ControlRequest, Estimate, Event, Go, Header, JoinRequest, Measurement,
     PlantTruth, Record, Reference, StepTiming, Stop, Tick, Value,
 };
-use crate::topic::Topic;
 
 macro_rules! any_sample {
     ($($variant:ident($ty:ty)),* $(,)?) => {
@@ -25,7 +25,7 @@ macro_rules! any_sample {
             /// that depends on the wall clock goes to [`crate::topic::WALL_EVENT_CHANNEL`].
             pub fn log_channel(&self) -> &'static str {
                 match self {
-                    AnySample::Event(e) if crate::samples::EventKind::is_wall_clock(e.kind) => {
+                    AnySample::Event(e) if crate::EventKind::is_wall_clock(e.kind) => {
                         crate::topic::WALL_EVENT_CHANNEL
                     }
                     other => other.topic().log_channel(),

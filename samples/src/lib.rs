@@ -1,8 +1,13 @@
-//! The fixed-size samples the components exchange, one type per service.
+//! The samples the processes of a run exchange, one type per service: the fixed-size types
+//! ([`Tick`], [`Measurement`], ...), their topics ([`topic`]), their field lists ([`Record`]),
+//! any of them as one value ([`any`]) and the buffer a step's inputs wait in ([`step_buffer`]).
+//! No transport: with the `zero-copy` feature the types derive iceoryx2's `ZeroCopySend`,
+//! which the bus needs; without it this crate depends on nothing.
 //!
 //! Every type is `#[repr(C)]`, `Copy`, made only of `u64`, `f64` and byte arrays (no padding, so
 //! the bytes of a sample are fully determined by its values and repeat run after run), and
-//! derives [`ZeroCopySend`] so iceoryx2 can hand it across processes without copying. Each sample
+//! (feature `zero-copy`) derives `ZeroCopySend` so iceoryx2 can hand it across processes
+//! without copying. Each sample
 //! starts with a [`Header`] that names the lockstep step it belongs to and the instance that sent
 //! it. Wall-clock measurements never go into these samples: they live on [`StepTiming`], a
 //! channel of its own, so that all other samples are bit-identical between runs.
@@ -10,11 +15,22 @@
 //! [`Record`] describes a sample's fields by name so that loggers (MCAP schemas) and viewers can
 //! treat every type generically.
 
-use iceoryx2::prelude::ZeroCopySend;
+pub mod any;
+pub mod step_buffer;
+pub mod topic;
+
+pub use any::AnySample;
+pub use topic::{Sample, Topic};
+
+#[cfg(feature = "zero-copy")]
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+#[cfg(feature = "zero-copy")]
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Common prefix of every sample.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Header {
     /// Lockstep step `k` this sample belongs to.
     pub step: u64,
@@ -28,7 +44,8 @@ pub struct Header {
 /// integrates: it says what the plant applies over `[t_{k-1}, t_k]`, on whose decision, and
 /// which controller must answer step `k` (from the step's [`Go`]).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Tick {
     /// Step and sender (the plant).
     pub header: Header,
@@ -48,7 +65,8 @@ pub struct Tick {
 /// the gate's check, and otherwise waits for a decided `Go` of step `k`. A decided `Go`
 /// voids the undecided ones of later steps.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Go {
     /// Step and sender (the supervisor).
     pub header: Header,
@@ -67,7 +85,8 @@ pub struct Go {
 
 /// Plant -> estimator: the sensor reading at step `k`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Measurement {
     /// Step and sender (the plant).
     pub header: Header,
@@ -79,7 +98,8 @@ pub struct Measurement {
 
 /// Plant -> supervisor (log, viewer, metrics): the true state at step `k`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct PlantTruth {
     /// Step and sender (the plant).
     pub header: Header,
@@ -100,7 +120,8 @@ pub struct PlantTruth {
 
 /// Estimator -> controller: the estimated state at step `k`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Estimate {
     /// Step and sender (the estimator).
     pub header: Header,
@@ -114,7 +135,8 @@ pub struct Estimate {
 
 /// Planner -> controller: the reference at step `k`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Reference {
     /// Step and sender (the planner).
     pub header: Header,
@@ -143,7 +165,8 @@ pub mod command_flags {
 
 /// Controller -> supervisor: the command for step `k`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Command {
     /// Step and sender (the controller instance).
     pub header: Header,
@@ -199,7 +222,8 @@ impl EventKind {
 
 /// Supervisor: something happened at step `k` (also written to the log).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Event {
     /// Step and sender.
     pub header: Header,
@@ -251,7 +275,8 @@ fn decode_text<const N: usize>(buf: &[u8; N]) -> &str {
 
 /// Supervisor -> every node of the run: leave the node loop cleanly.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Stop {
     /// Step and sender (the supervisor); the last step of the run.
     pub header: Header,
@@ -297,7 +322,8 @@ pub const REQUEST_TEXT_LEN: usize = 1024;
 /// Any process (e.g. `ballbot swap`) -> supervisor: a request about the live run. The supervisor
 /// answers with [`Event`]s of kind [`EventKind::Info`] whose `subject` is the requester.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct ControlRequest {
     /// Step (0 when unknown to the requester) and sender.
     pub header: Header,
@@ -337,7 +363,8 @@ pub const PROTOCOL_VERSION: u64 = 1;
 /// Controller -> supervisor: a controller process asks to join the run (the first thing it
 /// does). Answered by an [`Admission`] addressed to `header.sender`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct JoinRequest {
     /// Step (0: unknown to the joiner) and sender (the instance id the process will use).
     pub header: Header,
@@ -370,7 +397,8 @@ impl JoinRequest {
 /// Supervisor -> controller: the answer to a [`JoinRequest`], with what every step of the run
 /// shares (the control period and the limits a command is checked against).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct Admission {
     /// Step and sender (the supervisor).
     pub header: Header,
@@ -430,7 +458,8 @@ impl Admission {
 /// Supervisor: wall-clock timings of one step (nanoseconds). Not deterministic by nature, so kept
 /// apart from every other sample.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
 pub struct StepTiming {
     /// Step and sender (the supervisor).
     pub header: Header,
@@ -563,4 +592,10 @@ impl Record for ControlRequest {
         f("kind", Value::U64(self.kind));
         f("text", Value::Text(self.text()));
     }
+}
+
+/// The text of the event that reports a failed step of a component (the node's report, and
+/// what the in-process runner logs for the same failure).
+pub fn failure_text(role: &str, instance: u64, step: u64, error: &dyn std::fmt::Display) -> String {
+    format!("{role} {instance} failed at step {step}: {error}")
 }
