@@ -3,21 +3,22 @@
 //!
 //! # One wake-up per process and step
 //!
-//! Each process sleeps on exactly one input, the one that completes its step, and takes any
-//! other input it needs from a subscriber it does not sleep on (a *side input*):
+//! Each process of the chain sleeps on the input that completes its step, and takes any other
+//! input it needs from a subscriber it does not sleep on (a *side input*):
 //!
 //! ```text
-//! supervisor -Tick k-> plant -Truth, Measurement k-> estimator -Estimate k-> controller -Command k-> supervisor
-//!                      planner (polls the ticks) -References ahead--------------^ (side inputs: Reference k, Tick k)
+//! plant -Tick, Truth, Measurement k-> estimator -Estimate k-> controller -Command k-> plant
+//!   ^ Go (the supervisor, ahead)  planner (polls the ticks) -References ahead--^ (side inputs: Reference k, Tick k)
 //! ```
 //!
-//! Four hops in sequence per step, on the lockstep's core (`crate::affinity`). The reference
-//! of a step depends on nothing but the step, so the planner runs ahead of the lockstep, on
-//! another core, without being woken by the ticks ([`bus::run_ahead`]): every
-//! [`PLANNER_POLL`] it takes the ticks that came and publishes every reference up to step
+//! Three hops in sequence per step, on the chain's core (`crate::affinity`); the plant also
+//! wakes on the supervisor's go-aheads, which are usually out long before it needs them
+//! ([`crate::actuation`]). The reference of a step depends on nothing but the step, so the
+//! planner runs ahead of the lockstep, without being woken by the ticks ([`bus::run_ahead`]):
+//! every [`PLANNER_POLL`] it takes the ticks that came and publishes every reference up to step
 //! `newest tick + PLANNER_LEAD` not published yet (again from the step at which a controller
 //! takes over, since that one may have started after they went out). So no process of the
-//! lockstep pays for waking it. Tick `k` is always in before estimate `k` (the plant got
+//! lockstep pays for waking it. Tick `k` is always in before estimate `k` (the plant publishes
 //! it first); reference `k` almost always is, and when it is not (at the first step, after a
 //! swap, or with the lockstep faster than the planner's lead) the controller waits for it, up
 //! to the step deadline (after which the step is the supervisor's).
