@@ -172,7 +172,7 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
         "run",
         scenario.to_str().unwrap(),
         "--duration",
-        "14",
+        "18",
         "--realtime",
         "4",
         "--rerun",
@@ -184,7 +184,8 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
     ]);
     live.wait_for("all components ready", Duration::from_secs(60));
     // PD-ESO has no tilt safety filter and leaves the bound in scenario 1's acceleration: it
-    // is swapped in for the cruise (from about 5 s of simulated time on).
+    // is swapped in for the cruise (from about 5 s of simulated time on). The run lasts 4.5 s
+    // of wall time: the four swaps below take 3 to 4 s of it on this machine.
     std::thread::sleep(Duration::from_millis(1200));
     // From a second terminal: HSMC-ESO -> the Python controller -> HSMC-ESO.
     let command = format!("{py} {PD_ESO_PY}");
@@ -226,10 +227,10 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
     let ticks = log.of("/tick");
     let commands = log.of("/command");
     let commanded = log.steps("/command");
-    let missing: Vec<u64> = (0..14_000).filter(|k| commanded.binary_search(k).is_err()).collect();
+    let missing: Vec<u64> = (0..18_000).filter(|k| commanded.binary_search(k).is_err()).collect();
     let misses = log.events_of(EventKind::DeadlineMiss);
     assert!(missing.is_empty(), "steps without a command: {missing:?}; misses: {misses:?}");
-    assert_eq!(commanded.len(), 14_000, "one command per step");
+    assert_eq!(commanded.len(), 18_000, "one command per step");
     assert!(log.events_of(EventKind::Fallback).is_empty(), "no step needs the fallback");
     let mut actives = vec![ticks[0].u64("active_controller").unwrap()];
     for (t, c) in ticks.iter().zip(commands) {
