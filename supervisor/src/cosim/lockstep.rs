@@ -123,7 +123,7 @@ pub struct Supervisor<'a, S: SampleSink> {
     step_deadline: Duration,
     startup_deadline: Duration,
     /// Samples of steps not collected yet (the planner publishes ahead, see [`crate::roles`];
-    /// the plant runs up to one step ahead).
+    /// the plant runs up to [`GO_AHEAD`] steps ahead).
     early: Early,
     /// Events of the nodes about steps not collected yet, logged when their step is.
     early_events: Vec<Event>,
@@ -313,11 +313,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     fn step(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
         (self.current, self.command_taken) = (k, false);
         self.step_start = Instant::now();
-        let (now, later) = std::mem::take(&mut self.early_events)
-            .into_iter()
-            .partition::<Vec<_>, _>(|e| e.header.step <= k);
-        self.early_events = later;
-        now.iter().for_each(|e| self.sink.record(e));
+        if !self.early_events.is_empty() {
+            let (now, later) = std::mem::take(&mut self.early_events)
+                .into_iter()
+                .partition::<Vec<_>, _>(|e| e.header.step <= k);
+            self.early_events = later;
+            now.iter().for_each(|e| self.sink.record(e));
+        }
         self.go_ahead()?;
         let mut slots = StepSlots::new(k);
         let mut missed = self.collect_plant(w, &mut slots)?;
@@ -380,8 +382,6 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.poll_exits();
         }
         self.handle_ended()?;
-        self.start_scheduled(k + 1)?;
-        self.expire_requests(k + 1)?;
         // The plant runs step k + 1 on its own only on an approved command and a go-ahead;
         // a process that is starting again is waited for.
         if !self.command_taken
@@ -391,6 +391,10 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.boundary(w, k + 1)?;
             self.pace(k + 1);
             self.publish_go(k + 1, Some(self.approved))?;
+        } else {
+            // The boundary's work that does not switch the active controller.
+            self.start_scheduled(k + 1)?;
+            self.expire_requests(k + 1)?;
         }
         for old in self.controllers.take_retiring() {
             if self.procs.is_running(old) {
@@ -430,8 +434,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         }
     }
 
-    /// Before tick `k`: starts scripted swaps' processes ahead of time, waits for every process
-    /// the step needs, and switches the active controller when a swap is due.
+    /// Before the decided `Go` of step `k`: starts scripted swaps' processes ahead of time, waits
+    /// for every process the step needs, and switches the active controller when a swap is due.
     fn boundary(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
         self.start_scheduled(k)?;
         self.await_ready(w, k)?;
@@ -1039,7 +1043,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Logs the fault of an ended process and starts its replacement: the plant and the
     /// estimator with the history of their inputs, a controller as a new instance that takes
-    /// over from the current estimate at the first step whose tick is not out yet.
+    /// over at the first step the plant cannot run on its own ([`Self::first_step_to_decide`]).
     fn restart(&mut self, e: Ended) -> Result<()> {
         let k = self.current;
         let Ended { exit, hung, noticed, .. } = e;

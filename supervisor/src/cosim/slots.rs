@@ -24,8 +24,8 @@ pub struct StepSlots {
     /// The active controller's command.
     pub command: Option<Command>,
     /// Wall time from the start of the step's collection to the arrival of its measurement,
-    /// estimate, reference and command \[ns\] (0: it came before, while the step before was
-    /// decided).
+    /// estimate, reference and command \[ns\] (one that came before is stamped at the
+    /// collection's first look, about 0).
     pub arrival_ns: [u64; 4],
     /// Whether each role sent anything at all (of any step) while this step was collected; a
     /// late component is heard, a hung one is not.
@@ -72,8 +72,9 @@ impl<T> std::ops::IndexMut<Role> for PerRole<T> {
 }
 
 /// Samples that arrived before their step's collection began: the references the planner
-/// publishes ahead, and the plant's, estimator's and controller's outputs of the step after
-/// the one being collected (the plant may run one step ahead of the supervisor's decisions).
+/// publishes ahead, and the plant's, estimator's and controller's outputs of the steps after
+/// the one being collected (the plant runs ahead of the supervisor's decisions on undecided
+/// go-aheads).
 #[derive(Debug, Default)]
 pub struct Early {
     /// Ticks.
@@ -86,7 +87,7 @@ pub struct Early {
     pub estimates: StepBuffer<Estimate>,
     /// References.
     pub references: StepBuffer<Reference>,
-    /// Commands of the next step, judged when it is collected.
+    /// Commands of later steps, judged when their step is collected.
     pub commands: Vec<Command>,
 }
 
