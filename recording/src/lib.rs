@@ -14,8 +14,9 @@
 //! `repeated uint64`, Text -> `string`; field numbers 1, 2, ... in declaration order), so any
 //! protobuf-aware MCAP reader decodes it without this project's code. Log time and publish time
 //! are the simulated time in nanoseconds, so the samples are bit-identical between runs. The file
-//! is chunked (about 1 MiB uncompressed per chunk) and zstd-compressed, and its first record is a
-//! metadata record `ballbot` with the scenario text and the software version.
+//! is chunked (about 256 KiB per chunk), uncompressed unless zstd is asked for
+//! ([`writer::ChunkCompression`]), and its first record is a metadata record `ballbot` with the
+//! scenario text and the software version.
 //!
 //! # What Rerun makes of it (checked in the source of `re_mcap` 0.36.3, the loader behind
 //! `rerun run.mcap`)
@@ -57,7 +58,7 @@ pub mod writer;
 
 pub use reader::{ReadError, RecordReader, read_metadata, read_records};
 pub use sample::{FieldError, FieldValue, Message, Sample, Topic};
-pub use writer::{Recorder, RecorderConfig, RecorderError, RecorderStats};
+pub use writer::{ChunkCompression, Recorder, RecorderConfig, RecorderError, RecorderStats};
 
 /// Name of the metadata record that holds the scenario and the software version.
 pub const RUN_METADATA: &str = "ballbot";

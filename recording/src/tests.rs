@@ -126,6 +126,25 @@ fn round_trip_returns_every_sample_in_order_with_metadata() {
 }
 
 #[test]
+fn uncompressed_chunks_hold_the_same_messages_and_bad_levels_are_refused() {
+    let dir = TestDir::new("compression");
+    let (zstd_path, plain_path) = (dir.join("zstd.mcap"), dir.join("plain.mcap"));
+    let config = RecorderConfig { compression: ChunkCompression::Zstd(1), ..scenario_config() };
+    let (written, zstd) = record(&zstd_path, 300, config);
+    let (_, plain) = record(&plain_path, 300, scenario_config());
+    assert_eq!(scenario_config().compression, ChunkCompression::None, "uncompressed by default");
+    assert_eq!(read_records(&plain_path).unwrap().collect::<Vec<_>>(), written);
+    assert_eq!(read_records(&zstd_path).unwrap().collect::<Vec<_>>(), written);
+    assert!(plain.file_bytes > zstd.file_bytes, "{} <= {}", plain.file_bytes, zstd.file_bytes);
+    for level in [0, 23] {
+        let config =
+            RecorderConfig { compression: ChunkCompression::Zstd(level), ..scenario_config() };
+        let error = Recorder::create(&dir.join("bad.mcap"), config).err().expect("refused");
+        assert!(error.to_string().contains(&format!("zstd level {level} ")), "{error}");
+    }
+}
+
+#[test]
 fn truncated_file_reads_a_prefix_up_to_the_last_complete_chunk() {
     let dir = TestDir::new("truncated");
     let path = dir.join("run.mcap");

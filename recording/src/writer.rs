@@ -42,20 +42,35 @@ pub struct RecorderConfig {
     pub metadata: BTreeMap<String, String>,
     /// Instance id written as the sender of the recorder's own events.
     pub sender: u64,
-    /// zstd compression level of the chunks (1 to 22).
-    pub zstd_level: u32,
+    /// How the chunks are compressed. Uncompressed by default: zstd halves the file, but its
+    /// writer needs most of an in-process step per step, falls behind the lockstep on two
+    /// cores and then holds it back (`cargo bench -p supervisor --bench recorder` and
+    /// `--bench lockstep` measure both).
+    pub compression: ChunkCompression,
+}
+
+/// The compression of a recording's chunks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChunkCompression {
+    /// Uncompressed chunks.
+    None,
+    /// zstd at this level (1 to 22).
+    Zstd(u32),
 }
 
 impl Default for RecorderConfig {
     fn default() -> Self {
         Self {
             queue_capacity: 8192,
-            chunk_size: 1 << 20,
+            // Smaller than zstd's level-1 window (512 KiB): the stream's input buffer never
+            // wraps within a chunk, so zstd compresses on its fast path, not the slower one for
+            // a split window (`cargo bench -p supervisor --bench recorder`).
+            chunk_size: 1 << 18,
             flush_interval: Duration::from_secs(1),
             scenario_text: String::new(),
             metadata: BTreeMap::new(),
             sender: 0,
-            zstd_level: ZSTD_LEVEL,
+            compression: ChunkCompression::None,
         }
     }
 }
@@ -121,12 +136,6 @@ enum Command {
 /// Samples per batch handed to the writer thread (fewer when the queue is smaller).
 pub const BATCH: usize = 256;
 
-/// The default zstd level of the chunks ([`RecorderConfig::zstd_level`]). Level 1, zstd's
-/// fastest positive level, costs the writer about half of what the library's default (3) does
-/// for files a few percent larger: `cargo bench -p supervisor --bench recorder` measures each
-/// level's cost per step and file size on a real run's samples.
-pub const ZSTD_LEVEL: u32 = 1;
-
 /// How long a sample may wait in the open batch before the batch is handed over even if not
 /// full (a slow or paused run still reaches the file within about a flush interval).
 const BATCH_AGE: Duration = Duration::from_millis(100);
@@ -137,6 +146,9 @@ pub struct Recorder {
     path: PathBuf,
     sender: u64,
     tx: Option<SyncSender<Command>>,
+    /// Batches the writer thread has written and emptied, to be filled again: the lockstep then
+    /// never allocates (nor faults in) a batch's memory after the first few.
+    spare: Receiver<Vec<Sample>>,
     thread: Option<JoinHandle<Result<RecorderStats, RecorderError>>>,
     /// Samples not handed to the writer thread yet.
     batch: Vec<Sample>,
@@ -168,21 +180,26 @@ impl Recorder {
                 "queue_capacity and chunk_size must be positive".to_owned(),
             ));
         }
-        if !(1..=22).contains(&config.zstd_level) {
-            return Err(RecorderError::Config(format!(
-                "zstd_level {} is not a zstd level (1 to 22)",
-                config.zstd_level
-            )));
-        }
+        let (compression, level) = match config.compression {
+            ChunkCompression::None => (None, 0),
+            ChunkCompression::Zstd(level) if (1..=22).contains(&level) => {
+                (Some(mcap::Compression::Zstd), level)
+            }
+            ChunkCompression::Zstd(level) => {
+                return Err(RecorderError::Config(format!(
+                    "zstd level {level} is not a zstd level (1 to 22)"
+                )));
+            }
+        };
         let path = path.to_path_buf();
         let io = |source| RecorderError::Io { path: path.clone(), source };
         let mc = |source| RecorderError::Mcap { path: path.clone(), source };
         let file = File::create(&path).map_err(io)?;
         let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(compression)
             .chunk_size(Some(config.chunk_size))
             .compression_threads(0)
-            .compression_level(config.zstd_level)
+            .compression_level(level)
             .library(format!("ballbot {}", env!("CARGO_PKG_VERSION")));
         let mut writer = mcap::Writer::with_options(BufWriter::new(file), options).map_err(mc)?;
         writer.write_metadata(&run_metadata(&config)).map_err(mc)?;
@@ -201,17 +218,23 @@ impl Recorder {
             *id = writer.add_channel(schema, channel, ENCODING, &BTreeMap::new()).map_err(mc)?;
         }
         let batch_size = BATCH.min(config.queue_capacity);
-        let (tx, rx) = sync_channel((config.queue_capacity / batch_size).max(1));
+        let queued_batches = (config.queue_capacity / batch_size).max(1);
+        let (tx, rx) = sync_channel(queued_batches);
+        let (spare_tx, spare) = sync_channel(queued_batches + 1);
         let thread_path = path.clone();
         let (capacity, flush_interval) = (config.queue_capacity, config.flush_interval);
         let thread = std::thread::Builder::new()
             .name("mcap-writer".to_owned())
-            .spawn(move || write_loop(writer, ids, rx, capacity, flush_interval, thread_path))
+            .spawn(move || {
+                let queues = Queues { commands: rx, spare: spare_tx, capacity };
+                write_loop(writer, ids, queues, flush_interval, thread_path)
+            })
             .map_err(io)?;
         Ok(Self {
             path,
             sender: config.sender,
             tx: Some(tx),
+            spare,
             thread: Some(thread),
             batch: Vec::with_capacity(batch_size),
             batch_size,
@@ -230,7 +253,7 @@ impl Recorder {
     /// logs a [`EventKind::LogBackpressure`] event and returns it (`Ok(None)` otherwise).
     pub fn log(&mut self, sample: impl Into<Sample>) -> Result<Option<Event>, RecorderError> {
         let sample = sample.into();
-        let header = *sample.header();
+        let (header, channel) = (*sample.header(), sample.log_channel());
         codec::sim_time_ns(&header)
             .map_err(|source| RecorderError::Time { path: self.path.clone(), source })?;
         if self.batch.is_empty() {
@@ -250,7 +273,7 @@ impl Recorder {
         self.backpressure_wait += waited;
         let text = format!(
             "log queue full: {} step {} waited {:.3} ms",
-            sample.log_channel(),
+            channel,
             header.step,
             waited.as_secs_f64() * 1e3
         );
@@ -271,7 +294,8 @@ impl Recorder {
         if self.batch.is_empty() {
             return Ok(None);
         }
-        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(self.batch_size));
+        let empty = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.batch_size));
+        let batch = std::mem::replace(&mut self.batch, empty);
         self.send(Command::Samples(batch))
     }
 
@@ -355,13 +379,23 @@ fn run_metadata(config: &RecorderConfig) -> Metadata {
 /// intervals' worth of samples.
 const POLL_INTERVAL: Duration = Duration::from_millis(1);
 
-/// The writer thread: takes samples off the queue, encodes and writes them, closes chunks at
-/// the flush interval, and finishes the file when the queue is closed.
+/// The writer thread's ends of the queues between it and the [`Recorder`].
+struct Queues {
+    /// What to write.
+    commands: Receiver<Command>,
+    /// Where written batches go back, emptied.
+    spare: SyncSender<Vec<Sample>>,
+    /// The queue's capacity in samples.
+    capacity: usize,
+}
+
+/// The writer thread: takes samples off the queue, encodes and writes them, hands the emptied
+/// batches back, closes chunks at the flush interval, and finishes the file when the queue is
+/// closed.
 fn write_loop(
     mut writer: mcap::Writer<BufWriter<File>>,
     ids: ChannelIds,
-    rx: Receiver<Command>,
-    capacity: usize,
+    queues: Queues,
     flush_interval: Duration,
     path: PathBuf,
 ) -> Result<RecorderStats, RecorderError> {
@@ -377,10 +411,11 @@ fn write_loop(
     loop {
         let wait =
             dirty_since.map_or(flush_interval, |t| flush_interval.saturating_sub(t.elapsed()));
+        let Queues { commands: rx, capacity, .. } = &queues;
         let command = match rx.try_recv() {
             Ok(command) => Some(command),
             Err(TryRecvError::Disconnected) => break,
-            Err(TryRecvError::Empty) if taken >= capacity => {
+            Err(TryRecvError::Empty) if taken >= *capacity => {
                 taken = 0;
                 match rx.recv_timeout(wait) {
                     Ok(command) => Some(command),
@@ -395,7 +430,7 @@ fn write_loop(
             }
         };
         match command {
-            Some(Command::Samples(batch)) => {
+            Some(Command::Samples(mut batch)) => {
                 for sample in &batch {
                     let index = channel_index(sample);
                     let time = codec::sim_time_ns(sample.header())
@@ -414,6 +449,10 @@ fn write_loop(
                 }
                 dirty_since.get_or_insert_with(Instant::now);
                 taken += batch.len();
+                batch.clear();
+                // The recorder takes spares only when it has some; a full return queue (or a
+                // recorder that is finishing) drops the batch instead.
+                let _ = queues.spare.try_send(batch);
             }
             Some(Command::Metadata(metadata)) => {
                 writer.write_metadata(&metadata).map_err(mc)?;

@@ -8,11 +8,12 @@ use crate::{
 };
 
 macro_rules! any_sample {
-    ($($variant:ident($ty:ty)),* $(,)?) => {
-        /// A sample of any topic.
-        #[derive(Clone, Copy, Debug, PartialEq)]
+    ($($variant:ident($ty:ty) in $store:ty),* $(,)?) => {
+        /// A sample of any topic. The rare, large samples (a control request carries a kilobyte
+        /// of text) are boxed, so that a sample in a logger's queue is a few hundred bytes.
+        #[derive(Clone, Debug, PartialEq)]
         pub enum AnySample {
-            $(#[doc = concat!("A [`", stringify!($ty), "`].")] $variant($ty),)*
+            $(#[doc = concat!("A [`", stringify!($ty), "`].")] $variant($store),)*
         }
 
         impl AnySample {
@@ -44,7 +45,7 @@ macro_rules! any_sample {
 
             /// A default sample of a topic's type (its field list defines the topic's schema).
             pub fn default_of(topic: Topic) -> Self {
-                match topic { $(Topic::$variant => AnySample::$variant(<$ty>::default()),)* }
+                match topic { $(Topic::$variant => AnySample::$variant(<$ty>::default().into()),)* }
             }
 
             /// The schema name of the sample's type.
@@ -55,24 +56,24 @@ macro_rules! any_sample {
 
         $(impl From<$ty> for AnySample {
             fn from(sample: $ty) -> Self {
-                AnySample::$variant(sample)
+                AnySample::$variant(sample.into())
             }
         })*
     };
 }
 
 any_sample!(
-    Tick(Tick),
-    Go(Go),
-    Measurement(Measurement),
-    Truth(PlantTruth),
-    Estimate(Estimate),
-    Reference(Reference),
-    Command(Command),
-    Event(Event),
-    Timing(StepTiming),
-    Control(ControlRequest),
-    Stop(Stop),
-    Join(JoinRequest),
-    Admission(Admission),
+    Tick(Tick) in Tick,
+    Go(Go) in Go,
+    Measurement(Measurement) in Measurement,
+    Truth(PlantTruth) in PlantTruth,
+    Estimate(Estimate) in Estimate,
+    Reference(Reference) in Reference,
+    Command(Command) in Command,
+    Event(Event) in Event,
+    Timing(StepTiming) in StepTiming,
+    Control(ControlRequest) in Box<ControlRequest>,
+    Stop(Stop) in Stop,
+    Join(JoinRequest) in JoinRequest,
+    Admission(Admission) in Admission,
 );

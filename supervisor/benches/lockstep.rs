@@ -1,7 +1,7 @@
 //! Wall time per lockstep step of scenario 1 (1 kHz, 25 000 steps), multi-process against
-//! in-process, with and without MCAP logging (issue 5, "Measure"). Runs `ballbot run` as a
-//! user would (`--rerun off`), alternating the four configurations so that they share the
-//! machine's load, and prints the median over the repetitions of each.
+//! in-process, without MCAP logging, with it (uncompressed, the default) and with zstd chunks.
+//! Runs `ballbot run` as a user would (`--rerun off`), alternating the configurations so that
+//! they share the machine's load, and prints the median over the repetitions of each.
 //!
 //! `cargo bench -p supervisor --bench lockstep [-- REPETITIONS]` (default 5). The wall time is
 //! the summary's `wall_time_s`: the lockstep from the first tick to the last step, without
@@ -10,11 +10,13 @@
 use std::path::Path;
 
 /// One configuration: its name and extra `ballbot run` arguments.
-const CONFIGS: [(&str, &[&str]); 4] = [
+const CONFIGS: [(&str, &[&str]); 6] = [
     ("multi-process, MCAP", &[]),
     ("multi-process, no MCAP", &["--no-mcap"]),
     ("in-process, MCAP", &["--in-process"]),
     ("in-process, no MCAP", &["--in-process", "--no-mcap"]),
+    ("multi-process, MCAP zstd", &["--mcap-zstd"]),
+    ("in-process, MCAP zstd", &["--in-process", "--mcap-zstd"]),
 ];
 
 mod common;
@@ -50,6 +52,11 @@ fn main() {
         "  MCAP logging costs {:+.1} % multi-process, {:+.1} % in-process",
         cost(medians[0], medians[1]),
         cost(medians[2], medians[3])
+    );
+    println!(
+        "  MCAP logging with zstd costs {:+.1} % multi-process, {:+.1} % in-process",
+        cost(medians[4], medians[1]),
+        cost(medians[5], medians[3])
     );
     println!("  multi-process / in-process (no MCAP): {:.1}x", medians[1] / medians[3]);
 }

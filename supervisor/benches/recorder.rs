@@ -1,18 +1,17 @@
-//! The MCAP writer's own cost per step, by zstd level: the samples of one in-process run of
-//! scenario 1 (25 001 steps) are collected in memory, then written by a [`Recorder`] as fast as
-//! it takes them, once per level. Once the queue is full the caller goes at the writer
-//! thread's pace, so the time to log every sample, per step, is what the writer needs (it must
-//! stay below the in-process step for the writer to keep up); finishing the file (the rest of
-//! the queue, the summary, `fsync`) is reported apart, it happens after the lockstep. The level
-//! the recorder uses is [`ZSTD_LEVEL`].
+//! The MCAP writer's own cost per step, by chunk compression and chunk size: the samples of one
+//! in-process run of scenario 1 (25 001 steps) are collected in memory, then written by a
+//! [`Recorder`] as fast as it takes them, once per configuration. Once the queue is full the
+//! caller goes at the writer thread's pace, so the time to log every sample, per step, is what
+//! the writer needs (it must stay below the in-process step for the writer to keep up);
+//! finishing the file (the rest of the queue, the summary, `fsync`) is reported apart, it
+//! happens after the lockstep. The recorder's default is marked.
 //!
 //! `cargo bench -p supervisor --bench recorder [-- REPETITIONS]` (default 3; medians).
 
 mod common;
 
 use common::{median, root};
-use recording::writer::ZSTD_LEVEL;
-use recording::{Recorder, RecorderConfig, Sample};
+use recording::{ChunkCompression, Recorder, RecorderConfig, Sample};
 use sim::Scenario;
 use sim::lockstep::{SampleSink, run_in_process};
 use std::time::Instant;
@@ -40,25 +39,41 @@ fn main() {
         samples.0.len(),
         samples.0.len() as f64 / steps
     );
-    for level in [1, 2, 3, 6] {
-        let path = dir.join(format!("level-{level}.mcap"));
-        let (mut logging, mut finishing) = (Vec::new(), Vec::new());
-        let mut bytes = 0;
-        for _ in 0..repetitions {
-            let config = RecorderConfig { zstd_level: level, ..RecorderConfig::default() };
-            let mut recorder = Recorder::create(&path, config).expect("recorder");
+    let configs = [
+        ("zstd 1, 1 MiB chunks", ChunkCompression::Zstd(1), 1 << 20),
+        ("zstd 1, 256 KiB chunks", ChunkCompression::Zstd(1), 1 << 18),
+        ("zstd 1, 64 KiB chunks", ChunkCompression::Zstd(1), 1 << 16),
+        ("zstd 3, 256 KiB chunks", ChunkCompression::Zstd(3), 1 << 18),
+        ("none, 1 MiB chunks", ChunkCompression::None, 1 << 20),
+        ("none, 256 KiB chunks", ChunkCompression::None, 1 << 18),
+    ];
+    // The configurations take turns, so that they share the machine's changing load.
+    let mut results = vec![(Vec::new(), Vec::new(), 0); configs.len()];
+    for _ in 0..repetitions {
+        for (i, &(_, compression, chunk_size)) in configs.iter().enumerate() {
+            let (logging, finishing, bytes) = &mut results[i];
+            let config = RecorderConfig { compression, chunk_size, ..RecorderConfig::default() };
+            let mut recorder =
+                Recorder::create(&dir.join(format!("config-{i}.mcap")), config).expect("recorder");
             let start = Instant::now();
             for sample in &samples.0 {
-                recorder.log(*sample).expect("log");
+                recorder.log(sample.clone()).expect("log");
             }
             logging.push(start.elapsed().as_secs_f64() / steps * 1e6);
             let start = Instant::now();
-            bytes = recorder.finish().expect("finish").file_bytes;
+            *bytes = recorder.finish().expect("finish").file_bytes;
             finishing.push(start.elapsed().as_secs_f64() * 1e3);
         }
-        let chosen = if level == ZSTD_LEVEL { "  (the recorder's level)" } else { "" };
+    }
+    let default = RecorderConfig::default();
+    for ((name, compression, chunk_size), (logging, finishing, bytes)) in
+        configs.iter().zip(results)
+    {
+        let chosen = (*compression == default.compression && *chunk_size == default.chunk_size)
+            .then_some("  (the recorder's default)")
+            .unwrap_or_default();
         println!(
-            "  zstd level {level}: {:5.2} us per step, finish {:5.1} ms, {:5.1} MB{chosen}",
+            "  {name:<24} {:5.2} us per step, finish {:5.1} ms, {:5.1} MB{chosen}",
             median(logging),
             median(finishing),
             bytes as f64 / 1e6

@@ -220,8 +220,8 @@ fn replay_from_mcap_matches_the_live_stream() {
     let mut recorder = Recorder::create(&mcap, RecorderConfig::default()).unwrap();
     let mut live = Vec::new();
     for sample in &samples {
-        live.push(*sample);
-        if let Some(event) = recorder.log(*sample).unwrap() {
+        live.push(sample.clone());
+        if let Some(event) = recorder.log(sample.clone()).unwrap() {
             live.push(event.into());
         }
     }

@@ -154,7 +154,7 @@ fn write_scenario(dir: &Path, scenario: &Scenario) -> Result<PathBuf> {
 
 impl Attachment for RunSinks {
     fn finish(self) -> Result<()> {
-        RunSinks::finish(self)
+        RunSinks::finish(self).map(drop)
     }
 }
 

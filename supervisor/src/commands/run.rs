@@ -4,7 +4,7 @@
 use crate::cosim::{CoSimOptions, run_multi_process};
 use anyhow::{Context, Result};
 use bus::Sample as BusSample;
-use recording::{Recorder, RecorderConfig};
+use recording::{ChunkCompression, Recorder, RecorderConfig, RecorderStats};
 use sim::Scenario;
 use sim::lockstep::{SampleSink, run_in_process_with};
 use sim::metrics::Summary;
@@ -40,6 +40,16 @@ pub struct RunArgs {
     /// Do not write the MCAP file (for measuring the cost of logging).
     #[arg(long)]
     pub no_mcap: bool,
+    /// Compress the MCAP file's chunks with zstd at this level (1 to 22, default 1): about half
+    /// the size, but on two cores the writer then falls behind an in-process run and slows it.
+    #[arg(
+        long,
+        value_name = "LEVEL",
+        num_args = 0..=1,
+        default_missing_value = "1",
+        value_parser = clap::value_parser!(u32).range(1..=22)
+    )]
+    pub mcap_zstd: Option<u32>,
     /// Use this run id (for `ballbot swap`) instead of a generated one.
     #[arg(long)]
     pub run_id: Option<String>,
@@ -59,23 +69,58 @@ impl RunSinks {
     }
 
     /// Closes the MCAP file (always first: it is the record of the run), then flushes the Rerun
-    /// stream; reports the first recording error. A Rerun stream that cannot be completed (a
-    /// viewer closed or unreachable) is a warning, not a failure: the MCAP file replays it.
-    pub fn finish(mut self) -> Result<()> {
+    /// stream; reports the first recording error, or the MCAP file's counters. A Rerun stream
+    /// that cannot be completed (a viewer closed or unreachable) is a warning, not a failure:
+    /// the MCAP file replays it.
+    pub fn finish(mut self) -> Result<Option<RecordingReport>> {
         let mcap = self.recorder.take().map(Recorder::finish).transpose();
         let viz = self.viz.take().map(VizSink::finish).transpose();
         if let Some(e) = self.error.take() {
             return Err(e.context("recording the run"));
         }
-        mcap?;
+        let stats = mcap?;
         if let Err(e) = viz {
             eprintln!(
                 "warning: the Rerun stream did not complete ({e}); the run is in its run.mcap, \
                  `ballbot replay` shows it"
             );
         }
-        Ok(())
+        Ok(stats.map(|s| RecordingReport::of(&s)))
     }
+}
+
+/// What `summary.json` says of the MCAP file: its size, and whether the writer kept up.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RecordingReport {
+    /// Size of the file \[bytes\].
+    pub file_bytes: u64,
+    /// Messages written, all channels.
+    pub messages: u64,
+    /// Times the lockstep found the writer's queue full and waited for it.
+    pub backpressure_events: u64,
+    /// Total time of those waits \[s\].
+    pub backpressure_wait_s: f64,
+}
+
+impl RecordingReport {
+    /// The report of a finished recording.
+    pub fn of(stats: &RecorderStats) -> Self {
+        Self {
+            file_bytes: stats.file_bytes,
+            messages: stats.messages.values().sum(),
+            backpressure_events: stats.backpressure_events,
+            backpressure_wait_s: stats.backpressure_wait.as_secs_f64(),
+        }
+    }
+}
+
+/// `summary.json`: the run's summary and, when it was recorded, its MCAP file's report.
+#[derive(serde::Serialize)]
+struct SummaryFile<'a> {
+    #[serde(flatten)]
+    summary: &'a Summary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    recording: Option<RecordingReport>,
 }
 
 impl SampleSink for RunSinks {
@@ -84,6 +129,11 @@ impl SampleSink for RunSinks {
             return;
         }
         let sample = sample.to_any();
+        if let Some(viz) = &mut self.viz
+            && let Err(e) = viz.consume_sample(&sample)
+        {
+            self.error = Some(e.into());
+        }
         if let Some(rec) = &mut self.recorder {
             match rec.log(sample) {
                 Ok(Some(backpressure)) => {
@@ -94,11 +144,6 @@ impl SampleSink for RunSinks {
                 Ok(None) => {}
                 Err(e) => self.error = Some(e.into()),
             }
-        }
-        if let Some(viz) = &mut self.viz
-            && let Err(e) = viz.consume_sample(&sample)
-        {
-            self.error = Some(e.into());
         }
     }
 }
@@ -154,7 +199,8 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     let recorder = if args.no_mcap {
         None
     } else {
-        let config = RecorderConfig { scenario_text, ..Default::default() };
+        let compression = args.mcap_zstd.map_or(ChunkCompression::None, ChunkCompression::Zstd);
+        let config = RecorderConfig { scenario_text, compression, ..Default::default() };
         let mut recorder = Recorder::create(&out.join("run.mcap"), config)?;
         recorder.write_metadata(SCENE_METADATA, scene.to_metadata()?)?;
         Some(recorder)
@@ -173,9 +219,19 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         let options = CoSimOptions { realtime: args.realtime, run_id: args.run_id.clone() };
         run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)?
     };
-    sinks.finish()?;
+    let recording = sinks.finish()?;
     drop(target);
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    if let Some(r) = &recording {
+        println!(
+            "run.mcap: {:.1} MB, {} messages, {} waits for the writer ({:.1} ms)",
+            r.file_bytes as f64 / 1e6,
+            r.messages,
+            r.backpressure_events,
+            r.backpressure_wait_s * 1e3
+        );
+    }
+    let file = SummaryFile { summary: &summary, recording };
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&file)? + "\n")?;
     print_summary(&summary, &out);
     Ok(summary)
 }
