@@ -9,7 +9,7 @@
 //! `epoll_wait`, `recvfrom`, an `fcntl` check) and its semaphore-based events wait with a
 //! timeout by polling (an adaptive spin, yield and sleep loop), which the lockstep cannot
 //! afford on two cores. A futex is the cheapest sleep the kernel offers:
-//! `cargo bench -p supervisor --bench handover` compares the three.
+//! `cargo bench -p cli --bench handover` compares the three.
 //!
 //! # The page's file
 //!

@@ -44,7 +44,7 @@ pub struct RecorderConfig {
     pub sender: u64,
     /// How the chunks are compressed. Uncompressed by default: zstd halves the file, but its
     /// writer needs most of an in-process step per step, falls behind the lockstep on two
-    /// cores and then holds it back (`cargo bench -p supervisor --bench recorder` and
+    /// cores and then holds it back (`cargo bench -p cli --bench recorder` and
     /// `--bench lockstep` measure both).
     pub compression: ChunkCompression,
 }
@@ -64,7 +64,7 @@ impl Default for RecorderConfig {
             queue_capacity: 8192,
             // Smaller than zstd's level-1 window (512 KiB): the stream's input buffer never
             // wraps within a chunk, so zstd compresses on its fast path, not the slower one for
-            // a split window (`cargo bench -p supervisor --bench recorder`).
+            // a split window (`cargo bench -p cli --bench recorder`).
             chunk_size: 1 << 18,
             flush_interval: Duration::from_secs(1),
             scenario_text: String::new(),

@@ -1,7 +1,7 @@
 //! The sample types are a crate of their own with no transport in it: without the `zero-copy`
 //! feature nothing is in their dependency tree, with it only iceoryx2's derive and its trait
 //! (not iceoryx2 itself), and the pure lockstep layer (`sim`) pulls in no IPC, recording,
-//! viewer or plotting crate.
+//! viewer or plotting crate, nor the supervisor any recording, viewer or plotting one.
 
 use std::path::Path;
 use std::process::Command;
@@ -38,4 +38,13 @@ fn the_lockstep_layer_has_no_ipc_recording_viewer_or_plotting_crate() {
         assert!(!crates.iter().any(|c| c == banned), "{banned} is in sim's tree");
     }
     assert!(!crates.iter().any(|c| c.starts_with("iceoryx2")), "iceoryx2 is in sim's tree");
+}
+
+#[test]
+fn the_supervisor_records_and_shows_nothing_itself() {
+    let crates = tree("supervisor", &[]);
+    assert!(crates.iter().any(|c| c == "bus"), "{crates:?}");
+    for banned in ["recording", "viz", "report", "rerun", "mcap", "plotters", "indicatif"] {
+        assert!(!crates.iter().any(|c| c == banned), "{banned} is in the supervisor's tree");
+    }
 }

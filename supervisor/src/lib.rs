@@ -1,10 +1,11 @@
-//! The `ballbot` supervisor and command line: process launch, the lockstep clock, deadlines,
-//! hot-swap, faults, and the commands that run scenarios, compare, sweep and replay them. The
-//! run log is crate `recording`, the viewer crate `viz`, the comparison report crate `report`.
+//! The `ballbot` supervisor: the multi-process lockstep (`cosim`), the component processes'
+//! roles (`roles`, what `ballbot node` runs), the plant's actuation and the catch-up of a
+//! restarted process, deadlines, faults and hot-swap. It records and shows nothing itself: a
+//! run's samples go to the caller's [`sim::lockstep::SampleSink`] (the `cli` crate's MCAP and
+//! Rerun sinks).
 
 pub use bus::affinity;
 pub mod actuation;
 pub mod catch_up;
-pub mod commands;
 pub mod cosim;
 pub mod roles;

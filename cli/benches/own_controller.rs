@@ -7,7 +7,7 @@
 //! The Python controller runs under the interpreter `python3` resolves to, and once more under
 //! `python3` as found on `PATH` (here a pyenv shim, which costs its own start-up).
 //!
-//! `cargo bench -p supervisor --bench own_controller [-- REPETITIONS]` (default 5; needs
+//! `cargo bench -p cli --bench own_controller [-- REPETITIONS]` (default 5; needs
 //! `pip install ./python` and `cargo build --release -p lqr-example`). Prints medians.
 
 use std::io::{BufRead, BufReader};

@@ -1,7 +1,6 @@
 //! `ballbot run <scenario.toml>`: one run, as separate processes (default) or in one process,
 //! recorded to MCAP, shown in Rerun, summarised on the terminal and in `summary.json`.
 
-use crate::cosim::{CoSimOptions, run_multi_process};
 use anyhow::{Context, Result};
 use bus::Sample as BusSample;
 use recording::{ChunkCompression, Recorder, RecorderConfig, RecorderStats};
@@ -10,6 +9,7 @@ use sim::lockstep::{SampleSink, run_in_process_with};
 use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
+use supervisor::cosim::{CoSimOptions, run_multi_process};
 use viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
 
 /// Arguments of `ballbot run`.
@@ -155,7 +155,7 @@ pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> R
         scenario.duration_s = d;
     }
     if let Some(name) = law {
-        scenario.controller.config.law = crate::roles::parse_law(name)?;
+        scenario.controller.config.law = supervisor::roles::parse_law(name)?;
         scenario.controller.exec = None;
     }
     scenario.validate().map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;

@@ -7,7 +7,7 @@
 //! that differs, when either file is not what the code produces.
 //!
 //! Every run is in process (bit-identical to the multi-process runs, see
-//! `supervisor/tests/cosim_determinism.rs`), so the output is the same on every machine.
+//! `cli/tests/cosim_determinism.rs`), so the output is the same on every machine.
 
 use crate::commands::compare::with_law;
 use crate::commands::sweep::{Definition, Ranges, sweep};

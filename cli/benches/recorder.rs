@@ -6,7 +6,7 @@
 //! finishing the file (the rest of the queue, the summary, `fsync`) is reported apart, it
 //! happens after the lockstep. The recorder's default is marked.
 //!
-//! `cargo bench -p supervisor --bench recorder [-- REPETITIONS]` (default 3; medians).
+//! `cargo bench -p cli --bench recorder [-- REPETITIONS]` (default 3; medians).
 
 mod common;
 

@@ -6,12 +6,12 @@
 //! `Info` events addressed to this process (`accepted: ...` or `refused: ...`, or one line per
 //! process for `ps`) and, once the new controller commands, logs a `Swap` event (see `cosim`).
 
-use crate::roles::parse_law;
 use anyhow::{Context, Result, bail};
 use bus::samples::{ControlKind, ControlRequest, Event, EventKind, Header};
 use bus::{Bus, Publisher, RunId, SUPERVISOR_ROLE, Subscriber, Wake, members, with_waiter};
 use sim::scenario::ExecSpec;
 use std::time::{Duration, Instant};
+use supervisor::roles::parse_law;
 
 /// Arguments of `ballbot swap`.
 #[derive(Debug, Clone, clap::Args)]

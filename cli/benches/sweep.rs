@@ -4,16 +4,16 @@
 //! study, 10 000 seeds x 3 controllers, on 1, 8 and 64 cores (shards scale without
 //! communication: a shard needs nothing from another until the merge).
 //!
-//! `cargo bench -p supervisor --bench sweep [-- SEEDS [REPETITIONS]]` (default 4 seeds, 3
+//! `cargo bench -p cli --bench sweep [-- SEEDS [REPETITIONS]]` (default 4 seeds, 3
 //! repetitions; medians printed).
 
 mod common;
 
+use cli::commands::sweep::{Definition, NOISE_STD, Ranges, sweep};
 use common::{median, root};
 use indicatif::ProgressBar;
 use sim::Scenario;
 use std::time::Instant;
-use supervisor::commands::sweep::{Definition, NOISE_STD, Ranges, sweep};
 
 /// Runs per second of one sweep of `definition` on `threads` workers.
 fn runs_per_second(definition: &Definition, threads: usize) -> f64 {

@@ -6,10 +6,10 @@
 
 mod cosim_common;
 
+use cli::commands::sweep::{self, MergeArgs, Shard, SweepArgs};
 use cosim_common::*;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use supervisor::commands::sweep::{self, MergeArgs, Shard, SweepArgs};
 
 fn args(out: PathBuf, first_seed: u64, seeds: u64, threads: usize) -> SweepArgs {
     SweepArgs {

@@ -1,8 +1,9 @@
 //! `ballbot`: the command-line interface of the ballbot co-simulation.
 
 use clap::{Parser, Subcommand};
+use cli::commands;
 use std::process::ExitCode;
-use supervisor::{commands, roles};
+use supervisor::roles;
 
 /// Ballbot co-simulation: plant, estimator, controller and planner as separate processes in
 /// lockstep, recorded to MCAP and shown in Rerun.

@@ -1,6 +1,6 @@
 //! The floor under the lockstep: wall time per round of a ring of processes that only hand a
 //! sample on, all pinned to one core like the lockstep, for rings of 2, 3 and 4 processes. A
-//! lockstep step with `n` hand-overs cannot be faster than the ring of `n` (issue 5). Three
+//! lockstep step with `n` hand-overs cannot be faster than the ring of `n`. Three
 //! ways to wake the next process, each with the sample itself sent over iceoryx2:
 //!
 //! - `bus`: this project's bus ([`bus::Publisher`], [`bus::Waiter`]: doorbells on a futex);
@@ -8,7 +8,7 @@
 //!   bus used before;
 //! - `futex`: a bare futex word per hop, the cheapest sleep there is.
 //!
-//! `cargo bench -p supervisor --bench handover [-- ROUNDS]` (default 20 000 rounds per ring,
+//! `cargo bench -p cli --bench handover [-- ROUNDS]` (default 20 000 rounds per ring,
 //! 5 repetitions each, medians).
 
 use bus::samples::{Command, Estimate, Measurement, Tick};

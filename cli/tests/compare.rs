@@ -1,12 +1,12 @@
 //! `ballbot compare` on scenario 1, shortened and in process: the report folder holds the table
 //! and every figure, and the table's values are the runner's own metrics.
 
+use cli::commands::compare::{self, CompareArgs};
 use report::plot::FONT_PATH;
 use sim::Scenario;
 use sim::metrics::{Criteria, OUTPUTS};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use supervisor::commands::compare::{self, CompareArgs};
 
 const CONTROLLERS: [(&str, &str); 3] =
     [("hsmc-eso", "HSMC-ESO"), ("pd-eso", "PD-ESO"), ("lqr-3d", "LQR-3D")];

@@ -3,7 +3,7 @@
 //! Runs `ballbot run` as a user would (`--rerun off`), alternating the configurations so that
 //! they share the machine's load, and prints the median over the repetitions of each.
 //!
-//! `cargo bench -p supervisor --bench lockstep [-- REPETITIONS]` (default 5). The wall time is
+//! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 5). The wall time is
 //! the summary's `wall_time_s`: the lockstep from the first tick to the last step, without
 //! process start-up and planning.
 

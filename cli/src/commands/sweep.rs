@@ -15,12 +15,11 @@ pub mod journal;
 pub mod merge;
 pub mod shard;
 pub mod slurm;
-pub mod stats;
 pub mod variation;
 
 pub use journal::{Definition, RunLine, ShardFolder};
+pub use report::Quantiles;
 pub use shard::Shard;
-pub use stats::Quantiles;
 pub use variation::{Ranges, Variation};
 
 use super::compare::{DEFAULT_CONTROLLERS, parse_laws, progress_bar, shortened, with_law};

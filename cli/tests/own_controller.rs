@@ -117,7 +117,7 @@ fn the_rust_example_reproduces_lqr_3d() {
 fn a_plain_python_function_is_a_controller_too() {
     let _turn = serial();
     let dir = TestDir::new("python-function");
-    let command = [python(), "supervisor/tests/python/function.py"];
+    let command = [python(), "cli/tests/python/function.py"];
     let scenario = with_exec(&dir, "function.toml", "rest_to_rest", &command);
     let out = dir.join("out");
     run_scenario(&scenario, &out, &["--duration", "2"]).assert_ok("the run with a function");
@@ -261,7 +261,7 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
 /// Runs scenario 1 for 3 s with a swap at 0.5 s to the faulty Python controller `script`;
 /// returns its log and the supervisor's stderr.
 fn faulty(dir: &TestDir, script: &str) -> (Log, String) {
-    let path = format!("supervisor/tests/python/{script}");
+    let path = format!("cli/tests/python/{script}");
     let scenario =
         swapping_to(dir, &format!("{script}.toml"), "rest_to_rest", 0.5, &[python(), &path]);
     let out = dir.join(script);

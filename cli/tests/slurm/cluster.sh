@@ -18,9 +18,9 @@
 # (JobId= ... JobState= ... ArrayJobId= ArrayTaskId= ... ExitCode=).
 set -euo pipefail
 
-# The first line of the slurm.conf this script writes; a conf that starts
-# otherwise is not ours.
-readonly MARKER='# Written by ballbot supervisor/tests/slurm/cluster.sh'
+# How the slurm.conf this script writes starts (then the script's path); a conf
+# that starts otherwise is not ours.
+readonly MARKER='# Written by ballbot'
 readonly CONF=/etc/slurm/slurm.conf
 readonly STATE_DIR=/run/ballbot-slurm
 readonly LOG_DIR=/var/log/ballbot-slurm
@@ -143,7 +143,7 @@ write_conf() {
     # Addresses are 127.0.0.1, so the host name needs no resolution; the names
     # are `hostname -s`, which slurmctld and slurmd match themselves against.
     cat >"$CONF" <<EOF
-$MARKER; cluster.sh up overwrites this file.
+$MARKER cli/tests/slurm/cluster.sh; cluster.sh up overwrites this file.
 ClusterName=ballbot
 SlurmctldHost=$node(127.0.0.1)
 SlurmUser=root

@@ -4,8 +4,6 @@
 //! paper's figures (SVG, PNG).
 
 use crate::commands::run::RunSinks;
-use crate::cosim::{CoSimOptions, run_multi_process};
-use crate::roles::parse_law;
 use anyhow::{Context, Result, bail};
 use bus::Sample;
 use bus::samples::Tick;
@@ -20,6 +18,8 @@ use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::any::Any;
 use std::path::{Path, PathBuf};
+use supervisor::cosim::{CoSimOptions, run_multi_process};
+use supervisor::roles::parse_law;
 
 /// The controllers compared when `--controllers` is not given, in the paper's order.
 pub const DEFAULT_CONTROLLERS: &str = "hsmc-eso,pd-eso,lqr-3d";

@@ -1,0 +1,6 @@
+//! The `ballbot` command line: the subcommands that run, compare, sweep, plan, replay and
+//! swap scenarios, each wiring the crates that do the work: `supervisor` (the multi-process
+//! lockstep, processes, faults, swaps), `sim` (the in-process runner), `recording` (MCAP),
+//! `viz` (Rerun) and `report` (tables, figures).
+
+pub mod commands;
