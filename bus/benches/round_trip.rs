@@ -5,15 +5,15 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use bus::samples::{Event, EventKind, Header, Measurement, Stop, Tick};
+use bus::samples::{Event, EventKind, Header, InstanceId, Measurement, Stop, Tick};
 use bus::{Bus, RunId, SUPERVISOR_ROLE, Wake, with_waiter};
 use criterion::{Criterion, criterion_group, criterion_main};
 
-const ECHO: u64 = 2;
+const ECHO: InstanceId = InstanceId(2);
 
 fn round_trip(c: &mut Criterion) {
     let run = RunId::new(&format!("bench-{}", RunId::generate())).expect("valid run id");
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, 1).expect("bus");
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(1)).expect("bus");
     let ticks = sup.publisher::<Tick>().expect("tick publisher");
     let stop = sup.publisher::<Stop>().expect("stop publisher");
     let meas = sup.subscriber::<Measurement>().expect("measurement subscriber");
@@ -35,7 +35,7 @@ fn round_trip(c: &mut Criterion) {
         let mut step = 0u64;
         c.bench_function("tick_measurement_round_trip", |b| {
             b.iter(|| {
-                let header = Header { step, sim_time: 0.0, sender: 1 };
+                let header = Header { step, sim_time: 0.0, sender: InstanceId(1) };
                 ticks.publish(&Tick { header, ..Tick::default() }).expect("publish");
                 loop {
                     if let Some(m) = meas.receive().expect("receive") {

@@ -13,6 +13,7 @@ use crate::ports::{Publisher, Subscriber};
 use crate::run_id::RunId;
 use crate::topic::Sample;
 use crate::trust::Trust;
+use samples::InstanceId;
 
 /// Role name of the supervisor's node; nodes exit when no live node of their run has it.
 pub const SUPERVISOR_ROLE: &str = "supervisor";
@@ -35,7 +36,7 @@ pub struct Bus {
     bells: Arc<Doorbells>,
     run: RunId,
     role: String,
-    instance: u64,
+    instance: InstanceId,
 }
 
 impl Bus {
@@ -48,7 +49,7 @@ impl Bus {
     /// fails with [`BusError::NoPage`] if the run has no page yet.
     ///
     /// iceoryx2's own log is set to errors only unless `IOX2_LOG_LEVEL` says otherwise.
-    pub fn open(run: &RunId, role: &str, instance: u64) -> Result<Self, BusError> {
+    pub fn open(run: &RunId, role: &str, instance: InstanceId) -> Result<Self, BusError> {
         validate_role(role)?;
         quiet_iceoryx2();
         let node_name = run.scoped(role);
@@ -79,7 +80,7 @@ impl Bus {
     }
 
     /// This process's instance id.
-    pub fn instance(&self) -> u64 {
+    pub fn instance(&self) -> InstanceId {
         self.instance
     }
 

@@ -13,7 +13,7 @@
 //!   and this user's doorbell pages).
 //!
 //! ```no_run
-//! use bus::samples::{Command, Estimate, Reference};
+//! use bus::samples::{Command, Estimate, InstanceId, Reference};
 //! use bus::{Bus, Component, RunId, run_node};
 //!
 //! struct Controller;
@@ -29,7 +29,7 @@
 //! }
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! let bus = Bus::open(&RunId::new("demo")?, "controller", 3)?;
+//! let bus = Bus::open(&RunId::new("demo")?, "controller", InstanceId::FIRST_CONTROLLER)?;
 //! let exit = run_node(&bus, &mut Controller)?; // Stopped, Terminated or SupervisorGone
 //! # Ok(())
 //! # }

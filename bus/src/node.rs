@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use crate::bus::{Bus, SUPERVISOR_ROLE};
 use crate::error::BusError;
 use crate::ports::{Publisher, Subscriber, Wakeable};
-use crate::samples::{Event, EventKind, Header, Record, Stop, failure_text};
+use crate::samples::{Event, EventKind, Header, InstanceId, Record, Stop, failure_text};
 use crate::step_buffer::{StepBuffer, ready_step};
 use crate::topic::Sample;
 use crate::trust::Foreign;
@@ -308,7 +308,7 @@ impl SupervisorWatch {
 /// runner that calls this gets bit-identical samples to the multi-process run.
 pub fn step_stamped<C: Component>(
     component: &mut C,
-    instance: u64,
+    instance: InstanceId,
     inputs: C::Inputs,
 ) -> Result<C::Outputs, NodeError<C::Error>> {
     let header = Header { sender: instance, ..inputs.header() };
@@ -413,12 +413,15 @@ mod tests {
     use std::convert::Infallible;
 
     fn est(step: u64) -> Estimate {
-        Estimate { header: Header { step, sim_time: step as f64, sender: 4 }, ..Default::default() }
+        Estimate {
+            header: Header { step, sim_time: step as f64, sender: InstanceId(4) },
+            ..Default::default()
+        }
     }
 
     fn refer(step: u64) -> Reference {
         Reference {
-            header: Header { step, sim_time: step as f64, sender: 5 },
+            header: Header { step, sim_time: step as f64, sender: InstanceId(5) },
             ..Default::default()
         }
     }
@@ -455,10 +458,10 @@ mod tests {
 
     #[test]
     fn outputs_are_stamped_with_the_inputs_step_and_time_and_the_instance() {
-        let header = Header { step: 42, sim_time: 0.042, sender: 1 };
+        let header = Header { step: 42, sim_time: 0.042, sender: InstanceId(1) };
         let tick = Tick { header, tau_v: [1.0, 2.0, 3.0], ..Default::default() };
-        let (m, t) = step_stamped(&mut Plant, 7, (tick,)).unwrap();
-        let stamped = Header { step: 42, sim_time: 0.042, sender: 7 };
+        let (m, t) = step_stamped(&mut Plant, InstanceId(7), (tick,)).unwrap();
+        let stamped = Header { step: 42, sim_time: 0.042, sender: InstanceId(7) };
         assert_eq!((m.header, t.header), (stamped, stamped));
         assert_eq!((m.applied_tau_v, t.energy), ([1.0, 2.0, 3.0], 2.0));
     }

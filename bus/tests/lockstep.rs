@@ -6,14 +6,16 @@ mod common;
 
 use std::time::Duration;
 
-use bus::samples::{Command, Estimate, Event, Header, Measurement, Reference, Stop, Tick};
+use bus::samples::{
+    Command, Estimate, Event, Header, InstanceId, Measurement, Reference, Stop, Tick,
+};
 use bus::{Bus, SUPERVISOR_ROLE, with_waiter};
 use common::{Echo, PATIENCE, await_ready, fresh_run, recv};
 
 const STEPS: u64 = 500;
 
 fn header(step: u64) -> Header {
-    Header { step, sim_time: step as f64 * 1e-3, sender: 99 }
+    Header { step, sim_time: step as f64 * 1e-3, sender: InstanceId(99) }
 }
 
 fn tick(step: u64, value: f64) -> Tick {
@@ -23,20 +25,23 @@ fn tick(step: u64, value: f64) -> Tick {
 #[test]
 fn ping_pong_delivers_every_step_once_and_in_order() {
     let run = fresh_run("pp");
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, 99).unwrap();
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
     let ticks = sup.publisher::<Tick>().unwrap();
     let stop = sup.publisher::<Stop>().unwrap();
     let meas = sup.subscriber::<Measurement>().unwrap();
     let events = sup.subscriber::<Event>().unwrap();
-    let mut echo = Echo::spawn(&run, 7, "plant");
+    let mut echo = Echo::spawn(&run, InstanceId(7), "plant");
 
     with_waiter(&[&meas, &events], |w| {
-        await_ready(w, &events, &[7]);
+        await_ready(w, &events, &[InstanceId(7)]);
         for k in 0..STEPS {
             let value = 0.25 * k as f64;
             assert_eq!(ticks.publish(&tick(k, value)).unwrap(), 1, "the plant receives tick {k}");
             let m = recv(w, &meas, PATIENCE).unwrap_or_else(|| panic!("measurement {k}"));
-            assert_eq!(m.header, Header { step: k, sim_time: k as f64 * 1e-3, sender: 7 });
+            assert_eq!(
+                m.header,
+                Header { step: k, sim_time: k as f64 * 1e-3, sender: InstanceId(7) }
+            );
             assert_eq!(m.y, [value, -value, 0.5, k as f64, 0.0]);
             assert_eq!(meas.receive().unwrap(), None, "exactly one measurement for step {k}");
         }
@@ -51,20 +56,20 @@ fn ping_pong_delivers_every_step_once_and_in_order() {
 #[test]
 fn waits_for_all_inputs_drops_stale_and_keeps_future_samples() {
     let run = fresh_run("mi");
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, 99).unwrap();
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
     let est = sup.publisher::<Estimate>().unwrap();
     let reference = sup.publisher::<Reference>().unwrap();
     let stop = sup.publisher::<Stop>().unwrap();
     let cmds = sup.subscriber::<Command>().unwrap();
     let events = sup.subscriber::<Event>().unwrap();
-    let mut echo = Echo::spawn(&run, 3, "controller");
+    let mut echo = Echo::spawn(&run, InstanceId(3), "controller");
     let estimate =
         |k: u64, q0: f64| Estimate { header: header(k), q: [q0; 5], ..Default::default() };
     let refer =
         |k: u64| Reference { header: header(k), q: [k as f64 * 10.0; 5], ..Default::default() };
 
     with_waiter(&[&cmds, &events], |w| {
-        await_ready(w, &events, &[3]);
+        await_ready(w, &events, &[InstanceId(3)]);
         reference.publish(&refer(0)).unwrap();
         for k in 0..100u64 {
             // A future reference (k + 1) arrives before the estimate of step k, a stale
@@ -77,7 +82,7 @@ fn waits_for_all_inputs_drops_stale_and_keeps_future_samples() {
             let c = recv(w, &cmds, PATIENCE).unwrap_or_else(|| panic!("command {k}"));
             assert_eq!(c.header.step, k);
             assert_eq!(c.tau_v, [k as f64, k as f64 * 10.0, k as f64 - k as f64 * 10.0]);
-            assert_eq!(c.header.sender, 3);
+            assert_eq!(c.header.sender, InstanceId(3));
         }
         // Only one input of step 100 (the reference) is there: no command may come.
         assert!(
@@ -86,7 +91,7 @@ fn waits_for_all_inputs_drops_stale_and_keeps_future_samples() {
         );
     })
     .unwrap();
-    stop.publish(&Stop { header: header(100), target: 3 }).unwrap();
+    stop.publish(&Stop { header: header(100), target: InstanceId(3) }).unwrap();
     let (status, out, _) = echo.finish(PATIENCE).expect("the node exits after its stop");
     assert!(status.success());
     assert_eq!(out.trim(), "exit: Stopped");
@@ -96,14 +101,14 @@ fn waits_for_all_inputs_drops_stale_and_keeps_future_samples() {
 fn two_controller_instances_answer_until_the_old_one_is_stopped() {
     // The hot-swap topology: two controllers on the same services, then a stop for one.
     let run = fresh_run("sw");
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, 99).unwrap();
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
     let est = sup.publisher::<Estimate>().unwrap();
     let reference = sup.publisher::<Reference>().unwrap();
     let stop = sup.publisher::<Stop>().unwrap();
     let cmds = sup.subscriber::<Command>().unwrap();
     let events = sup.subscriber::<Event>().unwrap();
-    let mut old = Echo::spawn(&run, 3, "controller");
-    let _new = Echo::spawn(&run, 4, "controller");
+    let mut old = Echo::spawn(&run, InstanceId(3), "controller");
+    let _new = Echo::spawn(&run, InstanceId(4), "controller");
     // Publishes the inputs of step k; `readers` controllers must receive them.
     let inputs = |k: u64, readers: usize| {
         let r = Reference { header: header(k), ..Default::default() };
@@ -112,21 +117,25 @@ fn two_controller_instances_answer_until_the_old_one_is_stopped() {
         assert_eq!(est.publish(&e).unwrap(), readers);
     };
     with_waiter(&[&cmds, &events], |w| {
-        await_ready(w, &events, &[3, 4]);
+        await_ready(w, &events, &[InstanceId(3), InstanceId(4)]);
         for k in 0..20 {
             inputs(k, 2);
             let mut senders = [recv(w, &cmds, PATIENCE), recv(w, &cmds, PATIENCE)]
                 .map(|c| c.map(|c| (c.header.step, c.header.sender)));
             senders.sort();
-            assert_eq!(senders, [Some((k, 3)), Some((k, 4))], "one command per instance");
+            assert_eq!(
+                senders,
+                [Some((k, InstanceId(3))), Some((k, InstanceId(4)))],
+                "one command per instance"
+            );
         }
-        stop.publish(&Stop { header: header(20), target: 3 }).unwrap();
+        stop.publish(&Stop { header: header(20), target: InstanceId(3) }).unwrap();
         let (status, out, _) = old.finish(PATIENCE).expect("the old controller exits");
         assert!(status.success() && out.trim() == "exit: Stopped", "{out}");
         for k in 20..40 {
             inputs(k, 1);
             let c = recv(w, &cmds, PATIENCE).expect("the new controller goes on");
-            assert_eq!((c.header.step, c.header.sender), (k, 4));
+            assert_eq!((c.header.step, c.header.sender), (k, InstanceId(4)));
             assert!(recv(w, &cmds, Duration::from_millis(20)).is_none(), "only one command");
         }
     })
@@ -136,22 +145,22 @@ fn two_controller_instances_answer_until_the_old_one_is_stopped() {
 #[test]
 fn two_runs_do_not_see_each_other() {
     let (run_a, run_b) = (fresh_run("a"), fresh_run("b"));
-    let sup_a = Bus::open(&run_a, SUPERVISOR_ROLE, 99).unwrap();
-    let sup_b = Bus::open(&run_b, SUPERVISOR_ROLE, 99).unwrap();
+    let sup_a = Bus::open(&run_a, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
+    let sup_b = Bus::open(&run_b, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
     let (ticks_a, ticks_b) =
         (sup_a.publisher::<Tick>().unwrap(), sup_b.publisher::<Tick>().unwrap());
     let meas_a = sup_a.subscriber::<Measurement>().unwrap();
     let meas_b = sup_b.subscriber::<Measurement>().unwrap();
     let events_a = sup_a.subscriber::<Event>().unwrap();
     let events_b = sup_b.subscriber::<Event>().unwrap();
-    let _echo_a = Echo::spawn(&run_a, 1, "plant");
-    let _echo_b = Echo::spawn(&run_b, 1, "plant");
+    let _echo_a = Echo::spawn(&run_a, InstanceId(1), "plant");
+    let _echo_b = Echo::spawn(&run_b, InstanceId(1), "plant");
 
     // A waiter sleeps on the doorbells of one run: one waiter per run.
     with_waiter(&[&meas_a, &events_a], |wa| {
         with_waiter(&[&meas_b, &events_b], |wb| {
-            await_ready(wa, &events_a, &[1]);
-            await_ready(wb, &events_b, &[1]);
+            await_ready(wa, &events_a, &[InstanceId(1)]);
+            await_ready(wb, &events_b, &[InstanceId(1)]);
             for k in 0..50 {
                 let only_a = ticks_a.publish(&tick(k, 1.0 + k as f64)).unwrap();
                 assert_eq!(only_a, 1, "only run a's plant");

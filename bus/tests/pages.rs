@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use bus::bells::{PAGE_BYTES, PAGE_ENV};
-use bus::samples::{Event, Header, Tick};
+use bus::samples::{Event, Header, InstanceId, Tick};
 use bus::{Bus, CleanupReport, SUPERVISOR_ROLE, Wake, cleanup_stale_nodes, with_waiter};
 use common::{Echo, PATIENCE, await_ready, fresh_run};
 
@@ -56,10 +56,10 @@ fn a_page_another_user_created_first_stops_neither_the_run_nor_the_cleanup() {
     assert!(skipped(&report, &old) && skipped(&report, &new), "{report:?}");
     assert!(exists(&old) && exists(&new), "another user's pages are left alone");
 
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, 1).expect("the run starts");
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(1)).expect("the run starts");
     let page = sup.doorbells().path();
     assert!(page != old && page != new, "the supervisor creates its own page: {page:?}");
-    let observer = Bus::open(&run, "observer", 2).unwrap();
+    let observer = Bus::open(&run, "observer", InstanceId(2)).unwrap();
     assert_eq!(observer.doorbells().path(), page, "the others take the run's own page");
     let ticks = sup.publisher::<Tick>().unwrap();
     let received = observer.subscriber::<Tick>().unwrap();
@@ -106,9 +106,9 @@ fn runs_that_start_while_a_cleanup_runs_keep_their_pages() {
         let mut runs = 0;
         while Instant::now() < end {
             let run = fresh_run("cr");
-            let sup = Bus::open(&run, SUPERVISOR_ROLE, 1).expect("a run starts");
+            let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(1)).expect("a run starts");
             let page = sup.doorbells().path();
-            let observer = Bus::open(&run, "observer", 2).expect("its page is found");
+            let observer = Bus::open(&run, "observer", InstanceId(2)).expect("its page is found");
             assert_eq!(observer.doorbells().path(), page);
             drop(observer);
             assert!(exists(&page), "{} removed while its run lives", page.display());
@@ -130,7 +130,7 @@ fn holds_pid(path: &Path, pid: u32) -> bool {
 #[test]
 fn a_started_process_takes_the_page_it_is_given_and_others_the_newest() {
     let run = fresh_run("pe");
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, 1).unwrap();
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(1)).unwrap();
     let events = sup.subscriber::<Event>().unwrap();
     let page = sup.doorbells().path();
     // A second page of the run, this user's and of the right size, newer than the real one.
@@ -139,14 +139,15 @@ fn a_started_process_takes_the_page_it_is_given_and_others_the_newest() {
     let file = std::fs::File::options().write(true).open(&decoy).unwrap();
     file.set_modified(SystemTime::now() + Duration::from_secs(60)).unwrap();
 
-    let given = Echo::spawn_with(&run, 2, "plant", &[(PAGE_ENV, sup.doorbells().file_name())]);
-    with_waiter(&[&events], |w| await_ready(w, &events, &[2])).unwrap();
+    let given =
+        Echo::spawn_with(&run, InstanceId(2), "plant", &[(PAGE_ENV, sup.doorbells().file_name())]);
+    with_waiter(&[&events], |w| await_ready(w, &events, &[InstanceId(2)])).unwrap();
     assert!(holds_pid(&page, given.pid()), "the process given the page sleeps on it");
     assert!(!holds_pid(&decoy, given.pid()));
 
     // One without it takes the newest page; its rings (of its ready event) miss this process,
     // so the decoy is watched for its slot instead.
-    let found = Echo::spawn(&run, 3, "plant");
+    let found = Echo::spawn(&run, InstanceId(3), "plant");
     let start = Instant::now();
     while !holds_pid(&decoy, found.pid()) {
         assert!(start.elapsed() < PATIENCE, "the process never took the newest page");

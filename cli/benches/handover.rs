@@ -11,7 +11,7 @@
 //! `cargo bench -p cli --bench handover [-- ROUNDS]` (default 20 000 rounds per ring,
 //! 5 repetitions each, medians).
 
-use bus::samples::{Command, Estimate, Measurement, Tick};
+use bus::samples::{Command, Estimate, InstanceId, Measurement, Tick};
 use bus::{Bus, Publisher, RunId, SUPERVISOR_ROLE, Sample, Subscriber, Wake, with_waiter};
 use iceoryx2::prelude::{LogLevel, set_log_level_from_env_or};
 use std::process::{Child, Command as Process};
@@ -94,7 +94,7 @@ fn drive(kind: &str, ring: usize, rounds: u64, cpu: Option<CpuMask>) -> f64 {
 /// The driver's side of a `bus` ring: publishes Measurement k, waits for Tick k.
 fn drive_bus(run: &RunId, warm_up: u64, last: u64) -> Duration {
     // As the run's supervisor, whose bus removes the run's doorbell page when dropped.
-    let bus = Bus::open(run, SUPERVISOR_ROLE, 1).expect("bus");
+    let bus = Bus::open(run, SUPERVISOR_ROLE, InstanceId(1)).expect("bus");
     let out: Publisher<Measurement> = bus.publisher().expect("publisher");
     let back: Subscriber<Tick> = bus.subscriber().expect("subscriber");
     with_waiter(&[&back], |w| {
@@ -146,7 +146,7 @@ fn main() {
                 // The driver, as the run's supervisor, creates the doorbell page: wait for it.
                 let end = Instant::now() + Duration::from_secs(10);
                 let bus = loop {
-                    match Bus::open(&run, &format!("relay{hop}"), 1 + hop as u64) {
+                    match Bus::open(&run, &format!("relay{hop}"), InstanceId(1 + hop as u64)) {
                         Ok(bus) => break bus,
                         Err(e) if Instant::now() > end => panic!("relay {hop}: {e}"),
                         Err(_) => std::thread::sleep(Duration::from_millis(5)),

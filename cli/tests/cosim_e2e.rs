@@ -8,7 +8,7 @@ use bus::samples::EventKind;
 use cosim_common::*;
 use recording::{FieldValue, Message};
 use serde_json::json;
-use sim::stages::instance;
+use sim::InstanceId;
 use std::process::Command;
 
 /// Decodes every message of the file given as argument with its stored protobuf schema and
@@ -96,28 +96,36 @@ fn scenario_1_runs_as_processes_and_every_channel_has_one_sample_per_step() {
     }
     assert_eq!(log.steps("/command"), (0..steps).collect::<Vec<_>>(), "/command");
     let senders = [
-        ("/tick", instance::PLANT),
-        ("/measurement", instance::PLANT),
-        ("/truth", instance::PLANT),
-        ("/estimate", instance::ESTIMATOR),
-        ("/reference", instance::PLANNER),
-        ("/command", instance::CONTROLLER),
+        ("/tick", InstanceId::PLANT),
+        ("/measurement", InstanceId::PLANT),
+        ("/truth", InstanceId::PLANT),
+        ("/estimate", InstanceId::ESTIMATOR),
+        ("/reference", InstanceId::PLANNER),
+        ("/command", InstanceId::FIRST_CONTROLLER),
     ];
     for (topic, sender) in senders {
         for m in log.of(topic) {
-            assert_eq!(m.u64("sender").unwrap(), sender, "{topic} step {}", m.step().unwrap());
+            assert_eq!(m.u64("sender").unwrap(), sender.0, "{topic} step {}", m.step().unwrap());
             let k = m.step().unwrap();
             assert_eq!(m.sim_time().unwrap(), k as f64 * 1e-3, "{topic}: sim_time = k T");
             assert_eq!(m.log_time_ns, k * 1_000_000, "{topic}: log time = sim time");
         }
     }
     for t in log.of("/tick") {
-        assert_eq!(t.u64("active_controller").unwrap(), instance::CONTROLLER);
+        assert_eq!(t.u64("active_controller").unwrap(), InstanceId::FIRST_CONTROLLER.0);
     }
     let starts = log.events_of(EventKind::ComponentStart);
-    let mut subjects: Vec<u64> = starts.iter().map(|e| e.2).collect();
+    let mut subjects: Vec<InstanceId> = starts.iter().map(|e| InstanceId(e.2)).collect();
     subjects.sort();
-    assert_eq!(subjects, [instance::PLANT, instance::ESTIMATOR, instance::PLANNER, 100]);
+    assert_eq!(
+        subjects,
+        [
+            InstanceId::PLANT,
+            InstanceId::ESTIMATOR,
+            InstanceId::PLANNER,
+            InstanceId::FIRST_CONTROLLER
+        ]
+    );
     assert_eq!(log.events().len(), starts.len(), "no other events: {:?}", log.events());
 
     // A reader that is not ours: the PyPI `mcap` package with its protobuf decoder.

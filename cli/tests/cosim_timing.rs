@@ -8,7 +8,7 @@ mod cosim_common;
 
 use bus::samples::EventKind;
 use cosim_common::*;
-use sim::stages::instance;
+use sim::InstanceId;
 
 const DEADLINE_MS: f64 = 50.0;
 const SLOW_FROM: u64 = 1970;
@@ -62,7 +62,7 @@ fn fallback_policy_commands_every_late_step() {
         "late commands are not taken"
     );
     for t in &log.of("/tick")[SLOW_FROM as usize + 1..] {
-        assert_eq!(t.u64("source").unwrap(), instance::SUPERVISOR, "the fallback's torques");
+        assert_eq!(t.u64("source").unwrap(), InstanceId::SUPERVISOR.0, "the fallback's torques");
     }
 }
 
@@ -75,12 +75,12 @@ fn fallback_policy_covers_a_slow_estimator_with_the_standby_estimate() {
     let late: Vec<u64> = (SLOW_FROM..STEPS).collect();
     let log = Log::read(&out.join("run.mcap"));
     assert_eq!(steps_of(&log, EventKind::Fallback), late);
-    assert!(log.events_of(EventKind::DeadlineMiss).iter().all(|e| e.2 == instance::ESTIMATOR));
+    assert!(log.events_of(EventKind::DeadlineMiss).iter().all(|e| e.2 == InstanceId::ESTIMATOR.0));
     // Every step still has one estimate: the late ones are the supervisor's standby estimator's.
     assert_eq!(log.steps("/estimate"), (0..=STEPS).collect::<Vec<_>>());
     for e in log.of("/estimate") {
         let k = e.step().unwrap();
-        let sender = if k >= SLOW_FROM { instance::SUPERVISOR } else { instance::ESTIMATOR };
+        let sender = if k >= SLOW_FROM { InstanceId::SUPERVISOR } else { InstanceId::ESTIMATOR }.0;
         assert_eq!(e.u64("sender").unwrap(), sender, "estimate {k}");
     }
 }

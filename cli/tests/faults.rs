@@ -11,8 +11,9 @@ mod cosim_common;
 use bus::samples::{EventKind, Header, Measurement, Tick};
 use cosim_common::*;
 use recording::Message;
+use sim::InstanceId;
 use sim::Scenario;
-use sim::stages::{EstimatorStage, PlantStage, instance};
+use sim::stages::{EstimatorStage, PlantStage};
 use std::time::{Duration, Instant};
 
 /// Simulated seconds of the fault runs (scenario 1, shortened) and their pace.
@@ -24,7 +25,7 @@ fn header(m: &Message) -> Header {
     Header {
         step: m.step().unwrap(),
         sim_time: m.sim_time().unwrap(),
-        sender: m.u64("sender").unwrap(),
+        sender: InstanceId(m.u64("sender").unwrap()),
     }
 }
 
@@ -32,8 +33,8 @@ fn tick_of(m: &Message) -> Tick {
     Tick {
         header: header(m),
         tau_v: m.f64s("tau_v").unwrap(),
-        source: m.u64("source").unwrap(),
-        active_controller: m.u64("active_controller").unwrap(),
+        source: InstanceId(m.u64("source").unwrap()),
+        active_controller: InstanceId(m.u64("active_controller").unwrap()),
     }
 }
 
@@ -186,7 +187,7 @@ fn controller_killed_at_random_steps_20_times() {
         let (this, next) = (&ticks[k as usize], &ticks[k as usize + 1]);
         assert_eq!(this.u64("active_controller").unwrap(), 100);
         assert_eq!(next.u64("active_controller").unwrap(), 101);
-        let source = if fallbacks.is_empty() { 100 } else { instance::SUPERVISOR };
+        let source = if fallbacks.is_empty() { 100 } else { InstanceId::SUPERVISOR.0 };
         assert_eq!(next.u64("source").unwrap(), source, "{name}: who commanded step {k}");
         noticed.push(after);
     }
@@ -218,7 +219,7 @@ fn estimator_killed_at_random_steps_20_times() {
             let expected = estimator.on_measurement(&measurement_of(m)).unwrap();
             let step = e.step().unwrap();
             let standby = fallbacks.contains(&step);
-            let sender = if standby { instance::SUPERVISOR } else { instance::ESTIMATOR };
+            let sender = if standby { InstanceId::SUPERVISOR } else { InstanceId::ESTIMATOR }.0;
             assert_eq!(e.u64("sender").unwrap(), sender, "{name}: sender of estimate {step}");
             for (field, value) in [("q", expected.q.to_vec()), ("dq", expected.dq.to_vec())] {
                 let got = e.f64s::<5>(field).unwrap();
@@ -455,10 +456,10 @@ fn foreign_commands_are_refused_and_nan_commands_fall_back() {
         &run_id,
     ]);
     live.wait_for("all components ready", Duration::from_secs(60));
-    let bus = bus::Bus::open(&bus::RunId::new(&run_id).unwrap(), "rogue", 666).unwrap();
+    let bus = bus::Bus::open(&bus::RunId::new(&run_id).unwrap(), "rogue", InstanceId(666)).unwrap();
     let commands = bus.publisher::<Command>().unwrap();
     let rogue = |step| Command {
-        header: Header { step, sim_time: step as f64 * 1e-3, sender: 666 },
+        header: Header { step, sim_time: step as f64 * 1e-3, sender: InstanceId(666) },
         tau_v: [10.0, -10.0, 3.0],
         ..Command::default()
     };
@@ -496,7 +497,7 @@ fn foreign_commands_are_refused_and_nan_commands_fall_back() {
     );
     for k in [1201, 1202] {
         let t = &ticks[k];
-        assert_eq!(t.u64("source").unwrap(), instance::SUPERVISOR);
+        assert_eq!(t.u64("source").unwrap(), InstanceId::SUPERVISOR.0);
         assert!(t.f64s::<3>("tau_v").unwrap().iter().all(|v| v.is_finite()));
     }
     // The foreign commands are not faults of the run (they never reach it): the NaNs are.

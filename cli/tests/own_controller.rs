@@ -200,7 +200,7 @@ fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
         .stdin(Stdio::null())
         .spawn()
         .expect("start the attached controller");
-    let instance = protocol::ATTACH_BASE + u64::from(attached.id());
+    let instance = protocol::InstanceId::attached(attached.id()).0;
     let deadline = std::time::Instant::now() + Duration::from_secs(10);
     let standby = loop {
         let rows = ps(&run_id);

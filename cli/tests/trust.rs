@@ -11,14 +11,14 @@ use bus::samples::{
 };
 use bus::{Bus, RunId, Sample};
 use cosim_common::*;
-use sim::stages::instance;
+use sim::InstanceId;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// Forges every lockstep sample of the step after each tick it sees, until `done`.
 fn rogue(run: &RunId, done: &AtomicBool) {
-    let node = |role: &str| Bus::open(run, role, 7).expect("the rogue joins the run");
+    let node = |role: &str| Bus::open(run, role, InstanceId(7)).expect("the rogue joins the run");
     let (supervisor, plant, estimator, planner, controller) =
         (node("supervisor"), node("plant"), node("estimator"), node("planner"), node("controller"));
     let ticks_in = supervisor.subscriber::<Tick>().unwrap();
@@ -30,7 +30,8 @@ fn rogue(run: &RunId, done: &AtomicBool) {
     let estimates = estimator.publisher::<Estimate>().unwrap();
     let references = planner.publisher::<Reference>().unwrap();
     let commands = controller.publisher::<Command>().unwrap();
-    let header = |step: u64, sender: u64| Header { step, sim_time: step as f64 * 1e-3, sender };
+    let header =
+        |step: u64, sender: InstanceId| Header { step, sim_time: step as f64 * 1e-3, sender };
     let mut forged = 0u64;
     while !done.load(Ordering::Relaxed) {
         let mut newest = None;
@@ -40,59 +41,59 @@ fn rogue(run: &RunId, done: &AtomicBool) {
             continue;
         };
         let go = Go {
-            header: header(k + 1, instance::SUPERVISOR),
-            active_controller: instance::CONTROLLER,
+            header: header(k + 1, InstanceId::SUPERVISOR),
+            active_controller: InstanceId::FIRST_CONTROLLER,
             active_pid: u64::from(std::process::id()),
             decided: 1,
             tau_v: [5.0, -5.0, 1.0],
-            source: instance::CONTROLLER,
+            source: InstanceId::FIRST_CONTROLLER,
         };
         gos.publish(&go).unwrap();
         let tick = Tick {
-            header: header(k + 1, instance::PLANT),
+            header: header(k + 1, InstanceId::PLANT),
             tau_v: [5.0, -5.0, 1.0],
-            source: instance::CONTROLLER,
-            active_controller: instance::CONTROLLER,
+            source: InstanceId::FIRST_CONTROLLER,
+            active_controller: InstanceId::FIRST_CONTROLLER,
         };
         ticks.publish(&tick).unwrap();
         let q = [1.0, -1.0, 0.3, -0.3, 2.0];
         truths
             .publish(&PlantTruth {
-                header: header(k + 1, instance::PLANT),
+                header: header(k + 1, InstanceId::PLANT),
                 q,
                 ..Default::default()
             })
             .unwrap();
         measurements
             .publish(&Measurement {
-                header: header(k + 1, instance::PLANT),
+                header: header(k + 1, InstanceId::PLANT),
                 y: q,
                 ..Default::default()
             })
             .unwrap();
         estimates
             .publish(&Estimate {
-                header: header(k + 1, instance::ESTIMATOR),
+                header: header(k + 1, InstanceId::ESTIMATOR),
                 q,
                 ..Default::default()
             })
             .unwrap();
         references
             .publish(&Reference {
-                header: header(k + 1, instance::PLANNER),
+                header: header(k + 1, InstanceId::PLANNER),
                 q,
                 ..Default::default()
             })
             .unwrap();
         let command = Command {
-            header: header(k + 1, instance::CONTROLLER),
+            header: header(k + 1, InstanceId::FIRST_CONTROLLER),
             tau_v: [3.0, 3.0, 3.0],
             ..Default::default()
         };
         commands.publish(&command).unwrap();
         if forged % 100 == 0 {
             stops
-                .publish(&Stop { header: header(k, instance::SUPERVISOR), target: Stop::ALL })
+                .publish(&Stop { header: header(k, InstanceId::SUPERVISOR), target: Stop::ALL })
                 .unwrap();
         }
         forged += 1;

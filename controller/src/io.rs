@@ -26,7 +26,9 @@ pub struct Estimate {
     pub disturbance: [f64; 4],
 }
 
-/// The reference of one step (from the planner).
+/// The reference of one step in the model's 3D coordinates, what a law tracks. The planner's
+/// planar trajectory (`planner::TrajectorySample`) becomes this in `sim::reference`; on the bus
+/// it travels as `samples::Reference` (the same fields behind a header).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Reference {
     /// Reference `q_r`.

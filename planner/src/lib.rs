@@ -24,4 +24,4 @@ pub mod trajectory;
 pub use config::{ConfigError, MapBounds, ObstacleSpec, PlanMode, PlannerConfig, RrtConfig};
 pub use plan::{Candidate, Plan, PlanError, PlanSummary, plan};
 pub use search::Certificate;
-pub use trajectory::{ReferenceSample, Trajectory};
+pub use trajectory::{Trajectory, TrajectorySample};

@@ -35,10 +35,13 @@ impl Piece {
     }
 }
 
-/// The reference at one instant, in the model's conventions (`phi_y > 0` leans to +x,
-/// `phi_x > 0` leans to -y).
+/// The planned trajectory at one instant: the two planes' flat outputs and their tilt, rates,
+/// accelerations and feedforward torques, by name (a row of `reference.csv`), in the model's
+/// conventions (`phi_y > 0` leans to +x, `phi_x > 0` leans to -y). The lockstep's reference in
+/// the 3D coordinates, yaw included, is `controller::Reference`, made from this by
+/// `sim::reference`; on the bus it is `samples::Reference`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct ReferenceSample {
+pub struct TrajectorySample {
     /// Time \[s\].
     pub t: f64,
     /// Position x \[m\].
@@ -75,7 +78,7 @@ pub struct ReferenceSample {
 pub const CSV_HEADER: &str =
     "t,x,y,phi_x,phi_y,vx,vy,dphi_x,dphi_y,ax,ay,ddphi_x,ddphi_y,tau_x,tau_y";
 
-impl ReferenceSample {
+impl TrajectorySample {
     fn from_planes(t: f64, x: FlatState, y: FlatState) -> Self {
         Self {
             t,
@@ -164,7 +167,7 @@ impl Trajectory {
 
     /// The reference at time `t`. Before 0 it holds the start pose, after [`Self::duration`]
     /// the final pose at rest (zero rates, zero torque).
-    pub fn sample(&self, t: f64) -> ReferenceSample {
+    pub fn sample(&self, t: f64) -> TrajectorySample {
         let flat = if t < 0.0 || t > self.duration() {
             let piece =
                 if t < 0.0 { &self.pieces[0] } else { self.pieces.last().expect("non-empty") };
@@ -180,11 +183,11 @@ impl Trajectory {
             let s1 = k.maps.s1;
             k.maps.state(flat[a].map(|v| v * s1))
         });
-        ReferenceSample::from_planes(t, x, y)
+        TrajectorySample::from_planes(t, x, y)
     }
 
     /// Samples at `t = 0, period, 2 period, ...` up to the first instant at or after arrival.
-    pub fn dense(&self, period: f64) -> Vec<ReferenceSample> {
+    pub fn dense(&self, period: f64) -> Vec<TrajectorySample> {
         let n = (self.duration() / period).ceil() as usize;
         (0..=n).map(|i| self.sample(i as f64 * period)).collect()
     }

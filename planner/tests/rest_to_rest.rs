@@ -36,7 +36,7 @@ fn dense_reference_meets_every_constraint() {
     assert_eq!(samples.len(), plan.samples());
     assert_constraints(config, &samples);
     // The limits are active: a time-optimal move reaches both the tilt and the speed bound.
-    let peak = |f: fn(&planner::ReferenceSample) -> f64| {
+    let peak = |f: fn(&planner::TrajectorySample) -> f64| {
         samples.iter().map(|s| f(s).abs()).fold(0.0, f64::max)
     };
     assert!(peak(|s| s.vx) > 0.99 * config.v_max && peak(|s| s.vy) > 0.99 * config.v_max);

@@ -4,12 +4,12 @@
 //! swap, `ballbot swap --exec`) finds its run and instance id in the environment
 //! ([`RUN_ENV`], [`INSTANCE_ENV`], [`CPU_ENV`]; `Bus::open` reads the run's doorbell page from
 //! [`bus::bells::PAGE_ENV`]). One the user starts by hand attaches with `--run <run-id>` and
-//! takes the instance id [`ATTACH_BASE`]` + pid`; it waits as a standby until
+//! takes the instance id [`InstanceId::attached`]`(pid)`; it waits as a standby until
 //! `ballbot swap <run-id> --to <instance>` makes it active.
 
 use std::time::{Duration, Instant};
 
-use bus::samples::{Admission, Header, JoinRequest, PROTOCOL_VERSION};
+use bus::samples::{Admission, Header, InstanceId, JoinRequest, PROTOCOL_VERSION};
 use bus::{Bus, BusError, RunId, SUPERVISOR_ROLE, Wake, members, with_waiter};
 
 /// Environment variable with the run id, set by the supervisor for the processes it starts.
@@ -21,9 +21,6 @@ pub const CPU_ENV: &str = "BALLBOT_CPU";
 /// Environment variable with the supervisor's process id, likewise (a controller started
 /// through a wrapper, `sh -c` or `strace`, is not the supervisor's child).
 pub const SUPERVISOR_ENV: &str = "BALLBOT_SUPERVISOR_PID";
-
-/// Instance ids of attached controllers start here: `ATTACH_BASE + pid`.
-pub const ATTACH_BASE: u64 = 1 << 40;
 
 /// How long a joining controller waits for the supervisor's admission.
 pub const ADMISSION_TIMEOUT: Duration = Duration::from_secs(10);
@@ -37,7 +34,7 @@ pub struct Join {
     /// The run.
     pub run: RunId,
     /// This process's instance id (stamped into every command).
-    pub instance: u64,
+    pub instance: InstanceId,
     /// The CPU to pin the process to once it has joined (the lockstep's).
     pub cpu: Option<usize>,
     /// What the controller is, for `ballbot ps` (a law name, a command line).
@@ -85,7 +82,7 @@ pub enum JoinError {
         /// The run.
         run: RunId,
         /// This instance.
-        instance: u64,
+        instance: InstanceId,
         /// The supervisor's reason (e.g. both protocol versions).
         reason: String,
     },
@@ -116,11 +113,11 @@ impl Join {
         }
     }
 
-    /// Attaches to run `run` as standby instance [`ATTACH_BASE`]` + pid`.
+    /// Attaches to run `run` as standby instance [`InstanceId::attached`]`(pid)`.
     pub fn attach(run: &str, describe: &str) -> Result<Self, JoinError> {
         Ok(Self {
             run: parse_run("--run", run)?,
-            instance: ATTACH_BASE + u64::from(std::process::id()),
+            instance: InstanceId::attached(std::process::id()),
             cpu: None,
             describe: describe.to_owned(),
             protocol_version: PROTOCOL_VERSION,
@@ -145,7 +142,7 @@ impl Join {
         };
         Ok(Self {
             run: parse_run(RUN_ENV, &run)?,
-            instance: number(INSTANCE_ENV, instance)?,
+            instance: InstanceId(number(INSTANCE_ENV, instance)?),
             cpu,
             describe: describe.to_owned(),
             protocol_version: PROTOCOL_VERSION,
@@ -245,7 +242,7 @@ mod tests {
         let args = ["--gain", "3", "--run", "demo-1"].map(String::from);
         let join = Join::from_args_or_env(args, "mine").unwrap();
         assert_eq!(join.run.as_str(), "demo-1");
-        assert_eq!(join.instance, ATTACH_BASE + u64::from(std::process::id()));
+        assert_eq!(join.instance, InstanceId::attached(std::process::id()));
         assert_eq!(join.protocol_version, PROTOCOL_VERSION);
         let joined = Join::from_args_or_env(["--run=demo-2".to_owned()], "mine").unwrap();
         assert_eq!(joined.run.as_str(), "demo-2");

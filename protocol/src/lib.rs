@@ -36,7 +36,7 @@ pub mod io;
 pub mod join;
 pub mod serve;
 
-pub use bus::samples::PROTOCOL_VERSION;
+pub use bus::samples::{InstanceId, PROTOCOL_VERSION};
 pub use io::{Input, Limits, Output};
-pub use join::{ATTACH_BASE, CPU_ENV, INSTANCE_ENV, Join, JoinError, RUN_ENV, SUPERVISOR_ENV};
+pub use join::{CPU_ENV, INSTANCE_ENV, Join, JoinError, RUN_ENV, SUPERVISOR_ENV};
 pub use serve::{Controller, ServeError, serve};

@@ -8,7 +8,7 @@
 
 use std::time::{Duration, Instant};
 
-use bus::samples::{Command, Estimate, Header, Reference, Tick, command_flags};
+use bus::samples::{Command, Estimate, Header, InstanceId, Reference, Tick, command_flags};
 use bus::step_buffer::StepBuffer;
 use bus::{
     Bus, BusError, Component, Foreign, NodeError, NodeExit, Sample, Subscriber, Trust, Wake,
@@ -94,7 +94,7 @@ enum NodeFailure<E: std::error::Error + 'static> {
 /// The controller with the state of the lockstep around it.
 struct Node<'c, C: Controller> {
     controller: &'c mut C,
-    instance: u64,
+    instance: InstanceId,
     limits: Limits,
     /// Longest wait for a late reference (the step deadline).
     patience: Duration,

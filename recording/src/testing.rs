@@ -7,7 +7,7 @@ use std::process::Command as Process;
 
 use samples::{
     Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Go, Header,
-    JoinRequest, Measurement, PlantTruth, Reference, StepTiming, Stop, Tick,
+    InstanceId, JoinRequest, Measurement, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 
 use crate::Sample;
@@ -39,7 +39,7 @@ impl Drop for TestDir {
 }
 
 fn header(step: u64, sender: u64) -> Header {
-    Header { step, sim_time: step as f64 * 1e-3, sender }
+    Header { step, sim_time: step as f64 * 1e-3, sender: InstanceId(sender) }
 }
 
 /// One sample of every channel for step `k`, with values that differ per field and step.
@@ -50,14 +50,19 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
     let a4 = |o| <[f64; 4]>::try_from(arr(4, o)).unwrap();
     let a5 = |o| <[f64; 5]>::try_from(arr(5, o)).unwrap();
     let mut samples = vec![
-        Sample::from(Tick { header: header(k, 2), tau_v: a3(0), source: 3, active_controller: 3 }),
+        Sample::from(Tick {
+            header: header(k, 2),
+            tau_v: a3(0),
+            source: InstanceId(3),
+            active_controller: InstanceId(3),
+        }),
         Go {
             header: header(k, 1),
-            active_controller: 3,
+            active_controller: InstanceId(3),
             active_pid: 4242 + k,
             decided: k % 2,
             tau_v: a3(20),
-            source: 1,
+            source: InstanceId(1),
         }
         .into(),
         Measurement { header: header(k, 2), y: a5(1), applied_tau_v: a3(2) }.into(),
@@ -88,17 +93,18 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
     ];
     if k.is_multiple_of(10) {
         let text = format!("step {k}: deadline missed by the estimator (ä)");
-        samples.push(Event::new(header(k, 1), EventKind::DeadlineMiss, 4, &text).into());
+        samples
+            .push(Event::new(header(k, 1), EventKind::DeadlineMiss, InstanceId(4), &text).into());
     }
     if k % 10 == 5 {
         let swap = ControlRequest::new(header(k, 9), ControlKind::Swap, "pd-eso").expect("fits");
         samples.push(swap.into());
-        samples.push(Stop { header: header(k, 1), target: 3 }.into());
+        samples.push(Stop { header: header(k, 1), target: InstanceId(3) }.into());
         samples.push(JoinRequest::new(header(k, 101), 1, 4242, "python3 mine.py").into());
         let omega = std::array::from_fn(|i| f(20) + i as f64);
         let admission = Admission {
             header: header(k, 1),
-            instance: 101,
+            instance: InstanceId(101),
             admitted: 1,
             omega,
             ..Default::default()

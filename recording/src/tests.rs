@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command as Process;
 
-use samples::{Event, EventKind, Header, Tick};
+use samples::{Event, EventKind, Header, InstanceId, Tick};
 
 use super::codec::{decode, encode};
 use super::schema::MessageLayout;
@@ -41,9 +41,9 @@ fn wire_format_matches_the_protobuf_specification() {
     // sender = 1) 0x18 01; field 4 (kind = 7) 0x20 07; field 5 (subject = 0) 0x28 00; field 6
     // (string "hi") key 0x32, length 2, bytes.
     let event = Event::new(
-        Header { step: 300, sim_time: 0.5, sender: 1 },
+        Header { step: 300, sim_time: 0.5, sender: InstanceId(1) },
         EventKind::LogBackpressure,
-        0,
+        InstanceId::NONE,
         "hi",
     );
     let mut bytes = Vec::new();
@@ -179,7 +179,7 @@ fn truncated_file_reads_a_prefix_up_to_the_last_complete_chunk() {
 fn full_queue_waits_counts_and_logs_backpressure_never_drops() {
     let dir = TestDir::new("backpressure");
     let path = dir.join("run.mcap");
-    let config = RecorderConfig { queue_capacity: 1, sender: 77, ..scenario_config() };
+    let config = RecorderConfig { queue_capacity: 1, sender: InstanceId(77), ..scenario_config() };
     let (written, stats) = record(&path, 3000, config);
     let read: Vec<Message> = read_records(&path).unwrap().collect();
     assert_eq!(read, written, "nothing dropped, events in place");
@@ -199,12 +199,16 @@ fn full_queue_waits_counts_and_logs_backpressure_never_drops() {
 fn invalid_simulated_time_is_refused() {
     let dir = TestDir::new("badtime");
     let mut recorder = Recorder::create(&dir.join("run.mcap"), RecorderConfig::default()).unwrap();
-    let bad =
-        Tick { header: Header { step: 4, sim_time: f64::NAN, sender: 1 }, ..Default::default() };
+    let bad = Tick {
+        header: Header { step: 4, sim_time: f64::NAN, sender: InstanceId(1) },
+        ..Default::default()
+    };
     let error = recorder.log(bad).unwrap_err().to_string();
     assert!(error.contains("step 4"), "{error}");
-    let negative =
-        Tick { header: Header { step: 5, sim_time: -1.0, sender: 1 }, ..Default::default() };
+    let negative = Tick {
+        header: Header { step: 5, sim_time: -1.0, sender: InstanceId(1) },
+        ..Default::default()
+    };
     assert!(recorder.log(negative).is_err());
     recorder.finish().unwrap();
     assert!(Recorder::create(&dir.join("x/y/z.mcap"), RecorderConfig::default()).is_err());

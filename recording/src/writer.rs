@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use mcap::records::{MessageHeader, Metadata};
 use samples::topic::WALL_EVENT_CHANNEL;
-use samples::{Event, EventKind, Header};
+use samples::{Event, EventKind, Header, InstanceId};
 
 use super::codec::{self, TimeError};
 use super::sample::{Sample, Topic};
@@ -41,7 +41,7 @@ pub struct RecorderConfig {
     /// Further `key = value` pairs for the run metadata (run id, seed, command line, ...).
     pub metadata: BTreeMap<String, String>,
     /// Instance id written as the sender of the recorder's own events.
-    pub sender: u64,
+    pub sender: InstanceId,
     /// How the chunks are compressed. Uncompressed by default: zstd halves the file, but its
     /// writer needs most of an in-process step per step, falls behind the lockstep on two
     /// cores and then holds it back (`cargo bench -p cli --bench recorder` and
@@ -69,7 +69,7 @@ impl Default for RecorderConfig {
             flush_interval: Duration::from_secs(1),
             scenario_text: String::new(),
             metadata: BTreeMap::new(),
-            sender: 0,
+            sender: InstanceId::NONE,
             compression: ChunkCompression::None,
         }
     }
@@ -144,7 +144,7 @@ const BATCH_AGE: Duration = Duration::from_millis(100);
 /// too, but only [`Recorder::finish`] reports errors.
 pub struct Recorder {
     path: PathBuf,
-    sender: u64,
+    sender: InstanceId,
     tx: Option<SyncSender<Command>>,
     /// Batches the writer thread has written and emptied, to be filled again: the lockstep then
     /// never allocates (nor faults in) a batch's memory after the first few.

@@ -16,10 +16,12 @@
 //! treat every type generically.
 
 pub mod any;
+pub mod instance;
 pub mod step_buffer;
 pub mod topic;
 
 pub use any::AnySample;
+pub use instance::InstanceId;
 pub use topic::{Sample, Topic};
 
 #[cfg(feature = "zero-copy")]
@@ -36,8 +38,8 @@ pub struct Header {
     pub step: u64,
     /// Simulated time of step `k` \[s\] (`k * control_period`).
     pub sim_time: f64,
-    /// Instance id of the sending process (unique per process start within a run).
-    pub sender: u64,
+    /// The sending process (unique per process start within a run).
+    pub sender: InstanceId,
 }
 
 /// Plant -> controllers, planner, supervisor: step `k` begins. The plant publishes it before it
@@ -53,9 +55,9 @@ pub struct Tick {
     pub tau_v: [f64; 3],
     /// Instance id of the controller whose command this is (1: the supervisor's fallback or
     /// held command, and the zero torque of step 0).
-    pub source: u64,
+    pub source: InstanceId,
     /// Instance id of the controller that must answer this step.
-    pub active_controller: u64,
+    pub active_controller: InstanceId,
 }
 
 /// Supervisor -> plant: step `k` may run. Either the supervisor has decided what the plant
@@ -71,7 +73,7 @@ pub struct Go {
     /// Step and sender (the supervisor).
     pub header: Header,
     /// Instance id of the controller that must answer step `k`.
-    pub active_controller: u64,
+    pub active_controller: InstanceId,
     /// Its process id: the plant takes commands from this process (an attached controller
     /// is not a child of the supervisor, so the plant learns it here).
     pub active_pid: u64,
@@ -80,7 +82,7 @@ pub struct Go {
     /// The decided virtual torques \[N m\] (when `decided = 1`).
     pub tau_v: [f64; 3],
     /// Who produced them (when `decided = 1`), as [`Tick::source`].
-    pub source: u64,
+    pub source: InstanceId,
 }
 
 /// Plant -> estimator: the sensor reading at step `k`.
@@ -230,20 +232,20 @@ pub struct Event {
     /// [`EventKind`] as its number.
     pub kind: u64,
     /// Instance id the event is about (0 if none).
-    pub subject: u64,
+    pub subject: InstanceId,
     /// UTF-8 text, NUL padded.
     pub text: [u8; TEXT_LEN],
 }
 
 impl Default for Event {
     fn default() -> Self {
-        Self { header: Header::default(), kind: 0, subject: 0, text: [0; TEXT_LEN] }
+        Self { header: Header::default(), kind: 0, subject: InstanceId::NONE, text: [0; TEXT_LEN] }
     }
 }
 
 impl Event {
     /// An event with its text truncated (at a char boundary) to fit.
-    pub fn new(header: Header, kind: EventKind, subject: u64, text: &str) -> Self {
+    pub fn new(header: Header, kind: EventKind, subject: InstanceId, text: &str) -> Self {
         Self { header, kind: kind as u64, subject, text: encode_text(text) }
     }
 
@@ -281,15 +283,15 @@ pub struct Stop {
     /// Step and sender (the supervisor); the last step of the run.
     pub header: Header,
     /// Instance id of the node that must stop, or [`Stop::ALL`] for every node.
-    pub target: u64,
+    pub target: InstanceId,
 }
 
 impl Stop {
-    /// [`Stop::target`] value addressing every node of the run.
-    pub const ALL: u64 = 0;
+    /// [`Stop::target`] value addressing every node of the run ([`InstanceId::NONE`]).
+    pub const ALL: InstanceId = InstanceId::NONE;
 
     /// Whether this stop request addresses the node with instance id `instance`.
-    pub fn applies_to(&self, instance: u64) -> bool {
+    pub fn applies_to(&self, instance: InstanceId) -> bool {
         self.target == Self::ALL || self.target == instance
     }
 }
@@ -403,7 +405,7 @@ pub struct Admission {
     /// Step and sender (the supervisor).
     pub header: Header,
     /// The instance id this answer is for.
-    pub instance: u64,
+    pub instance: InstanceId,
     /// 1: admitted; 0: refused (the text says why).
     pub admitted: u64,
     /// The supervisor's [`PROTOCOL_VERSION`].
@@ -429,7 +431,7 @@ impl Default for Admission {
     fn default() -> Self {
         Self {
             header: Header::default(),
-            instance: 0,
+            instance: InstanceId::NONE,
             admitted: 0,
             protocol_version: 0,
             control_period: 0.0,
@@ -498,7 +500,7 @@ pub trait Record: Copy + Default + 'static {
 fn visit_header(h: &Header, f: &mut dyn FnMut(&'static str, Value<'_>)) {
     f("step", Value::U64(h.step));
     f("sim_time", Value::F64(h.sim_time));
-    f("sender", Value::U64(h.sender));
+    f("sender", Value::U64(h.sender.0));
 }
 
 macro_rules! record {
@@ -515,14 +517,15 @@ macro_rules! record {
         }
     };
     (@value U64, $e:expr) => { Value::U64($e) };
+    (@value Id, $e:expr) => { Value::U64($e.0) };
     (@value F64, $e:expr) => { Value::F64($e) };
     (@value F64s, $e:expr) => { Value::F64s(&$e) };
     (@value U64s, $e:expr) => { Value::U64s(&$e) };
 }
 
-record!(Tick, "ballbot.Tick", { tau_v: F64s, source: U64, active_controller: U64 });
+record!(Tick, "ballbot.Tick", { tau_v: F64s, source: Id, active_controller: Id });
 record!(Go, "ballbot.Go", {
-    active_controller: U64, active_pid: U64, decided: U64, tau_v: F64s, source: U64
+    active_controller: Id, active_pid: U64, decided: U64, tau_v: F64s, source: Id
 });
 record!(Measurement, "ballbot.Measurement", { y: F64s, applied_tau_v: F64s });
 record!(PlantTruth, "ballbot.PlantTruth", {
@@ -534,7 +537,7 @@ record!(Command, "ballbot.Command", {
     tau_v: F64s, tau: F64s, nominal_tau_v: F64s, barrier: F64, flags: U64
 });
 record!(StepTiming, "ballbot.StepTiming", { stage_ns: U64s, step_ns: U64 });
-record!(Stop, "ballbot.Stop", { target: U64 });
+record!(Stop, "ballbot.Stop", { target: Id });
 
 impl Record for Event {
     const TYPE_NAME: &'static str = "ballbot.Event";
@@ -544,7 +547,7 @@ impl Record for Event {
     fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
         visit_header(&self.header, f);
         f("kind", Value::U64(self.kind));
-        f("subject", Value::U64(self.subject));
+        f("subject", Value::U64(self.subject.0));
         f("text", Value::Text(self.text()));
     }
 }
@@ -569,7 +572,7 @@ impl Record for Admission {
     }
     fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
         visit_header(&self.header, f);
-        f("instance", Value::U64(self.instance));
+        f("instance", Value::U64(self.instance.0));
         f("admitted", Value::U64(self.admitted));
         f("protocol_version", Value::U64(self.protocol_version));
         f("control_period", Value::F64(self.control_period));
@@ -596,6 +599,11 @@ impl Record for ControlRequest {
 
 /// The text of the event that reports a failed step of a component (the node's report, and
 /// what the in-process runner logs for the same failure).
-pub fn failure_text(role: &str, instance: u64, step: u64, error: &dyn std::fmt::Display) -> String {
+pub fn failure_text(
+    role: &str,
+    instance: InstanceId,
+    step: u64,
+    error: &dyn std::fmt::Display,
+) -> String {
     format!("{role} {instance} failed at step {step}: {error}")
 }

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use samples::{Command, Go, Header, Tick};
 
 use crate::gate::CommandCheck;
-use crate::stages::instance;
+use samples::InstanceId;
 
 /// What the plant has received for the steps it has not run yet.
 #[derive(Clone, Debug)]
@@ -23,7 +23,7 @@ pub struct Arbiter {
     /// The step the plant runs next.
     next: u64,
     /// The controller active at `next - 1` (whose command of that step is applied).
-    previous_active: u64,
+    previous_active: InstanceId,
     /// The newest `Go` of each step not run yet (a decided one is never replaced by an
     /// undecided one).
     gos: BTreeMap<u64, Go>,
@@ -34,13 +34,13 @@ pub struct Arbiter {
 impl Arbiter {
     /// The arbiter of a plant whose next step is `next`, after a step answered by
     /// `previous_active` (for a fresh plant: step 0, and any id).
-    pub fn new(check: CommandCheck, next: u64, previous_active: u64) -> Self {
+    pub fn new(check: CommandCheck, next: u64, previous_active: InstanceId) -> Self {
         Self { check, next, previous_active, gos: BTreeMap::new(), command: None }
     }
 
     /// The arbiter of a fresh plant.
     pub fn fresh(check: CommandCheck) -> Self {
-        Self::new(check, 0, instance::CONTROLLER)
+        Self::new(check, 0, InstanceId::FIRST_CONTROLLER)
     }
 
     /// Takes a `Go`. One of a step already run is too late and ignored; a decided one voids
@@ -83,7 +83,7 @@ impl Arbiter {
         self.next += 1;
         self.previous_active = go.active_controller;
         self.command = None;
-        let header = Header { sender: instance::PLANT, ..go.header };
+        let header = Header { sender: InstanceId::PLANT, ..go.header };
         Some(Tick { header, tau_v, source, active_controller: go.active_controller })
     }
 }
@@ -94,7 +94,8 @@ mod tests {
     use crate::Scenario;
     use std::path::Path;
 
-    const ACTIVE: u64 = instance::CONTROLLER;
+    const ACTIVE: InstanceId = InstanceId::FIRST_CONTROLLER;
+    const NEXT: InstanceId = InstanceId::controller(1);
 
     fn arbiter() -> Arbiter {
         let text = include_str!("../../scenarios/rest_to_rest.toml");
@@ -102,18 +103,18 @@ mod tests {
         Arbiter::fresh(CommandCheck::new(&scenario))
     }
 
-    fn go(step: u64, decided: Option<[f64; 3]>, active: u64) -> Go {
+    fn go(step: u64, decided: Option<[f64; 3]>, active: InstanceId) -> Go {
         Go {
-            header: Header { step, sim_time: step as f64 * 1e-3, sender: instance::SUPERVISOR },
+            header: Header { step, sim_time: step as f64 * 1e-3, sender: InstanceId::SUPERVISOR },
             active_controller: active,
             decided: u64::from(decided.is_some()),
             tau_v: decided.unwrap_or_default(),
-            source: instance::SUPERVISOR,
+            source: InstanceId::SUPERVISOR,
             ..Go::default()
         }
     }
 
-    fn command(step: u64, sender: u64, tau_v: [f64; 3]) -> Command {
+    fn command(step: u64, sender: InstanceId, tau_v: [f64; 3]) -> Command {
         Command { header: Header { step, sim_time: 0.0, sender }, tau_v, ..Command::default() }
     }
 
@@ -131,13 +132,13 @@ mod tests {
         let mut a = started();
         a.push_go(go(1, None, ACTIVE));
         assert_eq!(a.take(), None, "the go alone does not decide");
-        a.push_command(command(0, ACTIVE + 1, [0.1; 3]));
+        a.push_command(command(0, NEXT, [0.1; 3]));
         a.push_command(command(1, ACTIVE, [0.1; 3]));
         assert_eq!(a.take(), None, "another instance's or another step's command is not taken");
         a.push_command(command(0, ACTIVE, [0.2, 0.0, 0.0]));
         a.push_command(command(0, ACTIVE, [0.3, 0.0, 0.0]));
         let tick = a.take().expect("step 1");
-        assert_eq!((tick.header.step, tick.header.sender), (1, instance::PLANT));
+        assert_eq!((tick.header.step, tick.header.sender), (1, InstanceId::PLANT));
         assert_eq!((tick.tau_v, tick.source), ([0.2, 0.0, 0.0], ACTIVE), "the first one counts");
     }
 
@@ -148,10 +149,10 @@ mod tests {
         a.push_command(command(0, ACTIVE, [f64::NAN, 0.0, 0.0]));
         a.push_command(command(0, ACTIVE, [1e6, 0.0, 0.0]));
         assert_eq!(a.take(), None, "NaN and over-limit commands are not applied");
-        a.push_go(go(1, Some([0.5, 0.0, 0.0]), ACTIVE + 1));
+        a.push_go(go(1, Some([0.5, 0.0, 0.0]), NEXT));
         let tick = a.take().expect("decided");
-        assert_eq!((tick.tau_v, tick.source), ([0.5, 0.0, 0.0], instance::SUPERVISOR));
-        assert_eq!(tick.active_controller, ACTIVE + 1, "the decided go names who answers");
+        assert_eq!((tick.tau_v, tick.source), ([0.5, 0.0, 0.0], InstanceId::SUPERVISOR));
+        assert_eq!(tick.active_controller, NEXT, "the decided go names who answers");
     }
 
     #[test]

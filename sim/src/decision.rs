@@ -6,7 +6,7 @@
 
 use crate::gate::{Approved, Gate, Refusal};
 use crate::scenario::MissPolicy;
-use crate::stages::instance;
+use samples::InstanceId;
 use samples::{Command, Estimate, EventKind, Reference};
 
 /// An event to log: its kind, the instance it is about, its text.
@@ -15,7 +15,7 @@ pub struct Note {
     /// The kind.
     pub kind: EventKind,
     /// The instance it is about.
-    pub subject: u64,
+    pub subject: InstanceId,
     /// What happened.
     pub text: String,
 }
@@ -42,7 +42,7 @@ impl Decision {
 /// event. `Err` is the abort policy's refusal and its reason.
 pub fn decide(
     gate: &mut Gate,
-    active: u64,
+    active: InstanceId,
     command: Option<&Command>,
     estimate: &Estimate,
     reference: &Reference,
@@ -64,7 +64,7 @@ pub fn decide(
         };
         notes.push(Note {
             kind: EventKind::Fallback,
-            subject: instance::SUPERVISOR,
+            subject: InstanceId::SUPERVISOR,
             text: text.into(),
         });
     }
@@ -80,7 +80,7 @@ pub fn deadline_miss(step: u64, missing: &[&str], culprit: &str) -> String {
 /// The text of a failed component and its restart.
 pub fn component_fault(
     role: &str,
-    id: u64,
+    id: InstanceId,
     cause: &str,
     step: u64,
     restart: u32,
@@ -93,7 +93,7 @@ pub fn component_fault(
 pub const FAILED_STEP: &str = "failed (its step returned an error)";
 
 /// The text of a controller swap: `why` says what caused it, `what` is the new controller.
-pub fn swap(old: u64, new: u64, why: &str, what: &str) -> String {
+pub fn swap(old: InstanceId, new: InstanceId, why: &str, what: &str) -> String {
     // What it is goes last: a long command line is what the event's text may cut.
     format!("controller {old} -> {new}{why} ({what})")
 }

@@ -3,8 +3,9 @@
 //! step whose command is missing or refused.
 
 use crate::scenario::{MissPolicy, Scenario};
-use crate::stages::{ControllerStage, StageError, instance};
+use crate::stages::{ControllerStage, StageError};
 use controller::torque::TorqueMap;
+use samples::InstanceId;
 use samples::{Command, Estimate, EventKind, Reference};
 
 /// Why a command was refused.
@@ -13,7 +14,7 @@ pub enum Refusal {
     /// No command arrived in time (deadline miss or dead process).
     Missing,
     /// The command came from an instance that is not active for this step.
-    WrongSender(u64),
+    WrongSender(InstanceId),
     /// The command is for another step.
     WrongStep(u64),
     /// A torque is NaN or infinite.
@@ -49,7 +50,7 @@ pub struct Approved {
     /// Virtual torques to apply.
     pub tau_v: [f64; 3],
     /// Who produced them (a controller instance, or the supervisor's fallback).
-    pub source: u64,
+    pub source: InstanceId,
     /// Why the active controller's command was not used, if it was not.
     pub refusal: Option<Refusal>,
 }
@@ -69,7 +70,12 @@ impl CommandCheck {
     }
 
     /// Checks `command` (if any) against step `step` and the active instance.
-    pub fn check(&self, step: u64, active: u64, command: Option<&Command>) -> Result<(), Refusal> {
+    pub fn check(
+        &self,
+        step: u64,
+        active: InstanceId,
+        command: Option<&Command>,
+    ) -> Result<(), Refusal> {
         let c = command.ok_or(Refusal::Missing)?;
         if c.header.sender != active {
             return Err(Refusal::WrongSender(c.header.sender));
@@ -107,7 +113,7 @@ impl Gate {
             fallback: ControllerStage::new(
                 scenario,
                 scenario.timing.fallback_law,
-                instance::SUPERVISOR,
+                InstanceId::SUPERVISOR,
             )?,
             last: [0.0; 3],
         })
@@ -134,7 +140,7 @@ impl Gate {
     /// active command is refused and the policy says so. `Err` means the policy is abort.
     pub fn approve(
         &mut self,
-        active: u64,
+        active: InstanceId,
         command: Option<&Command>,
         estimate: &Estimate,
         reference: &Reference,
@@ -149,13 +155,13 @@ impl Gate {
                 MissPolicy::Abort => return Err((refusal, None)),
                 MissPolicy::Hold => Approved {
                     tau_v: self.last,
-                    source: instance::SUPERVISOR,
+                    source: InstanceId::SUPERVISOR,
                     refusal: Some(refusal),
                 },
                 MissPolicy::Fallback => match fallback {
                     Ok(c) => Approved {
                         tau_v: c.tau_v,
-                        source: instance::SUPERVISOR,
+                        source: InstanceId::SUPERVISOR,
                         refusal: Some(refusal),
                     },
                     Err(e) => return Err((refusal, Some(e))),

@@ -19,4 +19,5 @@ pub mod reference;
 pub mod scenario;
 pub mod stages;
 
+pub use samples::InstanceId;
 pub use scenario::{Scenario, ScenarioError};

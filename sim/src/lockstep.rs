@@ -8,11 +8,9 @@ use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Summary};
 use crate::reference::ReferenceSource;
 use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
-use crate::stages::{
-    ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError, instance,
-};
+use crate::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use samples::Sample;
-use samples::{Command, Estimate, Event, EventKind, Header, Reference, Tick};
+use samples::{Command, Estimate, Event, EventKind, Header, InstanceId, Reference, Tick};
 use std::time::{Duration, Instant};
 
 /// Receives every sample of a run, in lockstep order.
@@ -65,9 +63,9 @@ pub enum RunError {
 pub const GOAL_TOLERANCE: f64 = 0.05;
 
 /// The plant's tick of step `k`: the actuation approved for step `k - 1` and who answers `k`.
-pub fn tick(step: u64, period: f64, approved: &Approved, active: u64) -> Tick {
+pub fn tick(step: u64, period: f64, approved: &Approved, active: InstanceId) -> Tick {
     Tick {
-        header: Header { step, sim_time: step as f64 * period, sender: instance::PLANT },
+        header: Header { step, sim_time: step as f64 * period, sender: InstanceId::PLANT },
         tau_v: approved.tau_v,
         source: approved.source,
         active_controller: active,
@@ -75,8 +73,8 @@ pub fn tick(step: u64, period: f64, approved: &Approved, active: u64) -> Tick {
 }
 
 /// An event sample from the supervisor.
-pub fn event(step: u64, period: f64, kind: EventKind, subject: u64, text: &str) -> Event {
-    let h = Header { step, sim_time: step as f64 * period, sender: instance::SUPERVISOR };
+pub fn event(step: u64, period: f64, kind: EventKind, subject: InstanceId, text: &str) -> Event {
+    let h = Header { step, sim_time: step as f64 * period, sender: InstanceId::SUPERVISOR };
     Event::new(h, kind, subject, text)
 }
 
@@ -143,7 +141,7 @@ pub fn run_in_process_with<S: SampleSink>(
     let mut controllers_started = 0;
     let mut law = scenario.controller.config.law;
     let mut controller =
-        ControllerStage::new(scenario, law, instance::CONTROLLER).map_err(at(0))?;
+        ControllerStage::new(scenario, law, InstanceId::FIRST_CONTROLLER).map_err(at(0))?;
     let steps = scenario.steps();
     let mut swaps = swap_schedule(&scenario.events, period, steps)
         .into_iter()
@@ -156,7 +154,7 @@ pub fn run_in_process_with<S: SampleSink>(
     let mut metrics = MetricsAccumulator::new(period, planner.source().goal(), GOAL_TOLERANCE);
     let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
     summary.controller = scenario.controller.first().describe();
-    let mut approved = Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None };
+    let mut approved = Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None };
     let start = Instant::now();
     for k in 0..=steps {
         // The tick names the instance that answers the step: after a swap or a restart, the
@@ -168,7 +166,7 @@ pub fn run_in_process_with<S: SampleSink>(
             swaps.next_if(|(step, _)| *step == k).map(|(_, next)| (next, ""))
         };
         let active = match switch {
-            Some(_) => instance::CONTROLLER + controllers_started + 1,
+            Some(_) => InstanceId::controller(controllers_started + 1),
             None => controller.instance(),
         };
         let t = tick(k, period, &approved, active);

@@ -188,7 +188,8 @@ mod tests {
     fn accumulate(error: impl Fn(f64) -> f64) -> BTreeMap<String, Criteria> {
         let mut acc = MetricsAccumulator::new(H, [10.0, 10.0], 0.05);
         for k in 0..=N {
-            let header = Header { step: k, sim_time: k as f64 * H, sender: 0 };
+            let header =
+                Header { step: k, sim_time: k as f64 * H, sender: samples::InstanceId::NONE };
             let reference = Reference { header, q: REFERENCE, ..Reference::default() };
             let q = std::array::from_fn(|i| REFERENCE[i] + SCALE[i] * error(header.sim_time));
             acc.add(&PlantTruth { header, q, ..PlantTruth::default() }, &reference);

@@ -14,22 +14,7 @@ use estimator::Estimator;
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{Vector3, Vector5};
 use plant::Plant;
-use samples::{Command, Estimate, Header, Measurement, PlantTruth, Reference, Tick};
-
-/// Deterministic instance ids of the roles (a sample's `sender`): the same in every run and in
-/// both hostings, so samples repeat bit for bit.
-pub mod instance {
-    /// The supervisor (and its fallback controller).
-    pub const SUPERVISOR: u64 = 1;
-    /// The plant.
-    pub const PLANT: u64 = 2;
-    /// The estimator.
-    pub const ESTIMATOR: u64 = 3;
-    /// The planner.
-    pub const PLANNER: u64 = 4;
-    /// The first controller; the n-th controller started in a run is `CONTROLLER + n`.
-    pub const CONTROLLER: u64 = 100;
-}
+use samples::{Command, Estimate, Header, InstanceId, Measurement, PlantTruth, Reference, Tick};
 
 /// A stage could not produce its output.
 #[derive(Debug, thiserror::Error)]
@@ -59,7 +44,7 @@ pub enum StageError {
     },
 }
 
-fn header(step: u64, period: f64, sender: u64) -> Header {
+fn header(step: u64, period: f64, sender: InstanceId) -> Header {
     Header { step, sim_time: step as f64 * period, sender }
 }
 
@@ -88,7 +73,7 @@ impl PlantStage {
         if k > 0 {
             self.plant.step(&tick.tau_v)?;
         }
-        let h = header(k, self.period, instance::PLANT);
+        let h = header(k, self.period, InstanceId::PLANT);
         let applied = if k > 0 { tick.tau_v } else { [0.0; 3] };
         let measurement =
             Measurement { header: h, y: self.plant.measurement(), applied_tau_v: applied };
@@ -148,7 +133,7 @@ impl EstimatorStage {
     pub fn on_measurement(&mut self, m: &Measurement) -> Result<Estimate, StageError> {
         let out = self.estimator.step(&m.y, &m.applied_tau_v)?;
         Ok(Estimate {
-            header: header(m.header.step, self.period, instance::ESTIMATOR),
+            header: header(m.header.step, self.period, InstanceId::ESTIMATOR),
             q: out.q,
             dq: out.dq,
             disturbance: out.disturbance,
@@ -188,7 +173,7 @@ impl PlannerStage {
     pub fn at_step(&self, k: u64) -> Reference {
         let r = self.source.at(k as f64 * self.period);
         Reference {
-            header: header(k, self.period, instance::PLANNER),
+            header: header(k, self.period, InstanceId::PLANNER),
             q: r.q,
             dq: r.dq,
             ddq: r.ddq,
@@ -212,20 +197,20 @@ pub fn controller_inputs(
 #[derive(Clone, Debug)]
 pub struct ControllerStage {
     controller: Controller,
-    instance: u64,
+    instance: InstanceId,
     period: f64,
 }
 
 impl ControllerStage {
     /// A controller with the scenario's settings and the given law, answering as `instance`.
-    pub fn new(scenario: &Scenario, law: Law, instance: u64) -> Result<Self, StageError> {
+    pub fn new(scenario: &Scenario, law: Law, instance: InstanceId) -> Result<Self, StageError> {
         let config = ControllerConfig { law, ..scenario.controller.config };
         let controller = Controller::new(&scenario.params, &config, scenario.control_period_s)?;
         Ok(Self { controller, instance, period: scenario.control_period_s })
     }
 
     /// This instance's id.
-    pub fn instance(&self) -> u64 {
+    pub fn instance(&self) -> InstanceId {
         self.instance
     }
 

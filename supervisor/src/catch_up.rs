@@ -9,7 +9,7 @@
 //! little-endian word per value (floats by their bits, arrays element by element), samples back
 //! to back. Only samples made of numbers can be encoded (no text).
 
-use bus::samples::{Header, Measurement, Record, Tick, Value};
+use bus::samples::{Header, InstanceId, Measurement, Record, Tick, Value};
 
 /// A history that cannot be decoded.
 #[derive(Debug, thiserror::Error)]
@@ -139,14 +139,19 @@ impl Words<'_> {
     }
 
     fn header(&mut self) -> Header {
-        Header { step: self.u64(), sim_time: self.f64(), sender: self.u64() }
+        Header { step: self.u64(), sim_time: self.f64(), sender: InstanceId(self.u64()) }
     }
 }
 
 impl Replayable for Tick {
     fn from_words(words: &[u64]) -> Self {
         let mut w = Words(words);
-        Tick { header: w.header(), tau_v: w.f64s(), source: w.u64(), active_controller: w.u64() }
+        Tick {
+            header: w.header(),
+            tau_v: w.f64s(),
+            source: InstanceId(w.u64()),
+            active_controller: InstanceId(w.u64()),
+        }
     }
 }
 
@@ -163,10 +168,10 @@ mod tests {
 
     fn tick(step: u64) -> Tick {
         Tick {
-            header: Header { step, sim_time: step as f64 * 1e-3, sender: 1 },
+            header: Header { step, sim_time: step as f64 * 1e-3, sender: InstanceId(1) },
             tau_v: [0.1 * step as f64, -0.0, f64::MIN_POSITIVE],
-            source: 100 + step,
-            active_controller: 101,
+            source: InstanceId(100 + step),
+            active_controller: InstanceId(101),
         }
     }
 
@@ -178,7 +183,7 @@ mod tests {
         assert_eq!(decoded[0].tau_v[1].to_bits(), (-0.0f64).to_bits(), "sign of zero kept");
         let measurements: Vec<Measurement> = (0..3)
             .map(|k| Measurement {
-                header: Header { step: k, sim_time: k as f64, sender: 2 },
+                header: Header { step: k, sim_time: k as f64, sender: InstanceId(2) },
                 y: [1.0, 2.0, 3.0, 4.0, k as f64],
                 applied_tau_v: [5.0, 6.0, 7.0],
             })

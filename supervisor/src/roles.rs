@@ -34,7 +34,9 @@ use crate::actuation::{Actuation, ActuationBuffers};
 use crate::affinity;
 use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
-use bus::samples::{Estimate, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick};
+use bus::samples::{
+    Estimate, InstanceId, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick,
+};
 use bus::{Bus, BusError, Component, Inputs, Lookahead, RunId, Trust, run_ahead, run_node_with};
 use controller::Law;
 use protocol::{Controller, Input, Join, Output};
@@ -99,7 +101,7 @@ pub struct NodeArgs {
     pub run_id: String,
     /// This process's instance id.
     #[arg(long)]
-    pub instance: u64,
+    pub instance: InstanceId,
     /// Controller law (controller role only; the scenario's when absent).
     #[arg(long)]
     pub law: Option<String>,
@@ -160,7 +162,7 @@ struct EstimatorNode {
 struct PlannerNode {
     stage: PlannerStage,
     /// The active controller of the newest tick.
-    active: Option<u64>,
+    active: Option<InstanceId>,
     faults: Faults,
 }
 

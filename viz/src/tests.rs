@@ -142,8 +142,14 @@ fn synthetic_run(steps: u64) -> Vec<Sample> {
             });
         }
     }
-    let header = Header { step: steps - 1, sim_time: (steps - 1) as f64 * 1e-3, sender: 1 };
-    samples.push(Event::new(header, EventKind::Swap, 9, "controller 3 -> 9").into());
+    let header = Header {
+        step: steps - 1,
+        sim_time: (steps - 1) as f64 * 1e-3,
+        sender: samples::InstanceId(1),
+    };
+    samples.push(
+        Event::new(header, EventKind::Swap, samples::InstanceId(9), "controller 3 -> 9").into(),
+    );
     samples
 }
 

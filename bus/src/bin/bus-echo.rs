@@ -12,7 +12,7 @@
 use std::convert::Infallible;
 use std::process::ExitCode;
 
-use bus::samples::{Command, Estimate, Measurement, Reference, Tick};
+use bus::samples::{Command, Estimate, InstanceId, Measurement, Reference, Tick};
 use bus::{Bus, Component, NodeError, NodeExit, RunId, SUPERVISOR_ROLE, run_node};
 
 /// Echoes each tick's torques into a measurement.
@@ -49,12 +49,14 @@ enum Mode {
     Hold,
 }
 
-fn parse(args: &[String]) -> Result<(RunId, u64, Mode), String> {
+fn parse(args: &[String]) -> Result<(RunId, InstanceId, Mode), String> {
     let [run, instance, mode] = args else {
         return Err("expected 3 arguments".into());
     };
     let run = RunId::new(run).map_err(|e| e.to_string())?;
-    let instance = instance.parse().map_err(|_| format!("instance {instance:?} is not a u64"))?;
+    let instance = instance
+        .parse()
+        .map_err(|_| format!("instance {instance:?} is not an instance id (a u64)"))?;
     let mode = match mode.as_str() {
         "plant" => Mode::Plant,
         "controller" => Mode::Controller,
@@ -64,7 +66,7 @@ fn parse(args: &[String]) -> Result<(RunId, u64, Mode), String> {
     Ok((run, instance, mode))
 }
 
-fn run(run: &RunId, instance: u64, mode: Mode) -> Result<NodeExit, NodeError<Infallible>> {
+fn run(run: &RunId, instance: InstanceId, mode: Mode) -> Result<NodeExit, NodeError<Infallible>> {
     match mode {
         Mode::Plant => run_node(&Bus::open(run, "plant", instance)?, &mut EchoPlant),
         Mode::Controller => run_node(&Bus::open(run, "controller", instance)?, &mut EchoController),

@@ -7,7 +7,7 @@ use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use bus::samples::{Event, EventKind};
+use bus::samples::{Event, EventKind, InstanceId};
 use bus::{Bus, BusError, RunId, Sample, Subscriber, Waiter, Wake};
 
 /// Generous bound for a process to start, or a sample to arrive, on a loaded 2-core machine.
@@ -23,12 +23,12 @@ pub struct Echo(Option<Child>);
 
 impl Echo {
     /// Starts `bus-echo <run> <instance> <mode>`.
-    pub fn spawn(run: &RunId, instance: u64, mode: &str) -> Self {
+    pub fn spawn(run: &RunId, instance: InstanceId, mode: &str) -> Self {
         Self::spawn_with(run, instance, mode, &[])
     }
 
     /// Starts `bus-echo <run> <instance> <mode>` with the environment variables `env` added.
-    pub fn spawn_with(run: &RunId, instance: u64, mode: &str, env: &[(&str, &str)]) -> Self {
+    pub fn spawn_with(run: &RunId, instance: InstanceId, mode: &str, env: &[(&str, &str)]) -> Self {
         let child = Command::new(env!("CARGO_BIN_EXE_bus-echo"))
             .args([run.as_str(), &instance.to_string(), mode])
             .envs(env.iter().copied())
@@ -86,7 +86,7 @@ impl Drop for Echo {
 
 /// Joins `run` as `role` once its supervisor (another process, just started) has created the
 /// run's doorbell page, waiting up to [`PATIENCE`] for it.
-pub fn open_when_ready(run: &RunId, role: &str, instance: u64) -> Bus {
+pub fn open_when_ready(run: &RunId, role: &str, instance: InstanceId) -> Bus {
     let start = Instant::now();
     loop {
         match Bus::open(run, role, instance) {
@@ -116,7 +116,7 @@ pub fn recv<T: Sample>(
 }
 
 /// Waits for the ready events (`ComponentStart`) of all nodes `instances`, in any order.
-pub fn await_ready(waiter: &mut Waiter<'_>, events: &Subscriber<Event>, instances: &[u64]) {
+pub fn await_ready(waiter: &mut Waiter<'_>, events: &Subscriber<Event>, instances: &[InstanceId]) {
     let mut waiting = instances.to_vec();
     let deadline = Instant::now() + PATIENCE;
     while !waiting.is_empty() {

@@ -7,7 +7,7 @@
 //! process for `ps`) and, once the new controller commands, logs a `Swap` event (see `cosim`).
 
 use anyhow::{Context, Result, bail};
-use bus::samples::{ControlKind, ControlRequest, Event, EventKind, Header};
+use bus::samples::{ControlKind, ControlRequest, Event, EventKind, Header, InstanceId};
 use bus::{Bus, Publisher, RunId, SUPERVISOR_ROLE, Subscriber, Wake, members, with_waiter};
 use sim::scenario::ExecSpec;
 use std::time::{Duration, Instant};
@@ -41,10 +41,6 @@ pub struct PsArgs {
     pub run_id: String,
 }
 
-/// Instance ids of `ballbot swap` and `ballbot ps` processes start here (above any
-/// component's, below attached controllers').
-const CLIENT_BASE: u64 = 1 << 32;
-
 /// How long `ps` waits for the list.
 const PS_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -52,7 +48,7 @@ const PS_TIMEOUT: Duration = Duration::from_secs(5);
 /// client: a sample whose publisher is gone may be discarded before the supervisor reads it.
 struct Client {
     run: RunId,
-    id: u64,
+    id: InstanceId,
     requests: Publisher<ControlRequest>,
     events: Subscriber<Event>,
     /// The node the ports belong to.
@@ -66,7 +62,7 @@ impl Client {
         if !supervisor_alive(&run)? {
             bail!("no live run `{run}` on this machine (`ballbot run` prints its run id at start)");
         }
-        let id = CLIENT_BASE + u64::from(std::process::id());
+        let id = InstanceId::client(std::process::id());
         let bus = Bus::open(&run, role, id)?;
         let events = bus.subscriber::<Event>()?;
         let requests = bus.publisher::<ControlRequest>()?;

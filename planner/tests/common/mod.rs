@@ -1,7 +1,7 @@
 //! Helpers shared by the planner's integration tests.
 #![allow(dead_code)]
 
-use planner::{Plan, PlannerConfig, ReferenceSample};
+use planner::{Plan, PlannerConfig, TrajectorySample};
 
 /// The control period the tests sample at \[s\].
 pub const PERIOD: f64 = 0.001;
@@ -20,7 +20,7 @@ pub fn plan(config: &PlannerConfig) -> Plan {
 
 /// Asserts every limit of the configuration on every dense sample: tilt, speed, map bounds
 /// (minus the footprint) and clearance from every obstacle.
-pub fn assert_constraints(config: &PlannerConfig, samples: &[ReferenceSample]) {
+pub fn assert_constraints(config: &PlannerConfig, samples: &[TrajectorySample]) {
     // The solver meets bounds to its feasibility tolerance (1e-8 relative, scaled rows).
     let tol = 1e-6;
     let free = config.free_bounds();

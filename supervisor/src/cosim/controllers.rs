@@ -2,8 +2,8 @@
 //! swaps requested from another terminal, restarts after a crash), which attached ones wait as
 //! standbys, and which are being retired.
 
+use sim::InstanceId;
 use sim::scenario::ControllerSpec;
-use sim::stages::instance;
 use std::collections::VecDeque;
 use std::time::Instant;
 
@@ -15,7 +15,7 @@ pub enum Why {
     /// A `ControlRequest` from instance `by`, received at step `step`.
     Requested {
         /// The requester's instance id.
-        by: u64,
+        by: InstanceId,
         /// The step during which the request arrived.
         step: u64,
         /// When it arrived.
@@ -52,7 +52,7 @@ impl Kind {
 #[derive(Clone, Debug)]
 pub struct Pending {
     /// Its instance id.
-    pub instance: u64,
+    pub instance: InstanceId,
     /// What it is.
     pub kind: Kind,
     /// The step it must be active at (the supervisor waits for it to be ready before that
@@ -66,27 +66,27 @@ pub struct Pending {
 #[derive(Clone, Debug)]
 pub struct Controllers {
     first: ControllerSpec,
-    active: u64,
+    active: InstanceId,
     active_kind: Kind,
     started: u64,
-    known: Vec<u64>,
+    known: Vec<InstanceId>,
     pending: Vec<Pending>,
-    standby: Vec<(u64, Kind)>,
-    retiring: Vec<u64>,
-    retired: Vec<u64>,
+    standby: Vec<(InstanceId, Kind)>,
+    retiring: Vec<InstanceId>,
+    retired: Vec<InstanceId>,
     scheduled: VecDeque<(u64, ControllerSpec)>,
 }
 
 impl Controllers {
-    /// The run's first controller (`instance::CONTROLLER`, made as `first`) and the scripted
+    /// The run's first controller (`InstanceId::FIRST_CONTROLLER`, made as `first`) and the scripted
     /// swaps `(step, controller)` still to come.
     pub fn new(first: ControllerSpec, schedule: Vec<(u64, ControllerSpec)>) -> Self {
         Self {
-            active: instance::CONTROLLER,
+            active: InstanceId::FIRST_CONTROLLER,
             active_kind: Kind::Spawned(first.clone()),
             first,
             started: 0,
-            known: vec![instance::CONTROLLER],
+            known: vec![InstanceId::FIRST_CONTROLLER],
             pending: Vec::new(),
             standby: Vec::new(),
             retiring: Vec::new(),
@@ -96,7 +96,7 @@ impl Controllers {
     }
 
     /// The instance that must answer the current step.
-    pub fn active(&self) -> u64 {
+    pub fn active(&self) -> InstanceId {
         self.active
     }
 
@@ -110,23 +110,23 @@ impl Controllers {
     }
 
     /// Whether `id` is a controller instance of this run (started or admitted).
-    pub fn is_known(&self, id: u64) -> bool {
+    pub fn is_known(&self, id: InstanceId) -> bool {
         self.known.contains(&id)
     }
 
     /// Admits an attached process as standby instance `id`.
-    pub fn attach(&mut self, id: u64, describe: &str) {
+    pub fn attach(&mut self, id: InstanceId, describe: &str) {
         self.known.push(id);
         self.standby.push((id, Kind::Attached { describe: describe.to_owned() }));
     }
 
     /// Attached standbys, in the order they joined.
-    pub fn standbys(&self) -> impl Iterator<Item = &(u64, Kind)> + '_ {
+    pub fn standbys(&self) -> impl Iterator<Item = &(InstanceId, Kind)> + '_ {
         self.standby.iter()
     }
 
     /// Turns standby `id` into a pending instance that becomes active at the next boundary.
-    pub fn promote(&mut self, id: u64, why: Why) -> Option<()> {
+    pub fn promote(&mut self, id: InstanceId, why: Why) -> Option<()> {
         let index = self.standby.iter().position(|(s, _)| *s == id)?;
         let (instance, kind) = self.standby.remove(index);
         self.pending.push(Pending { instance, kind, due: None, why });
@@ -134,14 +134,14 @@ impl Controllers {
     }
 
     /// Forgets standby `id` (it ended).
-    pub fn drop_standby(&mut self, id: u64) -> bool {
+    pub fn drop_standby(&mut self, id: InstanceId) -> bool {
         let before = self.standby.len();
         self.standby.retain(|(s, _)| *s != id);
         self.standby.len() != before
     }
 
     /// What instance `id` is (a law name or command line), as far as this run knows.
-    pub fn describe(&self, id: u64) -> String {
+    pub fn describe(&self, id: InstanceId) -> String {
         if id == self.active {
             return self.active_kind.describe();
         }
@@ -154,14 +154,14 @@ impl Controllers {
     }
 
     /// Whether `id` was retired by a swap (it exits when told).
-    pub fn is_retired(&self, id: u64) -> bool {
+    pub fn is_retired(&self, id: InstanceId) -> bool {
         self.retired.contains(&id)
     }
 
-    /// A fresh instance id: the n-th controller started in a run is `CONTROLLER + n`.
-    pub fn new_instance(&mut self) -> u64 {
+    /// A fresh instance id: the n-th controller started in a run is [`InstanceId::controller`]`(n)`.
+    pub fn new_instance(&mut self) -> InstanceId {
         self.started += 1;
-        let id = instance::CONTROLLER + self.started;
+        let id = InstanceId::controller(self.started);
         self.known.push(id);
         id
     }
@@ -172,12 +172,12 @@ impl Controllers {
     }
 
     /// The pending instance `id`, if any.
-    pub fn pending(&self, id: u64) -> Option<&Pending> {
+    pub fn pending(&self, id: InstanceId) -> Option<&Pending> {
         self.pending.iter().find(|p| p.instance == id)
     }
 
     /// Removes the pending instance `id` (it died or never became ready).
-    pub fn drop_pending(&mut self, id: u64) -> Option<Pending> {
+    pub fn drop_pending(&mut self, id: InstanceId) -> Option<Pending> {
         let index = self.pending.iter().position(|p| p.instance == id)?;
         Some(self.pending.remove(index))
     }
@@ -188,19 +188,19 @@ impl Controllers {
     }
 
     /// Instances that must be ready before the tick of `step`.
-    pub fn due_by(&self, step: u64) -> impl Iterator<Item = u64> + '_ {
+    pub fn due_by(&self, step: u64) -> impl Iterator<Item = InstanceId> + '_ {
         self.pending.iter().filter(move |p| p.due.is_some_and(|d| d <= step)).map(|p| p.instance)
     }
 
     /// Pending instances started without a due step (requested swaps).
-    pub fn undue(&self) -> impl Iterator<Item = u64> + '_ {
+    pub fn undue(&self) -> impl Iterator<Item = InstanceId> + '_ {
         self.pending.iter().filter(|p| p.due.is_none()).map(|p| p.instance)
     }
 
     /// Whether the active instance stays active at `step`: no instance is due by then, none
     /// started without a due step is `ready` (it becomes active at the next boundary), and no
     /// scripted swap falls on or before it.
-    pub fn keeps_active(&self, step: u64, ready: impl Fn(u64) -> bool) -> bool {
+    pub fn keeps_active(&self, step: u64, ready: impl Fn(InstanceId) -> bool) -> bool {
         self.pending.iter().all(|p| match p.due {
             Some(due) => due > step,
             None => !ready(p.instance),
@@ -222,7 +222,11 @@ impl Controllers {
     /// Makes the first pending instance that is due at `step` (or ready, when it has no due
     /// step) the active one; returns the previous active instance and the new one's entry. At
     /// most one switch per step, as in the in-process runner.
-    pub fn activate(&mut self, step: u64, ready: impl Fn(u64) -> bool) -> Option<(u64, Pending)> {
+    pub fn activate(
+        &mut self,
+        step: u64,
+        ready: impl Fn(InstanceId) -> bool,
+    ) -> Option<(InstanceId, Pending)> {
         let index = self
             .pending
             .iter()
@@ -242,7 +246,7 @@ impl Controllers {
     }
 
     /// Instances switched away from during the step that just ended: stop them now.
-    pub fn take_retiring(&mut self) -> Vec<u64> {
+    pub fn take_retiring(&mut self) -> Vec<InstanceId> {
         std::mem::take(&mut self.retiring)
     }
 }
@@ -259,20 +263,21 @@ mod tests {
         assert_eq!(c.next_scheduled(0, 5), None, "not yet within reach");
         assert_eq!(c.next_scheduled(5, 5), Some((10, pd.clone())));
         let id = c.new_instance();
-        assert_eq!(id, instance::CONTROLLER + 1);
+        assert_eq!(id, InstanceId::controller(1));
         let kind = Kind::Spawned(pd.clone());
         c.add_pending(Pending { instance: id, kind, due: Some(10), why: Why::Scheduled });
         assert_eq!(c.next_scheduled(19, 5), None, "one scripted swap at a time");
         assert!(c.activate(9, |_| true).is_none(), "not due yet");
         assert_eq!(c.due_by(10).collect::<Vec<_>>(), vec![id]);
         let (old, next) = c.activate(10, |_| false).expect("due");
-        assert_eq!((old, next.instance, c.active()), (100, id, id));
+        assert_eq!((old, next.instance, c.active()), (InstanceId::FIRST_CONTROLLER, id, id));
         assert_eq!(c.replacement(), pd);
-        assert_eq!(c.take_retiring(), vec![100]);
+        assert_eq!(c.take_retiring(), vec![InstanceId::FIRST_CONTROLLER]);
         assert!(c.take_retiring().is_empty());
-        assert!(c.is_known(100) && c.is_retired(100) && !c.is_known(105));
+        let first = InstanceId::FIRST_CONTROLLER;
+        assert!(c.is_known(first) && c.is_retired(first) && !c.is_known(InstanceId::controller(5)));
         let requested = c.new_instance();
-        let why = Why::Requested { by: 7, step: 12, at: Instant::now() };
+        let why = Why::Requested { by: InstanceId::client(7), step: 12, at: Instant::now() };
         let kind = Kind::Spawned(ControllerSpec::Law(Law::Lqr3d));
         c.add_pending(Pending { instance: requested, kind, due: None, why });
         assert!(c.request_pending());
@@ -284,16 +289,16 @@ mod tests {
     fn an_attached_standby_is_promoted_and_replaced_by_the_first_controller() {
         let first = ControllerSpec::Law(Law::HsmcEso);
         let mut c = Controllers::new(first.clone(), Vec::new());
-        let attached = (1 << 40) + 77;
+        let attached = InstanceId::attached(77);
         c.attach(attached, "python3 mine.py");
         assert!(c.is_known(attached));
         assert_eq!(c.standbys().count(), 1);
-        let why = Why::Requested { by: 7, step: 3, at: Instant::now() };
-        assert!(c.promote(attached + 1, why).is_none(), "not a standby");
+        let why = Why::Requested { by: InstanceId::client(7), step: 3, at: Instant::now() };
+        assert!(c.promote(InstanceId::attached(78), why).is_none(), "not a standby");
         c.promote(attached, why).expect("standby");
         assert_eq!(c.standbys().count(), 0);
         let (old, next) = c.activate(4, |_| true).expect("ready");
-        assert_eq!((old, next.instance), (instance::CONTROLLER, attached));
+        assert_eq!((old, next.instance), (InstanceId::FIRST_CONTROLLER, attached));
         assert_eq!(c.replacement(), first, "an attached controller cannot be restarted");
     }
 }

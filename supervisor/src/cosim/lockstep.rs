@@ -15,13 +15,14 @@ use bus::samples::{
 };
 use bus::step_buffer::StepBuffer;
 use bus::{Bus, Publisher, Subscriber, Trust, Waiter, Wake, Wakeable, cleanup_stale_nodes};
+use sim::InstanceId;
 use sim::Scenario;
 use sim::decision;
 use sim::gate::{Approved, Gate, Refusal};
 use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule};
 use sim::metrics::{MetricsAccumulator, Summary};
 use sim::scenario::{ControllerSpec, ExecSpec};
-use sim::stages::{PlannerStage, instance};
+use sim::stages::PlannerStage;
 use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -82,12 +83,12 @@ impl Ports {
 const QUIET: Duration = Duration::from_millis(5);
 
 /// The instance id of a role that has exactly one process.
-fn fixed_instance(role: Role) -> u64 {
+fn fixed_instance(role: Role) -> InstanceId {
     match role {
-        Role::Plant => instance::PLANT,
-        Role::Estimator => instance::ESTIMATOR,
-        Role::Planner => instance::PLANNER,
-        Role::Controller => instance::CONTROLLER,
+        Role::Plant => InstanceId::PLANT,
+        Role::Estimator => InstanceId::ESTIMATOR,
+        Role::Planner => InstanceId::PLANNER,
+        Role::Controller => InstanceId::FIRST_CONTROLLER,
     }
 }
 
@@ -138,7 +139,7 @@ pub struct Supervisor<'a, S: SampleSink> {
     ended: Vec<Ended>,
     /// Instances that reported a failed step (ended by [`Self::drain_events`], restarted with
     /// that cause).
-    failed_steps: BTreeSet<u64>,
+    failed_steps: BTreeSet<InstanceId>,
     /// Consecutive completely silent missed deadlines, per role.
     silent: PerRole<u32>,
     /// The lockstep has started (a process that ends before is a start-up error).
@@ -157,7 +158,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         for role in [Role::Plant, Role::Estimator, Role::Planner] {
             procs.spawn(role, fixed_instance(role), None, None)?;
         }
-        spawn_controller(procs, instance::CONTROLLER, &scenario.controller.first())
+        spawn_controller(procs, InstanceId::FIRST_CONTROLLER, &scenario.controller.first())
     }
 
     /// The supervisor of a run whose processes `procs` were just started.
@@ -193,7 +194,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 controller: scenario.controller.first().describe(),
                 ..Summary::default()
             },
-            approved: Approved { tau_v: [0.0; 3], source: instance::SUPERVISOR, refusal: None },
+            approved: Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None },
             period,
             steps,
             step_deadline: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
@@ -230,7 +231,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let foreign = self.foreign_samples();
         if foreign > 0 {
             let text = format!("refused {foreign} samples of foreign publishers in all");
-            self.emit(self.steps, EventKind::Foreign, 0, &text)?;
+            self.emit(self.steps, EventKind::Foreign, InstanceId::NONE, &text)?;
         }
         let s = &mut self.summary;
         s.wall_time_s = self.run_start.elapsed().as_secs_f64();
@@ -252,12 +253,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     }
 
     fn header(&self, k: u64) -> Header {
-        Header { step: k, sim_time: k as f64 * self.period, sender: instance::SUPERVISOR }
+        Header { step: k, sim_time: k as f64 * self.period, sender: InstanceId::SUPERVISOR }
     }
 
     /// Logs an event of the supervisor and publishes it on the bus (for `ballbot swap` and
     /// other observers).
-    fn emit(&mut self, k: u64, kind: EventKind, subject: u64, text: &str) -> Result<()> {
+    fn emit(&mut self, k: u64, kind: EventKind, subject: InstanceId, text: &str) -> Result<()> {
         let e = event(k, self.period, kind, subject, text);
         self.sink.record(&e);
         self.ports.events_out.publish(&e)?;
@@ -274,7 +275,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             active_pid: self.procs.pid_of(active).map_or(0, u64::from),
             decided: u64::from(decided.is_some()),
             tau_v: decided.map_or([0.0; 3], |a| a.tau_v),
-            source: decided.map_or(0, |a| a.source),
+            source: decided.map_or(InstanceId::NONE, |a| a.source),
         };
         self.ports.gos.publish(&go)?;
         self.go_out = Some(step);
@@ -427,7 +428,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     }
 
     /// The instance currently serving `role`.
-    fn instance_of(&self, role: Role) -> u64 {
+    fn instance_of(&self, role: Role) -> InstanceId {
         match role {
             Role::Controller => self.controllers.active(),
             r => fixed_instance(r),
@@ -495,8 +496,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Processes that must be ready before the `Go` of `step`: restarted components, the
     /// controllers due by that step, and at start-up everyone.
-    fn unready(&self, step: u64) -> impl Iterator<Item = u64> + '_ {
-        [instance::PLANT, instance::ESTIMATOR, instance::PLANNER]
+    fn unready(&self, step: u64) -> impl Iterator<Item = InstanceId> + '_ {
+        [InstanceId::PLANT, InstanceId::ESTIMATOR, InstanceId::PLANNER]
             .into_iter()
             .chain(std::iter::once(self.controllers.active()))
             .chain(self.controllers.due_by(step))
@@ -556,7 +557,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Drops requested swaps whose process did not get ready within the start-up deadline.
     fn expire_requests(&mut self, k: u64) -> Result<()> {
-        let stuck: Vec<u64> = self
+        let stuck: Vec<InstanceId> = self
             .controllers
             .undue()
             .filter(|id| {
@@ -600,16 +601,16 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             } else {
                 missed = true;
                 let text = decision::deadline_miss(k, &["plant output"], Role::Plant.name());
-                self.emit(k, EventKind::DeadlineMiss, instance::PLANT, &text)?;
+                self.emit(k, EventKind::DeadlineMiss, InstanceId::PLANT, &text)?;
                 let waited = self.step_start.elapsed().as_secs_f64() * 1e3;
                 let text = format!("step {k}: waited {waited:.1} ms for the plant");
-                self.emit(k, EventKind::Info, instance::PLANT, &text)?;
+                self.emit(k, EventKind::Info, InstanceId::PLANT, &text)?;
                 silent = if slots.heard.plant { 0 } else { silent + 1 };
                 if silent < HUNG_DEADLINES {
                     deadline += self.step_deadline;
                     continue;
                 }
-                let Some(exit) = self.procs.kill(instance::PLANT) else {
+                let Some(exit) = self.procs.kill(InstanceId::PLANT) else {
                     bail!("step {k}: the plant process is gone");
                 };
                 Ended { exit, hung: true, noticed: Instant::now(), step: k }
@@ -706,7 +707,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Logs each publisher the supervisor's subscribers refused since the last call.
     fn report_foreign(&mut self) -> Result<()> {
         for foreign in self.ports.guarded().iter().flat_map(|s| s.take_foreign()) {
-            self.emit(self.current, EventKind::Foreign, 0, &foreign.describe())?;
+            self.emit(self.current, EventKind::Foreign, InstanceId::NONE, &foreign.describe())?;
         }
         Ok(())
     }
@@ -720,7 +721,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     fn drain_events(&mut self) -> Result<()> {
         let mut events = Vec::new();
         self.ports.events.drain(|e| {
-            if e.header.sender != instance::SUPERVISOR {
+            if e.header.sender != InstanceId::SUPERVISOR {
                 events.push(e);
             }
         })?;
@@ -772,7 +773,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             ))
         } else if self.controllers.is_known(id) && !self.controllers.is_retired(id) {
             None
-        } else if id >= protocol::ATTACH_BASE && !self.controllers.is_known(id) {
+        } else if id.is_attached() && !self.controllers.is_known(id) {
             self.controllers.attach(id, join.text());
             self.procs.attach(id, join.pid as u32);
             self.trust.admit(join.pid as u32);
@@ -786,7 +787,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             header: self.header(k),
             instance: id,
             admitted: u64::from(refusal.is_none()),
-            takes_over: u64::from(id != instance::CONTROLLER),
+            takes_over: u64::from(id != InstanceId::FIRST_CONTROLLER),
             ..self.admission
         };
         let answer = answer.with_text(refusal.as_deref().unwrap_or_default());
@@ -847,12 +848,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.current,
             match why {
                 Why::Requested { by, .. } => by,
-                _ => instance::SUPERVISOR,
+                _ => InstanceId::SUPERVISOR,
             },
         );
         let promoted = text
             .trim()
-            .parse::<u64>()
+            .parse::<InstanceId>()
             .ok()
             .and_then(|id| self.controllers.promote(id, why).map(|()| id));
         let text = match promoted {
@@ -871,7 +872,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Answers `ballbot ps`: one event per process (role, instance, pid, state, what it is),
     /// then `end`. Published only: the answer is not part of the run's log.
-    fn list_processes(&mut self, by: u64) -> Result<()> {
+    fn list_processes(&mut self, by: InstanceId) -> Result<()> {
         let mut lines = Vec::new();
         for (role, id, pid, ready) in self.procs.list() {
             let state = if role != Role::Controller {
@@ -1077,13 +1078,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 // step is decided by the supervisor.
                 self.go_out = None;
                 let history = catch_up::History::replay(&history);
-                self.procs.spawn(role, instance::PLANT, None, Some(history))
+                self.procs.spawn(role, InstanceId::PLANT, None, Some(history))
             }
             Role::Estimator => {
                 let history = self.estimator_history()?;
-                self.procs.spawn(role, instance::ESTIMATOR, None, Some(history))
+                self.procs.spawn(role, InstanceId::ESTIMATOR, None, Some(history))
             }
-            Role::Planner => self.procs.spawn(role, instance::PLANNER, None, None),
+            Role::Planner => self.procs.spawn(role, InstanceId::PLANNER, None, None),
             Role::Controller => {
                 let pending = self.controllers.drop_pending(exit.instance);
                 let (spec, due, why) = match pending {
@@ -1120,7 +1121,7 @@ fn take_into<T: bus::Sample>(
 
 /// Starts controller `id` as `spec` says: `ballbot node controller --law ...` or the external
 /// program.
-fn spawn_controller(procs: &mut Procs, id: u64, spec: &ControllerSpec) -> Result<()> {
+fn spawn_controller(procs: &mut Procs, id: InstanceId, spec: &ControllerSpec) -> Result<()> {
     match spec {
         ControllerSpec::Law(law) => procs.spawn(Role::Controller, id, Some(law.name()), None),
         ControllerSpec::Exec(exec) => procs.spawn_exec(id, exec),

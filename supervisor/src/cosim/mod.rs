@@ -47,9 +47,10 @@
 //!
 //! # Hot swap
 //!
-//! A new controller process gets a new instance id (`instance::CONTROLLER + n`); it idles until
-//! the supervisor makes it the active instance in a `Go` (the plant's tick says so), then takes over from that step's
-//! estimate ([`crate::roles`]); the old one is stopped with a targeted `Stop` after that step.
+//! A new controller process gets a new instance id ([`sim::InstanceId::controller`]); it idles
+//! until the supervisor makes it the active instance in a `Go` (the plant's tick says so), then
+//! takes over from that step's estimate ([`crate::roles`]); the old one is stopped with a
+//! targeted `Stop` after that step.
 //! Scripted swaps (`[[events]]`) switch at the step [`sim::lockstep::swap_schedule`] gives, as
 //! in the in-process runner (bit-identical samples); their process is started about
 //! [`SPAWN_AHEAD`] of wall time earlier, and the lockstep waits for it if it is not ready by
@@ -139,8 +140,8 @@ pub fn run_multi_process<S: SampleSink>(
         None => RunId::generate(),
     };
     let trust = Trust::new(&run, std::process::id());
-    let bus = Bus::open(&run, SUPERVISOR_ROLE, sim::stages::instance::SUPERVISOR)?
-        .trusting(trust.clone());
+    let bus =
+        Bus::open(&run, SUPERVISOR_ROLE, sim::InstanceId::SUPERVISOR)?.trusting(trust.clone());
     let ports = Ports::open(&bus)?;
     eprintln!("run id {run} (swap its controller with `ballbot swap {run} --controller <law>`)");
     let pinned = Pinned::here();

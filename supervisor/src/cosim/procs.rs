@@ -7,6 +7,7 @@ use crate::catch_up::History;
 use crate::roles::Role;
 use anyhow::{Context, Result, bail};
 use bus::RunId;
+use sim::InstanceId;
 use sim::scenario::ExecSpec;
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,7 +29,7 @@ enum Handle {
 /// One process of the run.
 struct Proc {
     role: Role,
-    instance: u64,
+    instance: InstanceId,
     handle: Handle,
     ready: bool,
     started: Instant,
@@ -40,7 +41,7 @@ pub struct Exit {
     /// Its role.
     pub role: Role,
     /// Its instance id.
-    pub instance: u64,
+    pub instance: InstanceId,
     /// How it ended (`None`: an attached process, whose status only its parent sees).
     pub status: Option<ExitStatus>,
 }
@@ -97,7 +98,7 @@ impl Procs {
     pub fn spawn(
         &mut self,
         role: Role,
-        instance: u64,
+        instance: InstanceId,
         law: Option<&str>,
         catch_up: Option<History>,
     ) -> Result<()> {
@@ -131,7 +132,7 @@ impl Procs {
 
     /// Starts an external controller as `instance`; it finds its run, instance id, CPU and
     /// doorbell page in the environment (`protocol::RUN_ENV`, ..., `bus::bells::PAGE_ENV`).
-    pub fn spawn_exec(&mut self, instance: u64, exec: &ExecSpec) -> Result<()> {
+    pub fn spawn_exec(&mut self, instance: InstanceId, exec: &ExecSpec) -> Result<()> {
         let l = &self.launcher;
         let Some((program, args)) = exec.argv.split_first() else {
             bail!("an exec controller needs a program");
@@ -164,7 +165,7 @@ impl Procs {
 
     /// Holds an attached controller process (pid `pid`) as `instance`; it is ready once its
     /// node announces itself (after its admission it still has to create its ports).
-    pub fn attach(&mut self, instance: u64, pid: u32) {
+    pub fn attach(&mut self, instance: InstanceId, pid: u32) {
         let handle = Handle::Attached(pid);
         let started = Instant::now();
         self.procs.push(Proc { role: Role::Controller, instance, handle, ready: false, started });
@@ -174,7 +175,7 @@ impl Procs {
     fn start(
         &mut self,
         role: Role,
-        instance: u64,
+        instance: InstanceId,
         mut command: std::process::Command,
         what: &str,
         catch_up: Option<Vec<u8>>,
@@ -193,27 +194,27 @@ impl Procs {
     }
 
     /// Marks `instance` as ready (its ComponentStart event arrived); false if it is unknown.
-    pub fn mark_ready(&mut self, instance: u64) -> bool {
+    pub fn mark_ready(&mut self, instance: InstanceId) -> bool {
         self.procs.iter_mut().find(|p| p.instance == instance).map(|p| p.ready = true).is_some()
     }
 
     /// Whether `instance` is running and has announced itself.
-    pub fn is_ready(&self, instance: u64) -> bool {
+    pub fn is_ready(&self, instance: InstanceId) -> bool {
         self.procs.iter().any(|p| p.instance == instance && p.ready)
     }
 
     /// Whether `instance` is among the processes not seen to exit.
-    pub fn is_running(&self, instance: u64) -> bool {
+    pub fn is_running(&self, instance: InstanceId) -> bool {
         self.procs.iter().any(|p| p.instance == instance)
     }
 
     /// The role of a running instance.
-    pub fn role_of(&self, instance: u64) -> Option<Role> {
+    pub fn role_of(&self, instance: InstanceId) -> Option<Role> {
         self.procs.iter().find(|p| p.instance == instance).map(|p| p.role)
     }
 
     /// How long ago `instance` was started.
-    pub fn age(&self, instance: u64) -> Option<Duration> {
+    pub fn age(&self, instance: InstanceId) -> Option<Duration> {
         self.procs.iter().find(|p| p.instance == instance).map(|p| p.started.elapsed())
     }
 
@@ -240,7 +241,7 @@ impl Procs {
     }
 
     /// Every process not seen to exit: role, instance, pid, whether it announced itself.
-    pub fn list(&self) -> impl Iterator<Item = (Role, u64, u32, bool)> + '_ {
+    pub fn list(&self) -> impl Iterator<Item = (Role, InstanceId, u32, bool)> + '_ {
         self.procs.iter().map(|p| {
             let pid = match &p.handle {
                 Handle::Child(child) => child.id(),
@@ -251,12 +252,12 @@ impl Procs {
     }
 
     /// The process id of `instance`, if it runs.
-    pub fn pid_of(&self, instance: u64) -> Option<u32> {
+    pub fn pid_of(&self, instance: InstanceId) -> Option<u32> {
         self.list().find(|(_, id, ..)| *id == instance).map(|(_, _, pid, _)| pid)
     }
 
     /// SIGKILLs `instance` and reaps it.
-    pub fn kill(&mut self, instance: u64) -> Option<Exit> {
+    pub fn kill(&mut self, instance: InstanceId) -> Option<Exit> {
         let index = self.procs.iter().position(|p| p.instance == instance)?;
         let p = self.procs.remove(index);
         let status = match p.handle {

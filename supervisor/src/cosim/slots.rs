@@ -3,7 +3,7 @@
 
 use crate::roles::Role;
 use bus::samples::command_flags::IDLE as IDLE_FLAG;
-use bus::samples::{Command, Estimate, Measurement, PlantTruth, Reference, Tick};
+use bus::samples::{Command, Estimate, InstanceId, Measurement, PlantTruth, Reference, Tick};
 use bus::step_buffer::StepBuffer;
 
 /// The samples of step `step` received so far.
@@ -184,8 +184,8 @@ pub enum Verdict {
 pub fn judge(
     c: &Command,
     step: u64,
-    active: u64,
-    known: impl Fn(u64) -> bool,
+    active: InstanceId,
+    known: impl Fn(InstanceId) -> bool,
     have: bool,
 ) -> Verdict {
     let sender = c.header.sender;
@@ -222,21 +222,23 @@ mod tests {
     use bus::samples::Header;
 
     fn command(step: u64, sender: u64, flags: u64) -> Command {
-        Command { header: Header { step, sim_time: 0.0, sender }, flags, ..Command::default() }
+        let header = Header { step, sim_time: 0.0, sender: InstanceId(sender) };
+        Command { header, flags, ..Command::default() }
     }
 
     #[test]
     fn only_the_active_instances_first_command_of_the_step_is_accepted() {
-        let known = |id| (100..=102).contains(&id);
-        assert_eq!(judge(&command(7, 101, 0), 7, 101, known, false), Verdict::Accept);
-        assert!(matches!(judge(&command(7, 101, 0), 7, 101, known, true), Verdict::Refuse(_)));
-        assert!(matches!(judge(&command(7, 100, 0), 7, 101, known, false), Verdict::Refuse(_)));
-        assert!(matches!(judge(&command(7, 666, 0), 7, 101, known, false), Verdict::Refuse(_)));
-        assert!(matches!(judge(&command(8, 101, 0), 7, 101, known, false), Verdict::Refuse(_)));
-        assert_eq!(judge(&command(6, 101, 0), 7, 101, known, false), Verdict::Ignore, "late");
-        assert_eq!(judge(&command(7, 102, IDLE_FLAG), 7, 101, known, false), Verdict::Ignore);
+        let known = |id: InstanceId| (100..=102).contains(&id.0);
+        let judged = |c: Command, taken: bool| judge(&c, 7, InstanceId(101), known, taken);
+        assert_eq!(judged(command(7, 101, 0), false), Verdict::Accept);
+        assert!(matches!(judged(command(7, 101, 0), true), Verdict::Refuse(_)));
+        assert!(matches!(judged(command(7, 100, 0), false), Verdict::Refuse(_)));
+        assert!(matches!(judged(command(7, 666, 0), false), Verdict::Refuse(_)));
+        assert!(matches!(judged(command(8, 101, 0), false), Verdict::Refuse(_)));
+        assert_eq!(judged(command(6, 101, 0), false), Verdict::Ignore, "late");
+        assert_eq!(judged(command(7, 102, IDLE_FLAG), false), Verdict::Ignore);
         assert!(
-            matches!(judge(&command(7, 666, IDLE_FLAG), 7, 101, known, false), Verdict::Refuse(_)),
+            matches!(judged(command(7, 666, IDLE_FLAG), false), Verdict::Refuse(_)),
             "a foreign process is refused even when it claims to be idle"
         );
     }

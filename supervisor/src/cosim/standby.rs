@@ -9,8 +9,9 @@
 //! history (about 150 bytes per step).
 
 use bus::samples::{Estimate, Header, Measurement, Reference, Tick};
+use sim::InstanceId;
 use sim::Scenario;
-use sim::stages::{EstimatorStage, PlannerStage, StageError, instance};
+use sim::stages::{EstimatorStage, PlannerStage, StageError};
 
 /// The supervisor's standby stages and the run's input history.
 #[derive(Debug)]
@@ -25,7 +26,7 @@ pub struct Standby {
 
 /// A standby sample says it came from the supervisor.
 fn from_supervisor(h: Header) -> Header {
-    Header { sender: instance::SUPERVISOR, ..h }
+    Header { sender: InstanceId::SUPERVISOR, ..h }
 }
 
 impl Standby {
