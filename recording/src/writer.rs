@@ -408,14 +408,14 @@ fn write_loop(
     // Commands taken since the thread last slept: a queue's worth means the caller may be
     // waiting on a full queue, and then the next sample is waited for, not slept over.
     let mut taken = 0;
+    let Queues { commands: rx, spare, capacity } = queues;
     loop {
         let wait =
             dirty_since.map_or(flush_interval, |t| flush_interval.saturating_sub(t.elapsed()));
-        let Queues { commands: rx, capacity, .. } = &queues;
         let command = match rx.try_recv() {
             Ok(command) => Some(command),
             Err(TryRecvError::Disconnected) => break,
-            Err(TryRecvError::Empty) if taken >= *capacity => {
+            Err(TryRecvError::Empty) if taken >= capacity => {
                 taken = 0;
                 match rx.recv_timeout(wait) {
                     Ok(command) => Some(command),
@@ -452,7 +452,7 @@ fn write_loop(
                 batch.clear();
                 // The recorder takes spares only when it has some; a full return queue (or a
                 // recorder that is finishing) drops the batch instead.
-                let _ = queues.spare.try_send(batch);
+                let _ = spare.try_send(batch);
             }
             Some(Command::Metadata(metadata)) => {
                 writer.write_metadata(&metadata).map_err(mc)?;
