@@ -11,10 +11,9 @@
 
 use std::collections::BTreeMap;
 
-use samples::{Command, Go, Header, Tick};
+use samples::{Command, Go, Header, InstanceId, Tick};
 
 use crate::gate::CommandCheck;
-use samples::InstanceId;
 
 /// What the plant has received for the steps it has not run yet.
 #[derive(Clone, Debug)]

@@ -6,8 +6,7 @@
 
 use crate::gate::{Approved, Gate, Refusal};
 use crate::scenario::MissPolicy;
-use samples::InstanceId;
-use samples::{Command, Estimate, EventKind, Reference};
+use samples::{Command, Estimate, EventKind, InstanceId, Reference};
 
 /// An event to log: its kind, the instance it is about, its text.
 #[derive(Clone, Debug, PartialEq)]

@@ -5,8 +5,7 @@
 use crate::scenario::{MissPolicy, Scenario};
 use crate::stages::{ControllerStage, StageError};
 use controller::torque::TorqueMap;
-use samples::InstanceId;
-use samples::{Command, Estimate, EventKind, Reference};
+use samples::{Command, Estimate, EventKind, InstanceId, Reference};
 
 /// Why a command was refused.
 #[derive(Clone, Copy, Debug, PartialEq)]
