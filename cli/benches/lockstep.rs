@@ -1,7 +1,9 @@
 //! Wall time per lockstep step of scenario 1 (1 kHz, 25 000 steps), multi-process against
 //! in-process, without MCAP logging, with it (uncompressed, the default) and with zstd chunks.
 //! Runs `ballbot run` as a user would (`--rerun off`), alternating the configurations so that
-//! they share the machine's load, and prints the median over the repetitions of each.
+//! they share the machine's load, and prints the median over the repetitions of each, the
+//! lockstep's waits for the MCAP writer, and the cost of logging as the median of the ratios of
+//! runs made back to back.
 //!
 //! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 5). The wall time is
 //! the summary's `wall_time_s`: the lockstep from the first tick to the last step, without
@@ -21,42 +23,53 @@ const CONFIGS: [(&str, &[&str]); 6] = [
 
 mod common;
 
-use common::{median, us_per_step};
+use common::{RunFigures, median, run_figures};
 
-/// Microseconds per step of one run of scenario 1.
-fn run_once(extra: &[&str], out: &Path) -> f64 {
+/// One run of scenario 1.
+fn run_once(extra: &[&str], out: &Path) -> RunFigures {
     let mut args = vec!["scenarios/rest_to_rest.toml"];
     args.extend(extra);
-    us_per_step(&args, out)
+    run_figures(&args, out)
 }
 
 fn main() {
     let repetitions: usize =
         std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
     let out = std::env::temp_dir().join(format!("ballbot-bench-{}", std::process::id()));
-    let mut times = vec![Vec::new(); CONFIGS.len()];
+    let (mut times, mut waits) = (vec![Vec::new(); CONFIGS.len()], vec![0; CONFIGS.len()]);
     for _ in 0..repetitions {
         for (i, (_, extra)) in CONFIGS.iter().enumerate() {
-            times[i].push(run_once(extra, &out));
+            let run = run_once(extra, &out);
+            times[i].push(run.us_per_step);
+            waits[i] += run.log_waits;
         }
     }
     let _ = std::fs::remove_dir_all(&out);
     let medians: Vec<f64> = times.iter().map(|t| median(t.clone())).collect();
     println!("scenario 1 (rest_to_rest), 25001 steps of 1 ms, {repetitions} runs each, medians:");
-    for ((name, _), (m, t)) in CONFIGS.iter().zip(medians.iter().zip(&times)) {
+    println!("  (waits: times the lockstep found the MCAP writer's queue full, all runs)");
+    for (((name, _), (m, t)), w) in CONFIGS.iter().zip(medians.iter().zip(&times)).zip(&waits) {
         let all: Vec<String> = t.iter().map(|x| format!("{x:.1}")).collect();
-        println!("  {name:<24} {m:7.1} us/step  {:6.1}x real time   [{}]", 1e3 / m, all.join(", "));
+        println!(
+            "  {name:<24} {m:7.1} us/step  {:6.1}x real time  {w:5} waits   [{}]",
+            1e3 / m,
+            all.join(", ")
+        );
     }
-    let cost = |with: f64, without: f64| (with / without - 1.0) * 100.0;
-    println!(
-        "  MCAP logging costs {:+.1} % multi-process, {:+.1} % in-process",
-        cost(medians[0], medians[1]),
-        cost(medians[2], medians[3])
-    );
-    println!(
-        "  MCAP logging with zstd costs {:+.1} % multi-process, {:+.1} % in-process",
-        cost(medians[4], medians[1]),
-        cost(medians[5], medians[3])
-    );
+    // A configuration's cost against another: the median over the repetitions of the ratio of
+    // their runs, which ran back to back (robust against the machine's speed moving between
+    // repetitions), beside the ratio of their medians.
+    let cost = |with: usize, without: usize| {
+        let ratios = times[with].iter().zip(&times[without]).map(|(w, wo)| w / wo).collect();
+        let percent = |r: f64| (r - 1.0) * 100.0;
+        (percent(median(ratios)), percent(medians[with] / medians[without]))
+    };
+    for (what, with_mp, with_ip) in [("MCAP", 0, 2), ("MCAP with zstd", 4, 5)] {
+        let ((mp, mp_medians), (ip, ip_medians)) = (cost(with_mp, 1), cost(with_ip, 3));
+        println!(
+            "  {what} costs {mp:+.1} % multi-process, {ip:+.1} % in-process (medians of the \
+             run-by-run ratios; of the medians {mp_medians:+.1} % and {ip_medians:+.1} %)"
+        );
+    }
     println!("  multi-process / in-process (no MCAP): {:.1}x", medians[1] / medians[3]);
 }

@@ -11,9 +11,17 @@ pub fn root() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Microseconds per lockstep step of `ballbot run <args> --rerun off --out <out>`, from its
-/// summary's `wall_time_s` (the lockstep alone, without start-up and planning).
-pub fn us_per_step(args: &[&str], out: &Path) -> f64 {
+/// One `ballbot run` as the benchmarks see it.
+pub struct RunFigures {
+    /// Microseconds per lockstep step, from the summary's `wall_time_s` (the lockstep alone,
+    /// without start-up and planning).
+    pub us_per_step: f64,
+    /// Times the lockstep waited for the MCAP writer (0 without MCAP).
+    pub log_waits: u64,
+}
+
+/// The figures of `ballbot run <args> --rerun off --out <out>`, from its `summary.json`.
+pub fn run_figures(args: &[&str], out: &Path) -> RunFigures {
     let output = Command::new(env!("CARGO_BIN_EXE_ballbot"))
         .current_dir(root())
         .arg("run")
@@ -27,7 +35,13 @@ pub fn us_per_step(args: &[&str], out: &Path) -> f64 {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let wall = summary["wall_time_s"].as_f64().unwrap();
     let steps = summary["steps"].as_f64().unwrap() + 1.0;
-    wall / steps * 1e6
+    let log_waits = summary["recording"]["backpressure_events"].as_u64().unwrap_or(0);
+    RunFigures { us_per_step: wall / steps * 1e6, log_waits }
+}
+
+/// Microseconds per lockstep step of `ballbot run <args> --rerun off --out <out>`.
+pub fn us_per_step(args: &[&str], out: &Path) -> f64 {
+    run_figures(args, out).us_per_step
 }
 
 /// The median of `v`.
