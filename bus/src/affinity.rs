@@ -7,9 +7,9 @@
 //! scenario 1). The supervisor is not a hand-over of the chain (the plant takes its commands
 //! directly), so its lockstep thread runs on another core, deciding each step while the chain
 //! runs the next (except under `--realtime`, where each step waits for the supervisor anyway
-//! and waking an idle core across cores every step costs more than the step). Start-up work (planning, catch-up replay) runs before a process pins itself,
-//! anywhere, and threads off the lockstep (the MCAP writer, the Rerun sink, the planner) keep
-//! the whole mask.
+//! and waking an idle core across cores every step costs more than the step). Start-up work
+//! (planning, catch-up replay) runs before a process pins itself, anywhere, and threads off the
+//! lockstep (the MCAP writer, the Rerun sink, the planner) keep the whole mask.
 //!
 //! Pinning is best effort: where the system refuses it, the run goes on unpinned.
 

@@ -173,9 +173,9 @@ struct BuiltIn {
 }
 
 /// The tick goes out first (a controller reads it when the step's estimate wakes it), the
-/// truth before the measurement: the supervisor sleeps only on the command, so every sample
-/// of the step it drains must be published before the chain moves on (a plant preempted
-/// between two publishes would otherwise leave the truth behind the command).
+/// truth before the measurement: every sample of the step must be out before the chain moves
+/// on, so that the supervisor, which takes a step's samples as it finds them (and under
+/// `--realtime` wakes only on the command), never finds the command before the truth.
 impl Component for PlantNode {
     type Inputs = Actuation;
     type Outputs = (Tick, PlantTruth, Measurement);

@@ -314,12 +314,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     fn step(&mut self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
         (self.current, self.command_taken) = (k, false);
         self.step_start = Instant::now();
-        if !self.early_events.is_empty() {
-            let (now, later) = std::mem::take(&mut self.early_events)
-                .into_iter()
-                .partition::<Vec<_>, _>(|e| e.header.step <= k);
-            self.early_events = later;
-            now.iter().for_each(|e| self.sink.record(e));
+        for e in self.early_events.extract_if(.., |e| e.header.step <= k) {
+            self.sink.record(&e);
         }
         self.go_ahead()?;
         let mut slots = StepSlots::new(k);
@@ -950,8 +946,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Restarts (or forgets) every process that has ended.
     fn handle_ended(&mut self) -> Result<()> {
         let k = self.current;
-        let (due, later) = std::mem::take(&mut self.ended).into_iter().partition(|e| e.step <= k);
-        self.ended = later;
+        let due: Vec<Ended> = self.ended.extract_if(.., |e| e.step <= k).collect();
         for e in due {
             let id = e.exit.instance;
             let expected = e.exit.role == Role::Controller

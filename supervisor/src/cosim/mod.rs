@@ -8,11 +8,12 @@
 //! `Go` is decided, the command of `k - 1` passing the gate's check ([`sim::arbiter`]); it
 //! publishes the [`Tick`](bus::samples::Tick) (what it applies, who answers `k`), truth and
 //! measurement; the estimator and the controller follow. The supervisor is beside the chain,
-//! on another core: as it begins to collect step `k` it publishes the undecided `Go` of `k + 1`
-//! when that boundary has nothing to do; it sleeps on the commands, events and control
-//! requests (one doorbell, [`bus::bells`]) until the samples of `k` are in (the command is the
-//! last to come) or the deadline `timing.step_deadline_ms` passes; it logs the samples in
-//! lockstep order and runs [`sim::gate::Gate`] (its fallback controller lives here, so it
+//! on another core: as it begins to collect step `k` it publishes undecided `Go`s up to
+//! [`GO_AHEAD`] steps ahead for the steps whose boundary has nothing to do; it waits on events
+//! and control requests (one doorbell, [`bus::bells`]) and looks at the chain every [`POLL`]
+//! (under `--realtime` the commands wake it too) until the samples of `k` are in (the command
+//! is the last to come) or the deadline `timing.step_deadline_ms` passes; it logs the samples
+//! in lockstep order and runs [`sim::gate::Gate`] (its fallback controller lives here, so it
 //! cannot die with the components). A missing or refused command, a boundary with work to do
 //! or pacing make it publish a decided `Go` of `k + 1` after the decision.
 //!
