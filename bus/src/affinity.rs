@@ -11,8 +11,12 @@
 //! (planning, catch-up replay) runs before a process pins itself, anywhere, and threads off the
 //! lockstep (the MCAP writer, the Rerun sink, the planner) keep the whole mask.
 //!
+//! A thread that joins the chain's core ([`join_chain`]) yields the core before it sleeps
+//! when it waits (see [`crate::bells`]), so that a hand-over is one task switch.
+//!
 //! Pinning is best effort: where the system refuses it, the run goes on unpinned.
 
+use std::cell::Cell;
 use std::os::unix::process::CommandExt;
 use std::process::Command;
 
@@ -82,9 +86,22 @@ fn current_cpu() -> Option<usize> {
     usize::try_from(unsafe { libc::sched_getcpu() }).ok()
 }
 
-/// Pins the calling thread to `cpu`; false if the system refused.
-pub fn pin_current_thread(cpu: usize) -> bool {
-    CpuMask::single(cpu).apply_to_current_thread()
+thread_local! {
+    /// Whether the thread joined the chain's core ([`join_chain`]).
+    static ON_CHAIN_CORE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Pins the calling thread to the chain's core `cpu`, where its waiters yield the core before
+/// they sleep (see [`crate::bells`]); false if the system refused (it then sleeps at once).
+pub fn join_chain(cpu: usize) -> bool {
+    let pinned = CpuMask::single(cpu).apply_to_current_thread();
+    ON_CHAIN_CORE.set(pinned);
+    pinned
+}
+
+/// Whether the calling thread runs on the chain's core ([`join_chain`]).
+pub(crate) fn on_chain_core() -> bool {
+    ON_CHAIN_CORE.get()
 }
 
 /// The calling thread pinned to the CPU it was running on; its mask is restored when dropped.
@@ -99,7 +116,7 @@ impl Pinned {
     pub fn here() -> Option<Self> {
         let original = CpuMask::of_current_thread()?;
         let cpu = current_cpu()?;
-        pin_current_thread(cpu).then_some(Self { cpu, original })
+        CpuMask::single(cpu).apply_to_current_thread().then_some(Self { cpu, original })
     }
 
     /// The CPU.

@@ -1,8 +1,26 @@
 //! Doorbells: how a publisher wakes the processes that sleep on its topic. One page of shared
 //! memory per run holds a slot per [`Waiter`](crate::Waiter): a futex word, whether its owner
-//! sleeps on it, the topics it waits for, and its owner's pid. A publish bumps the word of
-//! every slot that waits for the topic and makes a `futex` wake call only for a slot whose
-//! owner sleeps.
+//! sleeps on it, the topics it waits for, and its owner's pid. Beside the slots, per topic, the
+//! set of slots that wait for it (changed only when a waiter comes or goes, so every core keeps
+//! it cached) and a count of the samples published on it. A publish bumps its topic's count
+//! and the word of every slot in its set, and makes a `futex` wake call only for a slot whose
+//! owner sleeps. A [`Subscriber`](crate::Subscriber) that found its queue empty looks again
+//! only once its topic's count has moved (or after many calls, for samples of a foreign process
+//! that does not ring the run's page).
+//!
+//! # Yielding before sleeping
+//!
+//! A thread on the chain's core ([`affinity::join_chain`](crate::affinity::join_chain)) does
+//! not go to sleep at once: it first gives the core away with `sched_yield` until it is rung,
+//! for at most [`YIELD_LIMIT`], and only then sleeps. The chain's processes take turns on that
+//! core, so the one whose input is published next is the one the core goes to, and neither
+//! side calls `futex`: the publisher sees its reader awake (no wake call) and the reader needs
+//! no timer. A hand-over is then one `sched_yield` and one task switch instead of a `futex`
+//! wake, a `futex` wait with its timer and the switches around them (`cargo bench -p cli
+//! --bench handover`, rings `bus` and `bus, yielding`). A yielding thread takes no time from one
+//! that works on its core (it gives the core back at once), only from an idle core. A waiter
+//! whose last wait outlasted [`YIELD_LIMIT`] (the chain paced by `--realtime`, or waiting for
+//! a slow process) sleeps at once next time.
 //!
 //! The samples themselves still go through iceoryx2 (zero copy); only the wake-up is ours.
 //! iceoryx2's event services wake a listener through a Unix datagram socket (`sendto`,
@@ -49,15 +67,21 @@ use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::ptr::NonNull;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU32, Ordering};
-use std::time::Duration;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
+use crate::affinity;
 use crate::error::BusError;
 use crate::run_id::{NAME_ROOT, RunId};
 use crate::topic::Topic;
 
-/// Waiters one run can have at once (every port of every process, with room for restarts).
+/// Waiters one run can have at once (every port of every process, with room for restarts):
+/// the bits of a topic's set of waiters.
 pub const SLOTS: usize = 64;
+
+/// How long a waiter on the chain's core yields the core before it sleeps (see the module
+/// documentation): several steps of the lockstep.
+pub const YIELD_LIMIT: Duration = Duration::from_micros(100);
 
 /// Size of a page's file in bytes.
 pub const PAGE_BYTES: usize = std::mem::size_of::<Page>();
@@ -95,9 +119,17 @@ struct Slot {
     owner: AtomicU32,
 }
 
+/// Samples published on one topic (a cache line, written by each publish on it).
+#[repr(C, align(64))]
+struct Count(AtomicU64);
+
 /// The shared page.
 #[repr(C)]
 struct Page {
+    /// Per topic, the slots that wait for it (bit i: slot i).
+    waiters: [AtomicU64; Topic::ALL.len()],
+    /// Per topic, the samples published on it.
+    published: [Count; Topic::ALL.len()],
     slots: [Slot; SLOTS],
 }
 
@@ -389,21 +421,51 @@ impl Doorbells {
         path_of(&self.name)
     }
 
-    fn slots(&self) -> &[Slot; SLOTS] {
+    fn page(&self) -> &Page {
         // SAFETY: the mapping lives as long as `self` and holds a `Page` (all atomics, valid
         // when zeroed).
-        unsafe { &self.page.as_ref().slots }
+        unsafe { self.page.as_ref() }
     }
 
-    /// Wakes every waiter of `topic`: bumps its word, and calls the kernel if it sleeps.
+    fn slots(&self) -> &[Slot; SLOTS] {
+        &self.page().slots
+    }
+
+    /// The set of slots that wait for `topic`.
+    fn waiters(&self, topic: Topic) -> &AtomicU64 {
+        &self.page().waiters[topic as usize]
+    }
+
+    /// Adds slot `index` to (`join`) or removes it from the sets of waiters of the topics in
+    /// `mask`.
+    fn enlist(&self, index: usize, mask: u32, join: bool) {
+        for topic in Topic::ALL.into_iter().filter(|t| mask & bit(*t) != 0) {
+            if join {
+                self.waiters(topic).fetch_or(1 << index, Ordering::SeqCst);
+            } else {
+                self.waiters(topic).fetch_and(!(1 << index), Ordering::SeqCst);
+            }
+        }
+    }
+
+    /// How many samples were published on `topic` so far (rung, to be exact: every
+    /// [`Publisher`](crate::Publisher) rings after it sends). A receiver that reads this before
+    /// finding its queue empty has every sample counted in it.
+    pub(crate) fn published(&self, topic: Topic) -> u64 {
+        self.page().published[topic as usize].0.load(Ordering::SeqCst)
+    }
+
+    /// Wakes every waiter of `topic` (call it after sending the sample): counts the sample,
+    /// bumps each waiter's word, and calls the kernel for a waiter that sleeps.
     pub(crate) fn ring(&self, topic: Topic) {
-        let bit = bit(topic);
-        for slot in self.slots() {
-            if slot.topics.load(Ordering::Acquire) & bit != 0 {
-                slot.word.fetch_add(1, Ordering::SeqCst);
-                if slot.sleeping.load(Ordering::SeqCst) != 0 {
-                    futex_wake(&slot.word);
-                }
+        self.page().published[topic as usize].0.fetch_add(1, Ordering::SeqCst);
+        let mut waiters = self.waiters(topic).load(Ordering::SeqCst);
+        while waiters != 0 {
+            let slot = &self.slots()[waiters.trailing_zeros() as usize];
+            waiters &= waiters - 1;
+            slot.word.fetch_add(1, Ordering::SeqCst);
+            if slot.sleeping.load(Ordering::SeqCst) != 0 {
+                futex_wake(&slot.word);
             }
         }
     }
@@ -414,7 +476,7 @@ impl Doorbells {
         let me = std::process::id();
         let mask = topics.iter().fold(0, |m, t| m | bit(*t));
         let mut bell = None;
-        for slot in self.slots() {
+        for (index, slot) in self.slots().iter().enumerate() {
             let owner = slot.owner.load(Ordering::Acquire);
             let gone = owner != 0 && owner != me && is_gone(owner);
             let wanted = (bell.is_none() && owner == 0) || gone;
@@ -427,11 +489,14 @@ impl Doorbells {
                 continue;
             }
             slot.sleeping.store(0, Ordering::SeqCst);
+            self.enlist(index, slot.topics.swap(0, Ordering::SeqCst), false);
             if bell.is_none() {
-                slot.topics.store(mask, Ordering::Release);
-                bell = Some(Bell { slot, seen: slot.word.load(Ordering::SeqCst) });
+                slot.topics.store(mask, Ordering::SeqCst);
+                self.enlist(index, mask, true);
+                let seen = slot.word.load(Ordering::SeqCst);
+                let patient = affinity::on_chain_core();
+                bell = Some(Bell { bells: self, index, seen, yields: patient });
             } else {
-                slot.topics.store(0, Ordering::Release);
                 slot.owner.store(0, Ordering::Release);
             }
         }
@@ -458,34 +523,57 @@ impl Drop for Doorbells {
 
 /// A claimed slot: what one [`Waiter`](crate::Waiter) sleeps on. Freed when dropped.
 pub(crate) struct Bell<'a> {
-    slot: &'a Slot,
+    bells: &'a Doorbells,
+    index: usize,
     /// The word when the waiter last woke: a different value means it was rung since.
     seen: u32,
+    /// Whether the next wait yields the core before it sleeps (see the module documentation).
+    yields: bool,
 }
 
 impl Bell<'_> {
-    /// Sleeps until the bell is rung or `timeout` passes (returns at once if it was rung since
-    /// the last return). True if it was rung. A signal may end the sleep early.
+    fn slot(&self) -> &Slot {
+        &self.bells.slots()[self.index]
+    }
+
+    fn rung(&self) -> bool {
+        self.slot().word.load(Ordering::SeqCst) != self.seen
+    }
+
+    /// Waits until the bell is rung or `timeout` passes (returns at once if it was rung since
+    /// the last return): on the chain's core it first yields the core, then it sleeps. True if
+    /// it was rung. A signal may end the sleep early.
     pub(crate) fn wait(&mut self, timeout: Duration) -> bool {
-        let slot = self.slot;
-        if slot.word.load(Ordering::SeqCst) == self.seen && !timeout.is_zero() {
+        let start = Instant::now();
+        if self.yields && !timeout.is_zero() {
+            let limit = YIELD_LIMIT.min(timeout);
+            while !self.rung() && start.elapsed() < limit {
+                // SAFETY: no preconditions; it cannot fail on Linux.
+                unsafe { libc::sched_yield() };
+            }
+        }
+        let left = timeout.saturating_sub(start.elapsed());
+        if !self.rung() && !left.is_zero() {
+            let slot = self.slot();
             slot.sleeping.store(1, Ordering::SeqCst);
-            // The kernel sleeps only if the word is still `seen`, so a ring between the load
+            // The kernel sleeps only if the word is still `seen`, so a ring between the check
             // above and this call is not lost.
-            futex_wait(&slot.word, self.seen, timeout);
+            futex_wait(&slot.word, self.seen, left);
             slot.sleeping.store(0, Ordering::SeqCst);
         }
-        let now = slot.word.load(Ordering::SeqCst);
+        let now = self.slot().word.load(Ordering::SeqCst);
         let rung = now != self.seen;
         self.seen = now;
+        self.yields = affinity::on_chain_core() && start.elapsed() < YIELD_LIMIT;
         rung
     }
 }
 
 impl Drop for Bell<'_> {
     fn drop(&mut self) {
-        self.slot.topics.store(0, Ordering::Release);
-        self.slot.owner.store(0, Ordering::Release);
+        let slot = self.slot();
+        self.bells.enlist(self.index, slot.topics.swap(0, Ordering::SeqCst), false);
+        slot.owner.store(0, Ordering::Release);
     }
 }
 
@@ -543,6 +631,73 @@ mod tests {
     }
 
     #[test]
+    fn a_ring_counts_its_sample_and_bumps_only_the_waiters_of_its_topic() {
+        let id = run("sets");
+        let bells = Doorbells::create(&id).unwrap();
+        let (mut ticks, mut commands) =
+            (bells.claim(&[Topic::Tick]).unwrap(), bells.claim(&[Topic::Command]).unwrap());
+        assert_eq!(bells.waiters(Topic::Tick).load(Ordering::SeqCst), 1 << ticks.index);
+        assert_eq!(bells.waiters(Topic::Command).load(Ordering::SeqCst), 1 << commands.index);
+        bells.ring(Topic::Tick);
+        bells.ring(Topic::Tick);
+        assert_eq!((bells.published(Topic::Tick), bells.published(Topic::Command)), (2, 0));
+        assert!(ticks.wait(Duration::ZERO), "rung");
+        assert!(!commands.wait(Duration::ZERO), "another topic's waiter is left alone");
+        let index = ticks.index;
+        drop(ticks);
+        assert_eq!(bells.waiters(Topic::Tick).load(Ordering::SeqCst), 0, "left the set");
+        let word = bells.slots()[index].word.load(Ordering::SeqCst);
+        bells.ring(Topic::Tick);
+        assert_eq!(bells.slots()[index].word.load(Ordering::SeqCst), word, "a free slot");
+        assert_eq!(bells.published(Topic::Tick), 3, "counted without a waiter too");
+        drop(commands);
+        bells.remove().unwrap();
+    }
+
+    #[test]
+    fn a_waiter_on_the_chain_core_yields_unless_its_last_wait_outlasted_the_limit() {
+        let id = run("yield");
+        let bells = Doorbells::create(&id).unwrap();
+        // SAFETY: no preconditions.
+        let cpu = unsafe { libc::sched_getcpu() } as usize;
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let mut bell = bells.claim(&[Topic::Go]).unwrap();
+                assert!(!bell.yields, "off the chain's core a waiter sleeps at once");
+                assert!(!bell.wait(Duration::from_millis(1)));
+                assert!(!bell.yields);
+            });
+        });
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                assert!(affinity::join_chain(cpu), "pinning is allowed here");
+                let mut bell = bells.claim(&[Topic::Go]).unwrap();
+                assert!(bell.yields, "on the chain's core");
+                assert!(!bell.wait(YIELD_LIMIT * 20), "nothing rang");
+                assert!(!bell.yields, "the wait outlasted the limit: sleep at once next time");
+                bells.ring(Topic::Go);
+                assert!(bell.wait(Duration::from_secs(5)));
+                assert!(bell.yields, "a short wait: yield again");
+                // Rung from the same core while the waiter yields, and (after 20 ms) while it
+                // sleeps: both wake it.
+                for pause in [Duration::ZERO, Duration::from_millis(20)] {
+                    let bells = &bells;
+                    let ringer = s.spawn(move || {
+                        affinity::join_chain(cpu);
+                        std::thread::sleep(pause);
+                        bells.ring(Topic::Go);
+                    });
+                    let start = Instant::now();
+                    assert!(bell.wait(Duration::from_secs(5)), "woken");
+                    assert!(start.elapsed() < Duration::from_secs(4));
+                    ringer.join().unwrap();
+                }
+            });
+        });
+        bells.remove().unwrap();
+    }
+
+    #[test]
     fn a_ring_before_the_wait_is_not_lost() {
         let id = run("early");
         let bells = Doorbells::create(&id).unwrap();
@@ -566,7 +721,7 @@ mod tests {
         let err = err.to_string();
         assert!(err.contains("slots are taken"), "{err}");
         drop(held);
-        assert!(std::ptr::eq(bells.claim(&[Topic::Tick]).unwrap().slot, &bells.slots()[0]));
+        assert!(std::ptr::eq(bells.claim(&[Topic::Tick]).unwrap().slot(), &bells.slots()[0]));
         bells.remove().unwrap();
     }
 
@@ -580,10 +735,15 @@ mod tests {
             slot.owner.store(gone.id(), Ordering::SeqCst);
             slot.topics.store(bit(Topic::Tick), Ordering::SeqCst);
         }
+        bells.waiters(Topic::Tick).store(u64::MAX, Ordering::SeqCst);
         let bell = bells.claim(&[Topic::Stop]).expect("a dead owner's slot is free");
-        assert_eq!(bell.slot.owner.load(Ordering::SeqCst), std::process::id());
-        assert_eq!(bell.slot.topics.load(Ordering::SeqCst), bit(Topic::Stop));
-        let others = bells.slots().iter().filter(|s| !std::ptr::eq(*s, bell.slot));
+        assert_eq!(bell.slot().owner.load(Ordering::SeqCst), std::process::id());
+        assert_eq!(bell.slot().topics.load(Ordering::SeqCst), bit(Topic::Stop));
+        for topic in Topic::ALL {
+            let expected = if topic == Topic::Stop { 1 << bell.index } else { 0 };
+            assert_eq!(bells.waiters(topic).load(Ordering::SeqCst), expected, "{topic:?}");
+        }
+        let others = bells.slots().iter().filter(|s| !std::ptr::eq(*s, bell.slot()));
         for slot in others {
             let (owner, topics) =
                 (slot.owner.load(Ordering::SeqCst), slot.topics.load(Ordering::SeqCst));

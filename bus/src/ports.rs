@@ -125,7 +125,17 @@ pub struct Subscriber<T: Sample> {
     /// Publishers refused since the last [`Subscriber::take_foreign`].
     foreign: RefCell<Vec<Foreign>>,
     refused: Cell<u64>,
+    /// The topic's count of published samples when the queue was last found empty: while the
+    /// count stays there, nothing new can be in it (from a publisher that rings this run).
+    drained_at: Cell<Option<u64>>,
+    /// Calls answered from `drained_at` without looking since the queue was last looked at.
+    skipped: Cell<u32>,
 }
+
+/// How many calls of [`Subscriber::receive`] in a row may skip looking at the queue (see
+/// there): a sample from a process that does not ring this run's doorbells is seen after at
+/// most this many, so that it is refused and reported soon.
+const SKIPS: u32 = 1024;
 
 impl<T: Sample> std::fmt::Debug for Subscriber<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -157,14 +167,26 @@ impl<T: Sample> Subscriber<T> {
             verdicts: RefCell::default(),
             foreign: RefCell::default(),
             refused: Cell::new(0),
+            drained_at: Cell::new(None),
+            skipped: Cell::new(0),
         })
     }
 
     /// The oldest sample not yet received from an allowed publisher, copied out of shared
-    /// memory, or `None`. Samples of other publishers are dropped and counted.
+    /// memory, or `None`. Samples of other publishers are dropped and counted. While no
+    /// [`Publisher`] of the run has published on the topic since the queue was last found
+    /// empty, the queue is looked at only every [`SKIPS`] calls (a sample sent around the
+    /// run's doorbells, by a foreign process, waits until then).
     pub fn receive(&self) -> Result<Option<T>, BusError> {
+        let published = self.bells.published(T::TOPIC);
+        if self.drained_at.get() == Some(published) && self.skipped.get() < SKIPS {
+            self.skipped.set(self.skipped.get() + 1);
+            return Ok(None);
+        }
+        self.skipped.set(0);
         loop {
             let Some(sample) = self.data.receive().map_err(ipc("receive", &self.name))? else {
+                self.drained_at.set(Some(published));
                 return Ok(None);
             };
             if self.admits(sample.header().publisher_id()) {

@@ -59,7 +59,7 @@ pub fn serve<C: Controller>(
     let bus = Bus::open(&join.run, CONTROLLER_ROLE, join.instance)?.trusting(trust);
     let admission = join.handshake(&bus)?;
     if let Some(cpu) = join.cpu {
-        affinity::pin_current_thread(cpu);
+        affinity::join_chain(cpu);
     }
     let mut node = Node {
         controller,

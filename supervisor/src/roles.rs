@@ -270,7 +270,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     };
     let join = || {
         if let Some(cpu) = args.cpu {
-            affinity::pin_current_thread(cpu);
+            affinity::join_chain(cpu);
         }
         open()
     };
