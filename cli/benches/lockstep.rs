@@ -3,7 +3,10 @@
 //! Runs `ballbot run` as a user would (`--rerun off`), alternating the configurations so that
 //! they share the machine's load, and prints the median over the repetitions of each, the
 //! lockstep's waits for the MCAP writer, and the cost of logging as the median of the ratios of
-//! runs made back to back.
+//! runs made back to back. Each repetition also drives a ring of 3 processes on one core that
+//! only hand a sample on (`common::ring`, sleeping and yielding as the lockstep's processes
+//! do), so that the multi-process step is compared with its floor, ring of 3 + in-process
+//! step, from runs of the same moment.
 //!
 //! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 5). The wall time is
 //! the summary's `wall_time_s`: the lockstep from the first tick to the last step, without
@@ -23,7 +26,15 @@ const CONFIGS: [(&str, &[&str]); 6] = [
 
 mod common;
 
+use common::ring;
 use common::{RunFigures, median, run_figures};
+use supervisor::affinity::{CpuMask, Pinned};
+
+/// The rings of 3 driven per repetition: how their processes wait.
+const FLOORS: [&str; 2] = ["bus", "bus, yielding"];
+
+/// Rounds of each ring per repetition.
+const RING_ROUNDS: u64 = 20_000;
 
 /// One run of scenario 1.
 fn run_once(extra: &[&str], out: &Path) -> RunFigures {
@@ -32,16 +43,36 @@ fn run_once(extra: &[&str], out: &Path) -> RunFigures {
     run_figures(&args, out)
 }
 
+/// Microseconds per round of a ring of 3 of `kind` on one core. Driven from a thread pinned
+/// for the purpose, so that the `ballbot run`s keep the whole mask.
+fn ring_of_3(kind: &str) -> f64 {
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let pinned = Pinned::here();
+            ring::drive(kind, 3, RING_ROUNDS, pinned.as_ref().map(|p| CpuMask::single(p.cpu())))
+        })
+        .join()
+        .expect("ring")
+    })
+}
+
 fn main() {
+    if ring::serve_if_relay() {
+        return;
+    }
     let repetitions: usize =
         std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
     let out = std::env::temp_dir().join(format!("ballbot-bench-{}", std::process::id()));
     let (mut times, mut waits) = (vec![Vec::new(); CONFIGS.len()], vec![0; CONFIGS.len()]);
+    let mut rings = vec![Vec::new(); FLOORS.len()];
     for _ in 0..repetitions {
         for (i, (_, extra)) in CONFIGS.iter().enumerate() {
             let run = run_once(extra, &out);
             times[i].push(run.us_per_step);
             waits[i] += run.log_waits;
+        }
+        for (i, kind) in FLOORS.iter().enumerate() {
+            rings[i].push(ring_of_3(kind));
         }
     }
     let _ = std::fs::remove_dir_all(&out);
@@ -72,4 +103,18 @@ fn main() {
         );
     }
     println!("  multi-process / in-process (no MCAP): {:.1}x", medians[1] / medians[3]);
+    // The multi-process step (no MCAP) against ring of 3 + in-process step (no MCAP), both of
+    // the same repetition.
+    for (kind, ring) in FLOORS.iter().zip(&rings) {
+        let floors: Vec<f64> = ring.iter().zip(&times[3]).map(|(r, ip)| r + ip).collect();
+        let ratios = times[1].iter().zip(&floors).map(|(mp, f)| mp / f).collect();
+        let all: Vec<String> = ring.iter().map(|x| format!("{x:.1}")).collect();
+        println!(
+            "  ring of 3 ({kind}) {:.1} us/round [{}]: multi-process step {:.2}x (ring of 3 + \
+             in-process step), median of the run-by-run ratios",
+            median(ring.clone()),
+            all.join(", "),
+            median(ratios)
+        );
+    }
 }
