@@ -31,6 +31,17 @@ fn run_bad(dir: &TestDir, name: &str, text: &str) -> (Option<i32>, String, usize
 }
 
 #[test]
+fn a_missing_file_is_refused_naming_it_and_its_cause_once() {
+    let dir = TestDir::new("scenario-missing");
+    let missing = dir.join("missing.toml");
+    let live = Live::start(&["run", missing.to_str().unwrap(), "--rerun", "off"]);
+    let (status, stderr) = live.finish(Duration::from_secs(10));
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(&format!("cannot read scenario {}", missing.display())), "{stderr}");
+    assert_eq!(stderr.matches("No such file or directory").count(), 1, "{stderr}");
+}
+
+#[test]
 fn a_malformed_file_is_refused_with_its_line_and_column() {
     let dir = TestDir::new("scenario-syntax");
     let text = "name = \"broken\"\nduration_s = 20.0\ncontrol_period_s = = 0.001\n";
