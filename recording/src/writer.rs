@@ -26,6 +26,11 @@ use super::codec::{self, TimeError};
 use super::sample::{Sample, Topic};
 use super::schema::{ENCODING, MessageLayout};
 
+/// Smallest and largest buffer between the MCAP writer and the file \[bytes\]: a chunk's size,
+/// within these bounds.
+const FILE_BUFFER_MIN: usize = 1 << 13;
+const FILE_BUFFER_MAX: usize = 1 << 22;
+
 /// Settings of a [`Recorder`].
 #[derive(Clone, Debug)]
 pub struct RecorderConfig {
@@ -201,7 +206,11 @@ impl Recorder {
             .compression_threads(0)
             .compression_level(level)
             .library(format!("ballbot {}", env!("CARGO_PKG_VERSION")));
-        let mut writer = mcap::Writer::with_options(BufWriter::new(file), options).map_err(mc)?;
+        // The file is written a chunk at a time (the default 8 KiB buffer made a write call,
+        // and the file system's work around it, every 8 KiB of an uncompressed chunk).
+        let buffer = (config.chunk_size as usize).clamp(FILE_BUFFER_MIN, FILE_BUFFER_MAX);
+        let file = BufWriter::with_capacity(buffer, file);
+        let mut writer = mcap::Writer::with_options(file, options).map_err(mc)?;
         writer.write_metadata(&run_metadata(&config)).map_err(mc)?;
         let mut ids: ChannelIds = [0; Topic::ALL.len() + 1];
         let channels = Topic::ALL
@@ -251,15 +260,20 @@ impl Recorder {
 
     /// Queues one sample. If it completes a batch and the queue was full, waits for room,
     /// logs a [`EventKind::LogBackpressure`] event and returns it (`Ok(None)` otherwise).
+    #[inline]
     pub fn log(&mut self, sample: impl Into<Sample>) -> Result<Option<Event>, RecorderError> {
-        let sample = sample.into();
-        let (header, channel) = (*sample.header(), sample.log_channel());
-        codec::sim_time_ns(&header)
-            .map_err(|source| RecorderError::Time { path: self.path.clone(), source })?;
         if self.batch.is_empty() {
             self.batch_opened = Instant::now();
         }
-        self.batch.push(sample);
+        // Converted straight into the batch (a sample is a few hundred bytes: no copy on the
+        // way), and taken out again if its time cannot be logged.
+        self.batch.push(sample.into());
+        let queued = self.batch.last().expect("just queued");
+        let (header, channel) = (*queued.header(), queued.log_channel());
+        if let Err(source) = codec::sim_time_ns(&header) {
+            self.batch.pop();
+            return Err(RecorderError::Time { path: self.path.clone(), source });
+        }
         let full = self.batch.len() >= self.batch_size;
         // The clock is read every 16 samples only: a batch is never much older than BATCH_AGE.
         let old = self.batch.len() % 16 == 0 && self.batch_opened.elapsed() >= BATCH_AGE;
