@@ -81,7 +81,7 @@ impl CpuMask {
 }
 
 /// The CPU the calling thread runs on now.
-fn current_cpu() -> Option<usize> {
+pub fn current_cpu() -> Option<usize> {
     // SAFETY: no arguments; returns -1 on failure.
     usize::try_from(unsafe { libc::sched_getcpu() }).ok()
 }

@@ -658,8 +658,7 @@ mod tests {
     fn a_waiter_on_the_chain_core_yields_unless_its_last_wait_outlasted_the_limit() {
         let id = run("yield");
         let bells = Doorbells::create(&id).unwrap();
-        // SAFETY: no preconditions.
-        let cpu = unsafe { libc::sched_getcpu() } as usize;
+        let cpu = affinity::current_cpu().expect("the system tells the CPU");
         std::thread::scope(|s| {
             s.spawn(|| {
                 let mut bell = bells.claim(&[Topic::Go]).unwrap();

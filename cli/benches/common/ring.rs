@@ -83,7 +83,7 @@ pub fn drive(kind: &str, ring: usize, rounds: u64, cpu: Option<CpuMask>) -> f64 
     let elapsed = match kind {
         "bus" => drive_bus(&run, warm_up, last),
         "bus, yielding" => {
-            let cpu = cpu.map(|_| current_cpu());
+            let cpu = cpu.and_then(|_| affinity::current_cpu());
             std::thread::scope(|s| {
                 s.spawn(|| {
                     cpu.map(affinity::join_chain);
@@ -138,12 +138,6 @@ fn drive_bus(run: &RunId, warm_up: u64, last: u64) -> Duration {
     .expect("waiter")
 }
 
-/// The CPU the calling thread runs on (the one of its mask, for a pinned one).
-fn current_cpu() -> usize {
-    // SAFETY: no preconditions.
-    unsafe { libc::sched_getcpu() as usize }
-}
-
 /// If this process was started as a relay of a ring ([`RELAY_ENV`] set), runs its hop and
 /// returns true; a bench's `main` calls this first.
 pub fn serve_if_relay() -> bool {
@@ -155,7 +149,7 @@ pub fn serve_if_relay() -> bool {
     match kind {
         "bus" | "bus, yielding" => {
             if kind != "bus" {
-                affinity::join_chain(current_cpu());
+                affinity::join_chain(affinity::current_cpu().expect("a relay's CPU"));
             }
             let run = RunId::new(run).expect("run id");
             // The driver, as the run's supervisor, creates the doorbell page: wait for it.
