@@ -4,7 +4,9 @@
 //! caller goes at the writer thread's pace, so the time to log every sample, per step, is what
 //! the writer needs (it must stay below the in-process step for the writer to keep up);
 //! finishing the file (the rest of the queue, the summary, `fsync`) is reported apart, it
-//! happens after the lockstep. The recorder's default is marked.
+//! happens after the lockstep. The writer thread's CPU time per step is reported too: it is the
+//! work done beside the lockstep of a run, less noisy than the wall time. The recorder's
+//! default is marked.
 //!
 //! `cargo bench -p cli --bench recorder [-- REPETITIONS]` (default 3; medians).
 
@@ -48,10 +50,10 @@ fn main() {
         ("none, 256 KiB chunks", ChunkCompression::None, 1 << 18),
     ];
     // The configurations take turns, so that they share the machine's changing load.
-    let mut results = vec![(Vec::new(), Vec::new(), 0); configs.len()];
+    let mut results = vec![(Vec::new(), Vec::new(), Vec::new(), 0); configs.len()];
     for _ in 0..repetitions {
         for (i, &(_, compression, chunk_size)) in configs.iter().enumerate() {
-            let (logging, finishing, bytes) = &mut results[i];
+            let (logging, finishing, cpu, bytes) = &mut results[i];
             let config = RecorderConfig { compression, chunk_size, ..RecorderConfig::default() };
             let mut recorder =
                 Recorder::create(&dir.join(format!("config-{i}.mcap")), config).expect("recorder");
@@ -61,20 +63,23 @@ fn main() {
             }
             logging.push(start.elapsed().as_secs_f64() / steps * 1e6);
             let start = Instant::now();
-            *bytes = recorder.finish().expect("finish").file_bytes;
+            let stats = recorder.finish().expect("finish");
             finishing.push(start.elapsed().as_secs_f64() * 1e3);
+            cpu.push(stats.writer_cpu.as_secs_f64() / steps * 1e6);
+            *bytes = stats.file_bytes;
         }
     }
     let default = RecorderConfig::default();
-    for ((name, compression, chunk_size), (logging, finishing, bytes)) in
+    for ((name, compression, chunk_size), (logging, finishing, cpu, bytes)) in
         configs.iter().zip(results)
     {
         let chosen = (*compression == default.compression && *chunk_size == default.chunk_size)
             .then_some("  (the recorder's default)")
             .unwrap_or_default();
         println!(
-            "  {name:<24} {:5.2} us per step, finish {:5.1} ms, {:5.1} MB{chosen}",
+            "  {name:<24} {:5.2} us per step (writer CPU {:5.2}), finish {:5.1} ms, {:5.1} MB{chosen}",
             median(logging),
+            median(cpu),
             median(finishing),
             bytes as f64 / 1e6
         );

@@ -20,9 +20,17 @@ pub struct TimeError {
 
 /// The log time of a sample: its simulated time in nanoseconds (deterministic).
 pub fn sim_time_ns(header: &Header) -> Result<u64, TimeError> {
-    let ns = (header.sim_time * 1e9).round();
-    if ns.is_finite() && ns >= 0.0 && ns < u64::MAX as f64 {
-        Ok(ns as u64)
+    check_sim_time(header)?;
+    Ok((header.sim_time * 1e9).round() as u64)
+}
+
+/// Whether a sample's simulated time is a log time ([`sim_time_ns`] succeeds), without
+/// rounding it (the lockstep checks every sample it logs; rounding is a library call here).
+pub fn check_sim_time(header: &Header) -> Result<(), TimeError> {
+    let ns = header.sim_time * 1e9;
+    // `ns` rounds to a u64 exactly when it lies in (-0.5, 2^64); NaN fails both comparisons.
+    if ns > -0.5 && ns < u64::MAX as f64 {
+        Ok(())
     } else {
         Err(TimeError { step: header.step, sim_time: header.sim_time })
     }
@@ -30,22 +38,48 @@ pub fn sim_time_ns(header: &Header) -> Result<u64, TimeError> {
 
 /// Appends the protobuf encoding of `sample` to `buf`: field `i` (1-based, declaration order)
 /// with the type given by [`MessageLayout::of`]. Every field is written, zeros included.
+///
+/// The writer thread encodes every logged sample, so the common fields take a short path:
+/// a key below 128 is one byte (every field number here is below 16), and a float array is
+/// its length and its bytes, reserved once.
 pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
     let mut tag = 0u32;
     sample.visit(&mut |_, value| {
         tag += 1;
         match value {
-            Value::U64(v) => encoding::uint64::encode(tag, &v, buf),
-            Value::F64(v) => encoding::double::encode(tag, &v, buf),
-            Value::F64s(v) => encoding::double::encode_packed(tag, v, buf),
+            Value::U64(v) => {
+                put_key(tag, WireType::Varint, buf);
+                encoding::encode_varint(v, buf);
+            }
+            Value::F64(v) => {
+                put_key(tag, WireType::SixtyFourBit, buf);
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+            Value::F64s(v) => {
+                put_key(tag, WireType::LengthDelimited, buf);
+                encoding::encode_varint(8 * v.len() as u64, buf);
+                buf.reserve(8 * v.len());
+                for x in v {
+                    buf.extend_from_slice(&x.to_le_bytes());
+                }
+            }
             Value::U64s(v) => encoding::uint64::encode_packed(tag, v, buf),
             Value::Text(v) => {
-                encoding::encode_key(tag, WireType::LengthDelimited, buf);
+                put_key(tag, WireType::LengthDelimited, buf);
                 encoding::encode_varint(v.len() as u64, buf);
                 buf.put_slice(v.as_bytes());
             }
         }
     });
+}
+
+/// Appends the key of field `tag` with `wire_type` (as [`encoding::encode_key`] does).
+#[inline]
+fn put_key(tag: u32, wire_type: WireType, buf: &mut Vec<u8>) {
+    match u8::try_from((tag << 3) | wire_type as u32) {
+        Ok(key) if key < 0x80 => buf.push(key),
+        _ => encoding::encode_key(tag, wire_type, buf),
+    }
 }
 
 /// A message that does not match its schema.

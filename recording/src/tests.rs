@@ -106,7 +106,10 @@ fn schemas_parse_back_to_the_field_lists() {
 fn round_trip_returns_every_sample_in_order_with_metadata() {
     let dir = TestDir::new("roundtrip");
     let path = dir.join("run.mcap");
+    let start = std::time::Instant::now();
     let (written, stats) = record(&path, 50, scenario_config());
+    let elapsed = start.elapsed();
+    assert!(stats.writer_cpu > std::time::Duration::ZERO && stats.writer_cpu <= elapsed);
     let mut reader = read_records(&path).expect("open");
     let meta = reader.run_metadata().expect("run metadata before any message").clone();
     assert_eq!(meta["scenario"], scenario_config().scenario_text);
@@ -212,6 +215,39 @@ fn invalid_simulated_time_is_refused() {
     assert!(recorder.log(negative).is_err());
     recorder.finish().unwrap();
     assert!(Recorder::create(&dir.join("x/y/z.mcap"), RecorderConfig::default()).is_err());
+}
+
+#[test]
+fn a_time_is_checked_as_loggable_exactly_when_it_rounds_to_a_nanosecond_count() {
+    let rounds_to_u64 = |t: f64| {
+        let ns = (t * 1e9).round();
+        ns.is_finite() && ns >= 0.0 && ns < u64::MAX as f64
+    };
+    let edges = [
+        0.0,
+        -0.0,
+        0.4e-9,
+        -0.4e-9,
+        -0.5e-9,
+        -0.6e-9,
+        -1.0,
+        1e-3,
+        25.0,
+        1.8e10,
+        1.8446e10,
+        1.8447e10,
+        1e300,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+    ];
+    for t in edges {
+        let header = Header { step: 1, sim_time: t, sender: InstanceId(1) };
+        assert_eq!(codec::check_sim_time(&header).is_ok(), rounds_to_u64(t), "t = {t:e}");
+        assert_eq!(codec::sim_time_ns(&header).is_ok(), rounds_to_u64(t), "t = {t:e}");
+    }
+    let both_sides = (0..2).filter(|i| rounds_to_u64([1.8446e10, 1.8447e10][*i])).count();
+    assert_eq!(both_sides, 1, "the edges straddle the largest time");
 }
 
 const PY_DECODE: &str = r#"

@@ -93,6 +93,9 @@ pub struct RecorderStats {
     pub timed_flushes: u64,
     /// Size of the finished file \[bytes\].
     pub file_bytes: u64,
+    /// CPU time the writer thread used (encoding, MCAP records, writing the file): on a
+    /// machine with few cores, the work done beside the lockstep.
+    pub writer_cpu: Duration,
 }
 
 /// Why recording failed.
@@ -170,10 +173,10 @@ type ChannelIds = [u16; Topic::ALL.len() + 1];
 
 /// The index in [`ChannelIds`] of the channel `sample` is written to.
 fn channel_index(sample: &Sample) -> usize {
-    if sample.log_channel() == WALL_EVENT_CHANNEL {
-        return Topic::ALL.len();
+    match sample {
+        Sample::Event(event) if EventKind::is_wall_clock(event.kind) => Topic::ALL.len(),
+        _ => Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0),
     }
-    Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0)
 }
 
 impl Recorder {
@@ -269,8 +272,7 @@ impl Recorder {
         // way), and taken out again if its time cannot be logged.
         self.batch.push(sample.into());
         let queued = self.batch.last().expect("just queued");
-        let (header, channel) = (*queued.header(), queued.log_channel());
-        if let Err(source) = codec::sim_time_ns(&header) {
+        if let Err(source) = codec::check_sim_time(queued.header()) {
             self.batch.pop();
             return Err(RecorderError::Time { path: self.path.clone(), source });
         }
@@ -280,6 +282,7 @@ impl Recorder {
         if !(full || old) {
             return Ok(None);
         }
+        let (header, channel) = (*queued.header(), queued.log_channel());
         let Some(waited) = self.hand_over()? else {
             return Ok(None);
         };
@@ -387,6 +390,16 @@ fn run_metadata(config: &RecorderConfig) -> Metadata {
     Metadata { name: super::RUN_METADATA.to_owned(), metadata }
 }
 
+/// CPU time the calling thread has used (zero if the system does not tell).
+fn thread_cpu_time() -> Duration {
+    let mut time = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: the call writes one timespec, which `time` is.
+    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut time) } != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(time.tv_sec as u64, time.tv_nsec as u32)
+}
+
 /// How long the writer thread sleeps once it has emptied the queue. It sleeps rather than
 /// blocks on the queue so that queuing a sample never has to wake it (a wake-up per sample, on
 /// another core, cost the lockstep more than all the encoding); the queue holds many poll
@@ -491,6 +504,7 @@ fn write_loop(
         .into_inner()
         .map_err(|e| RecorderError::Io { path: path.clone(), source: e.into_error() })?;
     file.sync_all().map_err(|source| RecorderError::Io { path: path.clone(), source })?;
+    stats.writer_cpu = thread_cpu_time();
     stats.file_bytes =
         file.metadata().map_err(|source| RecorderError::Io { path: path.clone(), source })?.len();
     Ok(stats)

@@ -9,8 +9,10 @@ use crate::{
 
 macro_rules! any_sample {
     ($($variant:ident($ty:ty) in $store:ty),* $(,)?) => {
-        /// A sample of any topic. The rare, large samples (a control request carries a kilobyte
-        /// of text) are boxed, so that a sample in a logger's queue is a few hundred bytes.
+        /// A sample of any topic. The rare samples larger than the per-step ones (a control
+        /// request carries a kilobyte of text, an admission the controller's whole set-up) are
+        /// boxed, so that a sample is no larger than the largest per-step one (the lockstep
+        /// copies every sample it logs into the logger's queue).
         #[derive(Clone, Debug, PartialEq)]
         pub enum AnySample {
             $(#[doc = concat!("A [`", stringify!($ty), "`].")] $variant($store),)*
@@ -75,5 +77,30 @@ any_sample!(
     Control(ControlRequest) in Box<ControlRequest>,
     Stop(Stop) in Stop,
     Join(JoinRequest) in JoinRequest,
-    Admission(Admission) in Admission,
+    Admission(Admission) in Box<Admission>,
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_of_any_topic_is_no_larger_than_the_largest_per_step_sample() {
+        let per_step = [
+            size_of::<Tick>(),
+            size_of::<Go>(),
+            size_of::<Measurement>(),
+            size_of::<PlantTruth>(),
+            size_of::<Estimate>(),
+            size_of::<Reference>(),
+            size_of::<Command>(),
+            size_of::<StepTiming>(),
+        ];
+        let largest = per_step.into_iter().max().unwrap();
+        assert!(
+            size_of::<AnySample>() <= largest + 8,
+            "{} > {largest} + 8",
+            size_of::<AnySample>()
+        );
+    }
+}

@@ -100,6 +100,8 @@ pub struct RecordingReport {
     pub backpressure_events: u64,
     /// Total time of those waits \[s\].
     pub backpressure_wait_s: f64,
+    /// CPU time of the writer thread \[s\].
+    pub writer_cpu_s: f64,
 }
 
 impl RecordingReport {
@@ -110,6 +112,7 @@ impl RecordingReport {
             messages: stats.messages.values().sum(),
             backpressure_events: stats.backpressure_events,
             backpressure_wait_s: stats.backpressure_wait.as_secs_f64(),
+            writer_cpu_s: stats.writer_cpu.as_secs_f64(),
         }
     }
 }
