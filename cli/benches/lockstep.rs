@@ -1,16 +1,19 @@
 //! Wall time per lockstep step of scenario 1 (1 kHz, 25 000 steps), multi-process against
 //! in-process, without MCAP logging, with it (uncompressed, the default) and with zstd chunks.
 //! Runs `ballbot run` as a user would (`--rerun off`), alternating the configurations so that
-//! they share the machine's load, and prints the median over the repetitions of each, the
+//! they share the machine's load (in reverse order every other repetition, so that neither run
+//! of a pair compared below always goes first), each after the file system has written out
+//! what the runs before left in memory (`sync`: an MCAP file's pages are written back seconds
+//! after its run, during a later one), and prints the median over the repetitions of each, the
 //! lockstep's waits for the MCAP writer, and the cost of logging as the median of the ratios of
 //! runs made back to back. Each repetition also drives a ring of 3 processes on one core that
 //! only hand a sample on (`common::ring`, sleeping and yielding as the lockstep's processes
 //! do), so that the multi-process step is compared with its floor, ring of 3 + in-process
 //! step, from runs of the same moment.
 //!
-//! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 5). The wall time is
-//! the summary's `wall_time_s`: the lockstep from the first tick to the last step, without
-//! process start-up and planning.
+//! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 15, about a minute). The
+//! wall time is the summary's `wall_time_s`: the lockstep from the first tick to the last step,
+//! without process start-up and planning.
 
 use std::path::Path;
 
@@ -61,13 +64,19 @@ fn main() {
         return;
     }
     let repetitions: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
+        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(15).max(1);
     let out = std::env::temp_dir().join(format!("ballbot-bench-{}", std::process::id()));
     let (mut times, mut waits) = (vec![Vec::new(); CONFIGS.len()], vec![0; CONFIGS.len()]);
     let mut rings = vec![Vec::new(); FLOORS.len()];
-    for _ in 0..repetitions {
-        for (i, (_, extra)) in CONFIGS.iter().enumerate() {
-            let run = run_once(extra, &out);
+    for repetition in 0..repetitions {
+        let mut order: Vec<usize> = (0..CONFIGS.len()).collect();
+        if repetition % 2 == 1 {
+            order.reverse();
+        }
+        for i in order {
+            // SAFETY: sync takes no arguments and cannot fail.
+            unsafe { libc::sync() };
+            let run = run_once(CONFIGS[i].1, &out);
             times[i].push(run.us_per_step);
             waits[i] += run.log_waits;
         }
