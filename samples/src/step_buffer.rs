@@ -1,23 +1,24 @@
 //! Samples held by step number until every input of a step is there: stale ones (older than
 //! the step being waited for) are discarded, future ones kept.
 
-use std::collections::BTreeMap;
-use std::collections::btree_map::Entry;
+use std::collections::VecDeque;
 
 use crate::Record;
 
-/// The pending samples of one input, keyed by their header's step. The first sample of a step
-/// wins; later ones of the same step are counted as duplicates and dropped.
+/// The pending samples of one input, in the order of their header's step. The first sample of
+/// a step wins; later ones of the same step are counted as duplicates and dropped. A buffer
+/// holds a few samples at most and keeps its memory, so that a step allocates nothing.
 #[derive(Debug)]
 pub struct StepBuffer<T> {
-    pending: BTreeMap<u64, T>,
+    /// Sorted by step, one sample per step.
+    pending: VecDeque<T>,
     duplicates: u64,
     stale: u64,
 }
 
 impl<T> Default for StepBuffer<T> {
     fn default() -> Self {
-        Self { pending: BTreeMap::new(), duplicates: 0, stale: 0 }
+        Self { pending: VecDeque::new(), duplicates: 0, stale: 0 }
     }
 }
 
@@ -30,22 +31,25 @@ impl<T: Record> StepBuffer<T> {
             self.stale += 1;
             return;
         }
-        match self.pending.entry(step) {
-            Entry::Occupied(_) => self.duplicates += 1,
-            Entry::Vacant(slot) => {
-                slot.insert(sample);
-            }
+        match self.find(step) {
+            Ok(_) => self.duplicates += 1,
+            Err(at) => self.pending.insert(at, sample),
         }
+    }
+
+    /// Where the sample of `step` is held, or where it would go.
+    fn find(&self, step: u64) -> Result<usize, usize> {
+        self.pending.binary_search_by_key(&step, |s| s.header().step)
     }
 
     /// The earliest step held.
     pub fn first_step(&self) -> Option<u64> {
-        self.pending.keys().next().copied()
+        self.pending.front().map(|s| s.header().step)
     }
 
     /// Whether a sample of `step` is held.
     pub fn has(&self, step: u64) -> bool {
-        self.pending.contains_key(&step)
+        self.find(step).is_ok()
     }
 
     /// How many samples are held.
@@ -60,18 +64,16 @@ impl<T: Record> StepBuffer<T> {
 
     /// The sample of `step`, if held (left in place).
     pub fn get(&self, step: u64) -> Option<&T> {
-        self.pending.get(&step)
+        self.find(step).ok().map(|i| &self.pending[i])
     }
 
     /// Removes and returns the sample of `step`, discarding every older one.
     pub fn take(&mut self, step: u64) -> Option<T> {
-        while let Some(oldest) = self.pending.first_entry()
-            && *oldest.key() < step
-        {
-            oldest.remove();
+        while self.first_step().is_some_and(|oldest| oldest < step) {
+            self.pending.pop_front();
             self.stale += 1;
         }
-        self.pending.remove(&step)
+        self.pending.pop_front_if(|s| s.header().step == step)
     }
 
     /// Samples dropped for being older than the step waited for.
@@ -88,7 +90,11 @@ impl<T: Record> StepBuffer<T> {
 /// The step all inputs can serve next: the latest of their earliest held steps (no input
 /// holds anything older that could still be completed), if every input holds it.
 pub fn ready_step(firsts: &[Option<u64>], has: impl Fn(u64) -> bool) -> Option<u64> {
-    let candidate = firsts.iter().copied().collect::<Option<Vec<u64>>>()?.into_iter().max()?;
+    let mut candidate = None;
+    for first in firsts {
+        candidate = candidate.max(Some((*first)?));
+    }
+    let candidate = candidate?;
     has(candidate).then_some(candidate)
 }
 
@@ -113,6 +119,22 @@ mod tests {
         assert_eq!(b.take(8).map(|t| t.header.step), Some(8));
         assert_eq!(b.stale(), 2, "step 7 is older than the step taken");
         assert_eq!(b.first_step(), None);
+    }
+
+    #[test]
+    fn samples_out_of_order_are_held_in_step_order() {
+        let mut b = StepBuffer::default();
+        for step in [9, 4, 7, 4, 12, 7] {
+            b.push(tick(step), None);
+        }
+        assert_eq!((b.len(), b.duplicates()), (4, 2));
+        assert_eq!(b.first_step(), Some(4));
+        assert!(b.has(12) && !b.has(8));
+        assert_eq!(b.get(7).map(|t| t.header.step), Some(7));
+        assert!(b.take(8).is_none(), "no sample of step 8");
+        assert_eq!(b.stale(), 2, "steps 4 and 7 are older than the step taken");
+        assert_eq!(b.take(9).map(|t| t.header.step), Some(9));
+        assert_eq!(b.first_step(), Some(12));
     }
 
     #[test]
