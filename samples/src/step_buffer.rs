@@ -6,8 +6,9 @@ use std::collections::VecDeque;
 use crate::Record;
 
 /// The pending samples of one input, in the order of their header's step. The first sample of
-/// a step wins; later ones of the same step are counted as duplicates and dropped. A buffer
-/// holds a few samples at most and keeps its memory, so that a step allocates nothing.
+/// a step wins; later ones of the same step are counted as duplicates and dropped. Samples
+/// mostly come in step order and are taken from the front; the buffer keeps its memory, so
+/// that a step allocates nothing.
 #[derive(Debug)]
 pub struct StepBuffer<T> {
     /// Sorted by step, one sample per step.
