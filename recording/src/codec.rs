@@ -76,9 +76,11 @@ pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
 /// Appends the key of field `tag` with `wire_type` (as [`encoding::encode_key`] does).
 #[inline]
 fn put_key(tag: u32, wire_type: WireType, buf: &mut Vec<u8>) {
-    match u8::try_from((tag << 3) | wire_type as u32) {
-        Ok(key) if key < 0x80 => buf.push(key),
-        _ => encoding::encode_key(tag, wire_type, buf),
+    let key = (tag << 3) | wire_type as u32;
+    if key < 0x80 {
+        buf.push(key as u8);
+    } else {
+        encoding::encode_key(tag, wire_type, buf);
     }
 }
 

@@ -173,10 +173,10 @@ type ChannelIds = [u16; Topic::ALL.len() + 1];
 
 /// The index in [`ChannelIds`] of the channel `sample` is written to.
 fn channel_index(sample: &Sample) -> usize {
-    match sample {
-        Sample::Event(event) if EventKind::is_wall_clock(event.kind) => Topic::ALL.len(),
-        _ => Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0),
+    if sample.is_wall_clock() {
+        return Topic::ALL.len();
     }
+    Topic::ALL.iter().position(|t| *t == sample.topic()).unwrap_or(0)
 }
 
 impl Recorder {

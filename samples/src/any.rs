@@ -24,14 +24,20 @@ macro_rules! any_sample {
                 match self { $(AnySample::$variant(_) => Topic::$variant,)* }
             }
 
+            /// Whether the sample depends on the wall clock (an event of a wall-clock kind,
+            /// [`crate::EventKind::is_wall_clock`]): it is logged apart, on
+            /// [`crate::topic::WALL_EVENT_CHANNEL`].
+            pub fn is_wall_clock(&self) -> bool {
+                matches!(self, AnySample::Event(e) if crate::EventKind::is_wall_clock(e.kind))
+            }
+
             /// The log channel this sample is written to: its topic's, except that an event
             /// that depends on the wall clock goes to [`crate::topic::WALL_EVENT_CHANNEL`].
             pub fn log_channel(&self) -> &'static str {
-                match self {
-                    AnySample::Event(e) if crate::EventKind::is_wall_clock(e.kind) => {
-                        crate::topic::WALL_EVENT_CHANNEL
-                    }
-                    other => other.topic().log_channel(),
+                if self.is_wall_clock() {
+                    crate::topic::WALL_EVENT_CHANNEL
+                } else {
+                    self.topic().log_channel()
                 }
             }
 
