@@ -98,6 +98,16 @@ impl Default for ControllerConfig {
 pub struct EcbfConfig {
     /// On or off; when absent, on for `hsmc-eso` and off for the baselines, as in the paper.
     pub enabled: Option<bool>,
+    /// The barrier's form: `"polygon"` (the default: linear barriers on a K-gon inscribed in
+    /// the tilt cone, with a braking term, whose input term never vanishes; see
+    /// [`crate::ecbf::polygon`]) or `"paper"` (the cone's quadratic barrier of Eq. 58, which
+    /// loses its authority at upright; kept to reproduce the paper's figures).
+    pub form: BarrierForm,
+    /// Number of sides `K` of the polygon inscribed in the tilt cone (form `"polygon"`), 3 to
+    /// [`crate::ecbf::polygon::MAX_SIDES`]; 16 keeps 98 % of the cone's radius. With 8 (92 %)
+    /// HSMC-ESO arrives 2.6 s later on `rest_to_rest_cone.toml` (19.6 against 17.0 s), whose
+    /// diagonal reference tilts to 0.085 rad, close to the octagon's sides at 0.092 rad.
+    pub sides: u32,
     /// `K_l = [l1, l2]` of `h'' + l2 h' + l1 h >= 0` (Eq. 60); paper `[10, 10]`. Both positive
     /// puts the roots of `s^2 + l2 s + l1` in the open left half plane, as Eq. 60 requires.
     pub k: [f64; 2],
@@ -121,6 +131,8 @@ impl Default for EcbfConfig {
     fn default() -> Self {
         Self {
             enabled: None,
+            form: BarrierForm::Polygon,
+            sides: 16,
             k: [10.0, 10.0],
             robust_margin: false,
             fdot_max: 10.0,
@@ -129,6 +141,19 @@ impl Default for EcbfConfig {
             observer_eps: 0.01,
         }
     }
+}
+
+/// The form of the tilt barrier (`[controller.ecbf] form`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BarrierForm {
+    /// Linear barriers on the sides of a polygon inscribed in the cone, with a braking term
+    /// ([`crate::ecbf::polygon`]).
+    #[default]
+    #[serde(rename = "polygon")]
+    Polygon,
+    /// The paper's `h = theta_max^2 - phi_x^2 - phi_y^2` (Eq. 58).
+    #[serde(rename = "paper")]
+    Paper,
 }
 
 /// HSMC gains (paper Section 3.2, Eq. 39-50), the same for both planes.
@@ -269,6 +294,10 @@ impl EcbfConfig {
         ])?;
         if let Some(rho) = self.relaxation_weight {
             positive(&[("ecbf.relaxation_weight", rho)])?;
+        }
+        let max_sides = crate::ecbf::polygon::MAX_SIDES as u32;
+        if !(3..=max_sides).contains(&self.sides) {
+            return invalid("ecbf.sides", f64::from(self.sides), "must be 3 to 32");
         }
         let [g1, g2, g3] = self.observer_gamma;
         if g1 * g2 <= g3 {

@@ -3,13 +3,13 @@
 
 use crate::ControlError;
 use crate::config::{ControllerConfig, Law};
-use crate::ecbf::{Ecbf, barrier};
+use crate::ecbf::barrier;
 use crate::hsmc::Hsmc;
 use crate::io::{Command, Estimate, Reference, check_finite, flags};
 use crate::lqr3d::Lqr3d;
 use crate::pd::PdEso;
 use crate::plane::{PLANES, PlaneErrors, PlaneIndex};
-use crate::qp::{FilterOutcome, SafetyFilter};
+use crate::safety::TiltFilter;
 use crate::torque::TorqueMap;
 use crate::yaw::LqgYaw;
 use model::Params;
@@ -31,7 +31,7 @@ pub struct Controller {
     params: Params,
     tilt: TiltLaw,
     yaw: Option<LqgYaw>,
-    filter: Option<(Ecbf, SafetyFilter)>,
+    filter: Option<TiltFilter>,
     torque: TorqueMap,
 }
 
@@ -59,8 +59,7 @@ impl Controller {
         };
         let torque = TorqueMap::new(params, config.tau_max);
         let filter = if config.ecbf_enabled() {
-            let qp = SafetyFilter::new(torque, config.ecbf.relaxation_weight)?;
-            Some((Ecbf::new(params, config.theta_max, &config.ecbf)?, qp))
+            Some(TiltFilter::new(params, config.theta_max, &config.ecbf, &torque)?)
         } else {
             None
         };
@@ -140,18 +139,11 @@ impl Controller {
         if nominal.iter().any(|v| !v.is_finite()) {
             return Err(ControlError::NonFiniteCommand("nominal"));
         }
-        let mut bits = 0;
-        let safe = match &self.filter {
-            None => nominal,
-            Some((ecbf, qp)) => {
-                let filtered = qp.filter(&nominal, &ecbf.row(est, &nominal));
-                if matches!(filtered.outcome, FilterOutcome::Solved { .. }) {
-                    bits |= flags::QP_ACTIVE;
-                }
-                if filtered.gave_up() {
-                    bits |= flags::QP_FALLBACK;
-                }
-                filtered.tau_v
+        let (safe, mut bits) = match &mut self.filter {
+            None => (nominal, 0),
+            Some(filter) => {
+                let projected = filter.project(est, &nominal);
+                (projected.tau_v, projected.flags)
             }
         };
         let out = self.torque.saturate(&safe);

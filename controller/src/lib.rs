@@ -8,8 +8,10 @@
 //! - [`pd`]: the PD-ESO baseline (Eq. 95-96);
 //! - [`lqr3d`]: the LQR-3D baseline (Eq. 97-98);
 //! - [`yaw`]: LQG yaw with integral action (Eq. 79-81);
-//! - [`ecbf`]: the exponential CBF on the tilt cone and the robust margin (Eq. 58-78);
+//! - [`ecbf`]: the exponential CBFs on the tilt (the paper's cone, our polygon with braking)
+//!   and the robust margin (Eq. 58-78);
 //! - [`qp`]: the safety filter QP over the three virtual torques (Eq. 59-60);
+//! - [`safety`]: the barrier and its QP as one filter of any command;
 //! - [`torque`]: `tau = Omega tau_v` (Eq. 13) and the wheel torque limit;
 //! - [`plane`]: each tilt plane's errors and sign convention;
 //! - [`sampled`]: checks that continuous-time gains survive the control period.
@@ -26,6 +28,7 @@ pub mod lqr3d;
 pub mod pd;
 pub mod plane;
 pub mod qp;
+pub mod safety;
 pub mod sampled;
 pub mod torque;
 pub mod yaw;

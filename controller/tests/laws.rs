@@ -162,13 +162,19 @@ fn a_command_inside_every_constraint_is_the_nominal_bit_for_bit() {
         let mut cfg = ControllerConfig { law, ..Default::default() };
         cfg.ecbf.enabled = Some(true);
         let mut c = Controller::new(&params, &cfg, 1e-3).unwrap();
-        let cmd = c.step(&estimate([0.01, 0.02], 0.0), &Reference::default()).unwrap();
+        // Nearly at rest upright: inside the cone's and the polygon's rows alike.
+        let est = Estimate {
+            q: [0.001, -0.002, 0.002, 0.001, 0.0],
+            dq: [0.0, 0.0, 0.0, 0.0, 0.3],
+            disturbance: [0.1, 0.0, -0.1, 0.0],
+        };
+        let cmd = c.step(&est, &Reference::default()).unwrap();
         assert_eq!(cmd.flags, 0, "{law:?}");
         assert_eq!(cmd.tau_v, cmd.nominal_tau_v, "{law:?}");
         let omega = model::omega::omega(&params);
         let tau = omega * nalgebra::Vector3::from(cmd.tau_v);
         assert_eq!(cmd.tau, [tau[0], tau[1], tau[2]]);
-        assert!((cmd.barrier - (0.01 - 0.0001 - 0.0004)).abs() < 1e-15);
+        assert!((cmd.barrier - (0.01 - 4e-6 - 1e-6)).abs() < 1e-15);
     }
 }
 

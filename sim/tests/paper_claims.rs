@@ -4,9 +4,11 @@
 //! With the paper's own settings (`rest_to_rest.toml`) the reference's combined tilt leaves the
 //! filter's cone, so the filter keeps HSMC-ESO inside the bound at the cost of tracking; with a
 //! reference that fits the cone (`rest_to_rest_cone.toml`) HSMC-ESO both tracks best and stays
-//! inside while the baselines leave the bound.
+//! inside while the baselines leave the bound. The claims are the paper's, so every run uses
+//! the paper's barrier (`[controller.ecbf] form = "paper"`, Eq. 58), not our default polygon.
 
 use controller::Law;
+use controller::config::BarrierForm;
 use sim::Scenario;
 use sim::lockstep::{Discard, run_in_process};
 use sim::metrics::Summary;
@@ -16,6 +18,7 @@ fn run(file: &str, law: Law) -> Summary {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(file);
     let mut scenario = Scenario::load(&path).unwrap();
     scenario.controller.config.law = law;
+    scenario.controller.config.ecbf.form = BarrierForm::Paper;
     run_in_process(&scenario, &mut Discard).unwrap()
 }
 

@@ -12,7 +12,9 @@
 use crate::commands::compare::with_law;
 use crate::commands::sweep::{Definition, Ranges, sweep};
 use anyhow::{Context, Result, bail};
+use bus::samples::command_flags;
 use controller::Law;
+use controller::config::BarrierForm;
 use indicatif::ProgressBar;
 use report::RunTrace;
 use report::metrics::tilt;
@@ -174,14 +176,59 @@ struct Results {
     bound: f64,
     /// Peak tilts in the window after the push: the three laws, then HSMC-ESO without ECBF.
     push: [f64; 4],
+    /// HSMC-ESO with the paper's cone and with our polygon: scenario 1, then the push.
+    barrier: [BarrierRun; 4],
     push_force: f64,
     /// Per law: runs inside the bound (with the sweep's allowance), runs, largest and median
     /// peak tilt.
     sweep: Vec<(String, usize, usize, f64, f64)>,
 }
 
+/// A scenario file as the paper's reproduction runs it: with the paper's barrier (Eq. 58),
+/// whatever the file's `[controller.ecbf] form` (our default is the polygon, compared in
+/// [`BarrierRun`]).
 fn load(dir: &Path, file: &str) -> Result<Scenario> {
-    Scenario::load(&dir.join(file)).with_context(|| format!("loading {file}"))
+    let mut scenario =
+        Scenario::load(&dir.join(file)).with_context(|| format!("loading {file}"))?;
+    scenario.controller.config.ecbf.form = BarrierForm::Paper;
+    Ok(scenario)
+}
+
+/// HSMC-ESO on one scenario with one barrier form: what the form changes.
+struct BarrierRun {
+    /// Commands flagged `QP_FALLBACK` (the hard QP infeasible).
+    fallbacks: usize,
+    peak_torque: f64,
+    max_tilt: f64,
+    arrival: Option<f64>,
+}
+
+impl BarrierRun {
+    fn of(scenario: &Scenario, form: BarrierForm) -> Result<Self> {
+        let mut run = with_law(scenario, Law::HsmcEso);
+        run.controller.config.ecbf.form = form;
+        let mut trace = RunTrace::new();
+        let summary = run_in_process(&run, &mut trace)?;
+        let fallbacks =
+            trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0).count();
+        Ok(Self {
+            fallbacks,
+            peak_torque: summary.peak_torque_nm,
+            max_tilt: summary.max_tilt_rad,
+            arrival: summary.time_to_goal_s,
+        })
+    }
+
+    /// `3 QP fallbacks, peak wheel torque 10.00 N m, max tilt 0.074 rad, arrival 20.1 s`.
+    fn describe(&self) -> String {
+        let arrival = self.arrival.map_or("no arrival".to_owned(), |t| format!("arrival {t:.1} s"));
+        format!(
+            "{} QP fallbacks, peak wheel torque {} N m, max tilt {} rad, {arrival}",
+            self.fallbacks,
+            significant(self.peak_torque),
+            significant(self.max_tilt)
+        )
+    }
 }
 
 /// Peak tilt of `scenario` in the window after `from`.
@@ -232,11 +279,19 @@ impl Results {
                 (d.controller.clone(), d.inside_bound, d.runs, max, median)
             })
             .collect();
+        let scenario1 = load(dir, "rest_to_rest.toml")?;
+        let barrier = [
+            BarrierRun::of(&scenario1, BarrierForm::Paper)?,
+            BarrierRun::of(&scenario1, BarrierForm::Polygon)?,
+            BarrierRun::of(&pushed, BarrierForm::Paper)?,
+            BarrierRun::of(&pushed, BarrierForm::Polygon)?,
+        ];
         Ok(Self {
+            barrier,
             bound: paper_config.controller.config.theta_max,
             paper: Comparison::of(&paper_config)?,
             cone: Comparison::of(&load(dir, "indoor_rrt_cone.toml")?)?,
-            scenario1_paper: Comparison::of(&load(dir, "rest_to_rest.toml")?)?,
+            scenario1_paper: Comparison::of(&scenario1)?,
             scenario1_cone: Comparison::of(&swept)?,
             push: push_peaks,
             push_force,
@@ -279,6 +334,9 @@ impl Results {
              **Disturbance** (`scenarios/push_disturbance.toml`, a {} N push on the body at \
              t = 8 s): in the {PUSH_WINDOW} s after it the tilt peaks at {} rad with HSMC-ESO, {} \
              with PD-ESO and {} with LQR-3D; with the ECBF switched off HSMC-ESO reaches {} rad.\n\
+             **Tilt barrier** (HSMC-ESO, hard QP; every run above uses the paper's cone, \
+             `form = \"paper\"`): on `rest_to_rest.toml` the paper's cone gives {}, our polygon \
+             (the default) {}; on `push_disturbance.toml` the cone gives {}, the polygon {}.\n\
              **Sweep** ({SWEEP_SEEDS} seeds of `rest_to_rest_cone.toml`, masses and inertias \
              within +-20 %, one random 20-40 N push each): {}.\n{END}",
             self.table(),
@@ -291,6 +349,10 @@ impl Results {
             significant(self.push[1]),
             significant(self.push[2]),
             significant(self.push[3]),
+            self.barrier[0].describe(),
+            self.barrier[1].describe(),
+            self.barrier[2].describe(),
+            self.barrier[3].describe(),
             self.sweep
                 .iter()
                 .map(|(c, inside, runs, max, median)| format!(

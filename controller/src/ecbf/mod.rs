@@ -1,18 +1,12 @@
-//! The exponential control barrier function on the tilt cone (paper Section 3.3, Eq. 58-60) and
+//! The exponential control barrier functions on the tilt (paper Section 3.3, Eq. 58-60) and
 //! the robust margin of Theorem 3 (Eq. 61-78).
 //!
-//! Safe set: `h = theta_max^2 - phi_x^2 - phi_y^2 >= 0` (the cone of Figure 3). With the ESO's
-//! tilt rows `phi'' = f_phi + g_phi u` (Eq. 23):
-//!
-//! ```text
-//! h'  = -2 (phi_x phi_x' + phi_y phi_y')
-//! h'' = -2 (phi_x'^2 + phi_y'^2 + phi_x (f_phix + g_phix tau_x) + phi_y (f_phiy + g_phiy tau_y))
-//! ```
-//!
-//! and the exponential CBF condition `h'' + l2 h' + l1 h >= 0` (Eq. 60, `K_l = [l1, l2]`) is one
-//! linear inequality `a . tau_v >= c` ([`BarrierRow`]) in the three virtual torques, evaluated
-//! at the ESO's estimate (drift `f_hat`, input gain `g` of the planar model at the estimated
-//! tilt).
+//! Two forms ([`crate::config::BarrierForm`]): [`polygon`], linear barriers on a polygon
+//! inscribed in the tilt cone with a braking term (the default: its input term never vanishes,
+//! so the hard QP stays feasible at upright), and [`cone`], the paper's quadratic barrier on the
+//! cone (Eq. 58). Each gives rows `a . tau_v >= c` ([`BarrierRow`]) in the three virtual
+//! torques, evaluated at the ESO's estimate (drift `f_hat`, input gain `g` of the planar model
+//! at the estimated tilt), for the safety filter's QP ([`crate::qp`]).
 //!
 //! Robust margin (switchable). Theorem 3 tightens the condition by the observer error: with
 //! the ESO error `delta = [(q1_hat - q1)/eps^2, (q2_hat - q2)/eps, f_hat - f]` of Eq. 25 and
@@ -27,12 +21,17 @@
 //! theorem's idea (enforce the barrier for every state the observer error allows) and its
 //! inputs (`eps`, `gamma`, `P`, `fdot_max`).
 
+pub mod cone;
+pub mod polygon;
+
 use crate::ControlError;
-use crate::config::EcbfConfig;
+use crate::config::{BarrierForm, EcbfConfig};
 use crate::io::Estimate;
+use crate::torque::TorqueMap;
 use model::Params;
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{DMatrix, DVector, Matrix3};
+use polygon::Polygon;
 
 /// The ESO's ultimate error bounds per coordinate (Theorem 1, Eq. 34).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,7 +67,7 @@ impl ErrorBound {
 }
 
 /// The barrier condition as `a . tau_v >= c`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BarrierRow {
     /// Coefficients of `[tau_x, tau_y, tau_z]`.
     pub a: [f64; 3],
@@ -83,21 +82,30 @@ impl BarrierRow {
     }
 }
 
-/// The ECBF of the tilt cone.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The barrier's shape.
+#[derive(Clone, Debug, PartialEq)]
+enum Shape {
+    Cone,
+    Polygon(Polygon),
+}
+
+/// The tilt barrier of a controller: its form, `K_l` and the robust margin.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Ecbf {
     params: Params,
     theta_max: f64,
     k: [f64; 2],
     bound: Option<ErrorBound>,
+    shape: Shape,
 }
 
-/// `h = theta_max^2 - phi_x^2 - phi_y^2` at the estimate (Eq. 58).
+/// The paper's `h = theta_max^2 - phi_x^2 - phi_y^2` at the estimate (Eq. 58), the value the
+/// command reports whatever the form.
 pub fn barrier(theta_max: f64, est: &Estimate) -> f64 {
-    theta_max * theta_max - est.q[2] * est.q[2] - est.q[3] * est.q[3]
+    cone::barrier(theta_max, [est.q[2], est.q[3]])
 }
 
-/// One tilt's share of the condition: `(phi, phi', f_phi, g_phi)` and the torque index.
+/// One tilt's share of a condition: `(phi, phi', f_phi, g_phi)` and the torque index.
 struct Tilt {
     phi: f64,
     dphi: f64,
@@ -107,19 +115,58 @@ struct Tilt {
 }
 
 impl Ecbf {
-    /// The barrier for cone half-angle `theta_max` with `config` (validated by the caller).
-    pub fn new(params: &Params, theta_max: f64, config: &EcbfConfig) -> Result<Self, ControlError> {
+    /// The barrier for cone half-angle `theta_max` with `config` (validated by the caller) on
+    /// the robot `params` with the torque map `torque` (the polygon's braking deceleration).
+    pub fn new(
+        params: &Params,
+        theta_max: f64,
+        config: &EcbfConfig,
+        torque: &TorqueMap,
+    ) -> Result<Self, ControlError> {
         let bound = if config.robust_margin {
             Some(ErrorBound::new(config.observer_gamma, config.observer_eps, config.fdot_max)?)
         } else {
             None
         };
-        Ok(Self { params: *params, theta_max, k: config.k, bound })
+        let shape = match config.form {
+            BarrierForm::Paper => Shape::Cone,
+            BarrierForm::Polygon => {
+                let a = polygon::braking_deceleration(params, theta_max, torque)?;
+                let polygon = Polygon::new(theta_max, config.sides as usize, a);
+                if let Some(b) = &bound {
+                    let margin = polygon.largest_margin(config.k, b);
+                    if margin >= config.k[0] * polygon.offset() {
+                        return Err(ControlError::InvalidConfig {
+                            field: "ecbf.robust_margin",
+                            value: margin,
+                            rule: "the observer's error margin is at least the polygon's slack \
+                                   l1 c at rest, so no torque meets opposite sides at once: \
+                                   raise ecbf.k[0] or use form = \"paper\"",
+                        });
+                    }
+                }
+                Shape::Polygon(polygon)
+            }
+        };
+        Ok(Self { params: *params, theta_max, k: config.k, bound, shape })
     }
 
     /// The robust margin's error bounds, when it is on.
     pub fn error_bound(&self) -> Option<&ErrorBound> {
         self.bound.as_ref()
+    }
+
+    /// The polygon, for the default form.
+    pub fn polygon(&self) -> Option<&Polygon> {
+        match &self.shape {
+            Shape::Polygon(p) => Some(p),
+            Shape::Cone => None,
+        }
+    }
+
+    /// How many rows [`Ecbf::rows`] writes: 1 for the cone, `K` for the polygon.
+    pub fn row_count(&self) -> usize {
+        self.polygon().map_or(1, Polygon::sides)
     }
 
     fn tilts(&self, est: &Estimate) -> [Tilt; 2] {
@@ -131,29 +178,15 @@ impl Ecbf {
         [tilt(Plane::Yz, 2, 3, 0), tilt(Plane::Xz, 3, 1, 1)]
     }
 
-    /// The condition `h'' + l2 h' + l1 h >= margin` as a row in `tau_v`, at the estimate; the
-    /// nominal command only enters the robust margin's gradient.
-    pub fn row(&self, est: &Estimate, nominal: &[f64; 3]) -> BarrierRow {
-        let [l1, l2] = self.k;
+    /// The barrier conditions at the estimate as rows in `tau_v`, written into
+    /// `out[..row_count()]`; the nominal command only enters the cone's robust margin.
+    pub fn rows(&self, est: &Estimate, nominal: &[f64; 3], out: &mut [BarrierRow]) {
         let tilts = self.tilts(est);
-        let h = barrier(self.theta_max, est);
-        let mut a = [0.0; 3];
-        let mut dh = 0.0;
-        let mut drift = 0.0; // h'' without the input term
-        let mut margin = 0.0;
-        for t in &tilts {
-            a[t.torque] = -2.0 * t.phi * t.g;
-            dh -= 2.0 * t.phi * t.dphi;
-            drift -= 2.0 * (t.dphi * t.dphi + t.phi * t.f);
-            if let Some(b) = &self.bound {
-                let d_phi =
-                    -2.0 * (t.f + t.g * nominal[t.torque]) - 2.0 * l2 * t.dphi - 2.0 * l1 * t.phi;
-                let d_rate = -4.0 * t.dphi - 2.0 * l2 * t.phi;
-                let d_f = -2.0 * t.phi;
-                margin += d_phi.abs() * b.tilt + d_rate.abs() * b.rate + d_f.abs() * b.disturbance;
-            }
+        let bound = self.bound.as_ref();
+        match &self.shape {
+            Shape::Cone => out[0] = cone::row(self.theta_max, &tilts, self.k, bound, nominal),
+            Shape::Polygon(p) => p.rows(&tilts, self.k, bound, out),
         }
-        BarrierRow { a, c: margin - drift - l2 * dh - l1 * h }
     }
 }
 

@@ -1,0 +1,66 @@
+//! The tilt safety filter as one component: a command in, the safe command out, for any law
+//! (the built-in ones, and through `[safety] filter`, a user's controller).
+
+use crate::ControlError;
+use crate::config::EcbfConfig;
+use crate::ecbf::{BarrierRow, Ecbf};
+use crate::io::{Estimate, flags};
+use crate::qp::{FilterOutcome, SafetyFilter};
+use crate::torque::TorqueMap;
+use model::Params;
+
+/// The barrier's rows and the QP that projects a command onto them.
+#[derive(Clone, Debug)]
+pub struct TiltFilter {
+    ecbf: Ecbf,
+    qp: SafetyFilter,
+    rows: Vec<BarrierRow>,
+}
+
+/// What the filter made of a command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projected {
+    /// The safe virtual torques (before the torque map's saturation).
+    pub tau_v: [f64; 3],
+    /// [`flags::QP_ACTIVE`] and [`flags::QP_FALLBACK`] as they apply.
+    pub flags: u64,
+    /// The barrier rows active at the answer (bit `k` for row `k`).
+    pub active_rows: u64,
+}
+
+impl TiltFilter {
+    /// The filter of the cone `theta_max` with `config` for the robot `params` and the torque
+    /// map `torque` (validated by the caller).
+    pub fn new(
+        params: &Params,
+        theta_max: f64,
+        config: &EcbfConfig,
+        torque: &TorqueMap,
+    ) -> Result<Self, ControlError> {
+        let ecbf = Ecbf::new(params, theta_max, config, torque)?;
+        let rows = vec![BarrierRow::default(); ecbf.row_count()];
+        let qp = SafetyFilter::new(*torque, config.relaxation_weight, rows.len())?;
+        Ok(Self { ecbf, qp, rows })
+    }
+
+    /// The barrier.
+    pub fn ecbf(&self) -> &Ecbf {
+        &self.ecbf
+    }
+
+    /// The safe command closest to `nominal` at the estimate `est`.
+    pub fn project(&mut self, est: &Estimate, nominal: &[f64; 3]) -> Projected {
+        self.ecbf.rows(est, nominal, &mut self.rows);
+        let filtered = self.qp.filter(nominal, &self.rows);
+        let mut bits = 0;
+        let mut active_rows = 0;
+        if let FilterOutcome::Solved { active_rows: active, .. } = filtered.outcome {
+            bits |= flags::QP_ACTIVE;
+            active_rows = active;
+        }
+        if filtered.gave_up() {
+            bits |= flags::QP_FALLBACK;
+        }
+        Projected { tau_v: filtered.tau_v, flags: bits, active_rows }
+    }
+}
