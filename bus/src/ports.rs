@@ -120,8 +120,8 @@ pub struct Subscriber<T: Sample> {
     bells: Arc<Doorbells>,
     name: String,
     trust: Option<Arc<Trust>>,
-    /// Each publisher seen so far: whether its samples are taken.
-    verdicts: RefCell<HashMap<UniquePublisherId, bool>>,
+    /// Each publisher seen so far, by the id of the connection its samples come through.
+    verdicts: RefCell<HashMap<UniquePublisherId, Verdict>>,
     /// Publishers refused since the last [`Subscriber::take_foreign`].
     foreign: RefCell<Vec<Foreign>>,
     refused: Cell<u64>,
@@ -130,6 +130,15 @@ pub struct Subscriber<T: Sample> {
     drained_at: Cell<Option<u64>>,
     /// Calls answered from `drained_at` without looking since the queue was last looked at.
     skipped: Cell<u32>,
+}
+
+/// What a subscriber decided about one publisher, from iceoryx2's record of it.
+#[derive(Clone, Copy, Debug)]
+struct Verdict {
+    /// Whether its samples are taken.
+    taken: bool,
+    /// The process id of its node (0 if iceoryx2 no longer knows it).
+    pid: u32,
 }
 
 /// How many calls of [`Subscriber::receive`] in a row may skip looking at the queue (see
@@ -178,6 +187,15 @@ impl<T: Sample> Subscriber<T> {
     /// empty, the queue is looked at only every [`SKIPS`] calls (a sample sent around the
     /// run's doorbells, by a foreign process, waits until then).
     pub fn receive(&self) -> Result<Option<T>, BusError> {
+        Ok(self.receive_from()?.map(|(sample, _)| sample))
+    }
+
+    /// [`Subscriber::receive`], with the process id of the sample's publisher as iceoryx2
+    /// records it on the subscriber's side: the connection the sample came through
+    /// (`Sample::origin`, not the publisher id in the sample's header, which the publisher
+    /// writes) and the node of that publisher in the service's list, whose id holds the pid
+    /// of the process that created it. 0 if iceoryx2 no longer knows the publisher.
+    pub fn receive_from(&self) -> Result<Option<(T, u32)>, BusError> {
         let published = self.bells.published(T::TOPIC);
         if self.drained_at.get() == Some(published) && self.skipped.get() < SKIPS {
             self.skipped.set(self.skipped.get() + 1);
@@ -189,16 +207,16 @@ impl<T: Sample> Subscriber<T> {
                 self.drained_at.set(Some(published));
                 return Ok(None);
             };
-            if self.admits(sample.header().publisher_id()) {
-                return Ok(Some(*sample.payload()));
+            let verdict = self.verdict(sample.origin());
+            if verdict.taken {
+                return Ok(Some((*sample.payload(), verdict.pid)));
             }
             self.refused.set(self.refused.get() + 1);
         }
     }
 
-    /// Whether the samples of `publisher` are taken (decided once per publisher).
-    fn admits(&self, publisher: UniquePublisherId) -> bool {
-        let Some(trust) = &self.trust else { return true };
+    /// What this subscriber decided about `publisher` (decided once per publisher).
+    fn verdict(&self, publisher: UniquePublisherId) -> Verdict {
         if let Some(verdict) = self.verdicts.borrow().get(&publisher) {
             return *verdict;
         }
@@ -211,10 +229,14 @@ impl<T: Sample> Subscriber<T> {
             CallbackProgression::Continue
         });
         let (pid, name) = node.as_ref().map_or((0, String::new()), node_of);
-        let verdict = node.is_some() && trust.allows(T::TOPIC, pid, &name);
-        if !verdict {
+        let taken = match &self.trust {
+            None => true,
+            Some(trust) => node.is_some() && trust.allows(T::TOPIC, pid, &name),
+        };
+        if !taken {
             self.foreign.borrow_mut().push(Foreign { topic: T::TOPIC, pid, node: name });
         }
+        let verdict = Verdict { taken, pid };
         self.verdicts.borrow_mut().insert(publisher, verdict);
         verdict
     }
@@ -231,9 +253,15 @@ impl<T: Sample> Subscriber<T> {
 
     /// Calls `f` on every sample waiting, oldest first; returns how many there were.
     pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, BusError> {
+        self.drain_from(|sample, _| f(sample))
+    }
+
+    /// [`Subscriber::drain`], with the process id of each sample's publisher (see
+    /// [`Subscriber::receive_from`]).
+    pub fn drain_from(&self, mut f: impl FnMut(T, u32)) -> Result<usize, BusError> {
         let mut n = 0;
-        while let Some(sample) = self.receive()? {
-            f(sample);
+        while let Some((sample, pid)) = self.receive_from()? {
+            f(sample, pid);
             n += 1;
         }
         Ok(n)

@@ -17,7 +17,7 @@ use iceoryx2::node::{Node, NodeState, NodeView};
 use iceoryx2::prelude::*;
 
 use crate::bus::SUPERVISOR_ROLE;
-use crate::process::parent;
+use crate::process::descends_from;
 use crate::run_id::RunId;
 use crate::topic::Topic;
 
@@ -141,26 +141,10 @@ pub(crate) fn node_of(id: &iceoryx2::identifiers::UniqueNodeId) -> (u32, String)
     (pid, name)
 }
 
-/// How many generations up [`descends_from`] looks (wrappers such as `strace`, `sh -c` or a
-/// virtual-environment launcher put a few processes between the supervisor and a controller).
-const MAX_GENERATIONS: usize = 8;
-
-/// Whether process `pid` was started by process `ancestor`, directly or through wrappers.
-fn descends_from(pid: u32, ancestor: u32) -> bool {
-    let mut current = pid;
-    for _ in 0..MAX_GENERATIONS {
-        match parent(current) {
-            Some(parent) if parent == ancestor => return true,
-            Some(parent) if parent > 1 => current = parent,
-            _ => return false,
-        }
-    }
-    false
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::process::parent;
 
     #[test]
     fn only_the_expected_role_from_the_expected_process_may_publish() {

@@ -2,12 +2,15 @@
 //! truth, measurements, estimates, references, commands and stops into a live run, each from a node
 //! named after the role that owns the topic and with that role's instance id as sender. The
 //! run finishes, its samples are bit-identical to the same run without the rogue, and every
-//! topic it forged is reported as refused in the run's events.
+//! topic it forged is reported as refused in the run's events. A rogue that attached itself
+//! honestly as a controller asks for a kill: joins naming other processes' pids, and fault
+//! events about other instances; nothing is signalled and the run goes on without a fault.
 
 mod cosim_common;
 
 use bus::samples::{
-    Command, Estimate, EventKind, Go, Header, Measurement, PlantTruth, Reference, Stop, Tick,
+    Command, Estimate, Event, EventKind, Go, Header, JoinRequest, Measurement, PROTOCOL_VERSION,
+    PlantTruth, Reference, Stop, Tick,
 };
 use bus::{Bus, RunId, Sample};
 use cosim_common::*;
@@ -111,22 +114,7 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
     let args = ["--duration", "3", "--realtime", "1"];
     run_scenario(&scenario, &clean, &args).assert_ok("the run without the rogue");
     let run_id = format!("rogue-{}", std::process::id());
-    let out = attacked.to_str().unwrap();
-    let mut live = Live::start(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "--duration",
-        "3",
-        "--realtime",
-        "1",
-        "--rerun",
-        "off",
-        "--out",
-        out,
-        "--run-id",
-        &run_id,
-    ]);
-    live.wait_for("all components ready", Duration::from_secs(60));
+    let live = live_run(&attacked, &run_id);
     let done = Arc::new(AtomicBool::new(false));
     let run = RunId::new(&run_id).unwrap();
     let attacker = {
@@ -162,3 +150,83 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
     eprintln!("{} refusal events; {}", foreign.len(), total.3);
     assert!(a.events_of(EventKind::Foreign).is_empty(), "nothing foreign in the clean run");
 }
+
+/// The `ballbot run` of a trust test: scenario 1 for 3 s at real time under run id `run_id`,
+/// writing into `out`, once every component is ready.
+fn live_run(out: &std::path::Path, run_id: &str) -> Live {
+    let scenario = scenario("rest_to_rest");
+    let mut live = Live::start(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--realtime",
+        "1",
+        "--rerun",
+        "off",
+        "--out",
+        out.to_str().unwrap(),
+        "--run-id",
+        run_id,
+    ]);
+    live.wait_for("all components ready", Duration::from_secs(60));
+    live
+}
+
+#[test]
+fn forged_joins_and_fault_events_signal_no_process() {
+    use std::os::unix::process::CommandExt;
+    let _turn = serial();
+    let dir = TestDir::new("kill-on-request");
+    let run_id = format!("kill-{}", std::process::id());
+    let live = live_run(&dir.join("run"), &run_id);
+    // An unrelated process of this user, in a process group of its own: nothing but the
+    // identity checks keeps the supervisor from signalling it.
+    let mut victim =
+        std::process::Command::new("sleep").arg("120").process_group(0).spawn().unwrap();
+    let join = protocol::Join::attach(&run_id, "rogue").unwrap();
+    let rogue = Bus::open(&join.run, "controller", join.instance).unwrap();
+    join.handshake(&rogue).expect("the rogue attaches honestly as a standby");
+    let (joins, events) = (rogue.publisher::<JoinRequest>().unwrap(), rogue.publisher().unwrap());
+    let forged = [victim.id(), 0, u32::MAX].map(|pid| (InstanceId::attached(pid), pid));
+    for (id, pid) in forged {
+        let header = Header { sender: id, ..Header::default() };
+        joins.publish(&JoinRequest::new(header, PROTOCOL_VERSION, u64::from(pid), "x")).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let victims = forged.iter().map(|(id, _)| *id).chain([InstanceId::FIRST_CONTROLLER]);
+    for id in victims {
+        let header = Header { sender: id, ..Header::default() };
+        let fault = Event::new(header, EventKind::ComponentFault, id, "step 1 failed: forged");
+        events.publish(&fault).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    drop((joins, events, rogue));
+    let victim_alive = alive(victim.id());
+    let _ = victim.kill();
+    let _ = victim.wait();
+    assert!(status.success(), "the run went on to its end: {stderr}");
+    assert!(victim_alive, "the unrelated process was not signalled");
+
+    let log = Log::read(&dir.join("run").join("run.mcap"));
+    let texts = |kind| log.events_of(kind).into_iter().map(|e| e.3).collect::<Vec<_>>();
+    let (foreign, info) = (texts(EventKind::Foreign), texts(EventKind::Info));
+    let attached = format!("controller {} attached as a standby", join.instance);
+    assert!(info.iter().any(|t| t.starts_with(&attached)), "{info:?}");
+    for (id, pid) in forged {
+        let ignored = format!("ignored a join request for instance {id}: it names pid {pid}");
+        assert!(foreign.iter().any(|t| t.starts_with(&ignored)), "{ignored}: {foreign:?}");
+    }
+    for (id, _) in forged.iter().chain([&(InstanceId::FIRST_CONTROLLER, 0)]) {
+        let me = std::process::id();
+        let ignored = format!(
+            "ignored a ComponentFault event about instance {id} (sender {id}) from pid {me}"
+        );
+        assert!(foreign.iter().any(|t| t.starts_with(&ignored)), "{ignored}: {foreign:?}");
+    }
+    assert!(texts(EventKind::ComponentFault).is_empty(), "no process was ended as failed");
+    assert!(texts(EventKind::Swap).is_empty(), "the first controller stayed active");
+    assert_eq!(summary(&dir.join("run"))["faults"], 0, "{foreign:?}");
+}
+

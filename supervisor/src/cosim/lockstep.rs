@@ -2,6 +2,7 @@
 //! handling of misses, crashes, hangs, swaps and control requests (see [`super`]).
 
 use super::controllers::{Controllers, Kind, Pending, Why};
+use super::identity::{event_forgery, join_forgery};
 use super::procs::{Exit, Procs};
 use super::slots::{CHAIN, Early, PerRole, StepSlots, Verdict, judge};
 use super::standby::Standby;
@@ -672,7 +673,21 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let at = self.step_start.elapsed().as_nanos() as u64;
         slots.fill_from(early, at);
         let mut commands = std::mem::take(&mut early.commands);
-        p.commands.drain(|c| commands.push(c))?;
+        let (procs, mut forged) = (&self.procs, Vec::new());
+        p.commands.drain_from(|c, origin| {
+            let (step, sender) = (c.header.step, c.header.sender);
+            if procs.is_running(sender) && !procs.owns(sender, origin) {
+                forged.push(format!(
+                    "ignored a command for step {step} claiming instance {sender} from pid \
+                     {origin}: not that instance's process"
+                ));
+            } else {
+                commands.push(c);
+            }
+        })?;
+        for why in forged {
+            self.emit(k, EventKind::Foreign, InstanceId::NONE, &why)?;
+        }
         let active = self.controllers.active();
         let mut refused = Vec::new();
         for c in commands {
@@ -715,13 +730,22 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
 
     /// Takes events (components announcing themselves) and control requests.
     fn drain_events(&mut self) -> Result<()> {
-        let mut events = Vec::new();
-        self.ports.events.drain(|e| {
-            if e.header.sender != InstanceId::SUPERVISOR {
-                events.push(e);
+        let (mut events, me) = (Vec::new(), std::process::id());
+        self.ports.events.drain_from(|e, origin| {
+            if origin != me {
+                events.push((e, origin));
             }
         })?;
-        for e in events {
+        for (e, origin) in events {
+            let (procs, controllers) = (&self.procs, &self.controllers);
+            let known =
+                |id| controllers.is_known(id) || CHAIN.iter().any(|r| fixed_instance(*r) == id);
+            let running = |id| procs.is_running(id);
+            let owns = |id, pid| procs.owns(id, pid);
+            if let Some(why) = event_forgery(&e, origin, known, running, owns) {
+                self.emit(self.current, EventKind::Foreign, InstanceId::NONE, &why)?;
+                continue;
+            }
             // Logged at the step it arrived in (a node does not know the step when it starts),
             // or at its own step if that is later (a node of the chain running ahead): then
             // when the supervisor gets to that step.
@@ -745,9 +769,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
         }
         let mut joins = Vec::new();
-        self.ports.joins.drain(|j| joins.push(j))?;
-        for j in joins {
-            self.on_join(&j)?;
+        self.ports.joins.drain_from(|j, origin| joins.push((j, origin)))?;
+        for (j, origin) in joins {
+            self.on_join(&j, origin)?;
         }
         let mut requests = Vec::new();
         self.ports.control.drain(|r| requests.push(r))?;
@@ -757,11 +781,20 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         Ok(())
     }
 
-    /// Answers a controller's join request: admitted if it speaks this protocol version and
-    /// is an instance this supervisor started, or an attach id (then it becomes a standby).
-    fn on_join(&mut self, join: &JoinRequest) -> Result<()> {
+    /// Answers a controller's join request, published from process `origin`: admitted if it
+    /// speaks this protocol version and is an instance this supervisor started, or an attach
+    /// id (then it becomes a standby). One that does not come from the process of the instance
+    /// it names ([`join_forgery`]) is not answered at all (an answer would be addressed to
+    /// that instance), only logged.
+    fn on_join(&mut self, join: &JoinRequest, origin: u32) -> Result<()> {
         let (k, id) = (self.current, join.header.sender);
         self.sink.record(&JoinRequest { header: Header { sender: id, ..self.header(k) }, ..*join });
+        let procs = &self.procs;
+        let known = self.controllers.is_known(id);
+        if let Some(why) = join_forgery(join, origin, known, |id, pid| procs.owns(id, pid)) {
+            let text = format!("ignored a join request for instance {id}: {why}");
+            return self.emit(k, EventKind::Foreign, InstanceId::NONE, &text);
+        }
         let refusal = if join.protocol_version != PROTOCOL_VERSION {
             Some(format!(
                 "it speaks controller protocol version {}, this run speaks version {PROTOCOL_VERSION}",
@@ -771,8 +804,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             None
         } else if id.is_attached() && !self.controllers.is_known(id) {
             self.controllers.attach(id, join.text());
-            self.procs.attach(id, join.pid as u32);
-            self.trust.admit(join.pid as u32);
+            self.procs.attach(id, origin);
+            self.trust.admit(origin);
             let text = format!("controller {id} attached as a standby: {}", join.text());
             self.emit(k, EventKind::Info, id, &text)?;
             None

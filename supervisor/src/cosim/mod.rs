@@ -60,6 +60,7 @@
 //! `Swap` event.
 
 mod controllers;
+mod identity;
 mod lockstep;
 mod procs;
 mod slots;

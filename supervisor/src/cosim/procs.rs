@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use bus::RunId;
 use sim::InstanceId;
 use sim::scenario::ExecSpec;
+use std::cell::RefCell;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Child, ExitStatus, Stdio};
@@ -33,6 +34,9 @@ struct Proc {
     handle: Handle,
     ready: bool,
     started: Instant,
+    /// Descendants of a child found to be its (see [`Procs::owns`]), so that `/proc` is read
+    /// once per process, not once per sample.
+    descendants: RefCell<Vec<u32>>,
 }
 
 /// A process that has exited.
@@ -168,7 +172,9 @@ impl Procs {
     pub fn attach(&mut self, instance: InstanceId, pid: u32) {
         let handle = Handle::Attached(pid);
         let started = Instant::now();
-        self.procs.push(Proc { role: Role::Controller, instance, handle, ready: false, started });
+        let descendants = RefCell::default();
+        let role = Role::Controller;
+        self.procs.push(Proc { role, instance, handle, ready: false, started, descendants });
     }
 
     /// Starts `command` and writes `catch_up` to its stdin.
@@ -189,7 +195,8 @@ impl Procs {
             });
         }
         let handle = Handle::Child(child);
-        self.procs.push(Proc { role, instance, handle, ready: false, started: Instant::now() });
+        let (started, descendants) = (Instant::now(), RefCell::default());
+        self.procs.push(Proc { role, instance, handle, ready: false, started, descendants });
         Ok(())
     }
 
@@ -251,12 +258,30 @@ impl Procs {
         })
     }
 
+    /// Whether process `pid` is `instance`'s own: the child the supervisor started for it or a
+    /// descendant of that child (a controller started through `sh -c` or a launcher), or the
+    /// attached process itself.
+    pub fn owns(&self, instance: InstanceId, pid: u32) -> bool {
+        self.procs.iter().filter(|p| p.instance == instance).any(|p| match &p.handle {
+            Handle::Child(child) => {
+                let known = pid == child.id() || p.descendants.borrow().contains(&pid);
+                let found = !known && bus::process::descends_from(pid, child.id());
+                if found {
+                    p.descendants.borrow_mut().push(pid);
+                }
+                known || found
+            }
+            Handle::Attached(attached) => pid == *attached,
+        })
+    }
+
     /// The process id of `instance`, if it runs.
     pub fn pid_of(&self, instance: InstanceId) -> Option<u32> {
         self.list().find(|(_, id, ..)| *id == instance).map(|(_, _, pid, _)| pid)
     }
 
-    /// SIGKILLs `instance` and reaps it.
+    /// SIGKILLs `instance` and reaps it: a child through its handle; an attached process only
+    /// if [`bus::process::may_signal`] allows it (else it is only forgotten, with a warning).
     pub fn kill(&mut self, instance: InstanceId) -> Option<Exit> {
         let index = self.procs.iter().position(|p| p.instance == instance)?;
         let p = self.procs.remove(index);
@@ -266,8 +291,15 @@ impl Procs {
                 Some(child.wait().ok()?)
             }
             Handle::Attached(pid) => {
-                // SAFETY: a plain system call on a pid the process gave us when it attached.
-                unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+                match bus::process::may_signal(pid) {
+                    // SAFETY: a plain system call on one live process of this user, outside
+                    // this process group, whose pid iceoryx2 recorded for its join.
+                    Ok(()) => unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) },
+                    Err(why) => {
+                        eprintln!("warning: not signalling attached controller {instance}: {why}");
+                        0
+                    }
+                };
                 None
             }
         };
