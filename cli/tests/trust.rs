@@ -230,3 +230,103 @@ fn forged_joins_and_fault_events_signal_no_process() {
     assert_eq!(summary(&dir.join("run"))["faults"], 0, "{foreign:?}");
 }
 
+/// The step the controller of the test below answers twice: a NaN command, then a valid one.
+const TWICE: u64 = 200;
+
+/// Whether this process is the controller the test below has the supervisor start (this test
+/// binary again, with the supervisor's environment).
+fn is_the_controller() -> bool {
+    std::env::var_os(protocol::RUN_ENV).is_some()
+}
+
+/// A controller that answers every step it is active for with zero torque, and step [`TWICE`]
+/// with a NaN command first and a valid one (zero torque) after it, both through one publisher
+/// so that they arrive in that order; idle commands otherwise. It leaves on its `Stop`.
+fn nan_then_valid_controller() {
+    use bus::samples::command_flags::IDLE;
+    let join = protocol::Join::from_env("nan then valid").unwrap();
+    let trust = bus::Trust::new(&join.run, join.supervisor_pid().unwrap());
+    let me = join.instance;
+    let bus = Bus::open(&join.run, protocol::join::CONTROLLER_ROLE, me).unwrap().trusting(trust);
+    join.handshake(&bus).expect("admitted");
+    let (ticks, estimates) = (bus.subscriber::<Tick>().unwrap(), bus.subscriber().unwrap());
+    let stops = bus.subscriber::<Stop>().unwrap();
+    let (commands, events) = (bus.publisher::<Command>().unwrap(), bus.publisher().unwrap());
+    let header = |step: u64| Header { step, sim_time: step as f64 * 1e-3, sender: me };
+    events.publish(&Event::new(header(0), EventKind::ComponentStart, me, "ready")).unwrap();
+    let (mut active, mut waiting) = (std::collections::BTreeMap::new(), Vec::<Estimate>::new());
+    let end = std::time::Instant::now() + Duration::from_secs(60);
+    bus::with_waiter(&[&estimates, &stops], |w| {
+        while std::time::Instant::now() < end {
+            let mut stopped = false;
+            stops.drain(|s| stopped |= s.applies_to(me)).unwrap();
+            if stopped {
+                return;
+            }
+            ticks
+                .drain(|t| {
+                    active.insert(t.header.step, t.active_controller);
+                })
+                .unwrap();
+            estimates.drain(|e| waiting.push(e)).unwrap();
+            for e in waiting.extract_if(.., |e| active.contains_key(&e.header.step)) {
+                let k = e.header.step;
+                let command = |tau_v, flags| Command {
+                    header: header(k),
+                    tau_v,
+                    flags,
+                    ..Command::default()
+                };
+                if active[&k] != me {
+                    commands.publish(&command([0.0; 3], IDLE)).unwrap();
+                    continue;
+                }
+                if k == TWICE {
+                    commands.publish(&command([f64::NAN, 0.0, 0.0], 0)).unwrap();
+                }
+                commands.publish(&command([0.0; 3], 0)).unwrap();
+            }
+            w.wait(Duration::from_millis(100)).unwrap();
+        }
+    })
+    .unwrap();
+}
+
+#[test]
+fn a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log() {
+    if is_the_controller() {
+        return nan_then_valid_controller();
+    }
+    let _turn = serial();
+    let dir = TestDir::new("nan-then-valid");
+    let me = std::env::current_exe().unwrap();
+    let exec = [me.to_str().unwrap(), "--exact", "--nocapture", "--test-threads", "1"]
+        .into_iter()
+        .chain(["a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log"])
+        .map(toml::Value::from)
+        .collect::<Vec<_>>();
+    let scenario = scenario_variant(&dir, "nan_then_valid.toml", "rest_to_rest", |t| {
+        set(t, "controller", "exec", toml::Value::Array(exec));
+    });
+    let out = dir.join("run");
+    run_scenario(&scenario, &out, &["--duration", "0.4"]).assert_ok("the run");
+    let log = Log::read(&out.join("run.mcap"));
+    let at = |topic: &str, step: u64| {
+        let found = log.of(topic).iter().find(|m| m.step().ok() == Some(step));
+        found.unwrap_or_else(|| panic!("no {topic} of step {step}")).clone()
+    };
+    let command = at("/command", TWICE).f64s::<3>("tau_v").unwrap();
+    assert!(command[0].is_nan(), "the step's command is its first, the NaN one: {command:?}");
+    let refused = log.events_of(EventKind::CommandRefused);
+    assert!(refused.iter().any(|e| e.0 == TWICE), "the NaN command is refused: {refused:?}");
+    let tick = at("/tick", TWICE + 1);
+    let applied = tick.f64s::<3>("tau_v").unwrap();
+    assert_eq!(tick.u64("source").ok(), Some(InstanceId::SUPERVISOR.0), "the fallback's torque");
+    assert!(applied.iter().any(|t| *t != 0.0), "not the valid command's zero torque: {applied:?}");
+    let wheels = |step| at("/truth", step).f64s::<3>("tau").unwrap();
+    assert!(wheels(TWICE).iter().all(|t| *t == 0.0), "zero torque before the refused step");
+    assert!(wheels(TWICE + 1).iter().any(|t| *t != 0.0), "the plant applied the fallback's");
+    let late = "the plant applied the command of controller";
+    let info = log.events_of(EventKind::Info);
+    assert!(!info.iter().any(|e| e.3.contains(late)), "the plant and the log agree: {info:?}");
+}

@@ -6,11 +6,14 @@
 //! one leaves it to the plant: it applies the command of step `k - 1` from the controller that
 //! was active at `k - 1`, if the command passes the gate's check ([`CommandCheck`]); a command
 //! that does not pass is never applied, and the plant waits for the decided `Go` the
-//! supervisor sends for it. Whichever of a late command and a decided `Go` arrives first is
+//! supervisor sends for it. The command of a step is the first one of that step from that
+//! controller, passed or refused, as in the supervisor's gate (`supervisor::cosim::judge`): a
+//! refused command followed by a valid one is still a refused step. Whichever of a late command and a decided `Go` arrives first is
 //! applied, and the [`Tick`] the plant publishes says which it was.
 
 use std::collections::BTreeMap;
 
+use samples::command_flags::IDLE;
 use samples::{Command, Go, Header, InstanceId, Tick};
 
 use crate::gate::CommandCheck;
@@ -26,8 +29,9 @@ pub struct Arbiter {
     /// The newest `Go` of each step not run yet (a decided one is never replaced by an
     /// undecided one).
     gos: BTreeMap<u64, Go>,
-    /// The first command of step `next - 1` from `previous_active` that passed the check.
-    command: Option<Command>,
+    /// The first command of step `next - 1` from `previous_active` (idle ones aside), and
+    /// whether it passed the check.
+    command: Option<(Command, bool)>,
 }
 
 impl Arbiter {
@@ -58,13 +62,17 @@ impl Arbiter {
     }
 
     /// Takes a command: kept if it is the first of step `next - 1` from the controller active
-    /// then that passes the check.
+    /// then (idle commands aside), with whether it passes the check. Later ones of that step
+    /// are ignored, whatever the first one's verdict.
     pub fn push_command(&mut self, command: Command) {
-        if self.command.is_some() || self.next == 0 {
+        let Some(step) = self.next.checked_sub(1) else { return };
+        let (sender, idle) = (command.header.sender, command.flags & IDLE != 0);
+        if self.command.is_some() || sender != self.previous_active || command.header.step != step {
             return;
         }
-        if self.check.check(self.next - 1, self.previous_active, Some(&command)).is_ok() {
-            self.command = Some(command);
+        if !idle {
+            let passed = self.check.check(step, self.previous_active, Some(&command)).is_ok();
+            self.command = Some((command, passed));
         }
     }
 
@@ -75,7 +83,7 @@ impl Arbiter {
         let (tau_v, source) = if go.decided != 0 {
             (go.tau_v, go.source)
         } else {
-            let c = self.command.as_ref()?;
+            let Some((c, true)) = &self.command else { return None };
             (c.tau_v, c.header.sender)
         };
         self.gos.remove(&self.next);
@@ -134,6 +142,9 @@ mod tests {
         a.push_command(command(0, NEXT, [0.1; 3]));
         a.push_command(command(1, ACTIVE, [0.1; 3]));
         assert_eq!(a.take(), None, "another instance's or another step's command is not taken");
+        let mut idle = command(0, ACTIVE, [0.4; 3]);
+        idle.flags = IDLE;
+        a.push_command(idle);
         a.push_command(command(0, ACTIVE, [0.2, 0.0, 0.0]));
         a.push_command(command(0, ACTIVE, [0.3, 0.0, 0.0]));
         let tick = a.take().expect("step 1");
@@ -152,6 +163,18 @@ mod tests {
         let tick = a.take().expect("decided");
         assert_eq!((tick.tau_v, tick.source), ([0.5, 0.0, 0.0], InstanceId::SUPERVISOR));
         assert_eq!(tick.active_controller, NEXT, "the decided go names who answers");
+    }
+
+    #[test]
+    fn a_refused_first_command_is_the_steps_command_even_if_a_valid_one_follows() {
+        let mut a = started();
+        a.push_go(go(1, None, ACTIVE));
+        a.push_command(command(0, ACTIVE, [f64::NAN, 0.0, 0.0]));
+        a.push_command(command(0, ACTIVE, [0.2, 0.0, 0.0]));
+        assert_eq!(a.take(), None, "the first command was refused: the supervisor decides");
+        a.push_go(go(1, Some([0.5, 0.0, 0.0]), ACTIVE));
+        let tick = a.take().expect("decided");
+        assert_eq!((tick.tau_v, tick.source), ([0.5, 0.0, 0.0], InstanceId::SUPERVISOR));
     }
 
     #[test]
