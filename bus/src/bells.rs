@@ -598,6 +598,7 @@ fn futex_wait(word: &AtomicU32, expected: u32, timeout: Duration) {
 mod tests {
     use super::*;
     use iceoryx2::prelude::*;
+    use recording::testing::{ROOT, require_tool};
     use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
     use std::time::{Instant, SystemTime};
 
@@ -855,8 +856,7 @@ mod tests {
 
     #[test]
     fn a_page_of_another_user_is_refused_and_the_run_takes_its_own() {
-        if my_uid() != 0 {
-            eprintln!("skipped: only root can give a file to another user");
+        if !require_tool(ROOT, my_uid() == 0) {
             return;
         }
         let id = run("theirs");

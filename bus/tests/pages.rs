@@ -14,6 +14,7 @@ use bus::bells::{PAGE_BYTES, PAGE_ENV};
 use bus::samples::{Event, Header, InstanceId, Tick};
 use bus::{Bus, CleanupReport, SUPERVISOR_ROLE, Wake, cleanup_stale_nodes, with_waiter};
 use common::{Echo, PATIENCE, await_ready, fresh_run};
+use recording::testing::{ROOT, require_tool};
 
 /// This process's effective user id.
 fn my_uid() -> u32 {
@@ -38,8 +39,7 @@ fn exists(path: &Path) -> bool {
 
 #[test]
 fn a_page_another_user_created_first_stops_neither_the_run_nor_the_cleanup() {
-    if my_uid() != 0 {
-        eprintln!("skipped: only root can give a file to another user");
+    if !require_tool(ROOT, my_uid() == 0) {
         return;
     }
     let run = fresh_run("pl");

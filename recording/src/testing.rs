@@ -136,5 +136,8 @@ pub fn require_tool(tool: &str, available: bool) -> bool {
     false
 }
 
+/// Root, for [`require_tool`] (a test that gives a file to another user).
+pub const ROOT: &str = "root (only root can give a file to another user)";
+
 /// The `rerun` CLI, for [`require_tool`].
 pub const RERUN_CLI: &str = "the `rerun` CLI (pip install rerun-sdk==0.36.3)";
