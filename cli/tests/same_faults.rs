@@ -98,5 +98,5 @@ fn faults_the_in_process_runner_cannot_have_are_refused_with_a_reason() {
     });
     let refused = run_scenario(&no_ms, &dir.join("no-ms"), &["--in-process"]);
     assert_eq!(refused.status.code(), Some(2), "{}", refused.stderr);
-    assert!(refused.stderr.contains("faults[1]: kind Slow needs ms > 0"), "{}", refused.stderr);
+    assert!(refused.stderr.contains("faults[1].ms = 0 must be > 0"), "{}", refused.stderr);
 }

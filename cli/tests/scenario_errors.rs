@@ -138,3 +138,30 @@ fn a_period_a_law_cannot_be_discretised_at_is_refused_naming_the_law() {
         assert_eq!((children, out), (0, false), "{name}: no process started, no run.mcap");
     }
 }
+
+/// Issue 27: `[controller]` refuses a key it does not have (it used to pass, and the run used
+/// the default), `exec` among them, at the key's line and column.
+#[test]
+fn a_typo_under_controller_is_refused_at_its_line() {
+    let dir = TestDir::new("scenario-controller-typo");
+    for (name, table, at) in [
+        (
+            "theta",
+            "[controller]\nlaw = \"pd-eso\"\nthta_max = 0.1\n",
+            "6:1: unknown field `thta_max`",
+        ),
+        (
+            "exec",
+            "[controller]\nexec = [\"python3\", \"c.py\"]\ntau_mx = 5.0\n",
+            "6:1: unknown field `tau_mx`",
+        ),
+        ("gains", "[controller]\n[controller.gains]\nk1 = 2.0\n", "5:13: unknown field `gains`"),
+    ] {
+        let text = format!("name = \"{name}\"\nduration_s = 2.0\n\n{table}");
+        let (code, stderr, children, out) = run_bad(&dir, name, &text);
+        assert_eq!(code, Some(2), "{name}: {stderr}");
+        let expected = format!("{}:{at}", dir.join(&format!("{name}.toml")).display());
+        assert!(stderr.contains(&expected), "{name}: {expected}:\n{stderr}");
+        assert_eq!((children, out), (0, false), "{name}: no process started, nothing written");
+    }
+}

@@ -3,6 +3,10 @@
 use crate::PlantError;
 use serde::{Deserialize, Serialize};
 
+/// The most RK4 steps per control period: 1000 take about 2 ms of a step, past which a finer
+/// integration buys nothing the deadline could afford.
+pub const MAX_SUBSTEPS: u32 = 1000;
+
 /// Plant settings: integration, initial state, sensor and disturbances.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -93,8 +97,11 @@ impl PlantConfig {
         if !(control_period.is_finite() && control_period > 0.0) {
             return bad(format!("control period {control_period} s must be finite and > 0"));
         }
-        if self.substeps == 0 {
-            return bad("plant.substeps must be at least 1".into());
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return bad(format!(
+                "plant.substeps = {} must be at least 1 and at most {MAX_SUBSTEPS}",
+                self.substeps
+            ));
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if !finite(&self.initial_q) || !finite(&self.initial_dq) {

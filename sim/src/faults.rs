@@ -92,8 +92,8 @@ impl InjectedFault {
     /// Checks the fault (`faults[i]` in messages).
     pub fn validate(&self, i: usize) -> Result<(), String> {
         let timed = matches!(self.kind, FaultKind::Slow | FaultKind::SlowStart);
-        if timed && !(self.ms.is_finite() && self.ms > 0.0) {
-            return Err(format!("faults[{i}]: kind {:?} needs ms > 0, not {}", self.kind, self.ms));
+        if timed {
+            crate::scenario::within_an_hour(&format!("faults[{i}].ms"), self.ms)?;
         }
         if !timed && self.ms != 0.0 {
             return Err(format!("faults[{i}]: ms is for the slow kinds only"));
@@ -124,14 +124,19 @@ impl InjectedFault {
 /// Sleeps as long as the slow faults of `role` at `step` ask.
 pub fn slow_down(faults: &[InjectedFault], role: FaultRole, step: u64) {
     for f in faults.iter().filter(|f| f.kind == FaultKind::Slow && f.hits(role, step)) {
-        std::thread::sleep(Duration::from_secs_f64(f.ms / 1e3));
+        std::thread::sleep(delay(f.ms));
     }
 }
 
 /// How long a controller process waits after joining the bus.
 pub fn start_delay(faults: &[InjectedFault]) -> Duration {
-    let ms: f64 = faults.iter().filter(|f| f.kind == FaultKind::SlowStart).map(|f| f.ms).sum();
-    Duration::from_secs_f64(ms / 1e3)
+    delay(faults.iter().filter(|f| f.kind == FaultKind::SlowStart).map(|f| f.ms).sum())
+}
+
+/// `ms` milliseconds; a validated scenario's delays lie in `(0, MAX_MS]` each, and anything
+/// else is clamped into `[0, MAX_MS]` (NaN: no delay).
+fn delay(ms: f64) -> Duration {
+    crate::scenario::ms_duration(ms.clamp(0.0, crate::scenario::MAX_MS)).unwrap_or_default()
 }
 
 /// The controller's step at `step` with the faults of `faults` applied: slowed down before
@@ -147,7 +152,7 @@ pub fn controller_step(
     for fault in faults.iter().filter(|f| f.hits(FaultRole::Controller, step)) {
         match fault.kind {
             FaultKind::Error => return Err(StageError::Injected),
-            FaultKind::Slow => std::thread::sleep(Duration::from_secs_f64(fault.ms / 1e3)),
+            FaultKind::Slow => std::thread::sleep(delay(fault.ms)),
             FaultKind::Nan => nan = true,
             FaultKind::SlowStart => {}
         }

@@ -10,6 +10,7 @@
 //! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary.
 
 pub mod arbiter;
+pub mod controller_section;
 pub mod decision;
 pub mod faults;
 pub mod gate;

@@ -13,6 +13,7 @@
 //! [[events]]      # scheduled controller swaps (to a law, or to an exec controller)
 //! ```
 
+pub use crate::controller_section::ControllerSection;
 use controller::{ControlError, Controller, ControllerConfig, Law};
 use estimator::{Estimator, EstimatorConfig};
 use model::Params;
@@ -55,30 +56,6 @@ pub struct Scenario {
     /// Faults injected into the built-in controller (tests of the lockstep's fault handling).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<crate::faults::InjectedFault>,
-}
-
-/// The `[controller]` table: the settings of the built-in laws (also those of the supervisor's
-/// fallback) and, with `exec`, an external controller process as the run's first controller.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ControllerSection {
-    /// Settings of the built-in laws; `law` is the run's first controller unless `exec` is set.
-    #[serde(flatten)]
-    pub config: ControllerConfig,
-    /// An external controller's command line (program and arguments), started with the
-    /// working directory of `ballbot run`; it speaks the controller protocol (crate
-    /// `protocol`, Python package `ballbot`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub exec: Option<Vec<String>>,
-}
-
-impl ControllerSection {
-    /// The run's first controller.
-    pub fn first(&self) -> ControllerSpec {
-        match &self.exec {
-            Some(argv) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
-            None => ControllerSpec::Law(self.config.law),
-        }
-    }
 }
 
 /// How a controller process is made.
@@ -262,8 +239,16 @@ impl Scenario {
                 self.control_period_s, self.duration_s
             ));
         }
-        positive("timing.step_deadline_ms", self.timing.step_deadline_ms)?;
-        positive("timing.startup_deadline_ms", self.timing.startup_deadline_ms)?;
+        if self.steps() > MAX_STEPS {
+            return Err(format!(
+                "duration_s = {} at control_period_s = {} is {} steps, more than {MAX_STEPS}",
+                self.duration_s,
+                self.control_period_s,
+                self.steps()
+            ));
+        }
+        within_an_hour("timing.step_deadline_ms", self.timing.step_deadline_ms)?;
+        within_an_hour("timing.startup_deadline_ms", self.timing.startup_deadline_ms)?;
         self.params.validate().map_err(|e| format!("params: {e}"))?;
         self.plant.validate(self.control_period_s).map_err(|e| e.to_string())?;
         self.estimator.validate().map_err(|e| format!("estimator: {e}"))?;
@@ -335,6 +320,39 @@ impl Scenario {
     pub fn steps(&self) -> u64 {
         (self.duration_s / self.control_period_s).round() as u64
     }
+}
+
+/// The most steps a run may have: the supervisor keeps every tick and measurement of a run
+/// (to catch a restarted plant or estimator up), about 200 bytes a step, so 10^8 steps (28 h
+/// at 1 kHz) is 20 GB.
+pub const MAX_STEPS: u64 = 100_000_000;
+
+/// The longest deadline or injected delay \[ms\]: one hour (a wall-time budget beyond it would
+/// only hide a hang; it also keeps every `Duration` and `Instant` built from it in range).
+pub const MAX_MS: f64 = 3_600_000.0;
+
+/// A duration in milliseconds must lie in `(0, MAX_MS]`.
+pub fn within_an_hour(field: &str, ms: f64) -> Result<(), String> {
+    if ms.is_finite() && ms > 0.0 && ms <= MAX_MS {
+        Ok(())
+    } else {
+        Err(format!("{field} = {} must be > 0 and at most {MAX_MS} (one hour)", number(ms)))
+    }
+}
+
+/// `v` as a message shows it: in exponent notation when very large or very small (`1e300`,
+/// not 301 digits).
+pub fn number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-6..1e15).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The duration of `ms` milliseconds (validated scenarios have them within [`MAX_MS`]).
+pub fn ms_duration(ms: f64) -> Result<std::time::Duration, std::time::TryFromFloatSecsError> {
+    std::time::Duration::try_from_secs_f64(ms / 1e3)
 }
 
 /// An `exec` command line must name a program.

@@ -1,0 +1,208 @@
+//! The scenario's `[controller]` table: the keys of [`ControllerConfig`] and `exec`, in one
+//! table.
+//!
+//! `#[serde(flatten)]` would read the table into a buffer first, so that an unknown key passes
+//! (`deny_unknown_fields` has no effect under `flatten`) and an error inside a sub-table points
+//! at the table instead of at the mistake. Here the table is read key by key from the TOML
+//! deserializer itself: `exec` is taken aside, every other key goes to [`ControllerConfig`]'s
+//! own deserializer, so a typo is refused at its line and column, naming the keys there are.
+
+use crate::scenario::{ControllerSpec, ExecSpec};
+use controller::ControllerConfig;
+use serde::de::{self, DeserializeSeed, Deserializer, IntoDeserializer, MapAccess, Visitor};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// The `[controller]` table: the settings of the built-in laws (also those of the supervisor's
+/// fallback) and, with `exec`, an external controller process as the run's first controller.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ControllerSection {
+    /// Settings of the built-in laws; `law` is the run's first controller unless `exec` is set.
+    #[serde(flatten)]
+    pub config: ControllerConfig,
+    /// An external controller's command line (program and arguments), started with the
+    /// working directory of `ballbot run`; it speaks the controller protocol (crate
+    /// `protocol`, Python package `ballbot`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exec: Option<Vec<String>>,
+}
+
+impl ControllerSection {
+    /// The run's first controller.
+    pub fn first(&self) -> ControllerSpec {
+        match &self.exec {
+            Some(argv) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
+            None => ControllerSpec::Law(self.config.law),
+        }
+    }
+}
+
+/// The key of the table that is not [`ControllerConfig`]'s.
+const EXEC: &str = "exec";
+
+impl<'de> Deserialize<'de> for ControllerSection {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_map(SectionVisitor)
+    }
+}
+
+/// Reads the table: [`ControllerConfig`] from every key but `exec`.
+struct SectionVisitor;
+
+impl<'de> Visitor<'de> for SectionVisitor {
+    type Value = ControllerSection;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("the [controller] table")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<ControllerSection, A::Error> {
+        let mut exec = None;
+        let config = ControllerConfig::deserialize(WithoutExec { map, exec: &mut exec })?;
+        Ok(ControllerSection { config, exec })
+    }
+}
+
+/// The table as [`ControllerConfig`] sees it: a map without `exec`, which goes to `exec`.
+struct WithoutExec<'a, A> {
+    map: A,
+    exec: &'a mut Option<Vec<String>>,
+}
+
+impl<'de, A: MapAccess<'de>> Deserializer<'de> for WithoutExec<'_, A> {
+    type Error = A::Error;
+
+    fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, A::Error> {
+        visitor.visit_map(Filtered { map: self.map, exec: self.exec, fields: &[] })
+    }
+
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, A::Error> {
+        visitor.visit_map(Filtered { map: self.map, exec: self.exec, fields })
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier
+        ignored_any
+    }
+}
+
+/// The entries of the table, `exec` taken aside.
+struct Filtered<'a, A> {
+    map: A,
+    exec: &'a mut Option<Vec<String>>,
+    /// [`ControllerConfig`]'s keys, for the message on an unknown one.
+    fields: &'static [&'static str],
+}
+
+impl<'de, A: MapAccess<'de>> MapAccess<'de> for Filtered<'_, A> {
+    type Error = A::Error;
+
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, A::Error> {
+        let mut seed = seed;
+        loop {
+            match self.map.next_key_seed(KeySeed { seed, fields: self.fields })? {
+                None => return Ok(None),
+                Some(Key::Config(key)) => return Ok(Some(key)),
+                Some(Key::Exec(unused)) => {
+                    *self.exec = Some(self.map.next_value()?);
+                    seed = unused;
+                }
+            }
+        }
+    }
+
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, A::Error> {
+        self.map.next_value_seed(seed)
+    }
+}
+
+/// A key of the table: one of [`ControllerConfig`]'s, or `exec` (with the seed it did not use).
+enum Key<K, V> {
+    Config(V),
+    Exec(K),
+}
+
+/// Reads a key inside the TOML deserializer's own key, so that an error about it carries the
+/// key's line and column.
+struct KeySeed<K> {
+    seed: K,
+    fields: &'static [&'static str],
+}
+
+impl<'de, K: DeserializeSeed<'de>> DeserializeSeed<'de> for KeySeed<K> {
+    type Value = Key<K, K::Value>;
+
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<Self::Value, D::Error> {
+        deserializer.deserialize_str(self)
+    }
+}
+
+impl<'de, K: DeserializeSeed<'de>> Visitor<'de> for KeySeed<K> {
+    type Value = Key<K, K::Value>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a key of [controller]")
+    }
+
+    fn visit_str<E: de::Error>(self, key: &str) -> Result<Self::Value, E> {
+        if key == EXEC {
+            return Ok(Key::Exec(self.seed));
+        }
+        if !self.fields.is_empty() && !self.fields.contains(&key) {
+            let expected: Vec<String> =
+                self.fields.iter().chain([&EXEC]).map(|f| format!("`{f}`")).collect();
+            return Err(E::custom(format!(
+                "unknown field `{key}`, expected one of {}",
+                expected.join(", ")
+            )));
+        }
+        self.seed.deserialize(key.into_deserializer()).map(Key::Config)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ControllerSection;
+    use controller::Law;
+
+    fn parse(text: &str) -> Result<ControllerSection, toml::de::Error> {
+        #[derive(serde::Deserialize)]
+        struct Doc {
+            controller: ControllerSection,
+        }
+        toml::from_str::<Doc>(text).map(|d| d.controller)
+    }
+
+    #[test]
+    fn exec_and_the_config_keys_are_read_in_any_order() {
+        let section = parse(
+            "[controller]\nexec = [\"python3\", \"c.py\"]\nlaw = \"pd-eso\"\ntheta_max = 0.2\n\
+             [controller.pd]\nkp1 = 2.0\n",
+        )
+        .unwrap();
+        assert_eq!(section.exec, Some(vec!["python3".to_owned(), "c.py".to_owned()]));
+        assert_eq!(section.config.law, Law::PdEso);
+        assert_eq!(section.config.theta_max, 0.2);
+        assert_eq!(section.config.pd.kp1, 2.0);
+        let plain = parse("[controller]\nlaw = \"lqr-3d\"\n").unwrap();
+        assert_eq!((plain.exec, plain.config.law), (None, Law::Lqr3d));
+    }
+
+    #[test]
+    fn an_unknown_key_is_refused_at_its_span_naming_every_key() {
+        let text = "[controller]\nlaw = \"pd-eso\"\nthta_max = 0.1\n";
+        let err = parse(text).unwrap_err();
+        assert_eq!(&text[err.span().unwrap()], "thta_max");
+        assert!(err.message().starts_with("unknown field `thta_max`, expected one of `law`"));
+        assert!(err.message().ends_with("`yaw`, `exec`"), "{}", err.message());
+    }
+}
