@@ -42,11 +42,14 @@ impl CpuMask {
         (unsafe { libc::sched_getaffinity(0, size, &mut set) } == 0).then_some(Self(set))
     }
 
-    /// Only `cpu`.
+    /// Only `cpu`; empty (a mask the system refuses to apply) for a CPU beyond the set's
+    /// size, such as a mistyped `BALLBOT_CPU`.
     pub fn single(cpu: usize) -> Self {
-        // SAFETY: as above; CPU_SET ignores CPUs beyond the set's size.
+        // SAFETY: as above; CPU_SET is given a CPU within the set's size only.
         let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-        unsafe { libc::CPU_SET(cpu, &mut set) };
+        if cpu < libc::CPU_SETSIZE as usize {
+            unsafe { libc::CPU_SET(cpu, &mut set) };
+        }
         Self(set)
     }
 
@@ -151,6 +154,19 @@ mod tests {
                 assert_eq!(current_cpu(), Some(pinned.cpu()));
                 assert_eq!(format!("{:?}", pinned.original()), before);
             }
+            assert_eq!(format!("{:?}", CpuMask::of_current_thread().unwrap()), before);
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
+    fn a_cpu_beyond_the_set_is_refused_not_a_panic() {
+        std::thread::spawn(|| {
+            let before = format!("{:?}", CpuMask::of_current_thread().expect("mask"));
+            assert_eq!(format!("{:?}", CpuMask::single(5000)), "CpuMask([])");
+            assert!(!join_chain(5000), "an empty mask cannot be applied");
+            assert!(!on_chain_core());
             assert_eq!(format!("{:?}", CpuMask::of_current_thread().unwrap()), before);
         })
         .join()

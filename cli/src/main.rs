@@ -56,6 +56,9 @@ fn main() -> ExitCode {
     // and component process: errors only, unless IOX2_LOG_LEVEL says otherwise.
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let cli = Cli::parse();
+    if !matches!(cli.command, Some(Command::Node(_))) {
+        stdout_closed_ends_quietly();
+    }
     let command =
         cli.command.unwrap_or_else(|| Command::Run(DefaultRun::parse_from(["ballbot"]).args));
     let result = match &command {
@@ -77,4 +80,13 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// A closed stdout (`ballbot run ... | head -1`) ends the command as it ends `cat` or `seq`:
+/// by SIGPIPE, quietly, instead of a panic in `println!` on the broken pipe. Rust ignores
+/// SIGPIPE by default; the component processes (`ballbot node`) keep that, so that a closed
+/// stdout never ends a component.
+fn stdout_closed_ends_quietly() {
+    // SAFETY: setting a signal's disposition to its default has no preconditions.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
 }

@@ -65,7 +65,13 @@ pub fn serve<C: Controller>(
         controller,
         instance: join.instance,
         limits: Limits::of(&admission),
-        patience: Duration::from_secs_f64(admission.step_deadline.max(0.0)),
+        patience: Duration::try_from_secs_f64(admission.step_deadline).map_err(|e| {
+            JoinError::Malformed {
+                name: "admission.step_deadline",
+                value: admission.step_deadline.to_string(),
+                reason: e.to_string(),
+            }
+        })?,
         takes_over: admission.takes_over != 0,
         started: false,
         ticks: SideInput::unsubscribed(),

@@ -39,7 +39,7 @@ pub struct CompareArgs {
     #[arg(long)]
     pub in_process: bool,
     /// Simulated duration in seconds instead of the scenario's.
-    #[arg(long)]
+    #[arg(long, value_parser = super::flags::positive)]
     pub duration: Option<f64>,
 }
 

@@ -1,6 +1,7 @@
 //! The subcommands of the `ballbot` CLI, one module each.
 
 pub mod compare;
+pub mod flags;
 pub mod model;
 pub mod plan;
 pub mod replay;

@@ -24,15 +24,22 @@ pub struct RunArgs {
     /// Run every component in this process (same components, same schedule).
     #[arg(long)]
     pub in_process: bool,
-    /// Pace steps to the wall clock, at this factor of real time (default 1).
-    #[arg(long, num_args = 0..=1, default_missing_value = "1.0")]
+    /// Pace steps to the wall clock, at this factor of real time (default 1; finite, > 0).
+    #[arg(
+        long,
+        value_name = "F",
+        num_args = 0..=1,
+        default_missing_value = "1.0",
+        allow_negative_numbers = true,
+        value_parser = super::flags::positive
+    )]
     pub realtime: Option<f64>,
     /// Rerun: off, auto (spawn the viewer if `rerun` is installed, else save), spawn, save,
     /// or `connect ADDR`.
     #[arg(long, num_args = 1..=2, value_names = ["MODE", "ADDR"], default_value = "auto")]
     pub rerun: Vec<String>,
     /// Override the scenario's duration, in seconds.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::flags::positive)]
     pub duration: Option<f64>,
     /// Override the scenario's controller law (hsmc-eso, pd-eso, lqr-3d).
     #[arg(long)]
@@ -151,17 +158,21 @@ impl SampleSink for RunSinks {
     }
 }
 
-/// Loads the scenario and applies the command-line overrides.
+/// Loads the scenario and applies the command-line overrides; a value the file allows but an
+/// override makes impossible is blamed on the flag (`--duration 0.0001: ...`).
 pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> Result<Scenario> {
     let mut scenario = Scenario::load(path)?;
+    let mut flags = Vec::new();
     if let Some(d) = duration {
         scenario.duration_s = d;
+        flags.push(format!("--duration {d}"));
     }
     if let Some(name) = law {
         scenario.controller.config.law = supervisor::roles::parse_law(name)?;
         scenario.controller.exec = None;
+        flags.push(format!("--controller {name}"));
     }
-    scenario.validate().map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
+    scenario.validate().map_err(|m| anyhow::anyhow!("{}: {m}", flags.join(", ")))?;
     Ok(scenario)
 }
 

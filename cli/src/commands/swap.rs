@@ -30,7 +30,7 @@ pub struct SwapArgs {
     #[arg(long)]
     pub to: Option<u64>,
     /// How long to wait for the new controller to become active, in seconds.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = super::flags::positive)]
     pub timeout: f64,
 }
 
@@ -85,7 +85,7 @@ impl Client {
         timeout: Duration,
         mut on_event: impl FnMut(&Event) -> Result<Option<T>>,
     ) -> Result<T> {
-        let deadline = Instant::now() + timeout;
+        let start = Instant::now();
         with_waiter(&[&self.events], |w| -> Result<T> {
             loop {
                 let mut received = Vec::new();
@@ -95,15 +95,15 @@ impl Client {
                         return Ok(answer);
                     }
                 }
-                let now = Instant::now();
-                if now >= deadline {
+                let waited = start.elapsed();
+                if waited >= timeout {
                     bail!(
                         "no answer from run `{}` within {:.1} s",
                         self.run,
                         timeout.as_secs_f64()
                     );
                 }
-                let nap = (deadline - now).min(Duration::from_millis(100));
+                let nap = (timeout - waited).min(Duration::from_millis(100));
                 if w.wait(nap)? == Wake::Terminate {
                     bail!("interrupted");
                 }
@@ -138,7 +138,7 @@ pub fn run(args: &SwapArgs) -> Result<String> {
     let client = Client::open(&args.run_id, "swap")?;
     client.request(kind, &text)?;
     let mut accepted = false;
-    let timeout = Duration::from_secs_f64(args.timeout.max(0.0));
+    let timeout = Duration::try_from_secs_f64(args.timeout).context("--timeout")?;
     let answer = client.until(timeout, |e| {
         if client.is_answer(e) {
             if !e.text().starts_with("accepted") {

@@ -101,7 +101,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Simulated duration in seconds instead of the scenario's.
-    #[arg(long)]
+    #[arg(long, value_parser = super::flags::positive)]
     pub duration: Option<f64>,
     /// Worker threads; all cores when absent (one per array task with --slurm).
     #[arg(long)]

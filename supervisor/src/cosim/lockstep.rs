@@ -197,8 +197,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             approved: Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None },
             period,
             steps,
-            step_deadline: Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3),
-            startup_deadline: Duration::from_secs_f64(scenario.timing.startup_deadline_ms / 1e3),
+            step_deadline: sim::scenario::ms_duration(scenario.timing.step_deadline_ms)?,
+            startup_deadline: sim::scenario::ms_duration(scenario.timing.startup_deadline_ms)?,
             early: Early::default(),
             early_events: Vec::new(),
             go_out: None,
@@ -386,7 +386,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             || self.unready(k + 1).next().is_some()
         {
             self.boundary(w, k + 1)?;
-            self.pace(k + 1);
+            self.pace(w, k + 1)?;
             self.publish_go(k + 1, Some(self.approved))?;
         } else {
             // The boundary's work that does not switch the active controller.
@@ -480,12 +480,23 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         (SPAWN_AHEAD.as_secs_f64() / per_step.max(1e-7)).ceil() as u64
     }
 
-    /// With `--realtime`, sleeps until step `k` is due.
-    fn pace(&self, k: u64) {
-        if let Some(factor) = self.options.realtime {
-            let due = self.pacing_origin + Duration::from_secs_f64(k as f64 * self.period / factor);
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
+    /// With `--realtime`, sleeps until step `k` is due (never, for a time past any `Instant`),
+    /// in slices of at most [`SLICE`], so that SIGINT and SIGTERM end the run at once.
+    fn pace(&self, w: &mut Waiter<'_>, k: u64) -> Result<()> {
+        let Some(factor) = self.options.realtime else { return Ok(()) };
+        let due = Duration::try_from_secs_f64(k as f64 * self.period / factor)
+            .ok()
+            .and_then(|after| self.pacing_origin.checked_add(after));
+        loop {
+            let wait = match due {
+                Some(due) => match due.checked_duration_since(Instant::now()) {
+                    Some(wait) if !wait.is_zero() => wait.min(SLICE),
+                    _ => return Ok(()),
+                },
+                None => SLICE,
+            };
+            if w.wait(wait)? == Wake::Terminate {
+                bail!("terminated (SIGINT/SIGTERM) at step {k}, waiting for its time (--realtime)");
             }
         }
     }

@@ -66,7 +66,7 @@ mod slots;
 mod standby;
 
 use crate::affinity::Pinned;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use bus::{Bus, RunId, SUPERVISOR_ROLE, Trust, Wakeable, cleanup_stale_nodes, with_waiter};
 use lockstep::{Ports, Supervisor};
 use procs::{Launcher, Procs};
@@ -124,6 +124,24 @@ fn chain_cpu(pinned: &Pinned, options: &CoSimOptions) -> usize {
     }
 }
 
+/// Refuses a run id that a live run already has (`ps` and `swap` would reach only one of the
+/// two). Checked once this supervisor's node exists, so that of two supervisors starting with
+/// the same id at once, each sees the other.
+fn refuse_live_run(run: &RunId) -> Result<()> {
+    let own = std::process::id();
+    let other = bus::members(run)?
+        .into_iter()
+        .find(|m| m.alive && m.role == SUPERVISOR_ROLE && m.pid != own);
+    match other {
+        Some(m) => bail!(
+            "run id `{run}` is taken by a live run (supervisor pid {}): choose another --run-id, \
+             or stop that run first",
+            m.pid
+        ),
+        None => Ok(()),
+    }
+}
+
 /// Runs a scenario as separate processes, sending every sample to `sink`. `scenario` is the
 /// loaded file with the command line's overrides (the controller law is passed to the processes;
 /// the duration matters only here); `source` is its planned reference (the planner process
@@ -143,6 +161,7 @@ pub fn run_multi_process<S: SampleSink>(
     let trust = Trust::new(&run, std::process::id());
     let bus =
         Bus::open(&run, SUPERVISOR_ROLE, sim::InstanceId::SUPERVISOR)?.trusting(trust.clone());
+    refuse_live_run(&run)?;
     let ports = Ports::open(&bus)?;
     eprintln!("run id {run} (swap its controller with `ballbot swap {run} --controller <law>`)");
     let pinned = Pinned::here();
