@@ -121,11 +121,15 @@ impl InjectedFault {
     }
 }
 
+/// How much longer the slow faults of `role` make `step` \[ms\] (0 for none): what the
+/// in-process runner compares with the step deadline, in simulated terms.
+pub fn delay_ms(faults: &[InjectedFault], role: FaultRole, step: u64) -> f64 {
+    faults.iter().filter(|f| f.kind == FaultKind::Slow && f.hits(role, step)).map(|f| f.ms).sum()
+}
+
 /// Sleeps as long as the slow faults of `role` at `step` ask.
 pub fn slow_down(faults: &[InjectedFault], role: FaultRole, step: u64) {
-    for f in faults.iter().filter(|f| f.kind == FaultKind::Slow && f.hits(role, step)) {
-        std::thread::sleep(delay(f.ms));
-    }
+    std::thread::sleep(delay(delay_ms(faults, role, step)));
 }
 
 /// How long a controller process waits after joining the bus.
@@ -139,8 +143,9 @@ fn delay(ms: f64) -> Duration {
     crate::scenario::ms_duration(ms.clamp(0.0, crate::scenario::MAX_MS)).unwrap_or_default()
 }
 
-/// The controller's step at `step` with the faults of `faults` applied: slowed down before
-/// it computes, failed instead of computing, or with NaN torques in its command.
+/// The controller's step at `step` with the faults of `faults` applied: failed instead of
+/// computing, or with NaN torques in its command. A slow fault is the caller's to apply
+/// ([`slow_down`] in a process, [`delay_ms`] against the deadline in process).
 pub fn controller_step(
     stage: &mut ControllerStage,
     faults: &[InjectedFault],
@@ -152,9 +157,8 @@ pub fn controller_step(
     for fault in faults.iter().filter(|f| f.hits(FaultRole::Controller, step)) {
         match fault.kind {
             FaultKind::Error => return Err(StageError::Injected),
-            FaultKind::Slow => std::thread::sleep(delay(fault.ms)),
             FaultKind::Nan => nan = true,
-            FaultKind::SlowStart => {}
+            FaultKind::Slow | FaultKind::SlowStart => {}
         }
     }
     let mut command = stage.on_inputs(estimate, reference)?;

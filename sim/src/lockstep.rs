@@ -3,7 +3,7 @@
 //! samples.
 
 use crate::decision;
-use crate::faults;
+use crate::faults::{self, FaultRole};
 use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Summary};
 use crate::reference::ReferenceSource;
@@ -11,7 +11,7 @@ use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
 use crate::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use samples::Sample;
 use samples::{Command, Estimate, Event, EventKind, Header, InstanceId, Reference, Tick};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Receives every sample of a run, in lockstep order.
 pub trait SampleSink {
@@ -147,7 +147,13 @@ pub fn run_in_process_with<S: SampleSink>(
         .into_iter()
         .filter_map(|(k, spec)| Some((k, spec.law()?)))
         .peekable();
-    let deadline = Duration::from_secs_f64(scenario.timing.step_deadline_ms / 1e3);
+    let deadline_ms = scenario.timing.step_deadline_ms;
+    // Within MAX_MS in a validated scenario, so always a duration.
+    let wall_deadline = scenario
+        .timing
+        .in_process_wall_deadline
+        .then(|| crate::scenario::ms_duration(deadline_ms).ok())
+        .flatten();
     let (max_restarts, mut restarts) = (scenario.timing.max_restarts, 0);
     // The step at which the replacement of a failed controller takes over.
     let mut replacement_due = None;
@@ -191,13 +197,21 @@ pub fn run_in_process_with<S: SampleSink>(
             (controller, law) = (next, next_law);
         }
         // The controller's step, as its process would take it: a step past the deadline is
-        // not waited for, a failed one ends the instance.
+        // not waited for, a failed one ends the instance. Past the deadline means the injected
+        // delays exceed it, or, when asked for, the wall time the step took.
         let asked = Instant::now();
+        if wall_deadline.is_some() {
+            faults::slow_down(&scenario.faults, FaultRole::Controller, k);
+        }
         let result =
             faults::controller_step(&mut controller, &scenario.faults, k, &estimate, &reference);
+        let late = match wall_deadline {
+            Some(deadline) => asked.elapsed() > deadline,
+            None => faults::delay_ms(&scenario.faults, FaultRole::Controller, k) > deadline_ms,
+        };
         let mut failed = false;
         let command: Option<Command> = match result {
-            Ok(c) if asked.elapsed() <= deadline => {
+            Ok(c) if !late => {
                 sink.record(&c);
                 Some(c)
             }

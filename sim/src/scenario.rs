@@ -126,6 +126,12 @@ pub struct TimingConfig {
     pub fallback_law: Law,
     /// Restarts of a dying component before the run gives up.
     pub max_restarts: u32,
+    /// In process, count a controller step that took longer than `step_deadline_ms` of wall
+    /// time as late, and make the slow faults sleep. Off by default: in process a step is late
+    /// when its injected slow faults add up to more than the deadline, in simulated terms, so
+    /// that a run repeats bit for bit on a loaded machine.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub in_process_wall_deadline: bool,
 }
 
 impl Default for TimingConfig {
@@ -136,6 +142,7 @@ impl Default for TimingConfig {
             policy: MissPolicy::Fallback,
             fallback_law: Law::Lqr3d,
             max_restarts: 3,
+            in_process_wall_deadline: false,
         }
     }
 }

@@ -53,3 +53,40 @@ fn two_in_process_runs_are_bit_identical() {
     assert_eq!(count("ballbot.Tick"), 1001);
     assert_eq!(count("ballbot.Command"), 1000);
 }
+
+/// Issue 27: in process a step is late by its injected delays, in simulated terms, not by the
+/// wall time it took; a deadline of 1 ns, which every real step overruns, misses nothing and
+/// the run repeats bit for bit. Asked for, the wall-clock deadline misses nearly every step,
+/// and a slow fault sleeps.
+#[test]
+fn in_process_deadlines_are_simulated_unless_the_wall_clock_is_asked_for() {
+    let mut s = scenario("balance.toml");
+    s.duration_s = 0.2;
+    s.timing.step_deadline_ms = 1e-6;
+    let (mut a, mut b) = (Collect::default(), Collect::default());
+    let first = run_in_process(&s, &mut a).unwrap();
+    run_in_process(&s, &mut b).unwrap();
+    assert_eq!((first.deadline_misses, first.faults), (0, 0));
+    assert!(a.0 == b.0, "samples differ");
+
+    let text = "[[faults]]\nstep = 50\nkind = \"slow\"\nms = 150.0\n\
+                [[faults]]\nstep = 60\nkind = \"slow\"\nms = 50.0\n";
+    let mut slow: Scenario = Scenario::parse(
+        &format!("name = \"slow\"\nduration_s = 0.2\n[timing]\nstep_deadline_ms = 100.0\n{text}"),
+        Path::new("slow.toml"),
+    )
+    .unwrap();
+    let started = std::time::Instant::now();
+    let summary = run_in_process(&slow, &mut sim::lockstep::Discard).unwrap();
+    assert_eq!(summary.deadline_misses, 1, "150 ms > 100 ms at step 50, 50 ms at step 60 is in");
+    assert!(started.elapsed().as_secs_f64() < 0.15, "no fault sleeps in simulated terms");
+
+    slow.timing.in_process_wall_deadline = true;
+    let started = std::time::Instant::now();
+    let summary = run_in_process(&slow, &mut sim::lockstep::Discard).unwrap();
+    assert!(started.elapsed().as_secs_f64() >= 0.2, "both slow faults slept");
+    assert_eq!(summary.deadline_misses, 1);
+    s.timing.in_process_wall_deadline = true;
+    let wall = run_in_process(&s, &mut sim::lockstep::Discard).unwrap();
+    assert!(wall.deadline_misses > 150, "{} of 200 steps over 1 ns", wall.deadline_misses);
+}

@@ -222,6 +222,7 @@ impl Controller for BuiltIn {
         if input.taking_over {
             self.stage.take_over(e, r, &input.applied_tau_v)?;
         }
+        faults::slow_down(&self.injected, FaultRole::Controller, input.step);
         let c = faults::controller_step(&mut self.stage, &self.injected, input.step, e, r)?;
         Ok(Output {
             tau_v: c.tau_v,
