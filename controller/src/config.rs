@@ -143,6 +143,46 @@ impl Default for EcbfConfig {
     }
 }
 
+/// The scenario's `[safety]` table: a safety filter for whatever controller is active.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// What the filter keeps (default `"off"`).
+    pub filter: SafetyMode,
+}
+
+/// What `[safety] filter` projects every command onto.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SafetyMode {
+    /// No filter: the active controller's commands go to the gate as they are.
+    #[default]
+    #[serde(rename = "off")]
+    Off,
+    /// The tilt barrier of `[controller.ecbf]` ([`crate::safety::TiltFilter`]) on every
+    /// command, whatever the controller (a built-in law, an `exec`'d or attached one).
+    #[serde(rename = "tilt")]
+    Tilt,
+    /// The tilt barrier and an in-loop obstacle barrier: not built yet, refused by
+    /// [`SafetyConfig::validate`].
+    #[serde(rename = "tilt+obstacles")]
+    TiltObstacles,
+}
+
+impl SafetyConfig {
+    /// Refuses what is not built yet.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if self.filter == SafetyMode::TiltObstacles {
+            return invalid(
+                "safety.filter",
+                f64::NAN,
+                "\"tilt+obstacles\" is not available yet (the in-loop obstacle barrier is not \
+                 built): use \"tilt\" or \"off\"",
+            );
+        }
+        Ok(())
+    }
+}
+
 /// The form of the tilt barrier (`[controller.ecbf] form`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum BarrierForm {

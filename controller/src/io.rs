@@ -13,6 +13,8 @@ pub mod flags {
     pub const QP_FALLBACK: u64 = 1 << 1;
     /// At least one wheel torque was clipped to the torque limit.
     pub const SATURATED: u64 = 1 << 2;
+    /// The run's `[safety]` filter changed the command ([`crate::safety::TiltFilter`]).
+    pub const SAFETY_FILTERED: u64 = 1 << 62;
 }
 
 /// The estimated state of one step (from the estimator).

@@ -215,6 +215,11 @@ impl SafetyFilter {
         (rows, bounds)
     }
 
+    /// The torque map (and its limit) of the filter.
+    pub fn torque(&self) -> &TorqueMap {
+        &self.torque
+    }
+
     /// The multipliers `z` of the last solve, in row order (barrier rows, then the limit's).
     pub fn multipliers(&self) -> &[f64] {
         &self.multipliers

@@ -37,6 +37,33 @@ pub struct Params {
     pub g: f64,
 }
 
+impl Params {
+    /// The fields in declaration order (`m_a`, `j_ax`, ..., `g`), as a sample carries them.
+    pub fn to_array(&self) -> [f64; 13] {
+        [
+            self.m_a,
+            self.j_ax,
+            self.j_ay,
+            self.j_az,
+            self.m_b,
+            self.j_b,
+            self.r_b,
+            self.j_w,
+            self.r_w,
+            self.l,
+            self.alpha_deg,
+            self.beta_deg,
+            self.g,
+        ]
+    }
+
+    /// The parameters of [`Params::to_array`]'s order (not validated).
+    pub fn from_array(v: [f64; 13]) -> Self {
+        let [m_a, j_ax, j_ay, j_az, m_b, j_b, r_b, j_w, r_w, l, alpha_deg, beta_deg, g] = v;
+        Self { m_a, j_ax, j_ay, j_az, m_b, j_b, r_b, j_w, r_w, l, alpha_deg, beta_deg, g }
+    }
+}
+
 impl Default for Params {
     fn default() -> Self {
         Self {
@@ -194,6 +221,14 @@ mod tests {
         assert_eq!(p.m_a, 4.59);
         assert_eq!(p.l, 0.5);
         p.validate().unwrap();
+    }
+
+    #[test]
+    fn the_array_form_round_trips_every_field() {
+        let p = Params { m_a: 5.0, beta_deg: 119.0, g: 9.8, ..Params::default() };
+        assert_eq!(Params::from_array(p.to_array()), p);
+        assert_eq!(p.to_array()[0], 5.0);
+        assert_eq!(p.to_array()[12], 9.8);
     }
 
     #[test]

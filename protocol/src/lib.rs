@@ -4,7 +4,8 @@
 //! [`Input`] (the estimate, the reference with its derivatives and feedforward, the torque
 //! applied over the last interval, the run's period and limits) and answers an [`Output`]
 //! (virtual torques and a flags word). This crate is all an external controller needs: it
-//! depends on the bus (iceoryx2 shared memory) and nothing of the supervisor, Rerun or MCAP.
+//! depends on the bus (iceoryx2 shared memory) and the `controller` crate (the run's `[safety]`
+//! filter, [`safety`]) and nothing of the supervisor, Rerun or MCAP.
 //!
 //! The protocol is versioned ([`PROTOCOL_VERSION`]): a controller announces the version it
 //! was written for when it joins, and the supervisor refuses any other, naming both.
@@ -34,6 +35,7 @@
 
 pub mod io;
 pub mod join;
+pub mod safety;
 pub mod serve;
 
 pub use bus::samples::{InstanceId, PROTOCOL_VERSION};

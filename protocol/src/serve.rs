@@ -18,6 +18,8 @@ use bus::{affinity, with_waiter};
 
 use crate::io::{Input, Limits, Output};
 use crate::join::{CONTROLLER_ROLE, Join, JoinError};
+use crate::safety::estimate_of;
+use controller::safety::TiltFilter;
 
 /// A control law: one [`Output`] per [`Input`]. Written once, it runs in the lockstep with
 /// [`serve`] (or, from Python, with the `ballbot` package).
@@ -38,6 +40,9 @@ pub enum ServeError<E: std::error::Error + 'static> {
     /// The bus failed.
     #[error(transparent)]
     Bus(#[from] BusError),
+    /// The run's `[safety]` filter could not be built from the admission.
+    #[error("the run's safety filter: {0}")]
+    Safety(#[from] controller::ControlError),
     /// The controller's `step` failed.
     #[error("controller failed at step {step}: {source}")]
     Step {
@@ -58,6 +63,7 @@ pub fn serve<C: Controller>(
     let trust = Trust::new(&join.run, join.supervisor_pid()?);
     let bus = Bus::open(&join.run, CONTROLLER_ROLE, join.instance)?.trusting(trust);
     let admission = join.handshake(&bus)?;
+    let safety = crate::safety::filter_of(&admission)?;
     if let Some(cpu) = join.cpu {
         affinity::join_chain(cpu);
     }
@@ -65,6 +71,7 @@ pub fn serve<C: Controller>(
         controller,
         instance: join.instance,
         limits: Limits::of(&admission),
+        safety,
         patience: Duration::try_from_secs_f64(admission.step_deadline).map_err(|e| {
             JoinError::Malformed {
                 name: "admission.step_deadline",
@@ -102,6 +109,8 @@ struct Node<'c, C: Controller> {
     controller: &'c mut C,
     instance: InstanceId,
     limits: Limits,
+    /// The run's `[safety]` filter, when it is on: every command passes through it.
+    safety: Option<TiltFilter>,
     /// Longest wait for a late reference (the step deadline).
     patience: Duration,
     /// This instance replaces another one: its first active step takes over.
@@ -117,16 +126,24 @@ fn idle() -> Command {
 }
 
 impl<C: Controller> Node<'_, C> {
-    /// The command of `output`, with its absent diagnostics derived.
-    fn command(&self, input: &Input, output: &Output) -> Command {
-        Command {
+    /// The command of `output`, with its absent diagnostics derived, through the run's
+    /// `[safety]` filter when it is on (the controller's torques are then the nominal ones).
+    fn command(&mut self, input: &Input, output: &Output) -> Command {
+        let own_flags = output.flags & !(command_flags::IDLE | command_flags::SAFETY_FILTERED);
+        let mut command = Command {
             header: Header::default(),
             tau_v: output.tau_v,
             tau: output.tau.unwrap_or_else(|| self.limits.wheel_torques(&output.tau_v)),
             nominal_tau_v: output.nominal_tau_v.unwrap_or(output.tau_v),
             barrier: output.barrier.unwrap_or_else(|| self.limits.barrier(&input.estimate.q)),
-            flags: output.flags & !command_flags::IDLE,
+            flags: own_flags,
+        };
+        if let Some(safety) = &mut self.safety {
+            let safe = safety.filter_command(&estimate_of(&input.estimate), &output.tau_v);
+            (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
+            command.flags |= safe.flags;
         }
+        command
     }
 }
 

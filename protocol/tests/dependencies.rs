@@ -1,5 +1,7 @@
 //! The protocol crate is what an external controller depends on: its dependency tree holds the
-//! bus (iceoryx2) and nothing of the supervisor, the recording, the viewer or the plots.
+//! bus (iceoryx2) and the `controller` crate with its pure-Rust QP solver (the run's `[safety]`
+//! filter runs in the controller's process, `protocol::safety`), and nothing of the supervisor,
+//! the lockstep, the recording, the viewer or the plots.
 
 use std::path::Path;
 use std::process::Command;
@@ -16,7 +18,8 @@ fn the_protocol_crate_pulls_in_no_supervisor_rerun_mcap_or_plotting_crate() {
     let tree = String::from_utf8_lossy(&output.stdout);
     let crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
     assert!(crates.contains(&"iceoryx2"), "the bus is in the tree: {crates:?}");
-    for banned in ["supervisor", "sim", "rerun", "mcap", "plotters", "clarabel", "controller"] {
+    assert!(crates.contains(&"controller"), "the safety filter is in the tree: {crates:?}");
+    for banned in ["supervisor", "sim", "rerun", "mcap", "plotters", "planner", "plant"] {
         assert!(!crates.contains(&banned), "{banned} is in the protocol's tree");
     }
 }

@@ -278,6 +278,7 @@ fn run(
         Ok(_) => Ok(()),
         Err(ServeError::Join(e)) => Err(JoinError::new_err(e.to_string())),
         Err(ServeError::Bus(e)) => Err(PyRuntimeError::new_err(e.to_string())),
+        Err(ServeError::Safety(e)) => Err(PyRuntimeError::new_err(e.to_string())),
         Err(ServeError::Step { step, source }) => {
             source.add_note(py, format!("ballbot: the controller failed at step {step}"))?;
             Err(source)

@@ -160,6 +160,9 @@ pub mod command_flags {
     pub const QP_FALLBACK: u64 = 1 << 1;
     /// At least one wheel torque was clipped to the torque limit.
     pub const SATURATED: u64 = 1 << 2;
+    /// The run's `[safety]` filter changed the controller's command (its QP was solved).
+    /// Reserved: set only by the filter, never from a controller's own flags.
+    pub const SAFETY_FILTERED: u64 = 1 << 62;
     /// The sender is not the active controller of the step and computed nothing (the
     /// supervisor ignores the command). Reserved: a controller's own flags never carry it.
     pub const IDLE: u64 = 1 << 63;
@@ -423,6 +426,27 @@ pub struct Admission {
     /// 1: the instance replaces another controller, so its first active step starts from that
     /// step's estimate, reference and applied torque; 0: it is the run's first controller.
     pub takes_over: u64,
+    /// The run's robot (Table 1), in `model::Params::to_array` order.
+    pub params: [f64; 13],
+    /// The run's `[safety] filter`: 0 off, 1 the tilt barrier on every command of this
+    /// controller (applied by the `protocol` crate after the controller's step).
+    pub safety_filter: u64,
+    /// `[controller.ecbf] form`: 0 the polygon, 1 the paper's cone.
+    pub ecbf_form: u64,
+    /// `[controller.ecbf] sides`.
+    pub ecbf_sides: u64,
+    /// `[controller.ecbf] k` (`K_l`, Eq. 60).
+    pub ecbf_k: [f64; 2],
+    /// `[controller.ecbf] relaxation_weight`, 0 for the hard QP.
+    pub ecbf_relaxation_weight: f64,
+    /// `[controller.ecbf] robust_margin` (1: on).
+    pub ecbf_robust_margin: u64,
+    /// `[controller.ecbf] fdot_max` \[rad/s^3\].
+    pub ecbf_fdot_max: f64,
+    /// `[controller.ecbf] observer_gamma`.
+    pub ecbf_observer_gamma: [f64; 3],
+    /// `[controller.ecbf] observer_eps` \[s\].
+    pub ecbf_observer_eps: f64,
     /// Why it was refused (empty when admitted), UTF-8, NUL padded.
     pub text: [u8; TEXT_LEN],
 }
@@ -440,6 +464,16 @@ impl Default for Admission {
             omega: [0.0; 9],
             step_deadline: 0.0,
             takes_over: 0,
+            params: [0.0; 13],
+            safety_filter: 0,
+            ecbf_form: 0,
+            ecbf_sides: 0,
+            ecbf_k: [0.0; 2],
+            ecbf_relaxation_weight: 0.0,
+            ecbf_robust_margin: 0,
+            ecbf_fdot_max: 0.0,
+            ecbf_observer_gamma: [0.0; 3],
+            ecbf_observer_eps: 0.0,
             text: [0; TEXT_LEN],
         }
     }
@@ -581,6 +615,16 @@ impl Record for Admission {
         f("omega", Value::F64s(&self.omega));
         f("step_deadline", Value::F64(self.step_deadline));
         f("takes_over", Value::U64(self.takes_over));
+        f("params", Value::F64s(&self.params));
+        f("safety_filter", Value::U64(self.safety_filter));
+        f("ecbf_form", Value::U64(self.ecbf_form));
+        f("ecbf_sides", Value::U64(self.ecbf_sides));
+        f("ecbf_k", Value::F64s(&self.ecbf_k));
+        f("ecbf_relaxation_weight", Value::F64(self.ecbf_relaxation_weight));
+        f("ecbf_robust_margin", Value::U64(self.ecbf_robust_margin));
+        f("ecbf_fdot_max", Value::F64(self.ecbf_fdot_max));
+        f("ecbf_observer_gamma", Value::F64s(&self.ecbf_observer_gamma));
+        f("ecbf_observer_eps", Value::F64(self.ecbf_observer_eps));
         f("text", Value::Text(self.text()));
     }
 }

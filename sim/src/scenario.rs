@@ -14,6 +14,8 @@
 //! ```
 
 pub use crate::controller_section::ControllerSection;
+use controller::config::{SafetyConfig, SafetyMode};
+use controller::safety::TiltFilter;
 use controller::{ControlError, Controller, ControllerConfig, Law};
 use estimator::{Estimator, EstimatorConfig};
 use model::Params;
@@ -47,6 +49,9 @@ pub struct Scenario {
     /// Planning problem; `None` holds the start pose as the reference.
     #[serde(default)]
     pub planner: Option<planner::PlannerConfig>,
+    /// The safety filter of every controller's commands (`[safety] filter`).
+    #[serde(default)]
+    pub safety: SafetyConfig,
     /// Deadlines and what to do on a miss.
     #[serde(default)]
     pub timing: TimingConfig,
@@ -260,6 +265,7 @@ impl Scenario {
         self.plant.validate(self.control_period_s).map_err(|e| e.to_string())?;
         self.estimator.validate().map_err(|e| format!("estimator: {e}"))?;
         self.controller.config.validate().map_err(|e| format!("controller: {e}"))?;
+        self.safety.validate().map_err(|e| e.to_string())?;
         validate_exec("controller.exec", self.controller.exec.as_deref())?;
         if let Some(planner) = &self.planner {
             planner.validate().map_err(|e| format!("planner: {e}"))?;
@@ -284,6 +290,10 @@ impl Scenario {
     /// one of them cannot be discretised is refused before any process starts.
     fn check_buildable(&self) -> Result<(), String> {
         let period = self.control_period_s;
+        if self.safety.filter == SafetyMode::Tilt {
+            TiltFilter::of_run(&self.params, &self.controller.config)
+                .map_err(|e| format!("safety.filter = \"tilt\": {e}"))?;
+        }
         Estimator::new(&self.params, &self.estimator, period)
             .map_err(|e| format!("control_period_s = {period}: estimator: {e}"))?;
         let mut laws = Vec::new();

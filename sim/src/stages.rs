@@ -9,6 +9,8 @@
 
 use crate::reference::ReferenceSource;
 use crate::scenario::Scenario;
+use controller::config::SafetyMode;
+use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
 use model::planar::{PlanarModel, Plane};
@@ -193,10 +195,12 @@ pub fn controller_inputs(
     )
 }
 
-/// A controller instance: estimate and reference in, command out.
+/// A controller instance: estimate and reference in, command out (through the run's
+/// `[safety]` filter when it is on).
 #[derive(Clone, Debug)]
 pub struct ControllerStage {
     controller: Controller,
+    safety: Option<TiltFilter>,
     instance: InstanceId,
     period: f64,
 }
@@ -205,8 +209,23 @@ impl ControllerStage {
     /// A controller with the scenario's settings and the given law, answering as `instance`.
     pub fn new(scenario: &Scenario, law: Law, instance: InstanceId) -> Result<Self, StageError> {
         let config = ControllerConfig { law, ..scenario.controller.config };
+        let mut stage = Self::unfiltered(scenario, law, instance)?;
+        if scenario.safety.filter != SafetyMode::Off {
+            stage.safety = Some(TiltFilter::of_run(&scenario.params, &config)?);
+        }
+        Ok(stage)
+    }
+
+    /// The same without the run's `[safety]` filter: for a law served by `protocol::serve`,
+    /// which applies the filter the admission names to every controller's command itself.
+    pub fn unfiltered(
+        scenario: &Scenario,
+        law: Law,
+        instance: InstanceId,
+    ) -> Result<Self, StageError> {
+        let config = ControllerConfig { law, ..scenario.controller.config };
         let controller = Controller::new(&scenario.params, &config, scenario.control_period_s)?;
-        Ok(Self { controller, instance, period: scenario.control_period_s })
+        Ok(Self { controller, safety: None, instance, period: scenario.control_period_s })
     }
 
     /// This instance's id.
@@ -232,7 +251,12 @@ impl ControllerStage {
             return Err(StageError::OutOfStep { expected: e.header.step, got: r.header.step });
         }
         let (est, reference) = controller_inputs(e, r);
-        let c = self.controller.step(&est, &reference)?;
+        let mut c = self.controller.step(&est, &reference)?;
+        if let Some(safety) = &mut self.safety {
+            let safe = safety.filter_command(&est, &c.tau_v);
+            (c.tau_v, c.tau) = (safe.tau_v, safe.tau);
+            c.flags |= safe.flags;
+        }
         Ok(Command {
             header: header(e.header.step, self.period, self.instance),
             tau_v: c.tau_v,

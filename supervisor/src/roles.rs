@@ -317,7 +317,8 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 Some(name) => parse_law(name)?,
                 None => scenario.controller.config.law,
             };
-            let stage = ControllerStage::new(&scenario, law, args.instance)?;
+            // protocol::serve applies the run's [safety] filter, as to any controller.
+            let stage = ControllerStage::unfiltered(&scenario, law, args.instance)?;
             let join = Join {
                 run: run_id.clone(),
                 instance: args.instance,

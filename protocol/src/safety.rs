@@ -1,0 +1,101 @@
+//! The run's `[safety]` filter in a controller's own process: the admission carries the robot
+//! and the barrier's settings, and [`serve`](crate::serve) projects every command of the
+//! controller's `step` through the same filter as a built-in law's
+//! (`controller::safety::TiltFilter`), before the command is sent.
+
+use bus::samples::Admission;
+use controller::config::{BarrierForm, ControllerConfig, EcbfConfig, SafetyMode};
+use controller::safety::TiltFilter;
+use controller::{ControlError, Estimate};
+use model::Params;
+
+/// An admission with the robot, the barrier's settings and the filter `mode` of a run (every
+/// other field default), for the supervisor to complete.
+pub fn admission_fields(params: &Params, config: &ControllerConfig, mode: SafetyMode) -> Admission {
+    let ecbf = &config.ecbf;
+    Admission {
+        params: params.to_array(),
+        safety_filter: u64::from(mode != SafetyMode::Off),
+        ecbf_form: match ecbf.form {
+            BarrierForm::Polygon => 0,
+            BarrierForm::Paper => 1,
+        },
+        ecbf_sides: u64::from(ecbf.sides),
+        ecbf_k: ecbf.k,
+        ecbf_relaxation_weight: ecbf.relaxation_weight.unwrap_or(0.0),
+        ecbf_robust_margin: u64::from(ecbf.robust_margin),
+        ecbf_fdot_max: ecbf.fdot_max,
+        ecbf_observer_gamma: ecbf.observer_gamma,
+        ecbf_observer_eps: ecbf.observer_eps,
+        ..Admission::default()
+    }
+}
+
+/// The robot an admission carries (Table 1 with the run's `[params]`).
+pub fn params_of(admission: &Admission) -> Params {
+    Params::from_array(admission.params)
+}
+
+/// The filter an admission asks for, if any (the supervisor validated its settings).
+pub fn filter_of(admission: &Admission) -> Result<Option<TiltFilter>, ControlError> {
+    if admission.safety_filter == 0 {
+        return Ok(None);
+    }
+    let ecbf = EcbfConfig {
+        enabled: Some(true),
+        form: if admission.ecbf_form == 1 { BarrierForm::Paper } else { BarrierForm::Polygon },
+        sides: u32::try_from(admission.ecbf_sides).unwrap_or(u32::MAX),
+        k: admission.ecbf_k,
+        robust_margin: admission.ecbf_robust_margin != 0,
+        fdot_max: admission.ecbf_fdot_max,
+        relaxation_weight: Some(admission.ecbf_relaxation_weight).filter(|w| *w > 0.0),
+        observer_gamma: admission.ecbf_observer_gamma,
+        observer_eps: admission.ecbf_observer_eps,
+    };
+    ecbf.validate()?;
+    let config = ControllerConfig {
+        theta_max: admission.theta_max,
+        tau_max: admission.tau_max,
+        ecbf,
+        ..ControllerConfig::default()
+    };
+    let params = params_of(admission);
+    params.validate()?;
+    TiltFilter::of_run(&params, &config).map(Some)
+}
+
+/// The controller's estimate of a bus estimate.
+pub fn estimate_of(e: &bus::samples::Estimate) -> Estimate {
+    Estimate { q: e.q, dq: e.dq, disturbance: e.disturbance }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_admission_carries_the_runs_filter_whole() {
+        let params = Params { m_a: 5.5, ..Params::default() };
+        let mut config = ControllerConfig::default();
+        config.ecbf.sides = 12;
+        config.ecbf.k = [400.0, 40.0];
+        config.ecbf.relaxation_weight = Some(50.0);
+        let admission = Admission {
+            theta_max: config.theta_max,
+            tau_max: config.tau_max,
+            ..admission_fields(&params, &config, SafetyMode::Tilt)
+        };
+        assert_eq!(params_of(&admission), params);
+        let mut sent = filter_of(&admission).unwrap().expect("on");
+        let mut direct = TiltFilter::of_run(&params, &config).unwrap();
+        let est = Estimate {
+            q: [0.0, 0.0, 0.05, -0.02, 0.0],
+            dq: [0.0, 0.0, 0.4, 0.3, 0.0],
+            ..Estimate::default()
+        };
+        let nominal = [2.0, -1.0, 0.1];
+        assert_eq!(sent.filter_command(&est, &nominal), direct.filter_command(&est, &nominal));
+        let off = admission_fields(&params, &config, SafetyMode::Off);
+        assert!(filter_of(&off).unwrap().is_none());
+    }
+}
