@@ -56,7 +56,7 @@ fn straight_halfplanes(
     segments: usize,
 ) -> Vec<SegmentHalfPlane> {
     let windows = polyline_windows(&[a, b], segments);
-    halfplanes(&windows, &ctx.polygons, ctx.config.footprint_radius).0
+    halfplanes(&windows, &ctx.polygons, ctx.config.obstacle_clearance()).0
 }
 
 /// Algorithm 2 through `waypoints` (collision-free polyline from start to goal).

@@ -174,6 +174,14 @@ pub struct PlannerConfig {
     /// Robot footprint radius \[m\] by which obstacles are inflated and walls kept away; the
     /// paper gives none, 0.2 m is about the body's half width.
     pub footprint_radius: f64,
+    /// Tracking tube \[m\]: obstacles are inflated by this beyond the footprint, so that the
+    /// tracked robot, which leaves its reference by the tracking error, still keeps its
+    /// footprint clear of them. No built-in law admits a certified bound on the position's
+    /// error (the ESO's is on the tilt), so the default 0.06 m is a measured one: the largest
+    /// tracking error towards an obstacle of any built-in law over the seeded study of
+    /// scenario 3 (`indoor_rrt_cone.toml`, 50 seeds, robots varied by 20 %, sensor noise) is
+    /// PD-ESO's 0.053 m (HSMC-ESO 0.027, LQR-3D 0.046 m; `cli/tests/clearance.rs`).
+    pub tracking_margin: f64,
     /// The map.
     pub map: MapBounds,
     /// Obstacles.
@@ -197,6 +205,7 @@ impl Default for PlannerConfig {
             sample_time: 0.05,
             tolerance: 1e-3,
             footprint_radius: 0.2,
+            tracking_margin: 0.06,
             map: MapBounds::default(),
             obstacles: Vec::new(),
             rrt: RrtConfig::default(),
@@ -236,7 +245,7 @@ pub enum ConfigError {
     /// The start or goal is inside an inflated obstacle.
     #[error(
         "planner.{which} = {point:?} is inside obstacle {index} inflated by the footprint \
-         radius (distance {distance:.3} m < {radius} m)"
+         radius and the tracking margin (distance {distance:.3} m < {radius} m)"
     )]
     InObstacle {
         /// `start` or `goal`.
@@ -247,7 +256,7 @@ pub enum ConfigError {
         index: usize,
         /// Distance from the point to the obstacle \[m\].
         distance: f64,
-        /// The footprint radius \[m\].
+        /// The footprint radius and the tracking margin \[m\].
         radius: f64,
     },
     /// An obstacle is not a valid convex polygon.
@@ -297,6 +306,12 @@ impl PlannerConfig {
         Ok(scenario.planner)
     }
 
+    /// How far the planned path keeps the robot's centre from every obstacle: the footprint
+    /// radius and the tracking tube \[m\].
+    pub fn obstacle_clearance(&self) -> f64 {
+        self.footprint_radius + self.tracking_margin
+    }
+
     /// The obstacles' polygons (not inflated), in file order.
     pub fn polygons(&self) -> Result<Vec<ConvexPolygon>, ConfigError> {
         self.obstacles
@@ -327,7 +342,13 @@ impl PlannerConfig {
                 return Err(ConfigError::Invalid { field, value, rule: "must be finite and > 0" });
             }
         }
-        let checks: [(&'static str, f64, bool, &'static str); 6] = [
+        let checks: [(&'static str, f64, bool, &'static str); 7] = [
+            (
+                "tracking_margin",
+                self.tracking_margin,
+                self.tracking_margin.is_finite() && self.tracking_margin >= 0.0,
+                "must be finite and >= 0",
+            ),
             ("samples", self.samples as f64, self.samples >= 8, "must be at least 8"),
             ("phi_max", self.phi_max, self.phi_max < 0.5, "small-angle flat model needs < 0.5 rad"),
             ("tolerance", self.tolerance, self.tolerance < 0.1, "must be < 0.1"),
@@ -402,13 +423,13 @@ impl PlannerConfig {
             }
             for (index, poly) in polygons.iter().enumerate() {
                 let distance = poly.distance(point);
-                if distance < self.footprint_radius || poly.contains(point) {
+                if distance < self.obstacle_clearance() || poly.contains(point) {
                     return Err(ConfigError::InObstacle {
                         which,
                         point,
                         index,
                         distance,
-                        radius: self.footprint_radius,
+                        radius: self.obstacle_clearance(),
                     });
                 }
             }

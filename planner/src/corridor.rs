@@ -228,7 +228,7 @@ impl Refinement<'_, '_> {
     ) -> Result<(Found, Trajectory, Problem), PlanError> {
         let stop_on_step = proof == Proof::Certified;
         let cfg = self.ctx.config;
-        let (radius, tol) = (cfg.footprint_radius, cfg.tolerance);
+        let (radius, tol) = (cfg.obstacle_clearance(), cfg.tolerance);
         let polygons = &self.ctx.polygons;
         let mut best: Option<(Found, Trajectory, Problem)> = None;
         for _ in 0..iterations {

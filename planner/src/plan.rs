@@ -269,7 +269,7 @@ fn direct(ctx: &Context) -> Result<Plan, PlanError> {
 /// optimum; the fastest is the plan.
 fn around_obstacles(ctx: &Context) -> Result<Plan, PlanError> {
     let cfg = ctx.config;
-    let sides = side_paths(cfg.start, cfg.goal, &ctx.polygons, cfg.footprint_radius);
+    let sides = side_paths(cfg.start, cfg.goal, &ctx.polygons, cfg.obstacle_clearance());
     if sides.is_empty() {
         return Err(PlanError::NoSide);
     }
@@ -304,7 +304,7 @@ fn through_rrt(ctx: &Context) -> Result<Plan, PlanError> {
     let cfg = ctx.config;
     let ws = Workspace {
         polygons: &ctx.polygons,
-        radius: cfg.footprint_radius,
+        radius: cfg.obstacle_clearance(),
         bounds: cfg.free_bounds(),
     };
     let found = rrt_star(cfg.start, cfg.goal, &ws, &cfg.rrt).map_err(|tree| PlanError::NoPath {

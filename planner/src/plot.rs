@@ -106,7 +106,10 @@ pub fn svg(plan: &Plan, config: &PlannerConfig) -> String {
     c.polygon(&corners(m), "fill:none;stroke:black;stroke-width:3");
     c.polygon(&corners(config.free_bounds()), "fill:none;stroke:#999;stroke-dasharray:4 4");
     for poly in config.polygons().unwrap_or_default() {
-        c.polygon(&rounded_outline(&poly, config.footprint_radius), "fill:#f4c7c3;stroke:#d9534f");
+        c.polygon(
+            &rounded_outline(&poly, config.obstacle_clearance()),
+            "fill:#f4c7c3;stroke:#d9534f",
+        );
         c.polygon(poly.vertices(), "fill:#777;stroke:#333");
     }
     if let Some(tree) = &plan.tree {

@@ -7,6 +7,8 @@ use serde::{Deserialize, Serialize};
 pub struct Quantiles {
     /// Number of values.
     pub n: usize,
+    /// Smallest value (what matters for a clearance).
+    pub min: f64,
     /// Median.
     pub median: f64,
     /// 10th percentile.
@@ -27,6 +29,7 @@ impl Quantiles {
         v.sort_by(f64::total_cmp);
         Some(Self {
             n: v.len(),
+            min: v[0],
             median: percentile(&v, 0.5),
             p10: percentile(&v, 0.1),
             p90: percentile(&v, 0.9),
@@ -54,6 +57,7 @@ mod tests {
         let v: Vec<f64> = (1..=11).rev().map(f64::from).collect();
         let q = Quantiles::of(&v).expect("values");
         assert_eq!((q.n, q.p10, q.median, q.p90, q.max), (11, 2.0, 6.0, 10.0, 11.0));
+        assert_eq!(q.min, 1.0);
         // Four values: median halfway between the middle two, p90 at 2.7 of [0, 3].
         let q = Quantiles::of(&[4.0, 1.0, 3.0, 2.0, f64::NAN]).expect("values");
         assert_eq!(q.n, 4);

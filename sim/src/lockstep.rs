@@ -157,7 +157,8 @@ pub fn run_in_process_with<S: SampleSink>(
     let (max_restarts, mut restarts) = (scenario.timing.max_restarts, 0);
     // The step at which the replacement of a failed controller takes over.
     let mut replacement_due = None;
-    let mut metrics = MetricsAccumulator::new(period, planner.source().goal(), GOAL_TOLERANCE);
+    let mut metrics =
+        MetricsAccumulator::of_scenario(scenario, planner.source().goal(), GOAL_TOLERANCE);
     let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
     summary.controller = scenario.controller.first().describe();
     let mut approved = Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None };
@@ -268,6 +269,7 @@ pub fn run_in_process_with<S: SampleSink>(
     summary.time_to_goal_s = metrics.time_to_goal();
     summary.peak_torque_nm = metrics.peak_torque();
     summary.rms_torque_nm = metrics.rms_torque();
+    summary.min_clearance_m = metrics.min_clearance();
     summary.metrics = metrics.criteria();
     Ok(summary)
 }

@@ -1,5 +1,6 @@
 //! Tracking metrics (paper Section 4): ISE, ITSE, IAE and ITAE per output, and the run summary.
 
+use planner::geometry::ConvexPolygon;
 use samples::{PlantTruth, Reference};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -33,6 +34,15 @@ pub struct MetricsAccumulator {
     peak_torque: f64,
     torque_square_sum: f64,
     samples: u64,
+    obstacles: Clearance,
+}
+
+/// The obstacles a run's ball must keep clear of and the closest it came.
+#[derive(Clone, Debug, Default)]
+struct Clearance {
+    polygons: Vec<ConvexPolygon>,
+    footprint: f64,
+    least: Option<f64>,
 }
 
 impl MetricsAccumulator {
@@ -48,7 +58,26 @@ impl MetricsAccumulator {
             peak_torque: 0.0,
             torque_square_sum: 0.0,
             samples: 0,
+            obstacles: Clearance::default(),
         }
+    }
+
+    /// The metrics of a run of `scenario` whose reference comes to rest at `goal`, arriving
+    /// within `goal_tolerance`: with the clearance from the scenario's obstacles.
+    pub fn of_scenario(scenario: &crate::Scenario, goal: [f64; 2], goal_tolerance: f64) -> Self {
+        let metrics = Self::new(scenario.control_period_s, goal, goal_tolerance);
+        match &scenario.planner {
+            // A validated scenario's obstacles are valid polygons.
+            Some(p) => metrics.with_obstacles(p.polygons().unwrap_or_default(), p.footprint_radius),
+            None => metrics,
+        }
+    }
+
+    /// The same, also measuring the clearance from `obstacles` (the scenario's, not inflated)
+    /// of a robot of footprint radius `footprint` \[m\].
+    pub fn with_obstacles(mut self, obstacles: Vec<ConvexPolygon>, footprint: f64) -> Self {
+        self.obstacles = Clearance { polygons: obstacles, footprint, least: None };
+        self
     }
 
     /// Adds step `k`'s truth and reference.
@@ -67,6 +96,12 @@ impl MetricsAccumulator {
             (true, None) => self.arrived_at = Some(t),
             (false, Some(_)) => self.arrived_at = None,
             _ => {}
+        }
+        let ball = [truth.q[0], truth.q[1]];
+        let o = &mut self.obstacles;
+        for polygon in &o.polygons {
+            let clearance = polygon.distance(ball) - o.footprint;
+            o.least = Some(o.least.map_or(clearance, |least: f64| least.min(clearance)));
         }
         for tau in truth.tau {
             self.peak_torque = self.peak_torque.max(tau.abs());
@@ -88,6 +123,13 @@ impl MetricsAccumulator {
     /// First time after which the ball stayed within the tolerance of the goal \[s\].
     pub fn time_to_goal(&self) -> Option<f64> {
         self.arrived_at
+    }
+
+    /// The least distance of the ball's centre from an obstacle, less the footprint radius
+    /// (negative: the robot touched it; `-footprint` with the centre inside), if the run has
+    /// obstacles \[m\].
+    pub fn min_clearance(&self) -> Option<f64> {
+        self.obstacles.least
     }
 
     /// Peak absolute wheel torque \[N m\].
@@ -132,6 +174,10 @@ pub struct Summary {
     pub peak_torque_nm: f64,
     /// RMS wheel torque \[N m\].
     pub rms_torque_nm: f64,
+    /// Least clearance of the robot from an obstacle: ball centre to the nearest obstacle, the
+    /// footprint radius subtracted (absent without obstacles) \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_clearance_m: Option<f64>,
     /// Criteria per output.
     pub metrics: BTreeMap<String, Criteria>,
 }

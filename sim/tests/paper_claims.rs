@@ -5,7 +5,8 @@
 //! filter's cone, so the filter keeps HSMC-ESO inside the bound at the cost of tracking; with a
 //! reference that fits the cone (`rest_to_rest_cone.toml`) HSMC-ESO both tracks best and stays
 //! inside while the baselines leave the bound. The claims are the paper's, so every run uses
-//! the paper's barrier (`[controller.ecbf] form = "paper"`, Eq. 58), not our default polygon.
+//! the paper's barrier (`[controller.ecbf] form = "paper"`, Eq. 58), not our default polygon,
+//! and plans without our tracking tube around the obstacles (`[planner] tracking_margin = 0`).
 
 use controller::Law;
 use controller::config::BarrierForm;
@@ -19,6 +20,9 @@ fn run(file: &str, law: Law) -> Summary {
     let mut scenario = Scenario::load(&path).unwrap();
     scenario.controller.config.law = law;
     scenario.controller.config.ecbf.form = BarrierForm::Paper;
+    if let Some(planner) = &mut scenario.planner {
+        planner.tracking_margin = 0.0;
+    }
     run_in_process(&scenario, &mut Discard).unwrap()
 }
 

@@ -154,11 +154,29 @@ impl Comparison {
         format!("RMS wheel torque (N m): {}", each.join(", "))
     }
 
+    /// `min clearance from the obstacles (m): HSMC-ESO -0.013, ...` (a negative one touched
+    /// an obstacle), for a scenario with obstacles.
+    fn clearance(&self) -> Option<String> {
+        let each: Option<Vec<String>> = self
+            .summaries
+            .iter()
+            .zip(Law::ALL)
+            .map(|(s, law)| {
+                s.min_clearance_m.map(|c| format!("{} {}", law.label(), significant(c)))
+            })
+            .collect();
+        Some(format!(
+            "min clearance from the obstacles, footprint subtracted (m): {}",
+            each?.join(", ")
+        ))
+    }
+
     /// The findings of one scenario, as Markdown list items.
     fn findings(&self, bound: f64) -> String {
         let yaw = Law::ALL[self.best("phi_z")].label();
+        let clearance = self.clearance().map_or(String::new(), |c| format!("  - {c}\n"));
         format!(
-            "  - {}\n  - {}\n  - {}\n  - {}\n  - {yaw} is best on yaw (phi_z ISE)\n",
+            "  - {}\n  - {}\n  - {}\n  - {}\n{clearance}  - {yaw} is best on yaw (phi_z ISE)\n",
             self.tracking(),
             self.tilts(bound),
             self.arrival(),
@@ -178,20 +196,29 @@ struct Results {
     push: [f64; 4],
     /// HSMC-ESO with the paper's cone and with our polygon: scenario 1, then the push.
     barrier: [BarrierRun; 4],
+    /// Scenario 3 (cone config) with our defaults: the polygon barrier and the tracking tube.
+    defaults: Comparison,
     push_force: f64,
     /// Per law: runs inside the bound (with the sweep's allowance), runs, largest and median
     /// peak tilt.
     sweep: Vec<(String, usize, usize, f64, f64)>,
 }
 
-/// A scenario file as the paper's reproduction runs it: with the paper's barrier (Eq. 58),
-/// whatever the file's `[controller.ecbf] form` (our default is the polygon, compared in
-/// [`BarrierRun`]).
+/// A scenario file as the paper's reproduction runs it: with the paper's barrier (Eq. 58) and
+/// no tracking tube around the obstacles, whatever the file says (our defaults are the polygon,
+/// compared in [`BarrierRun`], and a 0.06 m tube, compared in [`Comparison::clearance`]).
 fn load(dir: &Path, file: &str) -> Result<Scenario> {
-    let mut scenario =
-        Scenario::load(&dir.join(file)).with_context(|| format!("loading {file}"))?;
+    let mut scenario = load_as_is(dir, file)?;
     scenario.controller.config.ecbf.form = BarrierForm::Paper;
+    if let Some(planner) = &mut scenario.planner {
+        planner.tracking_margin = 0.0;
+    }
     Ok(scenario)
+}
+
+/// A scenario file with our defaults.
+fn load_as_is(dir: &Path, file: &str) -> Result<Scenario> {
+    Scenario::load(&dir.join(file)).with_context(|| format!("loading {file}"))
 }
 
 /// HSMC-ESO on one scenario with one barrier form: what the form changes.
@@ -280,6 +307,7 @@ impl Results {
             })
             .collect();
         let scenario1 = load(dir, "rest_to_rest.toml")?;
+        let defaults = Comparison::of(&load_as_is(dir, "indoor_rrt_cone.toml")?)?;
         let barrier = [
             BarrierRun::of(&scenario1, BarrierForm::Paper)?,
             BarrierRun::of(&scenario1, BarrierForm::Polygon)?,
@@ -288,6 +316,7 @@ impl Results {
         ];
         Ok(Self {
             barrier,
+            defaults,
             bound: paper_config.controller.config.theta_max,
             paper: Comparison::of(&paper_config)?,
             cone: Comparison::of(&load(dir, "indoor_rrt_cone.toml")?)?,
@@ -337,6 +366,8 @@ impl Results {
              **Tilt barrier** (HSMC-ESO, hard QP; every run above uses the paper's cone, \
              `form = \"paper\"`): on `rest_to_rest.toml` the paper's cone gives {}, our polygon \
              (the default) {}; on `push_disturbance.toml` the cone gives {}, the polygon {}.\n\
+             **Our defaults** (scenario 3, cone config, with the polygon barrier and the 0.06 m \
+             tracking tube around the obstacles, `[planner] tracking_margin`):\n{}\n\
              **Sweep** ({SWEEP_SEEDS} seeds of `rest_to_rest_cone.toml`, masses and inertias \
              within +-20 %, one random 20-40 N push each): {}.\n{END}",
             self.table(),
@@ -353,6 +384,7 @@ impl Results {
             self.barrier[1].describe(),
             self.barrier[2].describe(),
             self.barrier[3].describe(),
+            self.defaults.findings(b),
             self.sweep
                 .iter()
                 .map(|(c, inside, runs, max, median)| format!(

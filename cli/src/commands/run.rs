@@ -262,8 +262,10 @@ fn print_summary(s: &Summary, out: &Path) {
         s.faults
     );
     let goal = s.time_to_goal_s.map_or("not reached".to_string(), |t| format!("{t:.2} s"));
+    let clearance =
+        s.min_clearance_m.map_or(String::new(), |c| format!(", min clearance {c:.4} m"));
     println!(
-        "max tilt {:.4} rad, time to goal {goal}, peak wheel torque {:.3} N m",
+        "max tilt {:.4} rad, time to goal {goal}, peak wheel torque {:.3} N m{clearance}",
         s.max_tilt_rad, s.peak_torque_nm
     );
     println!("{:<6} {:>12} {:>12} {:>12} {:>12}", "output", "ISE", "ITSE", "IAE", "ITAE");

@@ -139,6 +139,9 @@ pub struct RunResult {
     pub rms_torque_nm: f64,
     /// Refused commands and fallbacks.
     pub faults: u64,
+    /// Least clearance from an obstacle \[m\] (absent without obstacles).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_clearance_m: Option<f64>,
     /// ISE, ITSE, IAE, ITAE per output.
     pub metrics: BTreeMap<String, Criteria>,
 }
@@ -158,6 +161,7 @@ impl From<&Summary> for RunResult {
             peak_torque_nm: s.peak_torque_nm,
             rms_torque_nm: s.rms_torque_nm,
             faults: s.faults,
+            min_clearance_m: s.min_clearance_m,
             metrics: s.metrics.clone(),
         }
     }
@@ -228,14 +232,16 @@ pub struct SweepResult {
     pub runs: Vec<RunRecord>,
 }
 
-/// The metrics of a run by name, in report order: tilt, arrival, torques, then ISE, ITSE, IAE,
-/// ITAE of each output (`x.ise`, ...). Arrival is absent when the goal was not reached.
+/// The metrics of a run by name, in report order: tilt, arrival, torques, clearance, then ISE,
+/// ITSE, IAE, ITAE of each output (`x.ise`, ...). Arrival is absent when the goal was not
+/// reached, clearance when the scenario has no obstacles.
 pub fn metric_values(r: &RunResult) -> Vec<(String, Option<f64>)> {
     let mut out = vec![
         ("max_tilt_rad".to_string(), Some(r.max_tilt_rad)),
         ("time_to_goal_s".to_string(), r.time_to_goal_s),
         ("peak_torque_nm".to_string(), Some(r.peak_torque_nm)),
         ("rms_torque_nm".to_string(), Some(r.rms_torque_nm)),
+        ("min_clearance_m".to_string(), r.min_clearance_m),
     ];
     for output in OUTPUTS {
         let c = r.metrics.get(output).copied().unwrap_or_default();
@@ -483,16 +489,17 @@ pub fn markdown(result: &SweepResult) -> String {
     for d in &result.distributions {
         let _ = writeln!(
             out,
-            "\n## {}\n\n| metric | n | median | p10 | p90 | max |\n|---|---|---|---|---|---|",
+            "\n## {}\n\n| metric | n | min | median | p10 | p90 | max |\n|---|---|---|---|---|---|---|",
             d.controller
         );
         for m in &d.metrics {
             let q = &m.quantiles;
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} |",
                 m.metric,
                 q.n,
+                significant(q.min),
                 significant(q.median),
                 significant(q.p10),
                 significant(q.p90),

@@ -189,7 +189,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             admission: admission_of(scenario),
             trust,
             gate: Gate::new(scenario).map_err(|e| anyhow!("{e}"))?,
-            metrics: MetricsAccumulator::new(period, goal, GOAL_TOLERANCE),
+            metrics: MetricsAccumulator::of_scenario(scenario, goal, GOAL_TOLERANCE),
             summary: Summary {
                 scenario: scenario.name.clone(),
                 controller: scenario.controller.first().describe(),
@@ -242,6 +242,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         s.time_to_goal_s = self.metrics.time_to_goal();
         s.peak_torque_nm = self.metrics.peak_torque();
         s.rms_torque_nm = self.metrics.rms_torque();
+        s.min_clearance_m = self.metrics.min_clearance();
         s.metrics = self.metrics.criteria();
         Ok(self.summary.clone())
     }
