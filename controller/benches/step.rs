@@ -5,6 +5,7 @@
 //! medians but no tail), then runs the criterion benchmarks.
 //! Run: `cargo bench -p controller --bench step`.
 
+use controller::config::BarrierForm;
 use controller::{Controller, ControllerConfig, Estimate, Law, Reference, flags};
 use criterion::Criterion;
 use estimator::{Estimator, EstimatorConfig};
@@ -35,15 +36,24 @@ fn leaning() -> Estimate {
 }
 
 fn controller(law: Law, ecbf: Option<bool>) -> Controller {
+    with_form(law, ecbf, BarrierForm::Polygon)
+}
+
+fn with_form(law: Law, ecbf: Option<bool>, form: BarrierForm) -> Controller {
     let mut cfg = ControllerConfig { law, ..ControllerConfig::default() };
     cfg.ecbf.enabled = ecbf;
+    cfg.ecbf.form = form;
     Controller::new(&Params::default(), &cfg, PERIOD).expect("config")
 }
 
 fn cases() -> Vec<(&'static str, Controller, Estimate)> {
+    let cone = |e| (with_form(Law::HsmcEso, None, BarrierForm::Paper), e);
+    let (cone_idle, cone_active) = (cone(calm()), cone(leaning()));
     vec![
         ("hsmc-eso, ECBF idle", controller(Law::HsmcEso, None), calm()),
         ("hsmc-eso, QP active", controller(Law::HsmcEso, None), leaning()),
+        ("hsmc-eso, cone idle", cone_idle.0, cone_idle.1),
+        ("hsmc-eso, cone QP active", cone_active.0, cone_active.1),
         ("hsmc-eso, no ECBF", controller(Law::HsmcEso, Some(false)), calm()),
         ("pd-eso", controller(Law::PdEso, None), calm()),
         ("lqr-3d", controller(Law::Lqr3d, None), calm()),

@@ -96,19 +96,126 @@ impl Filtered {
 /// The rows of the torque limit after the barrier's.
 const LIMIT_ROWS: usize = 6;
 
-/// The ECBF-QP safety filter, its solver set up once.
+/// How many of a polygon's rows the first solve takes: those the nominal command violates most.
+/// An answer that meets every row solves the whole QP (it is optimal for a relaxation of it);
+/// otherwise the whole QP is solved. Of 16 rows one or two are active at a time.
+const SUBSET_ROWS: usize = 3;
+
+/// One Clarabel solver set up once for a number of barrier rows and the torque limit, its data
+/// overwritten in place at every solve.
+struct Qp {
+    solver: Option<DefaultSolver<f64>>,
+    /// `A`'s entries, column-major over every row (zeros stored).
+    a: Vec<f64>,
+    b: Vec<f64>,
+    q: Vec<f64>,
+}
+
+/// A solved QP: the torques, the barrier rows' violation and the multipliers in row order.
+struct Solution<'s> {
+    x: [f64; 3],
+    violation: f64,
+    z: &'s [f64],
+}
+
+impl Qp {
+    fn new(
+        torque: &TorqueMap,
+        relaxation: Option<f64>,
+        barriers: usize,
+        settings: &DefaultSettings<f64>,
+    ) -> Self {
+        let rows = barriers + LIMIT_ROWS;
+        let n = if relaxation.is_some() { 4 } else { 3 };
+        let mut qp =
+            Self { solver: None, a: vec![0.0; rows * n], b: vec![0.0; rows], q: vec![0.0; n] };
+        let omega = torque.omega();
+        for j in 0..3 {
+            for i in 0..3 {
+                qp.a[j * rows + barriers + i] = omega[(i, j)];
+                qp.a[j * rows + barriers + 3 + i] = -omega[(i, j)];
+            }
+        }
+        if relaxation.is_some() {
+            for k in 0..barriers {
+                qp.a[3 * rows + k] = -1.0;
+            }
+        }
+        for bound in &mut qp.b[barriers..] {
+            *bound = torque.tau_max();
+        }
+        qp.solver = qp.set_up(relaxation, settings);
+        qp
+    }
+
+    /// A solver on the current data, `A` with every entry stored.
+    fn set_up(
+        &self,
+        relaxation: Option<f64>,
+        settings: &DefaultSettings<f64>,
+    ) -> Option<DefaultSolver<f64>> {
+        let (m, n) = (self.b.len(), self.q.len());
+        let colptr = (0..=n).map(|j| j * m).collect();
+        let rowval = (0..n).flat_map(|_| 0..m).collect();
+        let a = CscMatrix::new(m, n, colptr, rowval, self.a.clone());
+        let mut p = CscMatrix::identity(n);
+        if let Some(rho) = relaxation {
+            p.nzval[3] = rho;
+        }
+        let cones = [NonnegativeConeT(m)];
+        DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, settings.clone()).ok()
+    }
+
+    /// Solves for `nominal` under the barrier rows `rows` (as many as it was set up for).
+    fn solve<'r>(
+        &mut self,
+        nominal: &[f64; 3],
+        rows: impl Iterator<Item = &'r BarrierRow>,
+    ) -> Result<Solution<'_>, SolverStatus> {
+        let m = self.b.len();
+        for (k, row) in rows.enumerate() {
+            for j in 0..3 {
+                self.a[j * m + k] = -row.a[j];
+            }
+            self.b[k] = -row.c;
+        }
+        for (qi, t) in self.q.iter_mut().zip(nominal) {
+            *qi = -t;
+        }
+        let solver = self.solver.as_mut().ok_or(SolverStatus::NumericalError)?;
+        solver
+            .update_A(&self.a)
+            .and(solver.update_b(&self.b))
+            .and(solver.update_q(&self.q))
+            .map_err(|_| SolverStatus::NumericalError)?;
+        solver.solve();
+        let solution = &solver.solution;
+        let x = [solution.x[0], solution.x[1], solution.x[2]];
+        let violation = if self.q.len() == 4 { solution.x[3].max(0.0) } else { 0.0 };
+        match solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+                if x.iter().all(|v| v.is_finite()) && violation.is_finite() =>
+            {
+                Ok(Solution { x, violation, z: &solution.z })
+            }
+            status => Err(status),
+        }
+    }
+}
+
+/// The ECBF-QP safety filter, its solvers set up once.
 pub struct SafetyFilter {
     torque: TorqueMap,
     relaxation: Option<f64>,
     barriers: usize,
     settings: DefaultSettings<f64>,
-    /// `None` only if a clone could not set its solver up again (then every solve falls back).
-    solver: Option<DefaultSolver<f64>>,
-    /// `A`'s entries, column-major over every row (zeros stored), updated in place.
-    a: Vec<f64>,
-    b: Vec<f64>,
-    q: Vec<f64>,
-    /// The multipliers `z` of the last solve, in row order.
+    /// Every barrier row.
+    full: Qp,
+    /// The [`SUBSET_ROWS`] rows the nominal violates most, for a polygon with more rows.
+    subset: Option<Qp>,
+    /// The rows the subset took, most violated first.
+    chosen: Vec<usize>,
+    /// The multipliers `z` of the last solve, in the full QP's row order.
     multipliers: Vec<f64>,
 }
 
@@ -135,22 +242,10 @@ impl SafetyFilter {
                 value: torque.tau_max(),
                 rule: "QP solver settings rejected",
             })?;
-        let rows = barriers + LIMIT_ROWS;
-        let n = if relaxation.is_some() { 4 } else { 3 };
-        let mut filter = Self {
-            torque,
-            relaxation,
-            barriers,
-            settings,
-            solver: None,
-            a: vec![0.0; rows * n],
-            b: vec![0.0; rows],
-            q: vec![0.0; n],
-            multipliers: vec![0.0; rows],
-        };
-        filter.write_limits();
-        filter.solver = filter.set_up();
-        if filter.solver.is_none() {
+        let filter = Self::with_settings(torque, relaxation, barriers, settings);
+        if filter.full.solver.is_none()
+            || filter.subset.as_ref().is_some_and(|s| s.solver.is_none())
+        {
             return Err(ControlError::InvalidConfig {
                 field: "tau_max",
                 value: torque.tau_max(),
@@ -160,43 +255,25 @@ impl SafetyFilter {
         Ok(filter)
     }
 
-    fn rows(&self) -> usize {
-        self.barriers + LIMIT_ROWS
-    }
-
-    /// The torque limit's rows and, when relaxed, the violation's column: the data that never
-    /// changes.
-    fn write_limits(&mut self) {
-        let (m, r) = (self.rows(), self.barriers);
-        let omega = *self.torque.omega();
-        for j in 0..3 {
-            for i in 0..3 {
-                self.a[j * m + r + i] = omega[(i, j)];
-                self.a[j * m + r + 3 + i] = -omega[(i, j)];
-            }
+    fn with_settings(
+        torque: TorqueMap,
+        relaxation: Option<f64>,
+        barriers: usize,
+        settings: DefaultSettings<f64>,
+    ) -> Self {
+        let full = Qp::new(&torque, relaxation, barriers, &settings);
+        let subset =
+            (barriers > SUBSET_ROWS).then(|| Qp::new(&torque, relaxation, SUBSET_ROWS, &settings));
+        Self {
+            torque,
+            relaxation,
+            barriers,
+            settings,
+            full,
+            subset,
+            chosen: Vec::with_capacity(barriers),
+            multipliers: vec![0.0; barriers + LIMIT_ROWS],
         }
-        if self.relaxation.is_some() {
-            for k in 0..r {
-                self.a[3 * m + k] = -1.0;
-            }
-        }
-        for bound in &mut self.b[r..] {
-            *bound = self.torque.tau_max();
-        }
-    }
-
-    /// A solver on the current data, `A` with every entry stored.
-    fn set_up(&self) -> Option<DefaultSolver<f64>> {
-        let (m, n) = (self.rows(), self.q.len());
-        let colptr = (0..=n).map(|j| j * m).collect();
-        let rowval = (0..n).flat_map(|_| 0..m).collect();
-        let a = CscMatrix::new(m, n, colptr, rowval, self.a.clone());
-        let mut p = CscMatrix::identity(n);
-        if let Some(rho) = self.relaxation {
-            p.nzval[3] = rho;
-        }
-        let cones = [NonnegativeConeT(m)];
-        DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone()).ok()
     }
 
     /// The constraint rows over `tau_v` as `rows[i] . tau_v <= bounds[i]` for the barrier rows
@@ -232,72 +309,67 @@ impl SafetyFilter {
         if barrier.iter().all(|b| b.holds(nominal)) && self.torque.within_limits(nominal) {
             return Filtered { tau_v: *nominal, outcome: FilterOutcome::Nominal };
         }
-        let fallback =
-            |status| Filtered { tau_v: *nominal, outcome: FilterOutcome::Fallback { status } };
-        let m = self.rows();
-        for (k, row) in barrier.iter().enumerate() {
-            for j in 0..3 {
-                self.a[j * m + k] = -row.a[j];
-            }
-            self.b[k] = -row.c;
-        }
-        for (qi, t) in self.q.iter_mut().zip(nominal) {
-            *qi = -t;
-        }
-        if self.solver.is_none() {
-            self.solver = self.set_up();
-        }
-        let Some(solver) = self.solver.as_mut() else {
-            return fallback(SolverStatus::NumericalError);
+        let lack = |b: &BarrierRow| b.c - b.a.iter().zip(nominal).map(|(a, t)| a * t).sum::<f64>();
+        let deficit = barrier.iter().map(lack).fold(f64::NEG_INFINITY, f64::max);
+        let answer = match self.solve_subset(nominal, barrier, &lack) {
+            Some(answer) => Ok(answer),
+            None => self.full.solve(nominal, barrier.iter()).map(|s| {
+                self.multipliers.copy_from_slice(s.z);
+                (s.x, s.violation)
+            }),
         };
-        if solver
-            .update_A(&self.a)
-            .and(solver.update_b(&self.b))
-            .and(solver.update_q(&self.q))
-            .is_err()
-        {
-            return fallback(SolverStatus::NumericalError);
-        }
-        solver.solve();
-        let solution = &solver.solution;
-        let x = [solution.x[0], solution.x[1], solution.x[2]];
-        let violation = if self.q.len() == 4 { solution.x[3].max(0.0) } else { 0.0 };
-        match solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-                if x.iter().all(|v| v.is_finite()) && violation.is_finite() =>
-            {
-                self.multipliers.copy_from_slice(&solution.z);
+        match answer {
+            Ok((x, violation)) => {
                 let active_rows = (0..self.barriers)
                     .filter(|&k| self.multipliers[k] > 1e-9)
                     .fold(0u64, |bits, k| bits | 1 << k);
-                let deficit = barrier
-                    .iter()
-                    .map(|b| b.c - b.a.iter().zip(nominal).map(|(a, t)| a * t).sum::<f64>())
-                    .fold(f64::NEG_INFINITY, f64::max);
                 let outcome = FilterOutcome::Solved { active_rows, violation, deficit };
                 Filtered { tau_v: x, outcome }
             }
-            status => fallback(status),
+            Err(status) => {
+                Filtered { tau_v: *nominal, outcome: FilterOutcome::Fallback { status } }
+            }
         }
+    }
+
+    /// The QP on the rows the nominal violates most, if its answer meets every row (then it is
+    /// the whole QP's answer, and the multipliers of the rows left out are 0).
+    fn solve_subset(
+        &mut self,
+        nominal: &[f64; 3],
+        barrier: &[BarrierRow],
+        lack: &impl Fn(&BarrierRow) -> f64,
+    ) -> Option<([f64; 3], f64)> {
+        let subset = self.subset.as_mut()?;
+        self.chosen.clear();
+        self.chosen.extend(0..barrier.len());
+        // Most violated first; ties by index, so the choice depends on the data alone.
+        self.chosen.sort_unstable_by(|&i, &j| {
+            lack(&barrier[j]).total_cmp(&lack(&barrier[i])).then(i.cmp(&j))
+        });
+        self.chosen.truncate(SUBSET_ROWS);
+        let s = subset.solve(nominal, self.chosen.iter().map(|&k| &barrier[k])).ok()?;
+        let meets = |b: &BarrierRow| {
+            let lhs: f64 = b.a.iter().zip(&s.x).map(|(a, t)| a * t).sum();
+            lhs + s.violation >= b.c - 1e-9 * (1.0 + b.c.abs())
+        };
+        if !barrier.iter().all(meets) {
+            return None;
+        }
+        self.multipliers.fill(0.0);
+        for (i, &k) in self.chosen.iter().enumerate() {
+            self.multipliers[k] = s.z[i];
+        }
+        self.multipliers[self.barriers..].copy_from_slice(&s.z[SUBSET_ROWS..]);
+        Some((s.x, s.violation))
     }
 }
 
 impl Clone for SafetyFilter {
-    /// A filter with the same data and a solver of its own (a Clarabel solver is not `Clone`).
+    /// A filter with the same settings and solvers of its own (a Clarabel solver is not
+    /// `Clone`); every answer depends on its step's data alone, so the copy answers alike.
     fn clone(&self) -> Self {
-        let mut copy = Self {
-            torque: self.torque,
-            relaxation: self.relaxation,
-            barriers: self.barriers,
-            settings: self.settings.clone(),
-            solver: None,
-            a: self.a.clone(),
-            b: self.b.clone(),
-            q: self.q.clone(),
-            multipliers: self.multipliers.clone(),
-        };
-        copy.solver = copy.set_up();
-        copy
+        Self::with_settings(self.torque, self.relaxation, self.barriers, self.settings.clone())
     }
 }
 

@@ -158,7 +158,8 @@ fn check(rho: Option<f64>, form: BarrierForm) {
                     }
                 }
                 // Clarabel's tolerances are relative to the problem's size, multipliers included.
-                let scale = 1.0 + tau_n.iter().map(|v| v.abs()).fold(0.0, f64::max) + z_barrier;
+                let z_sum: f64 = z.iter().sum();
+                let scale = 1.0 + tau_n.iter().map(|v| v.abs()).fold(0.0, f64::max) + z_sum;
                 for (i, (r, bi)) in rows.iter().zip(&b).enumerate() {
                     let slack = bi - dot(r, &t) + if i < barriers { d } else { 0.0 };
                     let row_scale = 1.0 + bi.abs() + r.iter().map(|v| v.abs()).sum::<f64>();
