@@ -38,13 +38,16 @@
 //! - **Creation**: only the run's supervisor creates the page, as its [`Bus`](crate::Bus)
 //!   opens (after its iceoryx2 node: see [`cleanup_stale_nodes`](crate::cleanup_stale_nodes)),
 //!   exclusively (`O_CREAT | O_EXCL`, mode 0600, zeroed: every slot free); a name that exists
-//!   already is drawn again.
-//! - **Finding it**: a process the supervisor starts finds the page's file name in
-//!   [`PAGE_ENV`] (the supervisor has it from [`created_page`]). A process without it (an
-//!   attached controller, `ballbot swap`, `ballbot ps`; or one whose variable names a page of
-//!   another run) takes the newest `ballbot.<run_id>.*.bells` in `/dev/shm` that passes the
-//!   checks below; if none does, it fails with the error of the first one refused (by name),
-//!   or with [`BusError::NoPage`] if there is none.
+//!   already is drawn again. The page records the pid of the process that created it.
+//! - **Finding it**: every other process takes only the page that its run's supervisor process
+//!   created ([`supervisor_of`](crate::supervisor_of): the supervisor's pid from the
+//!   environment, a generated run id, or the oldest live supervisor node): the one
+//!   [`PAGE_ENV`] names (the supervisor sets it, from [`created_page`], for the processes it
+//!   starts) if it is that page, else the newest page of the run that passes the checks below
+//!   and was created by that pid. A page someone else created for the run, by opening a bus as
+//!   `supervisor`, is refused with [`BusError::BadPage`]; if no page is left, it fails with
+//!   the error of the first one refused (by name), or with [`BusError::NoPage`] if there is
+//!   none.
 //! - **Checks**: a page is opened without following a symbolic link (`O_NOFOLLOW`) and
 //!   checked on the open file (`fstat`) before it is mapped: a regular file with one link,
 //!   owned by this process's user, writable by no other user, of exactly [`PAGE_BYTES`]. Any
@@ -131,6 +134,9 @@ struct Page {
     /// Per topic, the samples published on it.
     published: [Count; Topic::ALL.len()],
     slots: [Slot; SLOTS],
+    /// Pid of the supervisor that created the page: the only page of the run that other
+    /// processes take is the one their run's supervisor created.
+    creator: AtomicU32,
 }
 
 /// A run's page of doorbells, mapped into this process.
@@ -339,8 +345,9 @@ impl Doorbells {
             // SAFETY: `fd` is open; growing the new, empty file zero-fills it (every slot free).
             let grown = unsafe { libc::ftruncate(fd.as_raw_fd(), PAGE_BYTES as libc::off_t) } == 0;
             let bells = if grown {
-                drop(fd);
-                Self::open(name.clone())
+                Self::map(fd, name.clone()).inspect(|bells| {
+                    bells.page().creator.store(std::process::id(), Ordering::SeqCst);
+                })
             } else {
                 Err(doorbell_error("size", &name, io::Error::last_os_error()))
             };
@@ -359,23 +366,39 @@ impl Doorbells {
         Err(doorbell_error("create", &any, taken))
     }
 
-    /// Maps the page of `run` that its supervisor created: the one [`PAGE_ENV`] names if it
-    /// names one of `run`, else the newest that passes the checks (see the module doc).
-    pub(crate) fn find(run: &RunId) -> Result<Self, BusError> {
+    /// Maps the page of `run` that its supervisor, process `supervisor`, created: the one
+    /// [`PAGE_ENV`] names if it names such a page, else the newest such page that passes the
+    /// checks (see the module doc). A page another process created is refused.
+    pub(crate) fn find(run: &RunId, supervisor: u32) -> Result<Self, BusError> {
         let given = std::env::var(PAGE_ENV).ok().filter(|name| is_page_of(name, run));
-        if let Some(name) = given {
-            return Self::open(name);
+        if let Some(bells) = given.and_then(|name| Self::open(name).ok())
+            && bells.creator() == supervisor
+        {
+            return Ok(bells);
         }
         let mut names: Vec<String> =
             list_pages().into_iter().map(|(name, _)| name).filter(|n| is_page_of(n, run)).collect();
         names.sort();
-        let (mut newest, mut refused) = (None, None);
+        let (mut newest, mut refused) = (None::<((i64, i64), Self)>, None);
         for name in names {
-            match open_checked(&name) {
-                Ok((_, stat)) => {
+            let opened = open_checked(&name).and_then(|(fd, stat)| {
+                let bells = Self::map(fd, name.clone())?;
+                match bells.creator() {
+                    creator if creator == supervisor => Ok((stat, bells)),
+                    creator => Err(BusError::BadPage {
+                        path: path_of(&name),
+                        problem: format!(
+                            "it was created by pid {creator}, not by the run's supervisor (pid \
+                             {supervisor})"
+                        ),
+                    }),
+                }
+            });
+            match opened {
+                Ok((stat, bells)) => {
                     let age = (stat.st_mtime, stat.st_mtime_nsec);
                     if newest.as_ref().is_none_or(|(a, _)| age >= *a) {
-                        newest = Some((age, name));
+                        newest = Some((age, bells));
                     }
                 }
                 Err(e) => {
@@ -384,7 +407,7 @@ impl Doorbells {
             }
         }
         match (newest, refused) {
-            (Some((_, name)), _) => Self::open(name),
+            (Some((_, bells)), _) => Ok(bells),
             (None, Some(e)) => Err(e),
             (None, None) => Err(BusError::NoPage { run: run.clone() }),
         }
@@ -393,6 +416,11 @@ impl Doorbells {
     /// Maps the existing page file `name` after checking it.
     fn open(name: String) -> Result<Self, BusError> {
         let (fd, _) = open_checked(&name)?;
+        Self::map(fd, name)
+    }
+
+    /// Maps the page file `name`, open as `fd` and checked.
+    fn map(fd: OwnedFd, name: String) -> Result<Self, BusError> {
         // SAFETY: `fd` is open and of `PAGE_BYTES` bytes, which only this user can change (it
         // owns the file and no other user may write it). The mapping outlives the descriptor.
         let page = unsafe {
@@ -409,6 +437,11 @@ impl Doorbells {
             return Err(doorbell_error("map", &name, io::Error::last_os_error()));
         }
         Ok(Self { page: NonNull::new(page.cast()).expect("mmap succeeded"), name })
+    }
+
+    /// The pid of the supervisor that created the page.
+    pub fn creator(&self) -> u32 {
+        self.page().creator.load(Ordering::SeqCst)
     }
 
     /// The page's file name in `/dev/shm` (what [`PAGE_ENV`] holds).
@@ -815,21 +848,28 @@ mod tests {
     fn the_supervisor_creates_a_fresh_page_and_the_others_take_the_newest() {
         let id = run("find");
         let _node = hold(&id);
-        assert!(matches!(Doorbells::find(&id), Err(BusError::NoPage { .. })));
+        assert!(matches!(Doorbells::find(&id, std::process::id()), Err(BusError::NoPage { .. })));
         let first = Doorbells::create(&id).unwrap();
         assert!(is_page_of(first.file_name(), &id), "{}", first.file_name());
         let meta = std::fs::symlink_metadata(first.path()).unwrap();
         let (mode, len, uid) = (meta.mode() & 0o777, meta.len(), meta.uid());
         assert_eq!((mode, len, uid), (0o600, PAGE_BYTES as u64, my_uid()));
         assert_eq!(created_page(&id).as_deref(), Some(first.file_name()));
-        assert_eq!(Doorbells::find(&id).unwrap().file_name(), first.file_name());
+        assert_eq!(
+            Doorbells::find(&id, std::process::id()).unwrap().file_name(),
+            first.file_name()
+        );
 
         let second = Doorbells::create(&id).unwrap();
         assert_ne!(second.file_name(), first.file_name(), "a fresh name each time");
         assert_eq!(created_page(&id).as_deref(), Some(second.file_name()));
         let file = std::fs::File::options().write(true).open(first.path()).unwrap();
         file.set_modified(SystemTime::now() - Duration::from_secs(60)).unwrap();
-        assert_eq!(Doorbells::find(&id).unwrap().file_name(), second.file_name(), "the newest");
+        assert_eq!(
+            Doorbells::find(&id, std::process::id()).unwrap().file_name(),
+            second.file_name(),
+            "the newest"
+        );
 
         second.remove().unwrap();
         assert_eq!(created_page(&id).as_deref(), Some(first.file_name()));
@@ -839,13 +879,33 @@ mod tests {
     }
 
     #[test]
+    fn a_page_another_process_created_is_refused_and_the_run_takes_its_supervisors() {
+        let id = run("creator");
+        let _node = hold(&id);
+        let (mine, theirs) = (Doorbells::create(&id).unwrap(), Doorbells::create(&id).unwrap());
+        assert_eq!(mine.creator(), std::process::id());
+        theirs.page().creator.store(4242, Ordering::SeqCst);
+        let file = std::fs::File::options().write(true).open(mine.path()).unwrap();
+        file.set_modified(SystemTime::now() - Duration::from_secs(60)).unwrap();
+        let found = Doorbells::find(&id, std::process::id()).unwrap();
+        assert_eq!(found.file_name(), mine.file_name(), "the older page, but the supervisor's");
+        let (refused, problem) = refusal(Doorbells::find(&id, 7));
+        assert!([mine.path(), theirs.path()].contains(&refused), "{refused:?}");
+        assert!(problem.contains("not by the run's supervisor (pid 7)"), "{problem}");
+        drop(found);
+        mine.remove().unwrap();
+        theirs.remove().unwrap();
+    }
+
+    #[test]
     fn a_page_of_the_wrong_size_is_refused_by_name() {
         let id = run("size");
         let _node = hold(&id);
         let name = file_name(&id, 1);
         for bytes in [0, 100, PAGE_BYTES as u64 + 4096] {
             let path = plant(&name, bytes, my_uid());
-            for opened in [Doorbells::find(&id), Doorbells::open(name.clone())] {
+            let me = std::process::id();
+            for opened in [Doorbells::find(&id, me), Doorbells::open(name.clone())] {
                 let (refused, problem) = refusal(opened);
                 assert_eq!(refused, path);
                 assert!(problem.contains(&format!("{bytes} bytes")), "{problem}");
@@ -862,11 +922,11 @@ mod tests {
         let id = run("theirs");
         let _node = hold(&id);
         let theirs = plant(&file_name(&id, 0), PAGE_BYTES as u64, 12345);
-        let (refused, problem) = refusal(Doorbells::find(&id));
+        let (refused, problem) = refusal(Doorbells::find(&id, std::process::id()));
         assert_eq!(refused, theirs);
         assert!(problem.contains("owned by uid 12345"), "{problem}");
         let mine = Doorbells::create(&id).unwrap();
-        assert_eq!(Doorbells::find(&id).unwrap().file_name(), mine.file_name());
+        assert_eq!(Doorbells::find(&id, std::process::id()).unwrap().file_name(), mine.file_name());
         mine.remove().unwrap();
         std::fs::remove_file(theirs).unwrap();
     }
@@ -879,7 +939,7 @@ mod tests {
 
         let link = path_of(&file_name(&id, 2));
         std::os::unix::fs::symlink(target.path(), &link).unwrap();
-        match Doorbells::find(&id) {
+        match Doorbells::find(&id, std::process::id()) {
             Err(BusError::Doorbell { path, source, .. }) => {
                 assert_eq!(path, link);
                 assert_eq!(source.raw_os_error(), Some(libc::ELOOP), "not followed");
@@ -890,13 +950,13 @@ mod tests {
 
         let hard = path_of(&file_name(&id, 3));
         std::fs::hard_link(target.path(), &hard).unwrap();
-        let (refused, problem) = refusal(Doorbells::find(&id));
+        let (refused, problem) = refusal(Doorbells::find(&id, std::process::id()));
         assert_eq!((refused, problem.as_str()), (hard.clone(), "it has 2 hard links, not 1"));
         std::fs::remove_file(&hard).unwrap();
 
         let open = plant(&file_name(&id, 4), PAGE_BYTES as u64, my_uid());
         std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o622)).unwrap();
-        let (refused, problem) = refusal(Doorbells::find(&id));
+        let (refused, problem) = refusal(Doorbells::find(&id, std::process::id()));
         assert_eq!(refused, open);
         assert!(problem.contains("other users may write it (mode 622)"), "{problem}");
         std::fs::remove_file(&open).unwrap();

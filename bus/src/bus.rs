@@ -8,15 +8,20 @@ use iceoryx2::prelude::*;
 
 use crate::bells::Doorbells;
 use crate::error::{BusError, ipc};
-use crate::members::members;
+use crate::members::{has_live_node, supervisor_of};
 use crate::ports::{Publisher, Subscriber};
 use crate::run_id::RunId;
 use crate::topic::Sample;
 use crate::trust::Trust;
 use samples::InstanceId;
 
-/// Role name of the supervisor's node; nodes exit when no live node of their run has it.
+/// Role name of the supervisor's node; nodes exit when their run's supervisor process has no
+/// live node of this role any more.
 pub const SUPERVISOR_ROLE: &str = "supervisor";
+
+/// Environment variable with the run's supervisor's process id, set by the supervisor for the
+/// processes it starts (see [`supervisor_of`]).
+pub const SUPERVISOR_PID_ENV: &str = "BALLBOT_SUPERVISOR_PID";
 
 /// Sets iceoryx2's own log to errors only, unless `IOX2_LOG_LEVEL` says otherwise, before its
 /// first use in this process (which would otherwise warn that no config file was loaded).
@@ -32,6 +37,8 @@ pub const MAX_ROLE_LEN: usize = 32;
 #[derive(Debug)]
 pub struct Bus {
     trust: Option<Arc<Trust>>,
+    /// The run's supervisor process (this one's, for the supervisor).
+    supervisor: u32,
     node: Node<ipc::Service>,
     bells: Arc<Doorbells>,
     run: RunId,
@@ -44,9 +51,11 @@ impl Bus {
     /// or [`SUPERVISOR_ROLE`]) with instance id `instance` (unique per process start within
     /// the run; the node loop stamps it into every sample's header).
     ///
-    /// The supervisor's bus creates the run's doorbell page; any other finds it (see
-    /// [`crate::bells`]: from [`PAGE_ENV`](crate::bells::PAGE_ENV), or in `/dev/shm`) and
-    /// fails with [`BusError::NoPage`] if the run has no page yet.
+    /// The supervisor's bus creates the run's doorbell page; any other finds the run's
+    /// supervisor process ([`supervisor_of`]; [`BusError::NoSupervisor`] if there is none) and
+    /// takes the page that process created (see [`crate::bells`]: from
+    /// [`PAGE_ENV`](crate::bells::PAGE_ENV), or in `/dev/shm`), failing with
+    /// [`BusError::NoPage`] if it has none yet.
     ///
     /// iceoryx2's own log is set to errors only unless `IOX2_LOG_LEVEL` says otherwise.
     pub fn open(run: &RunId, role: &str, instance: InstanceId) -> Result<Self, BusError> {
@@ -61,12 +70,14 @@ impl Bus {
             .map_err(ipc("create node", &node_name))?;
         // The node first, the page second: `cleanup_stale_nodes` relies on it (a page it
         // sees belongs to a run whose supervisor node exists already).
-        let bells = Arc::new(if role == SUPERVISOR_ROLE {
-            Doorbells::create(run)?
+        let (bells, supervisor) = if role == SUPERVISOR_ROLE {
+            (Doorbells::create(run)?, std::process::id())
         } else {
-            Doorbells::find(run)?
-        });
-        Ok(Self { trust: None, node, bells, run: run.clone(), role: role.to_owned(), instance })
+            let supervisor = supervisor_of(run)?;
+            (Doorbells::find(run, supervisor)?, supervisor)
+        };
+        let (bells, run, role) = (Arc::new(bells), run.clone(), role.to_owned());
+        Ok(Self { trust: None, supervisor, node, bells, run, role, instance })
     }
 
     /// The run this bus belongs to.
@@ -113,9 +124,15 @@ impl Bus {
         self.trust.as_ref()
     }
 
-    /// Whether a live process of this run has joined it as `role`.
-    pub fn is_alive(&self, role: &str) -> Result<bool, BusError> {
-        Ok(members(&self.run)?.iter().any(|m| m.alive && m.role == role))
+    /// The run's supervisor process, whose page this bus uses.
+    pub fn supervisor(&self) -> u32 {
+        self.supervisor
+    }
+
+    /// Whether the run's supervisor process (that one, not any node named after its role) still
+    /// has its live supervisor node.
+    pub fn supervisor_alive(&self) -> Result<bool, BusError> {
+        has_live_node(&self.run, SUPERVISOR_ROLE, self.supervisor)
     }
 }
 

@@ -54,6 +54,12 @@ pub enum BusError {
         /// The run.
         run: RunId,
     },
+    /// No live supervisor node of the run exists.
+    #[error("run `{run}` has no live supervisor (it ended, or the run id is wrong)")]
+    NoSupervisor {
+        /// The run.
+        run: RunId,
+    },
     /// A waiter was given no source to wait on.
     #[error("a waiter needs at least one source")]
     NoSources,

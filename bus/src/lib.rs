@@ -54,10 +54,10 @@ pub use ::samples::{any, step_buffer, topic};
 
 pub use any::AnySample;
 pub use bells::Doorbells;
-pub use bus::{Bus, SUPERVISOR_ROLE};
+pub use bus::{Bus, SUPERVISOR_PID_ENV, SUPERVISOR_ROLE};
 pub use cleanup::{CleanupReport, SkippedPage, cleanup_stale_nodes};
 pub use error::BusError;
-pub use members::{Member, members};
+pub use members::{Member, members, supervisor_of};
 pub use node::{
     Component, Inputs, LIVENESS_PERIOD, Lookahead, NodeError, NodeExit, Outputs, run_ahead,
     run_node, run_node_with, step_stamped,

@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use crate::bus::{Bus, SUPERVISOR_ROLE};
+use crate::bus::Bus;
 use crate::error::BusError;
 use crate::ports::{Publisher, Subscriber, Wakeable};
 use crate::samples::{Event, EventKind, Header, InstanceId, Record, Stop, failure_text};
@@ -268,7 +268,8 @@ pub fn run_ahead<L: Lookahead>(
     })?
 }
 
-/// Checks, at most every [`LIVENESS_PERIOD`], that the run's supervisor is alive. A failed
+/// Checks, at most every [`LIVENESS_PERIOD`], that the run's supervisor process is alive
+/// ([`Bus::supervisor_alive`]: a node of another process named after its role does not count). A failed
 /// check (node files changing under a concurrent cleanup) is retried; only
 /// [`WATCH_RETRIES`] failures in a row are an error.
 struct SupervisorWatch {
@@ -289,7 +290,7 @@ impl SupervisorWatch {
             return Ok(false);
         }
         self.checked = Instant::now();
-        match bus.is_alive(SUPERVISOR_ROLE) {
+        match bus.supervisor_alive() {
             Ok(alive) => {
                 self.failures = 0;
                 Ok(!alive)

@@ -45,6 +45,14 @@ impl RunId {
         Self(format!("{}-{:x}", std::process::id(), nanos))
     }
 
+    /// The process that generated this id ([`RunId::generate`]: `<pid>-<hex digits>`), if it
+    /// has that form.
+    pub fn generated_by(&self) -> Option<u32> {
+        let (pid, nanos) = self.0.split_once('-')?;
+        let hex = !nanos.is_empty() && nanos.bytes().all(|b| b.is_ascii_hexdigit());
+        hex.then(|| pid.parse().ok()).flatten()
+    }
+
     /// The id as text.
     pub fn as_str(&self) -> &str {
         &self.0
@@ -110,6 +118,10 @@ mod tests {
         assert_ne!(a, b);
         assert_eq!(RunId::new(a.as_str()).unwrap(), a);
         assert!(a.as_str().starts_with(&format!("{}-", std::process::id())));
+        assert_eq!(a.generated_by(), Some(std::process::id()));
+        for other in ["run", "rogue-42", "42-", "42-xyz", "-ab"] {
+            assert_eq!(RunId::new(other).unwrap().generated_by(), None, "{other}");
+        }
     }
 
     #[test]

@@ -14,7 +14,7 @@ fn nodes_exit_within_a_second_of_the_supervisor_being_killed() {
     let run = fresh_run("sk");
     let mut supervisor = Echo::spawn(&run, InstanceId(1), "hold");
     let observer = open_when_ready(&run, "observer", InstanceId(50));
-    assert!(observer.is_alive(SUPERVISOR_ROLE).unwrap(), "its node exists before its page");
+    assert!(observer.supervisor_alive().unwrap(), "its node exists before its page");
     let events = observer.subscriber::<Event>().unwrap();
     let mut plant = Echo::spawn(&run, InstanceId(2), "plant");
     let mut controller = Echo::spawn(&run, InstanceId(3), "controller");

@@ -128,7 +128,7 @@ fn holds_pid(path: &Path, pid: u32) -> bool {
 }
 
 #[test]
-fn a_started_process_takes_the_page_it_is_given_and_others_the_newest() {
+fn a_started_process_takes_the_page_it_is_given_and_others_their_supervisors() {
     let run = fresh_run("pe");
     let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(1)).unwrap();
     let events = sup.subscriber::<Event>().unwrap();
@@ -145,15 +145,12 @@ fn a_started_process_takes_the_page_it_is_given_and_others_the_newest() {
     assert!(holds_pid(&page, given.pid()), "the process given the page sleeps on it");
     assert!(!holds_pid(&decoy, given.pid()));
 
-    // One without it takes the newest page; its rings (of its ready event) miss this process,
-    // so the decoy is watched for its slot instead.
+    // One without it takes the page the run's supervisor created, not the newer decoy (whose
+    // creator is no one).
     let found = Echo::spawn(&run, InstanceId(3), "plant");
-    let start = Instant::now();
-    while !holds_pid(&decoy, found.pid()) {
-        assert!(start.elapsed() < PATIENCE, "the process never took the newest page");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    assert!(!holds_pid(&page, found.pid()));
+    with_waiter(&[&events], |w| await_ready(w, &events, &[InstanceId(3)])).unwrap();
+    assert!(holds_pid(&page, found.pid()), "the process not given the page found it");
+    assert!(!holds_pid(&decoy, found.pid()));
     drop((given, found));
     std::fs::remove_file(decoy).unwrap();
 }

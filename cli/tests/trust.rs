@@ -24,7 +24,7 @@ fn rogue(run: &RunId, done: &AtomicBool) {
     let node = |role: &str| Bus::open(run, role, InstanceId(7)).expect("the rogue joins the run");
     let (supervisor, plant, estimator, planner, controller) =
         (node("supervisor"), node("plant"), node("estimator"), node("planner"), node("controller"));
-    let ticks_in = supervisor.subscriber::<Tick>().unwrap();
+    let ticks_in = plant.subscriber::<Tick>().unwrap();
     let gos = supervisor.publisher::<Go>().unwrap();
     let ticks = plant.publisher::<Tick>().unwrap();
     let stops = supervisor.publisher::<Stop>().unwrap();
@@ -114,7 +114,7 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
     let args = ["--duration", "3", "--realtime", "1"];
     run_scenario(&scenario, &clean, &args).assert_ok("the run without the rogue");
     let run_id = format!("rogue-{}", std::process::id());
-    let live = live_run(&attacked, &run_id);
+    let live = live_run(&attacked, &run_id, "3");
     let done = Arc::new(AtomicBool::new(false));
     let run = RunId::new(&run_id).unwrap();
     let attacker = {
@@ -151,15 +151,15 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
     assert!(a.events_of(EventKind::Foreign).is_empty(), "nothing foreign in the clean run");
 }
 
-/// The `ballbot run` of a trust test: scenario 1 for 3 s at real time under run id `run_id`,
-/// writing into `out`, once every component is ready.
-fn live_run(out: &std::path::Path, run_id: &str) -> Live {
+/// The `ballbot run` of a trust test: scenario 1 for `seconds` at real time under run id
+/// `run_id`, writing into `out`, once every component is ready.
+fn live_run(out: &std::path::Path, run_id: &str, seconds: &str) -> Live {
     let scenario = scenario("rest_to_rest");
     let mut live = Live::start(&[
         "run",
         scenario.to_str().unwrap(),
         "--duration",
-        "3",
+        seconds,
         "--realtime",
         "1",
         "--rerun",
@@ -179,7 +179,7 @@ fn forged_joins_and_fault_events_signal_no_process() {
     let _turn = serial();
     let dir = TestDir::new("kill-on-request");
     let run_id = format!("kill-{}", std::process::id());
-    let live = live_run(&dir.join("run"), &run_id);
+    let live = live_run(&dir.join("run"), &run_id, "3");
     // An unrelated process of this user, in a process group of its own: nothing but the
     // identity checks keeps the supervisor from signalling it.
     let mut victim =
@@ -329,4 +329,60 @@ fn a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log() {
     let late = "the plant applied the command of controller";
     let info = log.events_of(EventKind::Info);
     assert!(!info.iter().any(|e| e.3.contains(late)), "the plant and the log agree: {info:?}");
+}
+
+/// Opens a second "supervisor" node of run `run_id`, with a doorbell page of its own (newer
+/// than the run's), as any process of the user can.
+fn second_supervisor(run_id: &str) -> Bus {
+    let run = RunId::new(run_id).unwrap();
+    let rogue = Bus::open(&run, bus::SUPERVISOR_ROLE, InstanceId(7)).unwrap();
+    assert_ne!(rogue.doorbells().creator(), 0, "a page of its own");
+    rogue
+}
+
+#[test]
+fn a_second_supervisor_node_and_page_leave_the_run_bit_identical() {
+    let _turn = serial();
+    let dir = TestDir::new("second-supervisor");
+    let (clean, attacked) = (dir.join("clean"), dir.join("attacked"));
+    let args = ["--duration", "2", "--realtime", "1"];
+    run_scenario(&scenario("rest_to_rest"), &clean, &args).assert_ok("the run without it");
+    let run_id = format!("second-{}", std::process::id());
+    let live = live_run(&attacked, &run_id, "2");
+    let rogue = second_supervisor(&run_id);
+    let ps = run(&["ps", &run_id]);
+    ps.assert_ok("ballbot ps beside a second supervisor node and page");
+    for role in ["plant", "estimator", "planner", "controller"] {
+        assert!(ps.stdout.contains(role), "{role}: {}", ps.stdout);
+    }
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    drop(rogue);
+    assert!(status.success(), "{stderr}");
+    let (a, b) = (Log::read(&clean.join("run.mcap")), Log::read(&attacked.join("run.mcap")));
+    assert_same_samples(&a, &b, "the run beside a second supervisor against the run alone");
+}
+
+#[test]
+fn components_leave_when_their_supervisor_dies_though_a_second_supervisor_node_lives() {
+    let _turn = serial();
+    let dir = TestDir::new("supervisor-dies");
+    let run_id = format!("dies-{}", std::process::id());
+    let live = live_run(&dir.join("run"), &run_id, "30");
+    let rogue = second_supervisor(&run_id);
+    let supervisor = live.child.id();
+    let components: Vec<u32> = ["plant", "estimator", "planner", "controller"]
+        .into_iter()
+        .map(|role| node(supervisor, role, Duration::from_secs(5)))
+        .collect();
+    signal(supervisor, "KILL");
+    let end = std::time::Instant::now() + Duration::from_secs(3);
+    while components.iter().any(|p| alive(*p)) && std::time::Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let left: Vec<u32> = components.iter().copied().filter(|p| alive(*p)).collect();
+    for pid in &left {
+        signal(*pid, "KILL");
+    }
+    drop(rogue);
+    assert!(left.is_empty(), "components {left:?} outlived their supervisor by 3 s");
 }

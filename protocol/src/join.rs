@@ -10,7 +10,7 @@
 use std::time::{Duration, Instant};
 
 use bus::samples::{Admission, Header, InstanceId, JoinRequest, PROTOCOL_VERSION};
-use bus::{Bus, BusError, RunId, SUPERVISOR_ROLE, Wake, members, with_waiter};
+use bus::{Bus, BusError, RunId, Wake, with_waiter};
 
 /// Environment variable with the run id, set by the supervisor for the processes it starts.
 pub const RUN_ENV: &str = "BALLBOT_RUN_ID";
@@ -20,7 +20,7 @@ pub const INSTANCE_ENV: &str = "BALLBOT_INSTANCE";
 pub const CPU_ENV: &str = "BALLBOT_CPU";
 /// Environment variable with the supervisor's process id, likewise (a controller started
 /// through a wrapper, `sh -c` or `strace`, is not the supervisor's child).
-pub const SUPERVISOR_ENV: &str = "BALLBOT_SUPERVISOR_PID";
+pub const SUPERVISOR_ENV: &str = bus::SUPERVISOR_PID_ENV;
 
 /// How long a joining controller waits for the supervisor's admission.
 pub const ADMISSION_TIMEOUT: Duration = Duration::from_secs(10);
@@ -151,7 +151,8 @@ impl Join {
     }
 
     /// The run's supervisor process: as [`SUPERVISOR_ENV`] says (or this process's parent) if
-    /// the supervisor started it, else the one live supervisor node of the run.
+    /// the supervisor started it, else as [`bus::supervisor_of`] finds it (the pid of a
+    /// generated run id, or the oldest live supervisor node of the run).
     pub fn supervisor_pid(&self) -> Result<u32, JoinError> {
         if self.spawned {
             return match std::env::var(SUPERVISOR_ENV) {
@@ -164,19 +165,9 @@ impl Join {
                 Err(_) => Ok(unsafe { libc::getppid() } as u32),
             };
         }
-        let supervisors: Vec<u32> = members(&self.run)?
-            .into_iter()
-            .filter(|m| m.alive && m.role == SUPERVISOR_ROLE)
-            .map(|m| m.pid)
-            .collect();
-        match supervisors[..] {
-            [pid] => Ok(pid),
-            [] => Err(JoinError::NoSupervisor(self.run.clone())),
-            _ => Err(JoinError::Malformed {
-                name: "--run",
-                value: self.run.to_string(),
-                reason: format!("the run has {} live supervisor nodes", supervisors.len()),
-            }),
+        match bus::supervisor_of(&self.run) {
+            Err(BusError::NoSupervisor { run }) => Err(JoinError::NoSupervisor(run)),
+            found => Ok(found?),
         }
     }
 
@@ -199,7 +190,7 @@ impl Join {
                 if mine.is_some() {
                     return Ok(mine);
                 }
-                if !bus.is_alive(SUPERVISOR_ROLE)? {
+                if !bus.supervisor_alive()? {
                     return Err(JoinError::NoSupervisor(self.run.clone()));
                 }
                 let left = end.saturating_duration_since(Instant::now());

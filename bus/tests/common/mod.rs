@@ -91,7 +91,9 @@ pub fn open_when_ready(run: &RunId, role: &str, instance: InstanceId) -> Bus {
     loop {
         match Bus::open(run, role, instance) {
             Ok(bus) => return bus,
-            Err(BusError::NoPage { .. }) if start.elapsed() < PATIENCE => {
+            Err(BusError::NoPage { .. } | BusError::NoSupervisor { .. })
+                if start.elapsed() < PATIENCE =>
+            {
                 std::thread::sleep(Duration::from_millis(5));
             }
             Err(e) => panic!("could not join run {run}: {e}"),

@@ -8,7 +8,7 @@
 
 use anyhow::{Context, Result, bail};
 use bus::samples::{ControlKind, ControlRequest, Event, EventKind, Header, InstanceId};
-use bus::{Bus, Publisher, RunId, SUPERVISOR_ROLE, Subscriber, Wake, members, with_waiter};
+use bus::{Bus, Publisher, RunId, Subscriber, Wake, with_waiter};
 use sim::scenario::ExecSpec;
 use std::time::{Duration, Instant};
 use supervisor::roles::parse_law;
@@ -52,21 +52,21 @@ struct Client {
     requests: Publisher<ControlRequest>,
     events: Subscriber<Event>,
     /// The node the ports belong to.
-    _node: Bus,
+    node: Bus,
 }
 
 impl Client {
     /// Joins run `run_id` as a client `role`; fails if it has no live supervisor.
     fn open(run_id: &str, role: &str) -> Result<Self> {
         let run = RunId::new(run_id)?;
-        if !supervisor_alive(&run)? {
+        if bus::supervisor_of(&run).is_err() {
             bail!("no live run `{run}` on this machine (`ballbot run` prints its run id at start)");
         }
         let id = InstanceId::client(std::process::id());
         let bus = Bus::open(&run, role, id)?;
         let events = bus.subscriber::<Event>()?;
         let requests = bus.publisher::<ControlRequest>()?;
-        Ok(Self { run, id, requests, events, _node: bus })
+        Ok(Self { run, id, requests, events, node: bus })
     }
 
     /// Sends a request of `kind` with `text`.
@@ -107,7 +107,7 @@ impl Client {
                 if w.wait(nap)? == Wake::Terminate {
                     bail!("interrupted");
                 }
-                if !supervisor_alive(&self.run)? {
+                if !self.node.supervisor_alive()? {
                     bail!("run `{}` ended", self.run);
                 }
             }
@@ -118,10 +118,6 @@ impl Client {
     fn is_answer(&self, e: &Event) -> bool {
         e.kind == EventKind::Info as u64 && e.subject == self.id
     }
-}
-
-fn supervisor_alive(run: &RunId) -> Result<bool> {
-    Ok(members(run)?.iter().any(|m| m.role == SUPERVISOR_ROLE && m.alive))
 }
 
 /// Runs `ballbot swap`; returns the text of the supervisor's `Swap` event.

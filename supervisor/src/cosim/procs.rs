@@ -113,6 +113,7 @@ impl Procs {
             .args(["--instance", &instance.to_string()])
             .arg("--scenario")
             .arg(&l.scenario);
+        command.env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());
         if let Some(page) = bus::bells::created_page(&l.run) {
             command.env(bus::bells::PAGE_ENV, page);
         }
