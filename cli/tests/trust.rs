@@ -241,7 +241,9 @@ fn is_the_controller() -> bool {
 
 /// A controller that answers every step it is active for with zero torque, and step [`TWICE`]
 /// with a NaN command first and a valid one (zero torque) after it, both through one publisher
-/// so that they arrive in that order; idle commands otherwise. It leaves on its `Stop`.
+/// so that they arrive in that order; idle commands otherwise. Like a real controller it
+/// answers a step once its tick and its reference are in (the planner runs ahead of a chain
+/// that waits for it). It leaves on its `Stop`.
 fn nan_then_valid_controller() {
     use bus::samples::command_flags::IDLE;
     let join = protocol::Join::from_env("nan then valid").unwrap();
@@ -250,6 +252,8 @@ fn nan_then_valid_controller() {
     let bus = Bus::open(&join.run, protocol::join::CONTROLLER_ROLE, me).unwrap().trusting(trust);
     join.handshake(&bus).expect("admitted");
     let (ticks, estimates) = (bus.subscriber::<Tick>().unwrap(), bus.subscriber().unwrap());
+    let references = bus.subscriber::<Reference>().unwrap();
+    let mut referenced = std::collections::BTreeSet::new();
     let stops = bus.subscriber::<Stop>().unwrap();
     let (commands, events) = (bus.publisher::<Command>().unwrap(), bus.publisher().unwrap());
     let header = |step: u64| Header { step, sim_time: step as f64 * 1e-3, sender: me };
@@ -268,8 +272,16 @@ fn nan_then_valid_controller() {
                     active.insert(t.header.step, t.active_controller);
                 })
                 .unwrap();
+            references
+                .drain(|r| {
+                    referenced.insert(r.header.step);
+                })
+                .unwrap();
             estimates.drain(|e| waiting.push(e)).unwrap();
-            for e in waiting.extract_if(.., |e| active.contains_key(&e.header.step)) {
+            let ready = |e: &mut Estimate| {
+                active.contains_key(&e.header.step) && referenced.contains(&e.header.step)
+            };
+            for e in waiting.extract_if(.., ready) {
                 let k = e.header.step;
                 let command = |tau_v, flags| Command {
                     header: header(k),
