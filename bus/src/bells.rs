@@ -75,6 +75,7 @@ use std::time::{Duration, Instant};
 
 use crate::affinity;
 use crate::error::BusError;
+use crate::page_guard::{self, Guard};
 use crate::run_id::{NAME_ROOT, RunId};
 use crate::topic::Topic;
 
@@ -145,6 +146,8 @@ pub struct Doorbells {
     page: NonNull<Page>,
     /// The page's file name in `/dev/shm`.
     name: String,
+    /// What turns a truncation of the file into [`Doorbells::truncated`] instead of SIGBUS.
+    guard: Guard,
 }
 
 // SAFETY: the page is only accessed through atomics.
@@ -436,7 +439,15 @@ impl Doorbells {
         if page == libc::MAP_FAILED {
             return Err(doorbell_error("map", &name, io::Error::last_os_error()));
         }
-        Ok(Self { page: NonNull::new(page.cast()).expect("mmap succeeded"), name })
+        let guard = page_guard::guard(page as usize);
+        Ok(Self { page: NonNull::new(page.cast()).expect("mmap succeeded"), name, guard })
+    }
+
+    /// Whether the page's file was found truncated by another process (see
+    /// [`crate::page_guard`]): this process's mapping is private memory now, its rings reach
+    /// no one and its waits end at their timeouts. The run cannot go on.
+    pub fn truncated(&self) -> bool {
+        self.guard.lost()
     }
 
     /// The pid of the supervisor that created the page.
@@ -548,6 +559,8 @@ impl Doorbells {
 
 impl Drop for Doorbells {
     fn drop(&mut self) {
+        // No longer guarded before it is unmapped (the address may be mapped again).
+        drop(std::mem::replace(&mut self.guard, page_guard::unguarded()));
         // SAFETY: the page was mapped with this size in `open` and nothing borrows it any more
         // (every `Bell` borrows `self`).
         unsafe { libc::munmap(self.page.as_ptr().cast(), PAGE_BYTES) };
@@ -784,6 +797,25 @@ mod tests {
         }
         drop(bell);
         bells.remove().unwrap();
+    }
+
+    #[test]
+    fn a_truncated_page_raises_no_sigbus_and_says_so() {
+        let id = run("truncated");
+        let (bells, other) = (Doorbells::create(&id).unwrap(), Doorbells::create(&id).unwrap());
+        let mut bell = bells.claim(&[Topic::Tick]).unwrap();
+        std::fs::File::options().write(true).open(bells.path()).unwrap().set_len(0).unwrap();
+        assert!(!bells.truncated(), "noticed when the page is touched");
+        bells.ring(Topic::Tick);
+        assert!(bells.truncated(), "the ring touched it and went on");
+        let start = Instant::now();
+        bell.wait(Duration::from_millis(20));
+        assert!(start.elapsed() < Duration::from_secs(4), "a wait on it ends");
+        drop(bell);
+        other.ring(Topic::Tick);
+        assert!(!other.truncated() && other.published(Topic::Tick) == 1, "another page is whole");
+        bells.remove().unwrap();
+        other.remove().unwrap();
     }
 
     #[test]

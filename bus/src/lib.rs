@@ -42,6 +42,7 @@ pub mod cleanup;
 pub mod error;
 pub mod members;
 pub mod node;
+pub mod page_guard;
 pub mod ports;
 pub mod process;
 pub mod run_id;

@@ -197,7 +197,9 @@ impl<T: Sample> Subscriber<T> {
     /// of the process that created it. 0 if iceoryx2 no longer knows the publisher.
     pub fn receive_from(&self) -> Result<Option<(T, u32)>, BusError> {
         let published = self.bells.published(T::TOPIC);
-        if self.drained_at.get() == Some(published) && self.skipped.get() < SKIPS {
+        // A truncated page counts nothing any more: look every time.
+        let counted = !self.bells.truncated();
+        if counted && self.drained_at.get() == Some(published) && self.skipped.get() < SKIPS {
             self.skipped.set(self.skipped.get() + 1);
             return Ok(None);
         }

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use bus::bells::{PAGE_BYTES, PAGE_ENV};
-use bus::samples::{Event, Header, InstanceId, Tick};
+use bus::samples::{Event, Header, InstanceId, Measurement, Stop, Tick};
 use bus::{Bus, CleanupReport, SUPERVISOR_ROLE, Wake, cleanup_stale_nodes, with_waiter};
 use common::{Echo, PATIENCE, await_ready, fresh_run};
 use recording::testing::{ROOT, require_tool};
@@ -153,4 +153,33 @@ fn a_started_process_takes_the_page_it_is_given_and_others_their_supervisors() {
     assert!(!holds_pid(&decoy, found.pid()));
     drop((given, found));
     std::fs::remove_file(decoy).unwrap();
+}
+
+#[test]
+fn a_truncated_page_kills_no_process_of_the_run() {
+    let run = fresh_run("tr");
+    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(1)).unwrap();
+    let events = sup.subscriber::<Event>().unwrap();
+    let measurements = sup.subscriber::<Measurement>().unwrap();
+    let (ticks, stops) = (sup.publisher::<Tick>().unwrap(), sup.publisher::<Stop>().unwrap());
+    let mut plant = Echo::spawn(&run, InstanceId(2), "plant");
+    with_waiter(&[&events], |w| await_ready(w, &events, &[InstanceId(2)])).unwrap();
+    let page = std::fs::File::options().write(true).open(sup.doorbells().path()).unwrap();
+    page.set_len(0).unwrap();
+    let tick = Tick { header: Header { step: 1, ..Header::default() }, ..Tick::default() };
+    ticks.publish(&tick).unwrap();
+    assert!(sup.doorbells().truncated(), "the ring found the page truncated and went on");
+    // The plant's wait ends at its timeout; it then finds its page truncated too, and answers.
+    let start = Instant::now();
+    let answer = loop {
+        if let Some(m) = measurements.receive().unwrap() {
+            break m;
+        }
+        assert!(start.elapsed() < PATIENCE, "the plant never answered on a truncated page");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(answer.y[3], 1.0, "the measurement of step 1");
+    stops.publish(&Stop { header: Header::default(), target: Stop::ALL }).unwrap();
+    let (status, out, _) = plant.finish(PATIENCE).expect("the plant leaves on its stop");
+    assert!(status.success() && out.contains("Stopped"), "no SIGBUS: {status}, {out}");
 }

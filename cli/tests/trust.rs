@@ -398,3 +398,29 @@ fn components_leave_when_their_supervisor_dies_though_a_second_supervisor_node_l
     drop(rogue);
     assert!(left.is_empty(), "components {left:?} outlived their supervisor by 3 s");
 }
+
+#[test]
+fn a_truncated_page_ends_the_run_with_a_message_not_a_sigbus() {
+    use std::os::unix::process::ExitStatusExt;
+    let _turn = serial();
+    let dir = TestDir::new("truncated-page");
+    let run_id = format!("cut-{}", std::process::id());
+    let live = live_run(&dir.join("run"), &run_id, "30");
+    let prefix = format!("ballbot.{run_id}.");
+    let pages: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_str().is_some_and(|n| n.starts_with(&prefix)))
+        .map(|e| e.path())
+        .collect();
+    assert_eq!(pages.len(), 1, "the run's page: {pages:?}");
+    let page = std::fs::File::options().write(true).open(&pages[0]).unwrap();
+    page.set_len(0).unwrap();
+    let start = std::time::Instant::now();
+    let (status, stderr) = live.finish(Duration::from_secs(30));
+    assert!(start.elapsed() < Duration::from_secs(10), "no hang: {:?}", start.elapsed());
+    assert_eq!(status.signal(), None, "the supervisor was not killed: {stderr}");
+    assert!(!status.success(), "the run cannot go on: {stderr}");
+    assert!(stderr.contains("was truncated by another process"), "{stderr}");
+    assert!(!stderr.contains("signal 7"), "no component died of SIGBUS: {stderr}");
+}

@@ -521,6 +521,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let start = Instant::now();
         loop {
             self.drain_events()?;
+            self.check_page()?;
             self.poll_exits();
             if !self.running
                 && let Some(e) = self.ended.first()
@@ -632,6 +633,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     ) -> Result<()> {
         loop {
             self.drain(slots)?;
+            self.check_page()?;
             if slots.complete() {
                 return Ok(());
             }
@@ -651,6 +653,21 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 Wake::Notified => {}
             }
         }
+    }
+
+    /// Ends the run, with an event and a message, if the run's doorbell page was truncated
+    /// (by another process: see `bus::page_guard`): no ring reaches anyone any more.
+    fn check_page(&mut self) -> Result<()> {
+        let bells = self.ports.events.doorbells();
+        if !bells.truncated() {
+            return Ok(());
+        }
+        let text = format!(
+            "the run's doorbell page {} was truncated by another process: the run cannot go on",
+            bells.path().display()
+        );
+        self.emit(self.current, EventKind::Foreign, InstanceId::NONE, &text)?;
+        bail!("step {}: {text}", self.current)
     }
 
     /// Whether the process serving `role` has ended.
