@@ -424,3 +424,43 @@ fn a_truncated_page_ends_the_run_with_a_message_not_a_sigbus() {
     assert!(stderr.contains("was truncated by another process"), "{stderr}");
     assert!(!stderr.contains("signal 7"), "no component died of SIGBUS: {stderr}");
 }
+
+/// Takes every free publisher slot of run `run_id`'s `estimate` topic as soon as it is free,
+/// until `done`; returns how many it took.
+fn slot_taker(run_id: &str, done: &AtomicBool) -> usize {
+    let rogue = Bus::open(&RunId::new(run_id).unwrap(), "estimator", InstanceId(7)).unwrap();
+    let mut taken = Vec::new();
+    while !done.load(Ordering::Relaxed) {
+        taken.extend(std::iter::from_fn(|| rogue.publisher::<Estimate>().ok()));
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    taken.len()
+}
+
+#[test]
+fn a_topic_whose_publisher_slots_are_taken_ends_the_run_with_its_reason() {
+    let _turn = serial();
+    let dir = TestDir::new("slots-taken");
+    let run_id = format!("slots-{}", std::process::id());
+    let live = live_run(&dir.join("run"), &run_id, "30");
+    let done = Arc::new(AtomicBool::new(false));
+    let taker = {
+        let (done, run_id) = (Arc::clone(&done), run_id.clone());
+        std::thread::spawn(move || slot_taker(&run_id, &done))
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    // The restarted estimator finds its dead predecessor's slot taken too.
+    signal(node(live.child.id(), "estimator", Duration::from_secs(5)), "KILL");
+    let start = std::time::Instant::now();
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    done.store(true, Ordering::Relaxed);
+    let taken = taker.join().expect("the rogue ran");
+    assert!(taken >= bus::qos::MAX_PUBLISHERS - 1, "it took {taken} slots");
+    assert!(start.elapsed() < Duration::from_secs(20), "no hang: {:?}", start.elapsed());
+    assert!(!status.success(), "a run without an estimator cannot go on: {stderr}");
+    assert!(stderr.contains("ExceedsMaxSupportedPublishers"), "the reason, told: {stderr}");
+    assert!(stderr.contains("the estimator process failed 4 times"), "{stderr}");
+    let log = Log::read(&dir.join("run").join("run.mcap"));
+    let faults = log.events_of(EventKind::ComponentFault);
+    assert!(faults.iter().filter(|e| e.3.starts_with("estimator")).count() >= 3, "{faults:?}");
+}
