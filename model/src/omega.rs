@@ -1,7 +1,7 @@
 //! The virtual torque map Omega (paper Eq. 10-13): world-axis virtual torques to wheel torques.
 
 use crate::Params;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 /// `Omega` of Eq. 13 for the robot's wheel geometry: `tau = Omega * tau_v`.
 ///
@@ -28,9 +28,4 @@ pub fn omega(params: &Params) -> Matrix3<f64> {
 /// Inverse of [`omega`]: the virtual torques produced by a set of wheel torques.
 pub fn omega_inverse(params: &Params) -> Matrix3<f64> {
     omega(params).try_inverse().expect("Omega is invertible for valid parameters")
-}
-
-/// Maps virtual torques `tau_v = [tau_x, tau_y, tau_z]` to wheel torques `tau = Omega tau_v`.
-pub fn virtual_to_wheel(params: &Params, tau_v: &Vector3<f64>) -> Vector3<f64> {
-    omega(params) * tau_v
 }
