@@ -51,17 +51,8 @@ fn a_run_paced_to_a_standstill_ends_on_sigint_and_sigterm_within_a_second() {
     let dir = TestDir::new("flags-standstill");
     for sig in ["INT", "TERM"] {
         let out = dir.join(sig);
-        let mut live = Live::start(&[
-            "run",
-            scenario("rest_to_rest").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--rerun",
-            "off",
-            "--no-mcap",
-            "--realtime",
-            "1e-9",
-        ]);
+        let extra = ["--no-mcap", "--realtime", "1e-9"];
+        let mut live = Live::run(&scenario("rest_to_rest"), &out, &extra);
         live.wait_for("all components ready", Duration::from_secs(60));
         std::thread::sleep(Duration::from_millis(300));
         let pid = live.child.id();
@@ -114,18 +105,8 @@ fn the_run_id_of_a_live_run_cannot_be_taken() {
     let dir = TestDir::new("flags-run-id");
     let id = format!("taken-{}", std::process::id());
     let file = scenario("rest_to_rest");
-    let mut first = Live::start(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        dir.join("first").to_str().unwrap(),
-        "--rerun",
-        "off",
-        "--no-mcap",
-        "--realtime",
-        "--run-id",
-        &id,
-    ]);
+    let extra = ["--no-mcap", "--realtime", "--run-id", &id];
+    let mut first = Live::run(&file, &dir.join("first"), &extra);
     first.wait_for("all components ready", Duration::from_secs(60));
     let second = run_scenario(&file, &dir.join("second"), &["--no-mcap", "--run-id", &id]);
     assert_eq!(second.status.code(), Some(2), "{}", second.stderr);

@@ -276,6 +276,15 @@ impl Live {
         Self { child, lines, seen: Vec::new() }
     }
 
+    /// Starts `ballbot run <scenario> --out <out> --rerun off <extra...>` (as
+    /// [`run_scenario`], in the background).
+    pub fn run(scenario: &Path, out: &Path, extra: &[&str]) -> Self {
+        let mut args = vec!["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend(["--rerun", "off"]);
+        args.extend(extra);
+        Self::start(&args)
+    }
+
     /// Waits for a stderr line containing `text`; returns it.
     pub fn wait_for(&mut self, text: &str, timeout: Duration) -> String {
         let end = Instant::now() + timeout;

@@ -971,6 +971,10 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 self.emit(k, EventKind::Info, id, &text)?;
                 continue;
             }
+            if self.controllers.pending(id).is_some_and(|p| p.why != Why::Restart) {
+                self.drop_failed_swap(e)?;
+                continue;
+            }
             let relevant = e.exit.role != Role::Controller
                 || id == self.controllers.active()
                 || self.controllers.pending(id).is_some();
@@ -980,6 +984,30 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 let text = format!("retired controller {id} {}", e.exit.describe());
                 self.emit(k, EventKind::Info, id, &text)?;
             }
+        }
+        Ok(())
+    }
+
+    /// A swap's new controller ended before it took over: the swap is dropped, the active
+    /// controller stays (its restart budget is not charged), and a requester is told why.
+    fn drop_failed_swap(&mut self, e: Ended) -> Result<()> {
+        let (k, id, active) = (self.current, e.exit.instance, self.controllers.active());
+        let Some(pending) = self.controllers.drop_pending(id) else { return Ok(()) };
+        let cause = if self.failed_steps.remove(&id) {
+            decision::FAILED_STEP.to_owned()
+        } else {
+            e.exit.describe()
+        };
+        // The cause first: an event's text is cut at samples::TEXT_LEN bytes.
+        let text = format!(
+            "controller {id} {cause} before it took over; controller {active} stays active \
+             (swap to {})",
+            pending.kind.describe()
+        );
+        self.summary.faults += 1;
+        self.emit(k, EventKind::ComponentFault, id, &text)?;
+        if let Why::Requested { by, .. } = pending.why {
+            self.emit(k, EventKind::Info, by, &format!("refused: {text}"))?;
         }
         Ok(())
     }
