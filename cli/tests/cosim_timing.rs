@@ -119,7 +119,11 @@ fn abort_policy_stops_the_run_with_a_clear_error() {
         "{}",
         finished.stderr
     );
-    assert!(!out.join("summary.json").exists(), "no summary of an aborted run");
+    // Issue 27: an aborted run's summary says so, and why.
+    let summary = summary(&out);
+    assert_eq!(summary["outcome"], "aborted", "{summary}");
+    let reason = summary["reason"].as_str().unwrap();
+    assert!(reason.contains("aborted by the miss policy"), "{reason}");
     // The log is complete up to the aborted step.
     let log = Log::read(&out.join("run.mcap"));
     assert_eq!(log.warning, None);

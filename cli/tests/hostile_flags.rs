@@ -67,6 +67,9 @@ fn a_run_paced_to_a_standstill_ends_on_sigint_and_sigterm_within_a_second() {
         assert!(stderr.contains("terminated (SIGINT/SIGTERM) at step 1"), "{stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
         assert!(components.iter().all(|p| !alive(*p)), "SIG{sig}: a component outlived the run");
+        let summary = summary(&out);
+        assert_eq!(summary["outcome"], "interrupted", "{summary}");
+        assert!(summary["reason"].as_str().unwrap().starts_with("terminated (SIGINT/SIGTERM)"));
     }
 }
 

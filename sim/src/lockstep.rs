@@ -209,7 +209,7 @@ pub fn run_in_process_with<S: SampleSink>(
             Some(deadline) => asked.elapsed() > deadline,
             None => faults::delay_ms(&scenario.faults, FaultRole::Controller, k) > deadline_ms,
         };
-        let mut failed = false;
+        let mut failed = None;
         let command: Option<Command> = match result {
             Ok(c) if !late => {
                 sink.record(&c);
@@ -217,10 +217,10 @@ pub fn run_in_process_with<S: SampleSink>(
             }
             Ok(_) => None,
             Err(e) => {
-                failed = true;
                 let text = samples::failure_text("controller", active, k, &e);
                 let h = Header { step: k, sim_time: k as f64 * period, sender: active };
                 sink.record(&Event::new(h, EventKind::ComponentFault, active, &text));
+                failed = Some(text);
                 None
             }
         };
@@ -236,14 +236,14 @@ pub fn run_in_process_with<S: SampleSink>(
         }
         summary.faults += u64::from(decided.is_fault());
         approved = decided.approved;
-        if failed {
+        if let Some(last) = failed {
             restarts += 1;
             if restarts > max_restarts {
                 return Err(RunError::Aborted {
                     step: k,
                     reason: format!(
                         "the controller failed {restarts} times, more than \
-                         timing.max_restarts = {max_restarts}"
+                         timing.max_restarts = {max_restarts}; the last time: {last}"
                     ),
                 });
             }

@@ -134,6 +134,26 @@ pub struct Summary {
     pub rms_torque_nm: f64,
     /// Criteria per output.
     pub metrics: BTreeMap<String, Criteria>,
+    /// How the run ended.
+    #[serde(default)]
+    pub outcome: Outcome,
+    /// Why it ended early (`aborted`, `interrupted`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// How a run ended (`summary.json`'s `outcome`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// Every step ran.
+    #[default]
+    Completed,
+    /// The run gave up (a component failed more than `timing.max_restarts` times, the policy
+    /// `abort`, a component not ready in time); the summary covers the steps run.
+    Aborted,
+    /// SIGINT or SIGTERM ended it; the summary covers the steps run.
+    Interrupted,
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use sim::lockstep::{SampleSink, run_in_process_with};
 use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
-use supervisor::cosim::{CoSimOptions, run_multi_process};
+use supervisor::cosim::{CoSimOptions, RunEnded, run_multi_process};
 use viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
 
 /// Arguments of `ballbot run`.
@@ -231,7 +231,17 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         run_in_process_with(&scenario, source, &mut sinks)?
     } else {
         let options = CoSimOptions { realtime: args.realtime, run_id: args.run_id.clone() };
-        run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)?
+        match run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options) {
+            Ok(summary) => summary,
+            Err(e) => {
+                // The run's record up to its end, then why it ended.
+                if let Some(ended) = e.downcast_ref::<RunEnded>() {
+                    let recording = sinks.finish().ok().flatten();
+                    write_summary(&out, &ended.summary, recording)?;
+                }
+                return Err(e);
+            }
+        }
     };
     let recording = sinks.finish()?;
     drop(target);
@@ -244,10 +254,16 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
             r.backpressure_wait_s * 1e3
         );
     }
-    let file = SummaryFile { summary: &summary, recording };
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&file)? + "\n")?;
+    write_summary(&out, &summary, recording)?;
     print_summary(&summary, &out);
     Ok(summary)
+}
+
+/// Writes `out/summary.json`.
+fn write_summary(out: &Path, summary: &Summary, recording: Option<RecordingReport>) -> Result<()> {
+    let file = SummaryFile { summary, recording };
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&file)? + "\n")?;
+    Ok(())
 }
 
 fn print_summary(s: &Summary, out: &Path) {

@@ -2,10 +2,14 @@
 //! handling of misses, crashes, hangs, swaps and control requests (see [`super`]).
 
 use super::controllers::{Controllers, Kind, Pending, Why};
+use super::fault_echo::FaultEcho;
 use super::procs::{Exit, Procs};
 use super::slots::{CHAIN, Early, PerRole, StepSlots, Verdict, judge};
 use super::standby::Standby;
-use super::{CoSimOptions, EXIT_CHECK_STEPS, GO_AHEAD, HUNG_DEADLINES, POLL, SLICE, SPAWN_AHEAD};
+use super::{
+    CoSimOptions, EXIT_CHECK_STEPS, GO_AHEAD, HUNG_DEADLINES, POLL, REPORT_GRACE, SLICE,
+    SPAWN_AHEAD, TERMINATED,
+};
 use crate::catch_up;
 use crate::roles::{Role, parse_law};
 use anyhow::{Result, anyhow, bail};
@@ -23,7 +27,7 @@ use sim::lockstep::{GOAL_TOLERANCE, SampleSink, event, swap_schedule};
 use sim::metrics::{MetricsAccumulator, Summary};
 use sim::scenario::{ControllerSpec, ExecSpec};
 use sim::stages::PlannerStage;
-use std::collections::BTreeSet;
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -139,7 +143,10 @@ pub struct Supervisor<'a, S: SampleSink> {
     ended: Vec<Ended>,
     /// Instances that reported a failed step (ended by [`Self::drain_events`], restarted with
     /// that cause).
-    failed_steps: BTreeSet<InstanceId>,
+    /// (the component's own report of it, by instance).
+    failed_steps: BTreeMap<InstanceId, String>,
+    /// Component faults told on the terminal.
+    echo: FaultEcho,
     /// Consecutive completely silent missed deadlines, per role.
     silent: PerRole<u32>,
     /// The lockstep has started (a process that ends before is a start-up error).
@@ -205,7 +212,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             command_taken: false,
             plant_resumes: 0,
             ended: Vec::new(),
-            failed_steps: BTreeSet::new(),
+            failed_steps: BTreeMap::new(),
+            echo: FaultEcho::default(),
             silent: PerRole::default(),
             running: false,
             current: 0,
@@ -233,16 +241,26 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             let text = format!("refused {foreign} samples of foreign publishers in all");
             self.emit(self.steps, EventKind::Foreign, InstanceId::NONE, &text)?;
         }
+        Ok(self.summary())
+    }
+
+    /// The summary of the steps run so far (every step once [`Self::run`] has returned it).
+    pub fn summary(&mut self) -> Summary {
         let s = &mut self.summary;
         s.wall_time_s = self.run_start.elapsed().as_secs_f64();
-        s.sim_time_s = self.steps as f64 * self.period;
+        s.sim_time_s = s.steps as f64 * self.period;
         s.real_time_factor = s.sim_time_s / s.wall_time_s.max(1e-9);
         s.max_tilt_rad = self.metrics.max_tilt();
         s.time_to_goal_s = self.metrics.time_to_goal();
         s.peak_torque_nm = self.metrics.peak_torque();
         s.rms_torque_nm = self.metrics.rms_torque();
         s.metrics = self.metrics.criteria();
-        Ok(self.summary.clone())
+        self.summary.clone()
+    }
+
+    /// Tells on stderr how many faults of each instance were not shown as they happened.
+    pub fn tell_fault_counts(&self) {
+        self.echo.tell_counts();
     }
 
     /// Tells every process to stop and waits up to 2 s for them (then kills the rest).
@@ -259,6 +277,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Logs an event of the supervisor and publishes it on the bus (for `ballbot swap` and
     /// other observers).
     fn emit(&mut self, k: u64, kind: EventKind, subject: InstanceId, text: &str) -> Result<()> {
+        if kind == EventKind::ComponentFault {
+            self.echo.echo(subject, text);
+        }
         let e = event(k, self.period, kind, subject, text);
         self.sink.record(&e);
         self.ports.events_out.publish(&e)?;
@@ -496,7 +517,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 None => SLICE,
             };
             if w.wait(wait)? == Wake::Terminate {
-                bail!("terminated (SIGINT/SIGTERM) at step {k}, waiting for its time (--realtime)");
+                bail!("{TERMINATED} at step {k}, waiting for its time (--realtime)");
             }
         }
     }
@@ -553,7 +574,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 );
             }
             if w.wait(Duration::from_millis(20))? == Wake::Terminate {
-                bail!("terminated (SIGINT/SIGTERM) while waiting for components");
+                bail!("{TERMINATED} while waiting for components");
             }
         }
         let waited = start.elapsed();
@@ -656,7 +677,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
             let slice = if self.options.realtime.is_some() { SLICE } else { POLL };
             match w.wait((deadline - now).min(slice))? {
-                Wake::Terminate => bail!("terminated (SIGINT/SIGTERM) at step {}", slots.step),
+                Wake::Terminate => bail!("{TERMINATED} at step {}", slots.step),
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
             }
@@ -748,9 +769,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
             // A node whose step failed exits after its report: it has ended now, so that the
             // step is not waited for and the restart happens at the step of the failure.
+            if e.kind == EventKind::ComponentFault as u64 {
+                self.echo.echo(e.header.sender, e.text());
+            }
             if e.kind == EventKind::ComponentFault as u64
-                && self.failed_steps.insert(e.header.sender)
-                && let Some(exit) = self.procs.kill(e.header.sender)
+                && self.failed_steps.insert(e.header.sender, e.text().to_owned()).is_none()
+                && let Some(exit) = self.procs.end(e.header.sender, REPORT_GRACE)
             {
                 self.ended.push(Ended { exit, hung: false, noticed: Instant::now(), step });
             }
@@ -993,10 +1017,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     fn drop_failed_swap(&mut self, e: Ended) -> Result<()> {
         let (k, id, active) = (self.current, e.exit.instance, self.controllers.active());
         let Some(pending) = self.controllers.drop_pending(id) else { return Ok(()) };
-        let cause = if self.failed_steps.remove(&id) {
-            decision::FAILED_STEP.to_owned()
-        } else {
-            e.exit.describe()
+        let cause = match self.failed_steps.remove(&id) {
+            Some(_) => decision::FAILED_STEP.to_owned(),
+            None => e.exit.describe(),
         };
         // The cause first: an event's text is cut at samples::TEXT_LEN bytes.
         let text = format!(
@@ -1083,9 +1106,10 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let k = self.current;
         let Ended { exit, hung, noticed, .. } = e;
         let role = exit.role;
+        let report = self.failed_steps.remove(&exit.instance);
         let cause = if hung {
             format!("hung (no output for {HUNG_DEADLINES} deadlines) and was killed")
-        } else if self.failed_steps.remove(&exit.instance) {
+        } else if report.is_some() {
             decision::FAILED_STEP.to_owned()
         } else {
             exit.describe()
@@ -1102,7 +1126,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             exit.instance
         );
         self.emit(k, EventKind::Info, exit.instance, &text)?;
-        self.procs.charge_restart(role, k)?;
+        // The component's own words, when it reported its failure.
+        let last = report.unwrap_or_else(|| format!("{} {} {cause}", role.name(), exit.instance));
+        self.procs.charge_restart(role, k, &last)?;
         cleanup_stale_nodes()?;
         match role {
             Role::Plant => {

@@ -60,6 +60,7 @@
 //! `Swap` event.
 
 mod controllers;
+mod fault_echo;
 mod lockstep;
 mod procs;
 mod slots;
@@ -72,7 +73,7 @@ use lockstep::{Ports, Supervisor};
 use procs::{Launcher, Procs};
 use sim::Scenario;
 use sim::lockstep::SampleSink;
-use sim::metrics::Summary;
+use sim::metrics::{Outcome, Summary};
 use sim::reference::ReferenceSource;
 use sim::stages::PlannerStage;
 use std::path::Path;
@@ -99,6 +100,10 @@ pub const GO_AHEAD: u64 = 64;
 
 /// Steps between checks for processes that exited while nothing waited for them.
 pub const EXIT_CHECK_STEPS: u64 = 64;
+
+/// How long a component that reported its failure may take to exit by itself (and print why,
+/// a Python traceback) before it is killed.
+pub const REPORT_GRACE: Duration = Duration::from_millis(300);
 
 /// Wall time ahead of a scripted swap at which its process is started.
 pub const SPAWN_AHEAD: Duration = Duration::from_millis(300);
@@ -181,5 +186,33 @@ pub fn run_multi_process<S: SampleSink>(
     }
     let outcome = with_waiter(&sources, |waiter| supervisor.run(waiter))?;
     supervisor.stop_all();
-    outcome
+    supervisor.tell_fault_counts();
+    outcome.map_err(|error| {
+        let mut summary = supervisor.summary();
+        let interrupted = error.to_string().starts_with(TERMINATED);
+        summary.outcome = if interrupted { Outcome::Interrupted } else { Outcome::Aborted };
+        summary.reason = Some(format!("{error:#}"));
+        anyhow::Error::new(RunEnded { summary, error })
+    })
 }
+
+/// The start of the error of a run that SIGINT or SIGTERM ended.
+pub const TERMINATED: &str = "terminated (SIGINT/SIGTERM)";
+
+/// A run that ended before its last step: why, and the summary of the steps it ran (its
+/// `outcome` `aborted` or `interrupted`, its `reason` the error's text), for `summary.json`.
+#[derive(Debug)]
+pub struct RunEnded {
+    /// The summary of the steps run.
+    pub summary: Summary,
+    /// Why the run ended.
+    pub error: anyhow::Error,
+}
+
+impl std::fmt::Display for RunEnded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#}", self.error)
+    }
+}
+
+impl std::error::Error for RunEnded {}

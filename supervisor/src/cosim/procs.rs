@@ -258,10 +258,20 @@ impl Procs {
 
     /// SIGKILLs `instance` and reaps it.
     pub fn kill(&mut self, instance: InstanceId) -> Option<Exit> {
+        self.end(instance, Duration::ZERO)
+    }
+
+    /// Gives `instance` (a child that reported its failure) up to `grace` to exit by itself,
+    /// so that it can print why (a Python traceback), then SIGKILLs it; reaps it.
+    pub fn end(&mut self, instance: InstanceId, grace: Duration) -> Option<Exit> {
         let index = self.procs.iter().position(|p| p.instance == instance)?;
         let p = self.procs.remove(index);
         let status = match p.handle {
             Handle::Child(mut child) => {
+                let start = Instant::now();
+                while start.elapsed() < grace && matches!(child.try_wait(), Ok(None)) {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
                 let _ = child.kill();
                 Some(child.wait().ok()?)
             }
@@ -274,8 +284,9 @@ impl Procs {
         Some(Exit { role: p.role, instance, status })
     }
 
-    /// Counts one more restart of `role`; fails once the budget is used up.
-    pub fn charge_restart(&mut self, role: Role, step: u64) -> Result<u32> {
+    /// Counts one more restart of `role`, whose process ended because of `cause`; fails once
+    /// the budget is used up, quoting that last cause.
+    pub fn charge_restart(&mut self, role: Role, step: u64, cause: &str) -> Result<u32> {
         let count = match self.restarts.iter_mut().find(|(r, _)| *r == role) {
             Some((_, n)) => n,
             None => {
@@ -287,7 +298,7 @@ impl Procs {
         if *count > self.max_restarts {
             bail!(
                 "giving up at step {step}: the {} process failed {} times, more than \
-                 timing.max_restarts = {}",
+                 timing.max_restarts = {}; the last time: {cause}",
                 role.name(),
                 *count,
                 self.max_restarts

@@ -1,0 +1,49 @@
+//! Issue 27: a run that gives up says why on the terminal as it happens and in its last words,
+//! and still writes `summary.json`, with `outcome` and `reason`.
+
+mod cosim_common;
+
+use cosim_common::*;
+
+/// The built-in controller's step fails at steps 100, 200 and 300 (the node reports it, then
+/// exits); one restart fewer than that is allowed.
+#[test]
+fn a_run_that_gives_up_tells_every_cause_and_writes_an_aborted_summary() {
+    let _serial = serial();
+    let dir = TestDir::new("gave-up");
+    let file = scenario_variant(&dir, "failing.toml", "rest_to_rest", |t| {
+        set(t, "timing", "max_restarts", 2);
+        t.insert("faults".to_owned(), injected(&[(100, "error"), (200, "error"), (300, "error")]));
+    });
+    let out = dir.join("out");
+    let done = run_scenario(&file, &out, &["--duration", "2"]);
+    assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
+    let told: Vec<&str> = done.stderr.lines().filter(|l| l.starts_with("fault: ")).collect();
+    for step in [100, 200, 300] {
+        let report = format!("failed at step {step}: injected fault: the controller's step fails");
+        assert!(told.iter().any(|l| l.contains(&report)), "step {step} told:\n{}", done.stderr);
+    }
+    assert!(told.iter().any(|l| l.contains("restart 2 of 2")), "{}", done.stderr);
+    let last = "the controller process failed 3 times, more than timing.max_restarts = 2; the \
+                last time: controller 102 failed at step 300: injected fault";
+    assert!(done.stderr.contains(last), "{}", done.stderr);
+
+    let summary = summary(&out);
+    assert_eq!(summary["outcome"], "aborted", "{summary}");
+    let reason = summary["reason"].as_str().unwrap();
+    assert!(reason.starts_with("giving up at step 300"), "{reason}");
+    assert_eq!(summary["steps"], 300, "the steps run before giving up");
+    assert!(out.join("run.mcap").exists());
+}
+
+/// A completed run says so.
+#[test]
+fn a_completed_run_has_outcome_completed() {
+    let dir = TestDir::new("completed");
+    let out = dir.join("out");
+    let done = run_scenario(&scenario("rest_to_rest"), &out, &["--duration", "0.3"]);
+    done.assert_ok("a short run");
+    let summary = summary(&out);
+    assert_eq!(summary["outcome"], "completed", "{summary}");
+    assert!(summary.get("reason").is_none(), "{summary}");
+}
