@@ -1,7 +1,8 @@
 //! Shared-memory hygiene under stress: 200 runs back to back, each left alone, or with a
 //! random component or the supervisor SIGKILLed at a random moment (seeded, see `TestRng`).
 //! Every run whose supervisor was not killed completes; afterwards no process of any run is
-//! left, and `/dev/shm` and iceoryx2's directory hold what they held before.
+//! left, and `/dev/shm` and iceoryx2's directory hold nothing of these runs (only this test's
+//! runs are looked at: another run on the machine may come and go meanwhile).
 
 mod cosim_common;
 
@@ -36,6 +37,46 @@ fn shared_state() -> BTreeSet<String> {
     all
 }
 
+/// Adds the names by which live runs whose id starts with `tag` appear in `/dev/shm` and
+/// iceoryx2's directory: the ids of their nodes (a node's folder holds its name) and the ids
+/// its folder tags (its ports, which name their shared memory, and its services' hashes), and
+/// the unique id of each of their services (its `.service` file names the service; its
+/// dynamic segment carries `unique_value << 64 | payload_value`). The doorbell pages carry the
+/// run id itself.
+fn note_names(tag: &str, names: &mut BTreeSet<String>) {
+    let named = |file: &Path| {
+        std::fs::read(file)
+            .is_ok_and(|b| String::from_utf8_lossy(&b).contains(&format!("ballbot/{tag}")))
+    };
+    let services = std::fs::read_dir("/tmp/iceoryx2/services").into_iter().flatten().flatten();
+    for service in services.map(|e| e.path()).filter(|p| named(p)) {
+        let Ok(text) = std::fs::read_to_string(&service) else { continue };
+        let Ok(config) = text.parse::<toml::Table>() else { continue };
+        let id = config.get("unique_service_id").and_then(toml::Value::as_table);
+        let value = |key| id.and_then(|t| t.get(key)).and_then(toml::Value::as_integer);
+        if let (Some(payload), Some(unique)) = (value("payload_value"), value("unique_value")) {
+            names
+                .insert((u128::from(unique as u64) << 64 | u128::from(payload as u64)).to_string());
+        }
+    }
+    let nodes = std::fs::read_dir("/tmp/iceoryx2/nodes").into_iter().flatten().flatten();
+    for node in nodes.map(|e| e.path()).filter(|p| p.is_dir()) {
+        let files: Vec<_> =
+            std::fs::read_dir(&node).into_iter().flatten().flatten().map(|e| e.path()).collect();
+        if !files.iter().any(|f| named(f)) {
+            continue;
+        }
+        names.insert(node.file_name().unwrap().to_string_lossy().into_owned());
+        for file in &files {
+            let name = file.file_stem().unwrap().to_string_lossy();
+            let id = name.trim_start_matches("iox2_");
+            if file.extension().is_some_and(|e| e == "port_tag" || e == "service_tag") {
+                names.insert(id.to_owned());
+            }
+        }
+    }
+}
+
 /// Processes of the runs of this test (their command line names its scenario folder).
 fn leftovers(tag: &str) -> Vec<(u32, String)> {
     let mut found = Vec::new();
@@ -61,24 +102,25 @@ fn two_hundred_runs_with_random_kills_leave_nothing_behind() {
     // A first run cleans what earlier tests may have left; then the state to come back to.
     run_scenario(&scenario, &dir.join("first"), &["--duration", "0.1"]).assert_ok("first run");
     let before = shared_state();
+    let runs = format!("stress{}x", std::process::id());
+    let mut names = BTreeSet::from([runs.clone()]);
     let mut rng = TestRng::seeded();
     let (mut calm, mut components, mut supervisors) = (0, 0, 0);
     for i in 0..RUNS {
         let out = dir.join(&format!("run-{i}"));
-        let mut live = Live::start(&[
-            "run",
-            &tag,
-            "--duration",
-            "0.4",
-            "--realtime",
-            "1",
-            "--rerun",
-            "off",
-            "--no-mcap",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let run_id = format!("{runs}{i}");
+        let extra = ["--duration", "0.4", "--realtime", "1", "--no-mcap", "--run-id", &run_id];
+        let mut live = Live::run(Path::new(&tag), &out, &extra);
         live.wait_for("all components ready", Duration::from_secs(60));
+        note_names(&runs, &mut names);
+        if i == 0 {
+            let now = shared_state();
+            let unknown: Vec<_> = now
+                .difference(&before)
+                .filter(|e| !names.iter().any(|n| e.contains(n.as_str())))
+                .collect();
+            assert!(unknown.is_empty(), "entries of the first run not noted: {unknown:?}");
+        }
         let draw = rng.unit();
         std::thread::sleep(Duration::from_secs_f64(0.35 * rng.unit()));
         let supervisor = live.child.id();
@@ -110,12 +152,19 @@ fn two_hundred_runs_with_random_kills_leave_nothing_behind() {
     assert!(leftovers(&tag).is_empty(), "processes left: {:?}", leftovers(&tag));
     run_scenario(&scenario, &dir.join("last"), &["--duration", "0.1"]).assert_ok("last run");
     let after = shared_state();
-    let added: Vec<_> = after.difference(&before).collect();
-    let removed: Vec<_> = before.difference(&after).collect();
+    let ours = |entry: &&String| names.iter().any(|n| entry.contains(n.as_str()));
+    let before_ours: Vec<_> = before.iter().filter(ours).collect();
+    let left: Vec<_> = after.iter().filter(ours).collect();
     eprintln!(
         "{RUNS} runs: {calm} left alone, {components} with a component killed, {supervisors} \
-         with the supervisor killed; {} entries in /dev/shm and /tmp/iceoryx2 before and after",
-        before.len()
+         with the supervisor killed; {} names of theirs noted, {} entries of theirs left in \
+         /dev/shm and /tmp/iceoryx2 ({} entries there before, {} after, other runs' included)",
+        names.len(),
+        left.len(),
+        before.len(),
+        after.len()
     );
-    assert!(added.is_empty() && removed.is_empty(), "left: {added:?}; gone: {removed:?}");
+    assert!(names.len() > 2 * RUNS, "every run's services and nodes noted: {}", names.len());
+    assert!(before_ours.is_empty(), "fresh run ids: {before_ours:?}");
+    assert!(left.is_empty(), "left: {left:?}");
 }

@@ -189,6 +189,8 @@ fn a_killed_shard_resumes_to_the_same_result() {
     status.assert_ok("sweep status");
     assert!(status.stdout.contains(&format!("shard 1/3, {done}/6 runs done")), "{}", status.stdout);
     assert!(status.stdout.contains("cut short"), "{}", status.stdout);
+    let missing = "shard folders missing: I = 0, 2 of --shard I/3";
+    assert!(status.stdout.contains(missing), "{}", status.stdout);
 
     let refused = run(&cli(&[]).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(!refused.status.success());
@@ -203,6 +205,16 @@ fn a_killed_shard_resumes_to_the_same_result() {
     other[3] = "30".into(); // --seeds 30
     let other = run(&other.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(other.stderr.contains("holds another sweep: the seeds differ"), "{}", other.stderr);
+    let spread = run(&[cli(&["--resume"]), vec!["--param-spread".into(), "0.3".into()]]
+        .concat()
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    let differ = "--param-spread 0.3, --max-push 40 N (at 0.3 to 0.7 m, starting at 0.05 to \
+                  0.7 of the run, for 0.1 s), --noise (std dev";
+    assert!(spread.stderr.contains("the variation ranges differ (--param-spread "));
+    assert!(spread.stderr.contains(differ), "{}", spread.stderr);
+    assert!(!spread.stderr.contains("Ranges {"), "no Rust struct: {}", spread.stderr);
 
     run(&cli(&["--resume"]).iter().map(String::as_str).collect::<Vec<_>>()).assert_ok("resume");
     assert_eq!(journal(&killed), (6, false), "every run once, the cut line redone");

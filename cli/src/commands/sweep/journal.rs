@@ -60,14 +60,12 @@ impl Definition {
                 other.scenario.duration_s
             ))
         } else if self.ranges != other.ranges {
-            Some(format!(
-                "the variation ranges differ ({:?} against {:?})",
-                self.ranges, other.ranges
-            ))
+            Some(format!("the variation ranges differ ({} against {})", self.ranges, other.ranges))
         } else if self.controllers != other.controllers {
             Some(format!(
-                "the controllers differ ({:?} against {:?})",
-                self.controllers, other.controllers
+                "the controllers differ ({} against {})",
+                self.controllers.join(","),
+                other.controllers.join(",")
             ))
         } else if (self.first_seed, self.seeds) != (other.first_seed, other.seeds) {
             Some(format!(

@@ -189,8 +189,8 @@ pub fn status(folders: &[ShardFolder]) -> String {
                 .filter(|&i| folders.iter().all(|f| f.manifest.shard.index != i))
                 .collect();
             if !absent.is_empty() {
-                let _ =
-                    writeln!(out, "shards of {count} without a folder: {}", ranges_text(&absent));
+                let absent = ranges_text(&absent);
+                let _ = writeln!(out, "shard folders missing: I = {absent} of --shard I/{count}");
             }
         }
         let d = &first.manifest.definition;

@@ -46,6 +46,25 @@ impl Default for Ranges {
     }
 }
 
+impl std::fmt::Display for Ranges {
+    /// In the sweep's terms: `--param-spread 0.2, --max-push 40 N (at 0.3 to 0.7 m, starting
+    /// at 0.05 to 0.7 of the run, for 0.1 s), no noise`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [h0, h1] = self.push_height;
+        let [w0, w1] = self.push_window;
+        write!(
+            f,
+            "--param-spread {}, --max-push {} N (at {h0} to {h1} m, starting at {w0} to {w1} of \
+             the run, for {} s), ",
+            self.param_spread, self.push_force_max, self.push_duration
+        )?;
+        match self.noise {
+            Some(std_dev) => write!(f, "--noise (std dev {std_dev:?})"),
+            None => write!(f, "no noise"),
+        }
+    }
+}
+
 impl Ranges {
     /// Checks every range, naming the offending field.
     pub fn validate(&self) -> Result<(), String> {
