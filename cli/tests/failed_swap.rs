@@ -1,4 +1,5 @@
-//! Issue 27: a swap whose new controller fails to start or to join leaves the old one active.
+//! Issue 27: a swap whose new controller fails to start, to join or to take over leaves the old
+//! one active.
 //! `ballbot swap` exits non-zero naming the cause, the run completes under the old controller,
 //! and the failures are not charged to the active controller's restart budget.
 
@@ -36,13 +37,36 @@ fn a_swap_to_a_controller_that_cannot_start_keeps_the_old_one() {
             assert!(swap.stderr.contains("controller 100 stays active"), "{}", swap.stderr);
         }
     }
+    // A built-in controller whose every step fails (its own scenario injects the fault) joins,
+    // is switched to, fails its first step: the old one commands again.
+    let failing = scenario_variant(&dir, "failing.toml", "rest_to_rest", |t| {
+        let mut fault = toml::Table::new();
+        fault.insert("step".to_owned(), toml::Value::Integer(0));
+        fault.insert("last_step".to_owned(), toml::Value::Integer(100_000));
+        fault.insert("kind".to_owned(), toml::Value::from("error"));
+        t.insert("faults".to_owned(), toml::Value::Array(vec![toml::Value::Table(fault)]));
+    });
+    let node = format!(
+        "sh -c 'exec {} node controller --law pd-eso --run-id {run_id} --scenario {} \
+         --instance \"$BALLBOT_INSTANCE\"'",
+        env!("CARGO_BIN_EXE_ballbot"),
+        failing.display()
+    );
+    let swap = run(&["swap", &run_id, "--exec", &node]);
+    assert_eq!(swap.status.code(), Some(2), "{}\n{}", swap.stdout, swap.stderr);
+    let undone = "taking over; controller 100 is active again";
+    assert!(swap.stderr.contains(undone), "{}", swap.stderr);
     let (status, stderr) = live.finish(Duration::from_secs(60));
     assert!(status.success(), "the run completes under the old controller:\n{stderr}");
     assert_eq!(summary(&out)["steps"], 6000, "{stderr}");
     let log = Log::read(&out.join("run.mcap"));
-    assert!(log.events_of(EventKind::Swap).is_empty(), "no switch happened");
+    let swaps = log.events_of(EventKind::Swap);
+    assert_eq!(swaps.len(), 2, "to the failing controller and back: {swaps:?}");
+    assert_eq!((swaps[0].2, swaps[1].2), (105, 100), "{swaps:?}");
+    assert_eq!(swaps[1].0, swaps[0].0, "back at the step it failed: {swaps:?}");
     let faults = log.events_of(EventKind::ComponentFault);
-    assert_eq!(faults.len(), 3, "one fault per swap that started a process: {faults:?}");
+    // One per swap that started a process, and the failing one's own report.
+    assert_eq!(faults.len(), 5, "{faults:?}");
     let commands = log.of("/command");
-    assert_eq!(commands.len(), 6000, "every step commanded by the old controller");
+    assert_eq!(commands.len(), 5999, "every step but the failed one commanded by controller 100");
 }

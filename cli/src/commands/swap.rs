@@ -137,17 +137,21 @@ pub fn run(args: &SwapArgs) -> Result<String> {
     };
     let client = Client::open(&args.run_id, "swap")?;
     client.request(kind, &text)?;
-    let mut accepted = false;
+    let (mut accepted, mut switched) = (false, None);
     let timeout = Duration::try_from_secs_f64(args.timeout).context("--timeout")?;
+    // Accepted, then switched (a Swap event), then the new controller's first command taken.
     let answer = client.until(timeout, |e| {
         if client.is_answer(e) {
+            if e.text().starts_with("took over") {
+                return Ok(switched.take());
+            }
             if !e.text().starts_with("accepted") {
                 bail!("the supervisor {}", e.text());
             }
             eprintln!("{}", e.text());
             accepted = true;
-        } else if accepted && e.kind == EventKind::Swap as u64 {
-            return Ok(Some(e.text().to_owned()));
+        } else if accepted && switched.is_none() && e.kind == EventKind::Swap as u64 {
+            switched = Some(e.text().to_owned());
         }
         Ok(None)
     })?;

@@ -62,9 +62,21 @@ pub struct Pending {
     pub why: Why,
 }
 
+/// A requested swap whose new instance has not commanded a step yet: the old instance still
+/// runs, and is active again if the new one fails first.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// The instance switched away from.
+    pub old: InstanceId,
+    old_kind: Kind,
+    /// Who asked for the swap.
+    pub by: InstanceId,
+}
+
 /// The controller instances of a run.
 #[derive(Clone, Debug)]
 pub struct Controllers {
+    trial: Option<Trial>,
     first: ControllerSpec,
     active: InstanceId,
     active_kind: Kind,
@@ -82,6 +94,7 @@ impl Controllers {
     /// swaps `(step, controller)` still to come.
     pub fn new(first: ControllerSpec, schedule: Vec<(u64, ControllerSpec)>) -> Self {
         Self {
+            trial: None,
             active: InstanceId::FIRST_CONTROLLER,
             active_kind: Kind::Spawned(first.clone()),
             first,
@@ -238,11 +251,40 @@ impl Controllers {
             .min_by_key(|(i, p)| (p.due.unwrap_or(step), *i))
             .map(|(i, _)| i)?;
         let next = self.pending.remove(index);
+        self.confirm();
         let old = std::mem::replace(&mut self.active, next.instance);
-        self.active_kind = next.kind.clone();
-        self.retiring.push(old);
-        self.retired.push(old);
+        let old_kind = std::mem::replace(&mut self.active_kind, next.kind.clone());
+        match next.why {
+            // On trial until it commands a step (see [`Self::confirm`], [`Self::revert`]).
+            Why::Requested { by, .. } => self.trial = Some(Trial { old, old_kind, by }),
+            Why::Scheduled | Why::Restart => {
+                self.retiring.push(old);
+                self.retired.push(old);
+            }
+        }
         Some((old, next))
+    }
+
+    /// The active instance has commanded a step: the one a requested swap switched away from
+    /// is retired; returns the swap's trial, if one was on.
+    pub fn confirm(&mut self) -> Option<Trial> {
+        let trial = self.trial.take()?;
+        self.retiring.push(trial.old);
+        self.retired.push(trial.old);
+        Some(trial)
+    }
+
+    /// The active instance `failed` ended before it commanded a step after a requested swap:
+    /// the instance switched away from is active again (it still runs); returns the trial.
+    pub fn revert(&mut self, failed: InstanceId) -> Option<Trial> {
+        if self.active != failed {
+            return None;
+        }
+        let trial = self.trial.take()?;
+        self.active = trial.old;
+        self.active_kind = trial.old_kind.clone();
+        self.retired.push(failed);
+        Some(trial)
     }
 
     /// Instances switched away from during the step that just ended: stop them now.
@@ -283,6 +325,37 @@ mod tests {
         assert!(c.request_pending());
         assert!(c.activate(13, |_| false).is_none(), "a requested swap waits until ready");
         assert_eq!(c.activate(13, |i| i == requested).map(|(o, _)| o), Some(id));
+    }
+
+    #[test]
+    fn a_requested_swap_retires_the_old_instance_only_once_the_new_one_commands() {
+        let (hsmc, pd) = (ControllerSpec::Law(Law::HsmcEso), ControllerSpec::Law(Law::PdEso));
+        let mut c = Controllers::new(hsmc.clone(), Vec::new());
+        let first = InstanceId::FIRST_CONTROLLER;
+        let by = InstanceId::client(7);
+        let request = |c: &mut Controllers| {
+            let id = c.new_instance();
+            let why = Why::Requested { by, step: 1, at: Instant::now() };
+            c.add_pending(Pending {
+                instance: id,
+                kind: Kind::Spawned(pd.clone()),
+                due: None,
+                why,
+            });
+            c.activate(2, |_| true).expect("ready");
+            id
+        };
+        let failing = request(&mut c);
+        assert!(c.take_retiring().is_empty() && !c.is_retired(first), "on trial");
+        assert!(c.revert(first).is_none(), "only the instance on trial is reverted");
+        let trial = c.revert(failing).expect("on trial");
+        assert_eq!((trial.old, trial.by, c.active()), (first, by, first));
+        assert_eq!(c.replacement(), hsmc, "the old kind is back");
+        assert!(c.is_retired(failing) && !c.is_retired(first));
+        let good = request(&mut c);
+        assert_eq!(c.confirm().map(|t| t.old), Some(first));
+        assert_eq!((c.active(), c.take_retiring()), (good, vec![first]));
+        assert!(c.confirm().is_none() && c.revert(good).is_none(), "the swap holds");
     }
 
     #[test]

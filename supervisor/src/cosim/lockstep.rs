@@ -1,7 +1,7 @@
 //! The supervisor's lockstep loop: ticks, collection of each step's samples, the gate, and the
 //! handling of misses, crashes, hangs, swaps and control requests (see [`super`]).
 
-use super::controllers::{Controllers, Kind, Pending, Why};
+use super::controllers::{Controllers, Kind, Pending, Trial, Why};
 use super::fault_echo::FaultEcho;
 use super::procs::{Exit, Procs};
 use super::slots::{CHAIN, Early, PerRole, StepSlots, Verdict, judge};
@@ -395,6 +395,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         }
         self.decide(k, slots.command.as_ref(), &estimate, &reference)?;
         self.command_taken = self.approved.refusal.is_none();
+        // A requested swap's new controller commanded its first step: the swap holds.
+        if self.command_taken
+            && let Some(trial) = self.controllers.confirm()
+        {
+            let text = format!("took over: controller {} commands", self.controllers.active());
+            self.emit(k, EventKind::Info, trial.by, &text)?;
+        }
         self.check_hung(&slots);
         if k % EXIT_CHECK_STEPS == 0 {
             self.poll_exits();
@@ -999,6 +1006,10 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
                 self.drop_failed_swap(e)?;
                 continue;
             }
+            if let Some(trial) = self.controllers.revert(id) {
+                self.undo_failed_swap(e, trial)?;
+                continue;
+            }
             let relevant = e.exit.role != Role::Controller
                 || id == self.controllers.active()
                 || self.controllers.pending(id).is_some();
@@ -1033,6 +1044,25 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             self.emit(k, EventKind::Info, by, &format!("refused: {text}"))?;
         }
         Ok(())
+    }
+
+    /// A requested swap's new controller ended at its first active step, before it commanded
+    /// one: the old one, still running, is active again (a `Swap` back), and the requester
+    /// is told why.
+    fn undo_failed_swap(&mut self, e: Ended, trial: Trial) -> Result<()> {
+        let (k, id, old) = (self.current, e.exit.instance, trial.old);
+        let cause = match self.failed_steps.remove(&id) {
+            Some(_) => decision::FAILED_STEP.to_owned(),
+            None if e.hung => format!("hung (no output for {HUNG_DEADLINES} deadlines)"),
+            None => e.exit.describe(),
+        };
+        let text = format!("controller {id} {cause} taking over; controller {old} is active again");
+        self.summary.faults += 1;
+        self.emit(k, EventKind::ComponentFault, id, &text)?;
+        let back =
+            decision::swap(id, old, ", undoing a failed swap", &self.controllers.describe(old));
+        self.emit(k, EventKind::Swap, old, &back)?;
+        self.emit(k, EventKind::Info, trial.by, &format!("refused: {text}"))
     }
 
     /// The ticks of every step the plant completed (its tick, truth and measurement are in):
