@@ -15,6 +15,17 @@ fn a_run_that_gives_up_tells_every_cause_and_writes_an_aborted_summary() {
         set(t, "timing", "max_restarts", 2);
         t.insert("faults".to_owned(), injected(&[(100, "error"), (200, "error"), (300, "error")]));
     });
+    // In process: the same causes, the same summary.
+    let inside = dir.join("in");
+    let done = run_scenario(&file, &inside, &["--duration", "2", "--in-process"]);
+    assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
+    let last = "step 300: aborted: the controller failed 3 times, more than timing.max_restarts \
+                = 2; the last time: controller 102 failed at step 300: injected fault";
+    assert!(done.stderr.contains(last), "{}", done.stderr);
+    let summary_in = summary(&inside);
+    assert_eq!((&summary_in["outcome"], &summary_in["steps"]), (&"aborted".into(), &300.into()));
+    assert!(summary_in["reason"].as_str().unwrap().starts_with("step 300: aborted"));
+
     let out = dir.join("out");
     let done = run_scenario(&file, &out, &["--duration", "2"]);
     assert_eq!(done.status.code(), Some(2), "{}", done.stderr);

@@ -5,7 +5,7 @@
 use crate::decision;
 use crate::faults::{self, FaultRole};
 use crate::gate::{Approved, Gate};
-use crate::metrics::{MetricsAccumulator, Summary};
+use crate::metrics::{MetricsAccumulator, Outcome, Summary};
 use crate::reference::ReferenceSource;
 use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
 use crate::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
@@ -49,6 +49,16 @@ pub enum RunError {
          slow start): run it without --in-process"
     )]
     ProcessFault(String),
+    /// The run ended before its last step: why, and the summary of the steps it ran
+    /// (`outcome` aborted, `reason` the error's text).
+    #[error("{source}")]
+    Ended {
+        /// The summary of the steps run.
+        summary: Box<Summary>,
+        /// Why the run ended.
+        #[source]
+        source: Box<RunError>,
+    },
     /// The miss policy is abort and a command was refused.
     #[error("step {step}: aborted: {reason}")]
     Aborted {
@@ -162,106 +172,117 @@ pub fn run_in_process_with<S: SampleSink>(
     summary.controller = scenario.controller.first().describe();
     let mut approved = Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None };
     let start = Instant::now();
-    for k in 0..=steps {
-        // The tick names the instance that answers the step: after a swap or a restart, the
-        // new one (a restart first, as the supervisor switches at most once per step).
-        let switch = if replacement_due == Some(k) {
-            replacement_due = None;
-            Some((law, decision::REPLACING_FAILED))
-        } else {
-            swaps.next_if(|(step, _)| *step == k).map(|(_, next)| (next, ""))
-        };
-        let active = match switch {
-            Some(_) => InstanceId::controller(controllers_started + 1),
-            None => controller.instance(),
-        };
-        let t = tick(k, period, &approved, active);
-        sink.record(&t);
-        let (measurement, truth) = plant.on_tick(&t).map_err(at(k))?;
-        sink.record(&measurement);
-        sink.record(&truth);
-        let estimate: Estimate = estimator.on_measurement(&measurement).map_err(at(k))?;
-        sink.record(&estimate);
-        let reference: Reference = planner.on_tick(&t);
-        sink.record(&reference);
-        metrics.add(&truth, &reference);
-        if k == steps {
-            break;
-        }
-        if let Some((next_law, why)) = switch {
-            controllers_started += 1;
-            let mut next = ControllerStage::new(scenario, next_law, active).map_err(at(k))?;
-            next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
-            let text = decision::swap(controller.instance(), active, why, next_law.name());
-            sink.record(&event(k, period, EventKind::Swap, active, &text));
-            (controller, law) = (next, next_law);
-        }
-        // The controller's step, as its process would take it: a step past the deadline is
-        // not waited for, a failed one ends the instance. Past the deadline means the injected
-        // delays exceed it, or, when asked for, the wall time the step took.
-        let asked = Instant::now();
-        if wall_deadline.is_some() {
-            faults::slow_down(&scenario.faults, FaultRole::Controller, k);
-        }
-        let result =
-            faults::controller_step(&mut controller, &scenario.faults, k, &estimate, &reference);
-        let late = match wall_deadline {
-            Some(deadline) => asked.elapsed() > deadline,
-            None => faults::delay_ms(&scenario.faults, FaultRole::Controller, k) > deadline_ms,
-        };
-        let mut failed = None;
-        let command: Option<Command> = match result {
-            Ok(c) if !late => {
-                sink.record(&c);
-                Some(c)
+    // The steps, as a closure: a run that ends early still has the summary of what it ran.
+    let mut lockstep = || -> Result<(), RunError> {
+        for k in 0..=steps {
+            // The tick names the instance that answers the step: after a swap or a restart, the
+            // new one (a restart first, as the supervisor switches at most once per step).
+            let switch = if replacement_due == Some(k) {
+                replacement_due = None;
+                Some((law, decision::REPLACING_FAILED))
+            } else {
+                swaps.next_if(|(step, _)| *step == k).map(|(_, next)| (next, ""))
+            };
+            let active = match switch {
+                Some(_) => InstanceId::controller(controllers_started + 1),
+                None => controller.instance(),
+            };
+            let t = tick(k, period, &approved, active);
+            sink.record(&t);
+            let (measurement, truth) = plant.on_tick(&t).map_err(at(k))?;
+            sink.record(&measurement);
+            sink.record(&truth);
+            let estimate: Estimate = estimator.on_measurement(&measurement).map_err(at(k))?;
+            sink.record(&estimate);
+            let reference: Reference = planner.on_tick(&t);
+            sink.record(&reference);
+            metrics.add(&truth, &reference);
+            if k == steps {
+                break;
             }
-            Ok(_) => None,
-            Err(e) => {
-                let text = samples::failure_text("controller", active, k, &e);
-                let h = Header { step: k, sim_time: k as f64 * period, sender: active };
-                sink.record(&Event::new(h, EventKind::ComponentFault, active, &text));
-                failed = Some(text);
-                None
+            if let Some((next_law, why)) = switch {
+                controllers_started += 1;
+                let mut next = ControllerStage::new(scenario, next_law, active).map_err(at(k))?;
+                next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
+                let text = decision::swap(controller.instance(), active, why, next_law.name());
+                sink.record(&event(k, period, EventKind::Swap, active, &text));
+                (controller, law) = (next, next_law);
             }
-        };
-        if command.is_none() {
-            summary.deadline_misses += 1;
-            let text = decision::deadline_miss(k, &["command"], "controller");
-            sink.record(&event(k, period, EventKind::DeadlineMiss, active, &text));
-        }
-        let decided = decision::decide(&mut gate, active, command.as_ref(), &estimate, &reference)
-            .map_err(|(_, reason)| RunError::Aborted { step: k, reason })?;
-        for note in &decided.notes {
-            sink.record(&event(k, period, note.kind, note.subject, &note.text));
-        }
-        summary.faults += u64::from(decided.is_fault());
-        approved = decided.approved;
-        if let Some(last) = failed {
-            restarts += 1;
-            if restarts > max_restarts {
-                return Err(RunError::Aborted {
-                    step: k,
-                    reason: format!(
-                        "the controller failed {restarts} times, more than \
-                         timing.max_restarts = {max_restarts}; the last time: {last}"
-                    ),
-                });
+            // The controller's step, as its process would take it: a step past the deadline is
+            // not waited for, a failed one ends the instance. Past the deadline means the injected
+            // delays exceed it, or, when asked for, the wall time the step took.
+            let asked = Instant::now();
+            if wall_deadline.is_some() {
+                faults::slow_down(&scenario.faults, FaultRole::Controller, k);
             }
-            summary.faults += 1;
-            let text = decision::component_fault(
-                "controller",
-                active,
-                decision::FAILED_STEP,
+            let result = faults::controller_step(
+                &mut controller,
+                &scenario.faults,
                 k,
-                restarts,
-                max_restarts,
+                &estimate,
+                &reference,
             );
-            sink.record(&event(k, period, EventKind::ComponentFault, active, &text));
-            replacement_due = Some(k + 1);
+            let late = match wall_deadline {
+                Some(deadline) => asked.elapsed() > deadline,
+                None => faults::delay_ms(&scenario.faults, FaultRole::Controller, k) > deadline_ms,
+            };
+            let mut failed = None;
+            let command: Option<Command> = match result {
+                Ok(c) if !late => {
+                    sink.record(&c);
+                    Some(c)
+                }
+                Ok(_) => None,
+                Err(e) => {
+                    let text = samples::failure_text("controller", active, k, &e);
+                    let h = Header { step: k, sim_time: k as f64 * period, sender: active };
+                    sink.record(&Event::new(h, EventKind::ComponentFault, active, &text));
+                    failed = Some(text);
+                    None
+                }
+            };
+            if command.is_none() {
+                summary.deadline_misses += 1;
+                let text = decision::deadline_miss(k, &["command"], "controller");
+                sink.record(&event(k, period, EventKind::DeadlineMiss, active, &text));
+            }
+            let decided =
+                decision::decide(&mut gate, active, command.as_ref(), &estimate, &reference)
+                    .map_err(|(_, reason)| RunError::Aborted { step: k, reason })?;
+            for note in &decided.notes {
+                sink.record(&event(k, period, note.kind, note.subject, &note.text));
+            }
+            summary.faults += u64::from(decided.is_fault());
+            approved = decided.approved;
+            if let Some(last) = failed {
+                restarts += 1;
+                if restarts > max_restarts {
+                    return Err(RunError::Aborted {
+                        step: k,
+                        reason: format!(
+                            "the controller failed {restarts} times, more than \
+                         timing.max_restarts = {max_restarts}; the last time: {last}"
+                        ),
+                    });
+                }
+                summary.faults += 1;
+                let text = decision::component_fault(
+                    "controller",
+                    active,
+                    decision::FAILED_STEP,
+                    k,
+                    restarts,
+                    max_restarts,
+                );
+                sink.record(&event(k, period, EventKind::ComponentFault, active, &text));
+                replacement_due = Some(k + 1);
+            }
+            summary.steps = k + 1;
         }
-        summary.steps = k + 1;
-    }
-    summary.sim_time_s = steps as f64 * period;
+        Ok(())
+    };
+    let ended = lockstep();
+    summary.sim_time_s = summary.steps as f64 * period;
     summary.wall_time_s = start.elapsed().as_secs_f64();
     summary.real_time_factor = summary.sim_time_s / summary.wall_time_s.max(1e-9);
     summary.max_tilt_rad = metrics.max_tilt();
@@ -269,5 +290,12 @@ pub fn run_in_process_with<S: SampleSink>(
     summary.peak_torque_nm = metrics.peak_torque();
     summary.rms_torque_nm = metrics.rms_torque();
     summary.metrics = metrics.criteria();
-    Ok(summary)
+    match ended {
+        Ok(()) => Ok(summary),
+        Err(source) => {
+            summary.outcome = Outcome::Aborted;
+            summary.reason = Some(source.to_string());
+            Err(RunError::Ended { summary: Box::new(summary), source: Box::new(source) })
+        }
+    }
 }

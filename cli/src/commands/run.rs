@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use bus::Sample as BusSample;
 use recording::{ChunkCompression, Recorder, RecorderConfig, RecorderStats};
 use sim::Scenario;
-use sim::lockstep::{SampleSink, run_in_process_with};
+use sim::lockstep::{RunError, SampleSink, run_in_process_with};
 use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
@@ -203,7 +203,7 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     if args.in_process
         && let Some(command) = scenario.external_controller()
     {
-        return Err(sim::lockstep::RunError::ExternalController(command).into());
+        return Err(RunError::ExternalController(command).into());
     }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
@@ -227,20 +227,25 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         None => None,
     };
     let mut sinks = RunSinks::new(recorder, viz);
-    let summary = if args.in_process {
-        run_in_process_with(&scenario, source, &mut sinks)?
+    let result = if args.in_process {
+        run_in_process_with(&scenario, source, &mut sinks).map_err(anyhow::Error::from)
     } else {
         let options = CoSimOptions { realtime: args.realtime, run_id: args.run_id.clone() };
-        match run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options) {
-            Ok(summary) => summary,
-            Err(e) => {
-                // The run's record up to its end, then why it ended.
-                if let Some(ended) = e.downcast_ref::<RunEnded>() {
-                    let recording = sinks.finish().ok().flatten();
-                    write_summary(&out, &ended.summary, recording)?;
-                }
-                return Err(e);
+        run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)
+    };
+    let summary = match result {
+        Ok(summary) => summary,
+        Err(e) => {
+            // The run's record up to its end, then why it ended.
+            let ended = match e.downcast_ref::<RunError>() {
+                Some(RunError::Ended { summary, .. }) => Some(summary.as_ref()),
+                _ => e.downcast_ref::<RunEnded>().map(|ended| &ended.summary),
+            };
+            if let Some(summary) = ended {
+                let recording = sinks.finish().ok().flatten();
+                write_summary(&out, summary, recording)?;
             }
+            return Err(e);
         }
     };
     let recording = sinks.finish()?;
