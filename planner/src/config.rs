@@ -63,7 +63,7 @@ impl std::fmt::Display for MapBounds {
 
 /// One obstacle as written in `[[planner.obstacles]]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", try_from = "ObstacleTable")]
 pub enum ObstacleSpec {
     /// Axis-aligned rectangle.
     Rectangle {
@@ -86,6 +86,65 @@ pub enum ObstacleSpec {
         /// Vertices \[m\].
         vertices: Vec<Point>,
     },
+}
+
+/// The kinds of [`ObstacleSpec`], as `kind` names them.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum ObstacleKind {
+    Rectangle,
+    RotatedRectangle,
+    Polygon,
+}
+
+/// An obstacle's table read key by key, so that a mistyped key is refused at its own line and
+/// column (an internally tagged enum reads the whole table before it looks at `kind`, and
+/// refuses it at the table); which keys a kind needs is checked after.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleTable {
+    kind: ObstacleKind,
+    center: Option<Point>,
+    size: Option<[f64; 2]>,
+    angle_deg: Option<f64>,
+    vertices: Option<Vec<Point>>,
+}
+
+impl TryFrom<ObstacleTable> for ObstacleSpec {
+    type Error = String;
+
+    fn try_from(t: ObstacleTable) -> Result<Self, String> {
+        let (kind, keys): (&str, &[&str]) = match t.kind {
+            ObstacleKind::Rectangle => ("rectangle", &["center", "size"]),
+            ObstacleKind::RotatedRectangle => {
+                ("rotated_rectangle", &["center", "size", "angle_deg"])
+            }
+            ObstacleKind::Polygon => ("polygon", &["vertices"]),
+        };
+        let given = [
+            ("center", t.center.is_some()),
+            ("size", t.size.is_some()),
+            ("angle_deg", t.angle_deg.is_some()),
+            ("vertices", t.vertices.is_some()),
+        ];
+        let wanted = keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+        for (key, present) in given {
+            if present != keys.contains(&key) {
+                let what = if present { "does not take" } else { "needs" };
+                return Err(format!("a {kind} obstacle {what} `{key}` (its keys: {wanted})"));
+            }
+        }
+        match (t.kind, t.center, t.size, t.angle_deg, t.vertices) {
+            (ObstacleKind::RotatedRectangle, Some(center), Some(size), Some(angle_deg), _) => {
+                Ok(ObstacleSpec::RotatedRectangle { center, size, angle_deg })
+            }
+            (ObstacleKind::Rectangle, Some(center), Some(size), ..) => {
+                Ok(ObstacleSpec::Rectangle { center, size })
+            }
+            (ObstacleKind::Polygon, .., Some(vertices)) => Ok(ObstacleSpec::Polygon { vertices }),
+            _ => Err(format!("a {kind} obstacle's keys: {wanted}")),
+        }
+    }
 }
 
 impl ObstacleSpec {

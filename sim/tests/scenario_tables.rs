@@ -91,17 +91,19 @@ fn a_typo_in_a_fault_is_refused_at_its_line() {
     assert!(message.starts_with("unknown field `stpe`"), "{message}");
 }
 
-/// An obstacle's table is read as a whole to find its `kind` first, so the typo is refused at
-/// the obstacle's `[[planner.obstacles]]` line (naming the key), not at the key's own line.
 #[test]
-fn a_typo_in_an_obstacle_is_refused_at_its_table() {
-    let text = format!(
-        "{HEAD}[planner]\nmode = \"obstacle\"\n[[planner.obstacles]]\nkind = \"rectangle\"\n\
-         center = [2.0, 2.0]\nsize = [0.5, 0.5]\nangel = 3.0\n"
-    );
+fn a_typo_in_an_obstacle_is_refused_at_its_line_and_a_missing_key_at_its_table() {
+    let obstacle =
+        |keys: &str| format!("{HEAD}[planner]\nmode = \"obstacle\"\n[[planner.obstacles]]\n{keys}");
+    let text =
+        obstacle("kind = \"rectangle\"\ncenter = [2.0, 2.0]\nsize = [0.5, 0.5]\nangel = 3.0\n");
+    let (line, column, message) = syntax_error(&text);
+    assert_eq!((line, column), (9, 1), "{message}");
+    assert!(message.starts_with("unknown field `angel`, expected one of `kind`"), "{message}");
+    let text = obstacle("kind = \"rotated_rectangle\"\ncenter = [2.0, 2.0]\nsize = [0.5, 0.5]\n");
     let (line, _, message) = syntax_error(&text);
     assert_eq!(line, 5, "{message}");
-    assert!(message.starts_with("unknown field `angel`"), "{message}");
+    assert!(message.contains("a rotated_rectangle obstacle needs `angle_deg`"), "{message}");
 }
 
 #[test]
