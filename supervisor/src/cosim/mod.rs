@@ -61,6 +61,7 @@
 
 mod controllers;
 mod fault_echo;
+mod identity;
 mod lockstep;
 mod procs;
 mod slots;
