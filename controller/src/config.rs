@@ -172,12 +172,12 @@ impl SafetyConfig {
     /// Refuses what is not built yet.
     pub fn validate(&self) -> Result<(), ControlError> {
         if self.filter == SafetyMode::TiltObstacles {
-            return invalid(
-                "safety.filter",
-                f64::NAN,
-                "\"tilt+obstacles\" is not available yet (the in-loop obstacle barrier is not \
-                 built): use \"tilt\" or \"off\"",
-            );
+            return Err(ControlError::NotAvailable {
+                field: "safety.filter",
+                value: "tilt+obstacles",
+                reason: "the in-loop obstacle barrier is not built; use \"tilt\" (with \
+                         [planner] tracking_margin for the obstacles) or \"off\"",
+            });
         }
         Ok(())
     }

@@ -16,6 +16,16 @@ pub enum ControlError {
         /// The rule it breaks.
         rule: &'static str,
     },
+    /// A setting asks for something not built yet.
+    #[error("`{field}` = \"{value}\" is not available yet: {reason}")]
+    NotAvailable {
+        /// The setting, as spelled in the scenario.
+        field: &'static str,
+        /// Its value.
+        value: &'static str,
+        /// What is missing and what to use instead.
+        reason: &'static str,
+    },
     /// The control period is not a finite positive number of seconds.
     #[error("control period {0} s is invalid: must be finite and > 0")]
     InvalidPeriod(f64),

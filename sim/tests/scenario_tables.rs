@@ -155,3 +155,24 @@ fn every_duration_and_count_is_range_checked() {
         }
     }
 }
+
+#[test]
+fn the_safety_table_refuses_a_typo_and_a_filter_not_built() {
+    let typo = Scenario::parse(
+        "name = \"s\"\nduration_s = 1.0\n[safety]\nfiltr = \"tilt\"\n",
+        Path::new("s.toml"),
+    );
+    let text = typo.expect_err("a typo").to_string();
+    assert!(text.contains("s.toml:4:1") && text.contains("`filter`"), "{text}");
+    let not_built = Scenario::parse(
+        "name = \"s\"\nduration_s = 1.0\n[safety]\nfilter = \"tilt+obstacles\"\n",
+        Path::new("s.toml"),
+    );
+    let text = not_built.expect_err("not built").to_string();
+    assert!(text.contains("safety.filter") && text.contains("not available yet"), "{text}");
+    let on = Scenario::parse(
+        "name = \"s\"\nduration_s = 1.0\n[safety]\nfilter = \"tilt\"\n",
+        Path::new("s.toml"),
+    );
+    assert!(on.is_ok(), "{on:?}");
+}
