@@ -382,8 +382,10 @@ impl VizSink {
             bit(command_flags::QP_ACTIVE),
             bit(command_flags::QP_FALLBACK),
             bit(command_flags::SATURATED),
+            bit(command_flags::SAFETY_FILTERED),
         ];
-        self.scalars("plots/safety/flags", &["QP active", "QP fallback", "saturated"], &values)
+        let names = ["QP active", "QP fallback", "saturated", "safety filtered"];
+        self.scalars("plots/safety/flags", &names, &values)
     }
 
     fn tick(&mut self, msg: &Message) -> Result<(), VizError> {
