@@ -27,8 +27,9 @@
 //! whose input coefficient has the norm `>= min(|g_x|, |g_y|) > 0` at every state: the barrier
 //! never loses its authority. The braking term makes a side's condition bite earlier the faster
 //! the body moves towards it: `h_k^b >= 0` says the body can still stop before the side with the
-//! tilt deceleration `a` ([`braking_deceleration`]: half of what the torque limit leaves once
-//! gravity at the cone's edge is held, so the other half stays for the law and the yaw).
+//! tilt deceleration `a` ([`braking_deceleration`]: half the tilt acceleration the torque limit
+//! gives in the weakest direction, less gravity's at the cone's edge, so that the other half
+//! stays for the law and the yaw).
 //!
 //! **Feasibility of the hard QP.** Let `u_in` be the radius of the largest disc of tilt torques
 //! `(tau_x, tau_y)` with `tau_z = 0` inside the wheel torque limit, `g_min = min(|g_x|, |g_y|)`
