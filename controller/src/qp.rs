@@ -16,8 +16,9 @@
 //! barrier rows when relaxed).
 //!
 //! The solver is set up once per filter, with every entry of `A` stored (zeros included), and
-//! each solve overwrites its data in place (`q`, the barrier rows of `A`, `b`): no allocation
-//! per step. Clarabel starts every solve from its default point and equilibration is off, so an
+//! each solve overwrites its data in place (`q`, the barrier rows of `A`, `b`): nothing of ours
+//! is allocated per step, and Clarabel's solve allocates once (its timers' map;
+//! `tests/allocations.rs`). Clarabel starts every solve from its default point and equilibration is off, so an
 //! answer depends on that step's data alone, not on the solves before it (test
 //! `an_answer_does_not_depend_on_the_solves_before_it`).
 //!
