@@ -1,6 +1,6 @@
-//! Component faults on the terminal as they happen: the first [`SHOWN`] of each instance in
-//! full, the rest counted and the counts told when the run ends (every fault is on `/event`
-//! in the run's MCAP file).
+//! Component faults and refused commands on the terminal as they happen: the first [`SHOWN`]
+//! of each instance in full, the rest counted and the counts told when the run ends (every
+//! fault is on `/event` in the run's MCAP file).
 
 use sim::InstanceId;
 use std::collections::BTreeMap;

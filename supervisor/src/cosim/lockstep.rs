@@ -279,8 +279,17 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Logs an event of the supervisor and publishes it on the bus (for `ballbot swap` and
     /// other observers).
     fn emit(&mut self, k: u64, kind: EventKind, subject: InstanceId, text: &str) -> Result<()> {
-        if kind == EventKind::ComponentFault {
-            self.echo.echo(subject, text);
+        match kind {
+            EventKind::ComponentFault => self.echo.echo(subject, text),
+            // A NaN or over-limit command, a refused join: named on the terminal as well.
+            EventKind::CommandRefused if text.starts_with("refused") => {
+                self.echo.echo(subject, &format!("step {k}: {text}"))
+            }
+            EventKind::CommandRefused => {
+                let told = format!("step {k}: refused a command of instance {subject}: {text}");
+                self.echo.echo(subject, &told)
+            }
+            _ => {}
         }
         let e = event(k, self.period, kind, subject, text);
         self.sink.record(&e);
