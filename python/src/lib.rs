@@ -9,6 +9,7 @@
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyString};
 use pyo3::{create_exception, intern};
 
 use protocol::{Join, ServeError, serve};
@@ -212,6 +213,9 @@ impl protocol::Controller for PyController {
 }
 
 /// The [`protocol::Output`] of what `step` returned: an [`Output`], or 3 floats (`tau_v`).
+/// Anything else is a TypeError that says what came back and what was expected, in that
+/// order and briefly, as the supervisor's event text (and so the terminal's fault line) keeps
+/// only the first [`bus::samples::TEXT_LEN`] bytes of the report.
 fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
     if let Ok(output) = answer.cast::<Output>() {
         return Ok(output.get().0);
@@ -219,15 +223,39 @@ fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
     if let Ok(tau_v) = answer.extract::<[f64; 3]>() {
         return Ok(protocol::Output::torques(tau_v));
     }
-    let kind = answer.get_type().fully_qualified_name()?;
+    let expected = "expected 3 floats or a ballbot.Output";
+    if answer.is_none() {
+        return Err(PyTypeError::new_err(format!(
+            "step() returned None, {expected}: does it end without `return`?"
+        )));
+    }
     let mut shown = answer.repr()?.to_string();
     if shown.chars().count() > 80 {
         shown = shown.chars().take(77).chain("...".chars()).collect();
     }
-    Err(PyTypeError::new_err(format!(
-        "step() returned {kind} {shown}: expected a ballbot.Output or a sequence of 3 \
-         floats (tau_v)"
-    )))
+    Err(PyTypeError::new_err(format!("step() returned {}, {expected}: {shown}", what_is(answer)?)))
+}
+
+/// What a wrong answer of `step` is: its type, and for a sequence of another length than 3 that
+/// length (`list of 2`), for one of 3 its first item that is not a float (`tuple whose item 1
+/// is str`).
+fn what_is(answer: &Bound<'_, PyAny>) -> PyResult<String> {
+    let kind = answer.get_type().fully_qualified_name()?.to_string();
+    if answer.is_instance_of::<PyString>() || answer.is_instance_of::<PyBytes>() {
+        return Ok(kind);
+    }
+    let Ok(len) = answer.len() else { return Ok(kind) };
+    if len != 3 {
+        return Ok(format!("{kind} of {len}"));
+    }
+    for i in 0..3 {
+        let Ok(item) = answer.get_item(i) else { return Ok(kind) };
+        if item.extract::<f64>().is_err() {
+            let item_kind = item.get_type().fully_qualified_name()?;
+            return Ok(format!("{kind} whose item {i} is {item_kind}"));
+        }
+    }
+    Ok(kind)
 }
 
 /// Runs `controller` as a controller of a ballbot run until the supervisor stops it.
