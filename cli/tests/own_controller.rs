@@ -349,3 +349,104 @@ fn two_runs_with_their_own_python_controllers_do_not_see_each_other() {
     }
     assert_same_samples(&a, &b, "two runs side by side");
 }
+
+/// Runs scenario 1 for 2 s (one restart allowed) with `hostile.py <args>` as its controller,
+/// which misbehaves from 1 s on (see the script); returns the run's exit, stderr and summary.
+fn hostile(dir: &TestDir, args: &[&str]) -> (Finished, serde_json::Value) {
+    let name = args.join("-");
+    let mut command = vec![python(), "cli/tests/python/hostile.py"];
+    command.extend(args);
+    let scenario = scenario_variant(dir, &format!("{name}.toml"), "rest_to_rest", |t| {
+        set(t, "controller", "exec", argv(&command));
+        set(t, "timing", "max_restarts", 1);
+    });
+    let out = dir.join(&name);
+    let finished = run_scenario(&scenario, &out, &["--duration", "2"]);
+    let summary = summary(&out);
+    (finished, summary)
+}
+
+/// Issue 27: each hostile answer of a Python controller is named on the terminal (stderr of
+/// `ballbot run`) as it happens, with Python's own traceback for an exception; once, the run
+/// completes under the fallback and a restart; in every step, the run gives up (one restart
+/// allowed) and `summary.json` quotes the cause. NaN torques are refused every time, and the
+/// run completes under the fallback.
+#[test]
+fn each_hostile_python_controller_is_named_on_the_terminal() {
+    let _turn = serial();
+    let dir = TestDir::new("hostile-python");
+    // (hostile.py's arguments, lines on the terminal, the cause quoted when it gives up)
+    let cases: [(&[&str], &[&str], Option<&str>); 7] = [
+        (
+            &["short", "once"],
+            &[
+                "fault: controller 100 failed at step 1000: TypeError: step() returned list of \
+                 2, expected 3 floats or a ballbot.Output",
+                "Traceback (most recent call last):",
+                "TypeError: step() returned list of 2, expected 3 floats or a ballbot.Output: \
+                 [np.float64(",
+                "fault: controller 100 failed (its step returned an error) at step 1000; \
+                 restart 1 of 1",
+            ],
+            None,
+        ),
+        (
+            &["string"],
+            &["TypeError: step() returned str, expected 3 floats or a ballbot.Output: 'tau'"],
+            Some("TypeError: step() returned str, expected 3 floats or a ballbot.Output"),
+        ),
+        (
+            &["none", "once"],
+            &["TypeError: step() returned None, expected 3 floats or a ballbot.Output: does it \
+               end without `return`?"],
+            None,
+        ),
+        (
+            &["nan"],
+            &["fault: step 1000: refused a command of instance 100: non-finite torque"],
+            None,
+        ),
+        (
+            &["raises", "once"],
+            &[
+                "fault: controller 100 failed at step 1000: RuntimeError: boom",
+                "Traceback (most recent call last):",
+                "raise RuntimeError(\"boom\")",
+                "ballbot: the controller failed at step 1000",
+            ],
+            None,
+        ),
+        (
+            &["exits"],
+            &["fault: controller 100 failed at step 1000: SystemExit: 4"],
+            Some("controller 101 failed at step 1001: SystemExit: 4"),
+        ),
+        (
+            &["hangs", "once"],
+            &["fault: controller 100 hung (no output for 3 deadlines) and was killed at step 100"],
+            None,
+        ),
+    ];
+    for (args, told, quoted) in cases {
+        let (finished, summary) = hostile(&dir, args);
+        let stderr = &finished.stderr;
+        for line in told {
+            assert!(stderr.contains(line), "{args:?}: `{line}` not on the terminal:\n{stderr}");
+        }
+        let Some(cause) = quoted else {
+            // Misbehaving once, or answering NaN (refused, not a fault of the process): the
+            // fallback commands those steps, the run completes.
+            finished.assert_ok(&format!("{args:?}"));
+            assert_eq!(summary["outcome"], "completed", "{args:?}: {summary}");
+            assert_eq!(summary["steps"], 2000, "{args:?}: {summary}");
+            continue;
+        };
+        // In every step: the restart fails alike, the run gives up quoting the cause.
+        assert_eq!(finished.status.code(), Some(2), "{args:?}:\n{stderr}");
+        assert_eq!(summary["outcome"], "aborted", "{args:?}: {summary}");
+        let reason = summary["reason"].as_str().unwrap();
+        assert!(reason.starts_with("giving up at step 1001"), "{args:?}: {reason}");
+        assert!(reason.contains(cause), "{args:?}: `{cause}` not in `{reason}`");
+        assert!(stderr.contains(&format!("error: {reason}")), "{args:?}:\n{stderr}");
+    }
+}
