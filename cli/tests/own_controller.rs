@@ -403,7 +403,12 @@ fn each_hostile_python_controller_is_named_on_the_terminal() {
         ),
         (
             &["nan"],
-            &["fault: step 1000: refused a command of instance 100: non-finite torque"],
+            &[
+                "fault: step 1000: refused a command of instance 100: non-finite torque",
+                "fault: step 1002: refused a command of instance 100: non-finite torque",
+                "fault: instance 100 has more faults: counted, told at the end",
+                "fault: instance 100 had 1000 faults, 997 not shown (all are on /event)",
+            ],
             None,
         ),
         (
