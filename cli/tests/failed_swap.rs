@@ -1,7 +1,8 @@
 //! Issue 27: a swap whose new controller fails to start, to join or to take over leaves the old
 //! one active.
-//! `ballbot swap` exits non-zero naming the cause, the run completes under the old controller,
-//! and the failures are not charged to the active controller's restart budget.
+//! `ballbot swap` exits non-zero naming the cause (a Python controller's exception), the run
+//! completes under the old controller, and the failures are not charged to the active
+//! controller's restart budget.
 
 mod cosim_common;
 
@@ -54,19 +55,29 @@ fn a_swap_to_a_controller_that_cannot_start_keeps_the_old_one() {
     );
     let swap = run(&["swap", &run_id, "--exec", &node]);
     assert_eq!(swap.status.code(), Some(2), "{}\n{}", swap.stdout, swap.stderr);
-    let undone = "taking over; controller 100 is active again";
+    let undone = "controller 100 is active again; controller 105 failed at step";
     assert!(swap.stderr.contains(undone), "{}", swap.stderr);
+    assert!(swap.stderr.contains("injected fault"), "{}", swap.stderr);
+    // A Python controller whose first step raises: the same, and `swap` quotes the exception.
+    let raises = "python3 cli/tests/python/hostile.py raises now";
+    let swap = run(&["swap", &run_id, "--exec", raises]);
+    assert_eq!(swap.status.code(), Some(2), "{}\n{}", swap.stdout, swap.stderr);
+    let undone = "controller 100 is active again; controller 106 failed at step";
+    assert!(swap.stderr.contains(undone), "{}", swap.stderr);
+    assert!(swap.stderr.contains("RuntimeError: boom"), "{}", swap.stderr);
     let (status, stderr) = live.finish(Duration::from_secs(60));
     assert!(status.success(), "the run completes under the old controller:\n{stderr}");
     assert_eq!(summary(&out)["steps"], 6000, "{stderr}");
     let log = Log::read(&out.join("run.mcap"));
     let swaps = log.events_of(EventKind::Swap);
-    assert_eq!(swaps.len(), 2, "to the failing controller and back: {swaps:?}");
-    assert_eq!((swaps[0].2, swaps[1].2), (105, 100), "{swaps:?}");
+    assert_eq!(swaps.len(), 4, "to each failing controller and back: {swaps:?}");
+    let to: Vec<u64> = swaps.iter().map(|s| s.2).collect();
+    assert_eq!(to, [105, 100, 106, 100], "{swaps:?}");
     assert_eq!(swaps[1].0, swaps[0].0, "back at the step it failed: {swaps:?}");
+    assert_eq!(swaps[3].0, swaps[2].0, "back at the step it failed: {swaps:?}");
     let faults = log.events_of(EventKind::ComponentFault);
-    // One per swap that started a process, and the failing one's own report.
-    assert_eq!(faults.len(), 5, "{faults:?}");
+    // One per swap that started a process, and the failing ones' own reports.
+    assert_eq!(faults.len(), 7, "{faults:?}");
     let commands = log.of("/command");
-    assert_eq!(commands.len(), 5999, "every step but the failed one commanded by controller 100");
+    assert_eq!(commands.len(), 5998, "every step but the failed ones commanded by controller 100");
 }

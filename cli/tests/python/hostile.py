@@ -6,8 +6,9 @@ named by its first argument:
   `hangs`: never returns.
 
 With a second argument `once`, it misbehaves in that step only (so the process the supervisor
-restarts, which starts after it, goes on); else in every step from then on (so does its
-restart, and the run gives up once the restarts are used up)."""
+restarts, which starts after it, goes on); with `now`, in every step from its first (a swap to
+it fails taking over); else in every step from 1 s on (so does its restart, and the run gives
+up once the restarts are used up)."""
 
 import sys
 import time
@@ -49,18 +50,20 @@ def hangs(tau):
 
 
 class Hostile(PdEso):
-    def __init__(self, misbehave, once):
+    def __init__(self, misbehave, when):
         super().__init__()
         self.misbehave = misbehave
-        self.once = once
+        self.when = when
 
     def step(self, inp):
         tau = super().step(inp)
-        if inp.time >= 1.0 and (not self.once or inp.time < 1.0 + inp.period):
+        at_once = self.when == "now"
+        once = self.when == "once"
+        if at_once or inp.time >= 1.0 and (not once or inp.time < 1.0 + inp.period):
             return self.misbehave(tau)
         return tau
 
 
 if __name__ == "__main__":
     kind = sys.argv[1]
-    ballbot.run(Hostile(globals()[kind], once=sys.argv[2:3] == ["once"]))
+    ballbot.run(Hostile(globals()[kind], when=sys.argv[2] if len(sys.argv) > 2 else None))

@@ -1111,7 +1111,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// is told why.
     fn undo_failed_swap(&mut self, e: Ended, trial: Trial) -> Result<()> {
         let (k, id, old) = (self.current, e.exit.instance, trial.old);
-        let cause = match self.failed_steps.remove(&id) {
+        let report = self.failed_steps.remove(&id);
+        let cause = match report {
             Some(_) => decision::FAILED_STEP.to_owned(),
             None if e.hung => format!("hung (no output for {HUNG_DEADLINES} deadlines)"),
             None => e.exit.describe(),
@@ -1122,7 +1123,13 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         let back =
             decision::swap(id, old, ", undoing a failed swap", &self.controllers.describe(old));
         self.emit(k, EventKind::Swap, old, &back)?;
-        self.emit(k, EventKind::Info, trial.by, &format!("refused: {text}"))
+        // The requester gets the failed step's own words when there are some (a Python
+        // exception), the active controller first: an event's text is cut at TEXT_LEN bytes.
+        let told = match report {
+            Some(report) => format!("refused: controller {old} is active again; {report}"),
+            None => format!("refused: {text}"),
+        };
+        self.emit(k, EventKind::Info, trial.by, &told)
     }
 
     /// The ticks of every step the plant completed (its tick, truth and measurement are in):
