@@ -55,8 +55,6 @@ pub enum FilterOutcome {
     Nominal,
     /// The QP was solved.
     Solved {
-        /// The barrier rows whose multiplier is positive at the answer (bit `k` for row `k`).
-        active_rows: u64,
         /// The relaxed QP's violation `d >= 0` of the barrier rows (0 for the hard QP).
         violation: f64,
         /// What the nominal command lacked of the barrier rows, `max_k c_k - a_k . tau_n`
@@ -277,22 +275,6 @@ impl SafetyFilter {
         }
     }
 
-    /// The constraint rows over `tau_v` as `rows[i] . tau_v <= bounds[i]` for the barrier rows
-    /// `barrier` (row order of the module doc; the relaxed QP adds `-d` to the barrier rows).
-    pub fn constraints(&self, barrier: &[BarrierRow]) -> (Vec<[f64; 3]>, Vec<f64>) {
-        let omega = self.torque.omega();
-        let t = self.torque.tau_max();
-        let mut rows: Vec<[f64; 3]> = barrier.iter().map(|b| b.a.map(|v| -v)).collect();
-        let mut bounds: Vec<f64> = barrier.iter().map(|b| -b.c).collect();
-        for sign in [1.0, -1.0] {
-            for i in 0..3 {
-                rows.push([0, 1, 2].map(|j| sign * omega[(i, j)]));
-                bounds.push(t);
-            }
-        }
-        (rows, bounds)
-    }
-
     /// The torque map (and its limit) of the filter.
     pub fn torque(&self) -> &TorqueMap {
         &self.torque
@@ -321,10 +303,7 @@ impl SafetyFilter {
         };
         match answer {
             Ok((x, violation)) => {
-                let active_rows = (0..self.barriers)
-                    .filter(|&k| self.multipliers[k] > 1e-9)
-                    .fold(0u64, |bits, k| bits | 1 << k);
-                let outcome = FilterOutcome::Solved { active_rows, violation, deficit };
+                let outcome = FilterOutcome::Solved { violation, deficit };
                 Filtered { tau_v: x, outcome }
             }
             Err(status) => {

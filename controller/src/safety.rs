@@ -36,8 +36,6 @@ pub struct Projected {
     pub tau_v: [f64; 3],
     /// [`flags::QP_ACTIVE`] and [`flags::QP_FALLBACK`] as they apply.
     pub flags: u64,
-    /// The barrier rows active at the answer (bit `k` for row `k`).
-    pub active_rows: u64,
 }
 
 impl TiltFilter {
@@ -74,24 +72,17 @@ impl TiltFilter {
         SafeCommand { tau_v: projected.tau_v, tau, flags: bits }
     }
 
-    /// The barrier.
-    pub fn ecbf(&self) -> &Ecbf {
-        &self.ecbf
-    }
-
     /// The safe command closest to `nominal` at the estimate `est`.
     pub fn project(&mut self, est: &Estimate, nominal: &[f64; 3]) -> Projected {
         self.ecbf.rows(est, nominal, &mut self.rows);
         let filtered = self.qp.filter(nominal, &self.rows);
         let mut bits = 0;
-        let mut active_rows = 0;
-        if let FilterOutcome::Solved { active_rows: active, .. } = filtered.outcome {
+        if matches!(filtered.outcome, FilterOutcome::Solved { .. }) {
             bits |= flags::QP_ACTIVE;
-            active_rows = active;
         }
         if filtered.gave_up() {
             bits |= flags::QP_FALLBACK;
         }
-        Projected { tau_v: filtered.tau_v, flags: bits, active_rows }
+        Projected { tau_v: filtered.tau_v, flags: bits }
     }
 }

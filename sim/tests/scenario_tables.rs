@@ -30,7 +30,8 @@ fn position(text: &str, needle: &str) -> (usize, usize) {
 const HEAD: &str = "name = \"typo\"\nduration_s = 2.0\n";
 
 /// One table each, with a mistyped key (its first occurrence in the snippet).
-const TYPOS: [(&str, &str, &str); 22] = [
+const TYPOS: [(&str, &str, &str); 23] = [
+    ("safety", "[safety]\nfiltr = \"tilt\"\n", "filtr"),
     ("top level", "nmae = \"x\"\n", "nmae"),
     ("params", "[params]\nm_a = 2.0\nm_aa = 1.0\n", "m_aa"),
     ("plant", "[plant]\nsubstep = 2\n", "substep"),
@@ -157,22 +158,12 @@ fn every_duration_and_count_is_range_checked() {
 }
 
 #[test]
-fn the_safety_table_refuses_a_typo_and_a_filter_not_built() {
-    let typo = Scenario::parse(
-        "name = \"s\"\nduration_s = 1.0\n[safety]\nfiltr = \"tilt\"\n",
-        Path::new("s.toml"),
-    );
-    let text = typo.expect_err("a typo").to_string();
-    assert!(text.contains("s.toml:4:1") && text.contains("`filter`"), "{text}");
-    let not_built = Scenario::parse(
-        "name = \"s\"\nduration_s = 1.0\n[safety]\nfilter = \"tilt+obstacles\"\n",
-        Path::new("s.toml"),
-    );
-    let text = not_built.expect_err("not built").to_string();
+fn a_safety_filter_not_built_yet_is_refused_and_tilt_is_taken() {
+    let parse = |filter: &str| {
+        let text = format!("{HEAD}[safety]\nfilter = \"{filter}\"\n");
+        Scenario::parse(&text, Path::new("s.toml"))
+    };
+    let text = parse("tilt+obstacles").expect_err("not built").to_string();
     assert!(text.contains("safety.filter") && text.contains("not available yet"), "{text}");
-    let on = Scenario::parse(
-        "name = \"s\"\nduration_s = 1.0\n[safety]\nfilter = \"tilt\"\n",
-        Path::new("s.toml"),
-    );
-    assert!(on.is_ok(), "{on:?}");
+    assert!(parse("tilt").is_ok());
 }

@@ -152,15 +152,6 @@ impl Polygon {
         self.braking
     }
 
-    /// The smallest `h_k` at the tilt `phi = (phi_x, phi_y)`: the distance to the nearest side
-    /// (negative outside) \[rad\].
-    pub fn distance(&self, phi: [f64; 2]) -> f64 {
-        self.normals
-            .iter()
-            .map(|n| self.offset - n[0] * phi[0] - n[1] * phi[1])
-            .fold(f64::INFINITY, f64::min)
-    }
-
     /// The rows `psi_k >= margin_k` of every side (module doc), at the tilts `tilts` (x then
     /// y); `gains` are `K_l`, `bound` the robust margin's error bounds when on.
     pub(super) fn rows(
@@ -301,18 +292,28 @@ mod tests {
         assert!(cases > 3000, "{cases}");
     }
 
+    /// The smallest `h_k` at the tilt `phi`: the distance to the nearest side (negative
+    /// outside).
+    fn distance(polygon: &Polygon, phi: [f64; 2]) -> f64 {
+        polygon
+            .normals
+            .iter()
+            .map(|n| polygon.offset - n[0] * phi[0] - n[1] * phi[1])
+            .fold(f64::INFINITY, f64::min)
+    }
+
     #[test]
     fn the_polygon_lies_inside_the_cone_and_touches_it_at_its_vertices() {
         let polygon = Polygon::new(THETA_MAX, 8, 100.0);
         for i in 0..8 {
             let angle = std::f64::consts::TAU * (i as f64 + 0.5) / 8.0;
             let vertex = [THETA_MAX * angle.cos(), THETA_MAX * angle.sin()];
-            assert!(polygon.distance(vertex).abs() < 1e-15, "vertex {i}");
+            assert!(distance(&polygon, vertex).abs() < 1e-15, "vertex {i}");
         }
         assert!(
-            (polygon.distance([0.0; 2]) - THETA_MAX * (std::f64::consts::PI / 8.0).cos()).abs()
+            (distance(&polygon, [0.0; 2]) - THETA_MAX * (std::f64::consts::PI / 8.0).cos()).abs()
                 < 1e-15
         );
-        assert!(polygon.distance([0.2, 0.0]) < 0.0);
+        assert!(distance(&polygon, [0.2, 0.0]) < 0.0);
     }
 }
