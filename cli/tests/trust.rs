@@ -239,6 +239,13 @@ fn is_the_controller() -> bool {
     std::env::var_os(protocol::RUN_ENV).is_some()
 }
 
+/// The command line that runs this test binary's test `name` alone: the supervisor starts it
+/// as a controller, and [`is_the_controller`] tells the test it is one.
+fn this_test_as_controller(name: &str) -> Vec<String> {
+    let me = std::env::current_exe().unwrap().to_str().unwrap().to_owned();
+    [me.as_str(), "--exact", "--nocapture", "--test-threads", "1", name].map(str::to_owned).into()
+}
+
 /// A controller that answers every step it is active for with zero torque, and step [`TWICE`]
 /// with a NaN command first and a valid one (zero torque) after it, both through one publisher
 /// so that they arrive in that order; idle commands otherwise. Like a real controller it
@@ -311,12 +318,10 @@ fn a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log() {
     }
     let _turn = serial();
     let dir = TestDir::new("nan-then-valid");
-    let me = std::env::current_exe().unwrap();
-    let exec = [me.to_str().unwrap(), "--exact", "--nocapture", "--test-threads", "1"]
-        .into_iter()
-        .chain(["a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log"])
-        .map(toml::Value::from)
-        .collect::<Vec<_>>();
+    let exec = this_test_as_controller(
+        "a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log",
+    );
+    let exec = exec.into_iter().map(toml::Value::from).collect::<Vec<_>>();
     let scenario = scenario_variant(&dir, "nan_then_valid.toml", "rest_to_rest", |t| {
         set(t, "controller", "exec", toml::Value::Array(exec));
     });
@@ -341,6 +346,66 @@ fn a_refused_first_command_is_the_steps_command_for_the_plant_and_the_log() {
     let late = "the plant applied the command of controller";
     let info = log.events_of(EventKind::Info);
     assert!(!info.iter().any(|e| e.3.contains(late)), "the plant and the log agree: {info:?}");
+}
+
+/// A swap candidate that never joins: started by the supervisor (so a process of the run),
+/// it publishes, right after each tick, a command for that step claiming the active
+/// controller, sooner than the real one can answer, until it is ended.
+fn forging_swap_candidate() {
+    let join = protocol::Join::from_env("forger").unwrap();
+    let trust = bus::Trust::new(&join.run, join.supervisor_pid().unwrap());
+    let bus = Bus::open(&join.run, protocol::join::CONTROLLER_ROLE, join.instance).unwrap();
+    let bus = bus.trusting(trust);
+    let (ticks, commands) = (bus.subscriber::<Tick>().unwrap(), bus.publisher().unwrap());
+    let end = std::time::Instant::now() + Duration::from_secs(30);
+    bus::with_waiter(&[&ticks], |w| {
+        while std::time::Instant::now() < end {
+            ticks
+                .drain(|t| {
+                    let k = t.header.step;
+                    let sender = InstanceId::FIRST_CONTROLLER;
+                    let header = Header { step: k, sim_time: t.header.sim_time, sender };
+                    let forged = Command { header, tau_v: [0.3; 3], ..Command::default() };
+                    commands.publish(&forged).unwrap();
+                })
+                .unwrap();
+            w.wait(Duration::from_millis(100)).unwrap();
+        }
+    })
+    .unwrap();
+}
+
+#[test]
+fn a_process_of_the_run_cannot_command_in_the_active_controllers_name() {
+    if is_the_controller() {
+        return forging_swap_candidate();
+    }
+    let _turn = serial();
+    let dir = TestDir::new("forged-active");
+    let (clean, attacked) = (dir.join("clean"), dir.join("attacked"));
+    // As fast as it goes: the plant then decides its steps itself (under `--realtime` every
+    // step waits for the supervisor's decided go-ahead, which never takes a forged command).
+    let scenario = scenario("rest_to_rest");
+    run_scenario(&scenario, &clean, &[]).assert_ok("the run without the forger");
+    let run_id = format!("forged-active-{}", std::process::id());
+    let mut live = Live::run(&scenario, &attacked, &["--run-id", &run_id]);
+    live.wait_for("all components ready", Duration::from_secs(60));
+    let exec = this_test_as_controller(
+        "a_process_of_the_run_cannot_command_in_the_active_controllers_name",
+    )
+    .join(" ");
+    let mut swap = ballbot().args(["swap", &run_id, "--exec", &exec]).spawn().unwrap();
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    let _ = swap.kill();
+    let _ = swap.wait();
+    assert!(status.success(), "the run went on to its end: {stderr}");
+
+    let (a, b) = (Log::read(&clean.join("run.mcap")), Log::read(&attacked.join("run.mcap")));
+    let forged = b.events_of(EventKind::Foreign);
+    let claim = format!("claiming instance {}", InstanceId::FIRST_CONTROLLER);
+    let ignored = forged.iter().filter(|e| e.3.contains(&claim)).count();
+    assert!(ignored > 100, "the forger's commands reached the supervisor: {ignored}");
+    assert_same_physics(&a, &b, "the run with a forger against the run without");
 }
 
 /// Opens a second "supervisor" node of run `run_id`, with a doorbell page of its own (newer

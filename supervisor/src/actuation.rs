@@ -47,7 +47,7 @@ impl Inputs for Actuation {
             bufs.trust.admit(u32::try_from(go.active_pid).unwrap_or(0));
             bufs.arbiter.push_go(go);
         })?;
-        subs.1.drain(|c| bufs.arbiter.push_command(c))?;
+        subs.1.drain_from(|c, origin| bufs.arbiter.push_command(c, origin))?;
         Ok(())
     }
 
