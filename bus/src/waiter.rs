@@ -51,11 +51,11 @@ impl Waiter<'_> {
     /// The first call installs iceoryx2's SIGINT/SIGTERM handlers, which record a signal for
     /// this call to report (a sleep that a signal does not interrupt ends at its timeout).
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, BusError> {
-        if SignalHandler::termination_requested() {
+        if termination_requested() {
             return Ok(Wake::Terminate);
         }
         let rung = self.bell.wait(timeout);
-        Ok(if SignalHandler::termination_requested() {
+        Ok(if termination_requested() {
             Wake::Terminate
         } else if rung {
             Wake::Notified
@@ -63,4 +63,23 @@ impl Waiter<'_> {
             Wake::Timeout
         })
     }
+}
+
+/// Whether SIGINT or SIGTERM came. The first call starts iceoryx2's signal handler, which
+/// takes every catchable signal; SIGUSR2, which nothing here uses, goes back to the handler it
+/// had (a Python controller's `faulthandler`, which prints where a hung step is, see
+/// `supervisor::cosim::procs`).
+fn termination_requested() -> bool {
+    static STARTED: std::sync::Once = std::sync::Once::new();
+    STARTED.call_once(|| {
+        let mut before = std::mem::MaybeUninit::<libc::sigaction>::zeroed();
+        // SAFETY: reads this process's action for one signal into memory of the right type.
+        let read = unsafe { libc::sigaction(libc::SIGUSR2, std::ptr::null(), before.as_mut_ptr()) };
+        SignalHandler::termination_requested();
+        if read == 0 {
+            // SAFETY: restores the action read above, initialised by that successful call.
+            unsafe { libc::sigaction(libc::SIGUSR2, before.as_ptr(), std::ptr::null_mut()) };
+        }
+    });
+    SignalHandler::termination_requested()
 }

@@ -35,6 +35,9 @@ fn a_run_that_gives_up_tells_every_cause_and_writes_an_aborted_summary() {
         assert!(told.iter().any(|l| l.contains(&report)), "step {step} told:\n{}", done.stderr);
     }
     assert!(told.iter().any(|l| l.contains("restart 2 of 2")), "{}", done.stderr);
+    let past = "no restart left (timing.max_restarts = 2)";
+    assert!(told.iter().any(|l| l.contains(past)), "{}", done.stderr);
+    assert!(!done.stderr.contains("restart 3 of 2"), "{}", done.stderr);
     let last = "the controller process failed 3 times, more than timing.max_restarts = 2; the \
                 last time: controller 102 failed at step 300: injected fault";
     assert!(done.stderr.contains(last), "{}", done.stderr);

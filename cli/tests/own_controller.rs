@@ -428,7 +428,12 @@ fn each_hostile_python_controller_is_named_on_the_terminal() {
         ),
         (
             &["hangs", "once"],
-            &["fault: controller 100 hung (no output for 3 deadlines) and was killed at step 100"],
+            &[
+                "fault: controller 100 hung (no output for 3 deadlines) and was killed at step 100",
+                // Asked for its stack before it is killed: Python says where it hung.
+                "Stack (most recent call first):",
+                "cli/tests/python/hostile.py\", line 49 in hangs",
+            ],
             None,
         ),
     ];

@@ -25,9 +25,12 @@ it active with ``ballbot swap <run-id> --to <instance>``. A complete law is
 :data:`PROTOCOL_VERSION` (int) is the controller protocol version this package speaks; the
 supervisor refuses any other with a :class:`JoinError`. While :func:`run` serves, SIGINT and
 SIGTERM end it (it returns None) instead of raising KeyboardInterrupt; other Python threads
-keep running between steps.
+keep running between steps. SIGUSR2 prints where the controller is (:mod:`faulthandler`): the
+supervisor sends it to a controller that hangs, before it kills it.
 """
 
+import faulthandler
+import signal
 from collections.abc import Callable, Sequence
 
 from ballbot._ballbot import PROTOCOL_VERSION, Input, JoinError, Output
@@ -78,4 +81,7 @@ def run(
     """
     if not hasattr(controller, "step") and callable(controller):
         controller = _Function(controller)
+    # A step that hangs never returns to Python's own signal handling; faulthandler writes the
+    # stack from the signal handler itself.
+    faulthandler.register(signal.SIGUSR2, all_threads=False)
     _serve(controller, run=run, protocol_version=protocol_version, describe=describe)

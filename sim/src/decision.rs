@@ -76,7 +76,8 @@ pub fn deadline_miss(step: u64, missing: &[&str], culprit: &str) -> String {
     format!("no {} for step {step} (from the {culprit})", missing.join(", "))
 }
 
-/// The text of a failed component and its restart.
+/// The text of a failed component and its restart: `restart 1 of 3`, or, past the budget,
+/// that none is left (the run then gives up).
 pub fn component_fault(
     role: &str,
     id: InstanceId,
@@ -85,7 +86,11 @@ pub fn component_fault(
     restart: u32,
     max: u32,
 ) -> String {
-    format!("{role} {id} {cause} at step {step}; restart {restart} of {max}")
+    if restart > max {
+        format!("{role} {id} {cause} at step {step}; no restart left (timing.max_restarts = {max})")
+    } else {
+        format!("{role} {id} {cause} at step {step}; restart {restart} of {max}")
+    }
 }
 
 /// Why a controller whose step returned an error ended (it reported the failure itself).

@@ -1037,7 +1037,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             *silent = if blamed && !slots.heard[role] { *silent + 1 } else { 0 };
             if *silent >= HUNG_DEADLINES {
                 *silent = 0;
-                if let Some(exit) = self.procs.kill(id) {
+                if let Some(exit) = self.procs.end_hung(id, REPORT_GRACE) {
                     let step = self.current;
                     self.ended.push(Ended { exit, hung: true, noticed: Instant::now(), step });
                 }

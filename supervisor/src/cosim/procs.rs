@@ -287,6 +287,24 @@ impl Procs {
         self.end(instance, Duration::ZERO)
     }
 
+    /// Ends `instance`, which hung: a child and its descendants that published for it get
+    /// SIGUSR2 first and up to `grace` to exit (a Python controller prints the stack of where
+    /// it hung, see the `ballbot` package; SIGUSR2 ends any process that does not handle it; iceoryx2 takes SIGUSR1),
+    /// then SIGKILL, as [`Procs::end`].
+    pub fn end_hung(&mut self, instance: InstanceId, grace: Duration) -> Option<Exit> {
+        let p = self.procs.iter().find(|p| p.instance == instance)?;
+        if let Handle::Child(child) = &p.handle {
+            let me = std::process::id();
+            let descendants = p.descendants.borrow();
+            let ours = descendants.iter().filter(|pid| bus::process::descends_from(**pid, me));
+            for pid in std::iter::once(&child.id()).chain(ours) {
+                // SAFETY: a plain system call on this process's own child or its descendant.
+                unsafe { libc::kill(*pid as libc::pid_t, libc::SIGUSR2) };
+            }
+        }
+        self.end(instance, grace)
+    }
+
     /// Gives `instance` (a child that reported its failure) up to `grace` to exit by itself,
     /// so that it can print why (a Python traceback), then SIGKILLs it; reaps it.
     pub fn end(&mut self, instance: InstanceId, grace: Duration) -> Option<Exit> {
