@@ -67,4 +67,4 @@ pub use ports::{Publisher, Subscriber, Wakeable, qos};
 pub use run_id::RunId;
 pub use topic::{Sample, Topic};
 pub use trust::{Foreign, Trust};
-pub use waiter::{Waiter, Wake, with_waiter};
+pub use waiter::{Waiter, Wake, termination_requested, with_waiter};

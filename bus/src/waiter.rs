@@ -65,11 +65,12 @@ impl Waiter<'_> {
     }
 }
 
-/// Whether SIGINT or SIGTERM came. The first call starts iceoryx2's signal handler, which
-/// takes every catchable signal; SIGUSR2, which nothing here uses, goes back to the handler it
-/// had (a Python controller's `faulthandler`, which prints where a hung step is, see
+/// Whether SIGINT or SIGTERM came since the first call, which starts iceoryx2's signal handler
+/// (from then on the two are recorded instead of ending the process). That handler takes every
+/// catchable signal; SIGUSR2, which nothing here uses, goes back to the handler it had (a
+/// Python controller's `faulthandler`, which prints where a hung step is, see
 /// `supervisor::cosim::procs`).
-fn termination_requested() -> bool {
+pub fn termination_requested() -> bool {
     static STARTED: std::sync::Once = std::sync::Once::new();
     STARTED.call_once(|| {
         let mut before = std::mem::MaybeUninit::<libc::sigaction>::zeroed();

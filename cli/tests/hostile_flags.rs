@@ -73,6 +73,42 @@ fn a_run_paced_to_a_standstill_ends_on_sigint_and_sigterm_within_a_second() {
     }
 }
 
+/// An in-process run as long as an hour of simulated time: SIGINT and SIGTERM end it within a
+/// second, with its summary (`outcome` interrupted) and its log up to the step it ended at.
+#[test]
+fn an_in_process_run_ends_on_sigint_and_sigterm_with_its_summary() {
+    let _serial = serial();
+    let dir = TestDir::new("flags-in-process-signal");
+    for sig in ["INT", "TERM"] {
+        let out = dir.join(sig);
+        let extra = ["--in-process", "--duration", "3600"];
+        let mut live = Live::run(&scenario("rest_to_rest"), &out, &extra);
+        live.wait_for("Rerun: off", Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(500));
+        let sent = Instant::now();
+        signal(live.child.id(), sig);
+        let (status, stderr) = live.finish(Duration::from_secs(10));
+        let took = sent.elapsed();
+        assert!(took < Duration::from_secs(1), "SIG{sig}: ended after {took:?}:\n{stderr}");
+        assert_eq!(status.code(), Some(2), "SIG{sig}: {stderr}");
+        assert!(stderr.contains("interrupted (SIGINT/SIGTERM)"), "{stderr}");
+        let summary = summary(&out);
+        assert_eq!(summary["outcome"], "interrupted", "{summary}");
+        let steps = summary["steps"].as_u64().unwrap();
+        assert!(steps > 0 && steps < 3_600_000, "SIG{sig}: {steps} steps");
+        let log = Log::read(&out.join("run.mcap"));
+        assert_eq!(log.of("/command").len() as u64, steps, "every step it ran is in the log");
+    }
+    let refused =
+        run_scenario(&scenario("rest_to_rest"), &dir.join("rt"), &["--in-process", "--realtime"]);
+    assert_eq!(refused.status.code(), Some(2), "{}", refused.stderr);
+    assert!(
+        refused.stderr.contains("'--in-process' cannot be used with '--realtime"),
+        "{}",
+        refused.stderr
+    );
+}
+
 /// `ballbot run ... | head -1`: the command ends when its stdout is closed, without a panic,
 /// and the run it finished is written.
 #[test]

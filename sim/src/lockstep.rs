@@ -17,7 +17,17 @@ use std::time::Instant;
 pub trait SampleSink {
     /// Called once per sample.
     fn record<T: Sample>(&mut self, sample: &T);
+
+    /// Whether the run is to end now (SIGINT or SIGTERM at the terminal), asked every
+    /// [`INTERRUPT_CHECK_STEPS`] steps; never, by default.
+    fn interrupted(&self) -> bool {
+        false
+    }
 }
+
+/// How often the in-process runner asks its sink whether the run is interrupted (every 1,024
+/// steps: about 5 ms of a run at its usual speed, 1 s of simulated time at 1 kHz).
+pub const INTERRUPT_CHECK_STEPS: u64 = 1024;
 
 /// A sink that drops everything (benchmarks, sweeps).
 pub struct Discard;
@@ -58,6 +68,12 @@ pub enum RunError {
         /// Why the run ended.
         #[source]
         source: Box<RunError>,
+    },
+    /// SIGINT or SIGTERM ended the run ([`SampleSink::interrupted`]).
+    #[error("step {step}: interrupted (SIGINT/SIGTERM)")]
+    Interrupted {
+        /// The first step not run.
+        step: u64,
     },
     /// The miss policy is abort and a command was refused.
     #[error("step {step}: aborted: {reason}")]
@@ -176,6 +192,9 @@ pub fn run_in_process_with<S: SampleSink>(
     // The steps, as a closure: a run that ends early still has the summary of what it ran.
     let mut lockstep = || -> Result<(), RunError> {
         for k in 0..=steps {
+            if k % INTERRUPT_CHECK_STEPS == 0 && k > 0 && sink.interrupted() {
+                return Err(RunError::Interrupted { step: k });
+            }
             // The tick names the instance that answers the step: after a swap or a restart, the
             // new one (a restart first, as the supervisor switches at most once per step).
             let switch = if replacement_due == Some(k) {
@@ -295,7 +314,10 @@ pub fn run_in_process_with<S: SampleSink>(
     match ended {
         Ok(()) => Ok(summary),
         Err(source) => {
-            summary.outcome = Outcome::Aborted;
+            summary.outcome = match source {
+                RunError::Interrupted { .. } => Outcome::Interrupted,
+                _ => Outcome::Aborted,
+            };
             summary.reason = Some(source.to_string());
             Err(RunError::Ended { summary: Box::new(summary), source: Box::new(source) })
         }

@@ -31,7 +31,8 @@ pub struct RunArgs {
         num_args = 0..=1,
         default_missing_value = "1.0",
         allow_negative_numbers = true,
-        value_parser = super::flags::positive
+        value_parser = super::flags::positive,
+        conflicts_with = "in_process"
     )]
     pub realtime: Option<f64>,
     /// Rerun: off, auto (spawn the viewer if `rerun` is installed, else save), spawn, save,
@@ -156,6 +157,11 @@ impl SampleSink for RunSinks {
             }
         }
     }
+
+    /// SIGINT or SIGTERM (recorded by the handler [`run`] starts for an in-process run).
+    fn interrupted(&self) -> bool {
+        bus::termination_requested()
+    }
 }
 
 /// Loads the scenario and applies the command-line overrides; a value the file allows but an
@@ -228,6 +234,9 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     };
     let mut sinks = RunSinks::new(recorder, viz);
     let result = if args.in_process {
+        // From here SIGINT and SIGTERM are recorded, and the runner ends the run on them with
+        // its summary (`outcome` interrupted) instead of the process dying.
+        bus::termination_requested();
         run_in_process_with(&scenario, source, &mut sinks).map_err(anyhow::Error::from)
     } else {
         let options = CoSimOptions { realtime: args.realtime, run_id: args.run_id.clone() };
