@@ -3,7 +3,6 @@
 use clap::{Parser, Subcommand};
 use cli::commands;
 use std::process::ExitCode;
-use supervisor::roles;
 
 /// Ballbot co-simulation: plant, estimator, controller and planner as separate processes in
 /// lockstep, recorded to MCAP and shown in Rerun.
@@ -38,7 +37,7 @@ enum Command {
     Model(commands::model::ModelArgs),
     /// Run one component process of a run (started by `ballbot run`).
     #[command(hide = true)]
-    Node(roles::NodeArgs),
+    Node(commands::node::NodeArgs),
 }
 
 /// `ballbot` without a subcommand is `ballbot run` with its defaults.
@@ -71,7 +70,7 @@ fn main() -> ExitCode {
         Command::Swap(args) => commands::swap::run(args).map(|_| ()),
         Command::Ps(args) => commands::swap::ps(args).map(|_| ()),
         Command::Model(args) => commands::model::run(args),
-        Command::Node(args) => roles::run(args),
+        Command::Node(args) => commands::node::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -162,7 +162,7 @@ fn compare_writes_the_table_summaries_and_every_figure_and_the_table_is_the_runn
     let base = Scenario::load(&scenario_path("rest_to_rest.toml")).expect("scenario");
     for (key, _) in CONTROLLERS {
         let written = Scenario::load(&out.join(key).join("scenario.toml")).expect("scenario.toml");
-        let law = supervisor::roles::parse_law(key).expect("law");
+        let law = supervisor::role::parse_law(key).expect("law");
         let expected = compare::with_law(
             &compare::shortened(&base, Some(5.0), Path::new("x")).expect("shortened"),
             law,

@@ -1,6 +1,6 @@
 //! The `ballbot` supervisor: the multi-process lockstep (`cosim`), the component processes'
-//! roles (`roles`, what `ballbot node` runs), the plant's actuation and the catch-up of a
-//! restarted process, deadlines, faults and hot-swap. It records and shows nothing itself: a
+//! roles (`role`; the `cli` crate's `ballbot node` runs them), the plant's actuation and the
+//! catch-up of a restarted process, deadlines, faults and hot-swap. It records and shows nothing itself: a
 //! run's samples go to the caller's [`sim::lockstep::SampleSink`] (the `cli` crate's MCAP and
 //! Rerun sinks).
 
@@ -8,4 +8,4 @@ pub use bus::affinity;
 pub mod actuation;
 pub mod catch_up;
 pub mod cosim;
-pub mod roles;
+pub mod role;

@@ -19,7 +19,7 @@ use sim::reference::ReferenceSource;
 use std::any::Any;
 use std::path::{Path, PathBuf};
 use supervisor::cosim::{CoSimOptions, run_multi_process};
-use supervisor::roles::parse_law;
+use supervisor::role::parse_law;
 
 /// The controllers compared when `--controllers` is not given, in the paper's order.
 pub const DEFAULT_CONTROLLERS: &str = "hsmc-eso,pd-eso,lqr-3d";

@@ -3,6 +3,7 @@
 pub mod compare;
 pub mod flags;
 pub mod model;
+pub mod node;
 pub mod plan;
 pub mod replay;
 pub mod results;

@@ -174,7 +174,7 @@ pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> R
         flags.push(format!("--duration {d}"));
     }
     if let Some(name) = law {
-        scenario.controller.config.law = supervisor::roles::parse_law(name)?;
+        scenario.controller.config.law = supervisor::role::parse_law(name)?;
         scenario.controller.exec = None;
         flags.push(format!("--controller {name}"));
     }

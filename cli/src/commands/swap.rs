@@ -11,7 +11,7 @@ use bus::samples::{ControlKind, ControlRequest, Event, EventKind, Header, Instan
 use bus::{Bus, Publisher, RunId, Subscriber, Wake, with_waiter};
 use sim::scenario::ExecSpec;
 use std::time::{Duration, Instant};
-use supervisor::roles::parse_law;
+use supervisor::role::parse_law;
 
 /// Arguments of `ballbot swap`.
 #[derive(Debug, Clone, clap::Args)]

@@ -12,7 +12,7 @@ use super::{
     SPAWN_AHEAD, TERMINATED,
 };
 use crate::catch_up;
-use crate::roles::{Role, parse_law};
+use crate::role::{Role, parse_law};
 use anyhow::{Result, anyhow, bail};
 use bus::samples::{
     Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Go, Header,
@@ -128,7 +128,7 @@ pub struct Supervisor<'a, S: SampleSink> {
     steps: u64,
     step_deadline: Duration,
     startup_deadline: Duration,
-    /// Samples of steps not collected yet (the planner publishes ahead, see [`crate::roles`];
+    /// Samples of steps not collected yet (the planner publishes ahead, see `ballbot node` (the `cli` crate);
     /// the plant runs up to [`GO_AHEAD`] steps ahead).
     early: Early,
     /// Events of the nodes about steps not collected yet, logged when their step is.

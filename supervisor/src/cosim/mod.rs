@@ -20,7 +20,7 @@
 //! The processes of the chain run on one core ([`crate::affinity`]): the chain has one process
 //! working at a time, and a hand-over on one core is a plain context switch, where across
 //! cores it wakes an idle core. The lockstep thread runs on another, and the planner runs ahead
-//! (see [`crate::roles`]).
+//! (see `ballbot node` (the `cli` crate)).
 //!
 //! # Faults
 //!
@@ -50,7 +50,7 @@
 //!
 //! A new controller process gets a new instance id ([`sim::InstanceId::controller`]); it idles
 //! until the supervisor makes it the active instance in a `Go` (the plant's tick says so), then
-//! takes over from that step's estimate ([`crate::roles`]); the old one is stopped with a
+//! takes over from that step's estimate (`ballbot node` (the `cli` crate)); the old one is stopped with a
 //! targeted `Stop` after that step.
 //! Scripted swaps (`[[events]]`) switch at the step [`sim::lockstep::swap_schedule`] gives, as
 //! in the in-process runner (bit-identical samples); their process is started about

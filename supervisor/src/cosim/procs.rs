@@ -4,7 +4,7 @@
 
 use crate::affinity::CpuMask;
 use crate::catch_up::History;
-use crate::roles::Role;
+use crate::role::Role;
 use anyhow::{Context, Result, bail};
 use bus::RunId;
 use sim::InstanceId;

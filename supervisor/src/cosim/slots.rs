@@ -1,7 +1,7 @@
 //! The samples of one lockstep step as they arrive, those that came early, who was heard from,
 //! and the verdict on each command.
 
-use crate::roles::Role;
+use crate::role::Role;
 use bus::samples::command_flags::IDLE as IDLE_FLAG;
 use bus::samples::{Command, Estimate, InstanceId, Measurement, PlantTruth, Reference, Tick};
 use bus::step_buffer::StepBuffer;

@@ -1,4 +1,4 @@
-//! The component processes: `ballbot node <role>` runs one stage of [`sim::stages`] as a bus
+//! `ballbot node <role>`: the component processes. It runs one stage of [`sim::stages`] as a bus
 //! node (one executable serves every role, so `cargo run` needs no other binary).
 //!
 //! # One wake-up per process and step
@@ -11,9 +11,9 @@
 //!   ^ Go (the supervisor, ahead)  planner (polls the ticks) -References ahead--^ (side inputs: Reference k, Tick k)
 //! ```
 //!
-//! Three hops in sequence per step, on the chain's core (`crate::affinity`); the plant also
+//! Three hops in sequence per step, on the chain's core (`supervisor::affinity`); the plant also
 //! wakes on the supervisor's go-aheads, which are usually out long before it needs them
-//! ([`crate::actuation`]). The reference of a step depends on nothing but the step, so the
+//! ([`supervisor::actuation`]). The reference of a step depends on nothing but the step, so the
 //! planner runs ahead of the lockstep, without being woken by the ticks ([`bus::run_ahead`]):
 //! every [`PLANNER_POLL`] it takes the ticks that came and publishes every reference up to step
 //! `newest tick + PLANNER_LEAD` not published yet (again from the step at which a controller
@@ -30,15 +30,11 @@
 //! idle commands, and an instance that replaces another takes over at its first active step
 //! from that step's estimate, reference and applied torque, as the in-process runner's swap does.
 
-use crate::actuation::{Actuation, ActuationBuffers};
-use crate::affinity;
-use crate::catch_up::{self, Replayable};
 use anyhow::{Context, Result, bail};
 use bus::samples::{
     Estimate, InstanceId, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick,
 };
 use bus::{Bus, BusError, Component, Inputs, Lookahead, RunId, Trust, run_ahead, run_node_with};
-use controller::Law;
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
 use sim::arbiter::Arbiter;
@@ -48,6 +44,10 @@ use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, Sta
 use std::io::Read;
 use std::path::PathBuf;
 use std::time::Duration;
+use supervisor::actuation::{Actuation, ActuationBuffers};
+use supervisor::affinity;
+use supervisor::catch_up::{self, Replayable};
+use supervisor::role::{Role, parse_law};
 
 /// Steps the planner publishes ahead of the newest tick (see the module documentation).
 pub const PLANNER_LEAD: u64 = 32;
@@ -56,42 +56,11 @@ pub const PLANNER_LEAD: u64 = 32;
 /// the controller waits for references (correct, only slower).
 pub const PLANNER_POLL: Duration = Duration::from_micros(250);
 
-/// The four component roles.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
-pub enum Role {
-    /// The plant: integrates the 3D model.
-    Plant,
-    /// The estimator: ESO per plane and the yaw Kalman filter.
-    Estimator,
-    /// The planner: plans at start-up, then publishes the reference of each step.
-    Planner,
-    /// A controller instance.
-    Controller,
-}
-
-impl Role {
-    /// The bus role name of the process.
-    pub fn name(self) -> &'static str {
-        match self {
-            Role::Plant => "plant",
-            Role::Estimator => "estimator",
-            Role::Planner => "planner",
-            Role::Controller => "controller",
-        }
-    }
-
-    /// Parses a bus role name.
-    pub fn from_name(name: &str) -> Option<Role> {
-        [Role::Plant, Role::Estimator, Role::Planner, Role::Controller]
-            .into_iter()
-            .find(|r| r.name() == name)
-    }
-}
-
 /// Arguments of `ballbot node` (started by the supervisor, not by users).
 #[derive(Debug, Clone, clap::Args)]
 pub struct NodeArgs {
-    /// The role of this process.
+    /// The role of this process (plant, estimator, planner, controller).
+    #[arg(value_parser = parse_role)]
     pub role: Role,
     /// The scenario file of the run.
     #[arg(long)]
@@ -118,10 +87,10 @@ pub struct NodeArgs {
     pub cpu: Option<usize>,
 }
 
-/// Parses a law name as written in scenario files (`hsmc-eso`, `pd-eso`, `lqr-3d`).
-pub fn parse_law(name: &str) -> Result<Law> {
-    Law::from_name(name)
-        .with_context(|| format!("unknown controller law `{name}` (hsmc-eso, pd-eso, lqr-3d)"))
+/// A role named on the command line.
+fn parse_role(name: &str) -> Result<Role, String> {
+    Role::from_name(name)
+        .ok_or_else(|| format!("unknown role `{name}` (plant, estimator, planner, controller)"))
 }
 
 /// A step of a node process failed.
