@@ -8,6 +8,7 @@
 //! are `tau = Omega tau_v` (Eq. 13).
 
 use bus::samples::{Admission, Estimate, Reference};
+use model::Params;
 
 /// What every step of a run shares, from the supervisor's [`Admission`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,6 +21,9 @@ pub struct Limits {
     pub tau_max: f64,
     /// `Omega` (Eq. 13), row-major: `tau = Omega tau_v`.
     pub omega: [f64; 9],
+    /// The run's robot: Table 1 with the scenario's `[params]`, for designing gains on the
+    /// robot that is actually controlled.
+    pub params: Params,
 }
 
 impl Limits {
@@ -30,6 +34,7 @@ impl Limits {
             theta_max: admission.theta_max,
             tau_max: admission.tau_max,
             omega: admission.omega,
+            params: crate::safety::params_of(admission),
         }
     }
 

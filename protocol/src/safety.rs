@@ -31,6 +31,28 @@ pub fn admission_fields(params: &Params, config: &ControllerConfig, mode: Safety
     }
 }
 
+/// The admission of every controller of a run, all but the fields of the one instance it
+/// admits: the protocol version, the control period, the limits, `Omega` (Eq. 13), the step
+/// deadline \[s\], the robot and the `[safety]` filter.
+pub fn run_admission(
+    params: &Params,
+    config: &ControllerConfig,
+    mode: SafetyMode,
+    period: f64,
+    step_deadline: f64,
+) -> Admission {
+    let omega = model::omega::omega(params);
+    Admission {
+        protocol_version: bus::samples::PROTOCOL_VERSION,
+        control_period: period,
+        theta_max: config.theta_max,
+        tau_max: config.tau_max,
+        omega: std::array::from_fn(|i| omega[(i / 3, i % 3)]),
+        step_deadline,
+        ..admission_fields(params, config, mode)
+    }
+}
+
 /// The robot an admission carries (Table 1 with the run's `[params]`).
 pub fn params_of(admission: &Admission) -> Params {
     Params::from_array(admission.params)

@@ -8,7 +8,7 @@
 
 use std::time::{Duration, Instant};
 
-use bus::samples::{Command, Estimate, Header, InstanceId, Reference, Tick, command_flags};
+use bus::samples::{Command, Estimate, InstanceId, Reference, Tick, command_flags};
 use bus::step_buffer::StepBuffer;
 use bus::{
     Bus, BusError, Component, Foreign, NodeError, NodeExit, Sample, Subscriber, Trust, Wake,
@@ -16,10 +16,9 @@ use bus::{
 };
 use bus::{affinity, with_waiter};
 
-use crate::io::{Input, Limits, Output};
+use crate::io::{Input, Output};
 use crate::join::{CONTROLLER_ROLE, Join, JoinError};
-use crate::safety::estimate_of;
-use controller::safety::TiltFilter;
+use crate::session::Session;
 
 /// A control law: one [`Output`] per [`Input`]. Written once, it runs in the lockstep with
 /// [`serve`] (or, from Python, with the `ballbot` package).
@@ -63,15 +62,14 @@ pub fn serve<C: Controller>(
     let trust = Trust::new(&join.run, join.supervisor_pid()?);
     let bus = Bus::open(&join.run, CONTROLLER_ROLE, join.instance)?.trusting(trust);
     let admission = join.handshake(&bus)?;
-    let safety = crate::safety::filter_of(&admission)?;
+    let session = Session::of(&admission)?;
     if let Some(cpu) = join.cpu {
         affinity::join_chain(cpu);
     }
     let mut node = Node {
         controller,
         instance: join.instance,
-        limits: Limits::of(&admission),
-        safety,
+        session,
         patience: Duration::try_from_secs_f64(admission.step_deadline).map_err(|e| {
             JoinError::Malformed {
                 name: "admission.step_deadline",
@@ -79,8 +77,6 @@ pub fn serve<C: Controller>(
                 reason: e.to_string(),
             }
         })?,
-        takes_over: admission.takes_over != 0,
-        started: false,
         ticks: SideInput::unsubscribed(),
         references: SideInput::unsubscribed(),
     };
@@ -108,14 +104,10 @@ enum NodeFailure<E: std::error::Error + 'static> {
 struct Node<'c, C: Controller> {
     controller: &'c mut C,
     instance: InstanceId,
-    limits: Limits,
-    /// The run's `[safety]` filter, when it is on: every command passes through it.
-    safety: Option<TiltFilter>,
+    /// Its limits, `[safety]` filter and take-over.
+    session: Session,
     /// Longest wait for a late reference (the step deadline).
     patience: Duration,
-    /// This instance replaces another one: its first active step takes over.
-    takes_over: bool,
-    started: bool,
     ticks: SideInput<Tick>,
     references: SideInput<Reference>,
 }
@@ -123,28 +115,6 @@ struct Node<'c, C: Controller> {
 /// The command of an instance that is not active for the step.
 fn idle() -> Command {
     Command { flags: command_flags::IDLE, ..Command::default() }
-}
-
-impl<C: Controller> Node<'_, C> {
-    /// The command of `output`, with its absent diagnostics derived, through the run's
-    /// `[safety]` filter when it is on (the controller's torques are then the nominal ones).
-    fn command(&mut self, input: &Input, output: &Output) -> Command {
-        let own_flags = output.flags & !(command_flags::IDLE | command_flags::SAFETY_FILTERED);
-        let mut command = Command {
-            header: Header::default(),
-            tau_v: output.tau_v,
-            tau: output.tau.unwrap_or_else(|| self.limits.wheel_torques(&output.tau_v)),
-            nominal_tau_v: output.nominal_tau_v.unwrap_or(output.tau_v),
-            barrier: output.barrier.unwrap_or_else(|| self.limits.barrier(&input.estimate.q)),
-            flags: own_flags,
-        };
-        if let Some(safety) = &mut self.safety {
-            let safe = safety.filter_command(&estimate_of(&input.estimate), &output.tau_v);
-            (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
-            command.flags |= safe.flags;
-        }
-        command
-    }
 }
 
 impl<C: Controller> Component for Node<'_, C> {
@@ -183,18 +153,9 @@ impl<C: Controller> Component for Node<'_, C> {
         else {
             return Ok((idle(),));
         };
-        let input = Input {
-            step: k,
-            time: estimate.header.sim_time,
-            estimate,
-            reference,
-            applied_tau_v: tick.tau_v,
-            limits: self.limits,
-            taking_over: !self.started && self.takes_over,
-        };
-        self.started = true;
-        let output = self.controller.step(&input).map_err(NodeFailure::Controller)?;
-        Ok((self.command(&input, &output),))
+        let input: Input = self.session.input(estimate, reference, tick.tau_v);
+        let output: Output = self.controller.step(&input).map_err(NodeFailure::Controller)?;
+        Ok((self.session.command(&input, &output),))
     }
 }
 

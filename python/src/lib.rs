@@ -4,14 +4,20 @@
 //! through the `protocol` crate's [`serve`]: the serve loop runs detached from the
 //! interpreter (other Python threads keep running) and attaches to it only for each step's
 //! call of `step`. Each step's [`protocol::Input`] is handed over as an [`Input`] whose NumPy
-//! arrays are made when read, and the answer is a [`Output`] or any sequence of 3 floats.
+//! arrays are made when read, and the answer is a [`Output`] or any 3 floats. [`simulate`]
+//! runs the same controller in this process; [`model`] is the robot's model.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+mod arrays;
+mod in_process;
+mod io;
+mod model;
+
+use pyo3::exceptions::{PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyString};
 use pyo3::{create_exception, intern};
 
+use io::{Input, Output};
 use protocol::{Join, ServeError, serve};
 
 create_exception!(
@@ -23,178 +29,29 @@ create_exception!(
      (the message says why, e.g. both protocol versions)."
 );
 
-/// What the controller receives at one step: the estimate, the reference, the torque applied
-/// over the last interval, and the run's period and limits. Read-only; every array attribute
-/// is a new `float64` NumPy array on each access.
-#[pyclass(frozen, module = "ballbot", name = "Input")]
-pub struct Input(protocol::Input);
+create_exception!(
+    ballbot,
+    BusError,
+    PyRuntimeError,
+    "The bus (iceoryx2 shared memory) failed while the controller served a run, or the run's \
+     safety filter could not be built from the admission; the message says what."
+);
 
-#[pymethods]
-impl Input {
-    /// The lockstep step `k`.
-    #[getter]
-    fn step(&self) -> u64 {
-        self.0.step
-    }
+create_exception!(
+    ballbot,
+    ProtocolError,
+    PyTypeError,
+    "step() answered something that is not a command: the message says what came back and \
+     what was expected (3 floats or a ballbot.Output)."
+);
 
-    /// Simulated time `t_k = k T` [s].
-    #[getter]
-    fn time(&self) -> f64 {
-        self.0.time
-    }
-
-    /// Control period `T` [s].
-    #[getter]
-    fn period(&self) -> f64 {
-        self.0.limits.period
-    }
-
-    /// Tilt bound `theta_max` of the cone `phi_x^2 + phi_y^2 <= theta_max^2` [rad].
-    #[getter]
-    fn theta_max(&self) -> f64 {
-        self.0.limits.theta_max
-    }
-
-    /// Wheel torque limit `|tau_i| <= tau_max` [N m]: a command over it is refused.
-    #[getter]
-    fn tau_max(&self) -> f64 {
-        self.0.limits.tau_max
-    }
-
-    /// True at the first step of a controller that replaces another one (a swap or a
-    /// restart): start internal states from this step's values so the take-over does not jump.
-    #[getter]
-    fn taking_over(&self) -> bool {
-        self.0.taking_over
-    }
-
-    /// Estimated `q = [x, y, phi_x, phi_y, phi_z]` [m, rad], shape (5,).
-    #[getter]
-    fn q_hat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.estimate.q)
-    }
-
-    /// Estimated `q'` [m/s, rad/s], shape (5,).
-    #[getter]
-    fn dq_hat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.estimate.dq)
-    }
-
-    /// The ESO's total disturbances `[f_x, f_phi_y, f_y, f_phi_x]` [m/s^2, rad/s^2], shape (4,).
-    #[getter]
-    fn disturbance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.estimate.disturbance)
-    }
-
-    /// Reference `q_r`, shape (5,).
-    #[getter]
-    fn q_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.reference.q)
-    }
-
-    /// Reference `q_r'`, shape (5,).
-    #[getter]
-    fn dq_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.reference.dq)
-    }
-
-    /// Reference `q_r''`, shape (5,).
-    #[getter]
-    fn ddq_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.reference.ddq)
-    }
-
-    /// Feedforward virtual torques `[tau_x, tau_y, tau_z]` of the reference [N m], shape (3,).
-    #[getter]
-    fn tau_ff<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.reference.tau_ff)
-    }
-
-    /// Virtual torques the plant applied over the last interval [N m] (zero at step 0),
-    /// shape (3,).
-    #[getter]
-    fn applied_tau_v<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.0.applied_tau_v)
-    }
-
-    /// `Omega`, shape (3, 3): wheel torques `tau = omega @ tau_v`.
-    #[getter]
-    fn omega<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        PyArray1::from_slice(py, &self.0.limits.omega).reshape([3, 3])
-    }
-
-    fn __repr__(&self) -> String {
-        let i = &self.0;
-        format!(
-            "Input(step={}, time={}, taking_over={}, q_hat={:?}, q_ref={:?})",
-            i.step,
-            i.time,
-            if i.taking_over { "True" } else { "False" },
-            i.estimate.q,
-            i.reference.q,
-        )
-    }
-}
-
-/// A controller's answer: the virtual torques `tau_v = [tau_x, tau_y, tau_z]` [N m], the
-/// controller's own `flags` (bits below 63; bit 63 is reserved), and optional diagnostics for
-/// the log: the torques before any safety filter (`nominal_tau_v`, default `tau_v`) and the
-/// barrier value `h` (default: at the estimate).
-#[pyclass(frozen, module = "ballbot", name = "Output")]
-pub struct Output(protocol::Output);
-
-#[pymethods]
-impl Output {
-    #[new]
-    #[pyo3(signature = (tau_v, flags = 0, nominal_tau_v = None, barrier = None))]
-    fn new(
-        tau_v: [f64; 3],
-        flags: u64,
-        nominal_tau_v: Option<[f64; 3]>,
-        barrier: Option<f64>,
-    ) -> PyResult<Self> {
-        if flags & bus::samples::command_flags::IDLE != 0 {
-            return Err(PyValueError::new_err("Output flags: bit 63 is reserved"));
-        }
-        Ok(Self(protocol::Output { tau_v, tau: None, nominal_tau_v, barrier, flags }))
-    }
-
-    /// Commanded virtual torques `(tau_x, tau_y, tau_z)` [N m].
-    #[getter]
-    fn tau_v(&self) -> [f64; 3] {
-        self.0.tau_v
-    }
-
-    /// The controller's flags.
-    #[getter]
-    fn flags(&self) -> u64 {
-        self.0.flags
-    }
-
-    /// The torques before any safety filter, or None (then `tau_v`).
-    #[getter]
-    fn nominal_tau_v(&self) -> Option<[f64; 3]> {
-        self.0.nominal_tau_v
-    }
-
-    /// The barrier value `h`, or None (then at the estimate).
-    #[getter]
-    fn barrier(&self) -> Option<f64> {
-        self.0.barrier
-    }
-
-    fn __repr__(&self) -> String {
-        let o = &self.0;
-        let none = |v: Option<String>| v.unwrap_or_else(|| "None".to_owned());
-        format!(
-            "Output(tau_v={:?}, flags={}, nominal_tau_v={}, barrier={})",
-            o.tau_v,
-            o.flags,
-            none(o.nominal_tau_v.map(|t| format!("{t:?}"))),
-            none(o.barrier.map(|b| format!("{b:?}"))),
-        )
-    }
-}
+create_exception!(
+    ballbot,
+    RunError,
+    PyRuntimeError,
+    "ballbot.simulate() could not complete the run (not the controller's own exception, which \
+     propagates as it is): the message says at which step and why."
+);
 
 /// The Python controller: its bound `step` method, called once per step.
 struct PyController {
@@ -220,12 +77,12 @@ fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
     if let Ok(output) = answer.cast::<Output>() {
         return Ok(output.get().0);
     }
-    if let Ok(tau_v) = answer.extract::<[f64; 3]>() {
+    if let Ok(tau_v) = arrays::floats::<3>(answer, "tau_v") {
         return Ok(protocol::Output::torques(tau_v));
     }
     let expected = "expected 3 floats or a ballbot.Output";
     if answer.is_none() {
-        return Err(PyTypeError::new_err(format!(
+        return Err(ProtocolError::new_err(format!(
             "step() returned None, {expected}: does it end without `return`?"
         )));
     }
@@ -233,7 +90,10 @@ fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
     if shown.chars().count() > 80 {
         shown = shown.chars().take(77).chain("...".chars()).collect();
     }
-    Err(PyTypeError::new_err(format!("step() returned {}, {expected}: {shown}", what_is(answer)?)))
+    Err(ProtocolError::new_err(format!(
+        "step() returned {}, {expected}: {shown}",
+        what_is(answer)?
+    )))
 }
 
 /// What a wrong answer of `step` is: its type, and for a sequence of another length than 3 that
@@ -266,7 +126,8 @@ fn what_is(answer: &Bound<'_, PyAny>) -> PyResult<String> {
 /// `protocol_version` is the version announced when joining; `describe` (for `ballbot ps`)
 /// defaults to the command line. Returns None when the supervisor stops this controller, is
 /// gone, or the process gets SIGINT/SIGTERM. Raises `JoinError` if it cannot join, the
-/// exception `step` raised (with a note naming the step), or RuntimeError if the bus fails.
+/// exception `step` raised (with a note naming the step), `ProtocolError` if `step` returned
+/// something else than a command, or `BusError` if the bus fails.
 #[pyfunction]
 #[pyo3(
     signature = (
@@ -281,15 +142,7 @@ fn run(
     protocol_version: u64,
     describe: Option<String>,
 ) -> PyResult<()> {
-    let step = match controller.getattr(intern!(py, "step")) {
-        Ok(step) if step.is_callable() => step,
-        _ => {
-            let kind = controller.get_type().fully_qualified_name()?;
-            return Err(PyTypeError::new_err(format!(
-                "ballbot.run() needs an object with a step(inp) method, got {kind}"
-            )));
-        }
-    };
+    let step = step_of(controller, "run")?;
     let argv: Vec<String> =
         py.import(intern!(py, "sys"))?.getattr(intern!(py, "argv"))?.extract()?;
     let describe = describe.unwrap_or_else(|| format!("python: {}", argv.join(" ")));
@@ -305,11 +158,50 @@ fn run(
     match py.detach(|| serve(&mut controller, &join)) {
         Ok(_) => Ok(()),
         Err(ServeError::Join(e)) => Err(JoinError::new_err(e.to_string())),
-        Err(ServeError::Bus(e)) => Err(PyRuntimeError::new_err(e.to_string())),
-        Err(ServeError::Safety(e)) => Err(PyRuntimeError::new_err(e.to_string())),
+        Err(ServeError::Bus(e)) => Err(BusError::new_err(e.to_string())),
+        Err(ServeError::Safety(e)) => Err(BusError::new_err(e.to_string())),
         Err(ServeError::Step { step, source }) => {
             source.add_note(py, format!("ballbot: the controller failed at step {step}"))?;
             Err(source)
+        }
+    }
+}
+
+/// Runs `scenario` (a scenario file) in this process with `controller` as its controller:
+/// the in-process runner of `ballbot run --in-process`, the controller's `step` called at
+/// every step with the same input it gets in its own process. `duration` [s] replaces the
+/// scenario's; `mcap` (a path) also records the run there. Returns a dict of NumPy arrays, one
+/// row per step from step 0 (`t`, `q`, `dq`, `tau`, `energy`, `tau_v`, `q_ref`, `dq_ref`,
+/// `ddq_ref`, `tau_ff`, `q_hat`, `dq_hat`, `disturbance`) and the run's `summary` (a dict).
+/// The exception `step` raises propagates (with a note naming the step); a run that cannot
+/// complete raises `RunError`.
+#[pyfunction]
+#[pyo3(signature = (controller, scenario, duration = None, *, mcap = None, describe = None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    controller: &Bound<'py, PyAny>,
+    scenario: std::path::PathBuf,
+    duration: Option<f64>,
+    mcap: Option<std::path::PathBuf>,
+    describe: Option<String>,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let step = step_of(controller, "simulate")?;
+    let describe = match describe {
+        Some(d) => d,
+        None => format!("python: {}", controller.get_type().fully_qualified_name()?),
+    };
+    in_process::simulate(py, step.unbind(), describe, scenario, duration, mcap)
+}
+
+/// The bound `step` method of `controller`; else a TypeError naming `function`.
+fn step_of<'py>(controller: &Bound<'py, PyAny>, function: &str) -> PyResult<Bound<'py, PyAny>> {
+    match controller.getattr(intern!(controller.py(), "step")) {
+        Ok(step) if step.is_callable() => Ok(step),
+        _ => {
+            let kind = controller.get_type().fully_qualified_name()?;
+            Err(PyTypeError::new_err(format!(
+                "ballbot.{function}() needs an object with a step(inp) method, got {kind}"
+            )))
         }
     }
 }
@@ -320,7 +212,12 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Input>()?;
     m.add_class::<Output>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_submodule(&model::module(m.py())?)?;
     m.add("JoinError", m.py().get_type::<JoinError>())?;
+    m.add("BusError", m.py().get_type::<BusError>())?;
+    m.add("ProtocolError", m.py().get_type::<ProtocolError>())?;
+    m.add("RunError", m.py().get_type::<RunError>())?;
     m.add("PROTOCOL_VERSION", protocol::PROTOCOL_VERSION)?;
     Ok(())
 }

@@ -30,7 +30,7 @@
 //! processes, so only a multi-process run has them: the in-process runner refuses a scenario
 //! that asks for one.
 
-use crate::stages::{ControllerStage, StageError};
+use crate::stages::{HostedController, StageError};
 use samples::{Command, Estimate, Reference};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -147,11 +147,12 @@ fn delay(ms: f64) -> Duration {
 /// computing, or with NaN torques in its command. A slow fault is the caller's to apply
 /// ([`slow_down`] in a process, [`delay_ms`] against the deadline in process).
 pub fn controller_step(
-    stage: &mut ControllerStage,
+    stage: &mut dyn HostedController,
     faults: &[InjectedFault],
     step: u64,
     estimate: &Estimate,
     reference: &Reference,
+    applied: &[f64; 3],
 ) -> Result<Command, StageError> {
     let mut nan = false;
     for fault in faults.iter().filter(|f| f.hits(FaultRole::Controller, step)) {
@@ -161,7 +162,7 @@ pub fn controller_step(
             FaultKind::Slow | FaultKind::SlowStart => {}
         }
     }
-    let mut command = stage.on_inputs(estimate, reference)?;
+    let mut command = stage.command(estimate, reference, applied)?;
     if nan {
         command.tau_v = [f64::NAN; 3];
         command.tau = [f64::NAN; 3];

@@ -8,7 +8,9 @@ use crate::gate::{Approved, Gate};
 use crate::metrics::{MetricsAccumulator, Outcome, Summary};
 use crate::reference::ReferenceSource;
 use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
-use crate::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
+use crate::stages::{
+    ControllerStage, EstimatorStage, HostedController, PlannerStage, PlantStage, StageError,
+};
 use samples::Sample;
 use samples::{Command, Estimate, Event, EventKind, Header, InstanceId, Reference, Tick};
 use std::time::Instant;
@@ -139,6 +141,32 @@ pub fn run_in_process_with<S: SampleSink>(
     if let Some(command) = scenario.external_controller() {
         return Err(RunError::ExternalController(command));
     }
+    run_hosting(scenario, source, None, sink)
+}
+
+/// A controller of the run's own, not a built-in law: the instance that commands from step 0
+/// in place of the scenario's `[controller]`, and how the summary names it.
+pub struct Hosted<'c> {
+    /// The controller (instance [`InstanceId::FIRST_CONTROLLER`]).
+    pub controller: Box<dyn HostedController + 'c>,
+    /// The summary's `controller`.
+    pub describe: String,
+}
+
+/// Runs a scenario in one process as [`run_in_process_with`] does, with `hosted` (when given)
+/// as the first controller instead of the scenario's. Scheduled swaps to built-in laws happen as
+/// scheduled; a failed step of `hosted` ends the run with its error (there is nothing to
+/// restart it from).
+pub fn run_hosting<S: SampleSink>(
+    scenario: &Scenario,
+    source: ReferenceSource,
+    hosted: Option<Hosted<'_>>,
+    sink: &mut S,
+) -> Result<Summary, RunError> {
+    let external_swap = scenario.events.iter().map(ScheduledSwap::spec).find(|s| s.law().is_none());
+    if let Some(spec) = external_swap {
+        return Err(RunError::ExternalController(spec.describe()));
+    }
     if let Some(fault) = scenario.faults.iter().find(|f| f.needs_processes()) {
         return Err(RunError::ProcessFault(format!("{fault:?}")));
     }
@@ -149,9 +177,23 @@ pub fn run_in_process_with<S: SampleSink>(
     let planner = PlannerStage::with_source(source, period);
     let mut gate = Gate::new(scenario).map_err(at(0))?;
     let mut controllers_started = 0;
-    let mut law = scenario.controller.config.law;
-    let mut controller =
-        ControllerStage::new(scenario, law, InstanceId::FIRST_CONTROLLER).map_err(at(0))?;
+    // The law that restarts a failed controller: none for a hosted one.
+    let mut law = hosted.is_none().then_some(scenario.controller.config.law);
+    let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
+    let mut controller: Box<dyn HostedController + '_> = match hosted {
+        Some(hosted) => {
+            summary.controller = hosted.describe;
+            hosted.controller
+        }
+        None => {
+            summary.controller = scenario.controller.first().describe();
+            let first = InstanceId::FIRST_CONTROLLER;
+            Box::new(
+                ControllerStage::new(scenario, scenario.controller.config.law, first)
+                    .map_err(at(0))?,
+            )
+        }
+    };
     let steps = scenario.steps();
     let mut swaps = swap_schedule(&scenario.events, period, steps)
         .into_iter()
@@ -169,8 +211,6 @@ pub fn run_in_process_with<S: SampleSink>(
     let mut replacement_due = None;
     let mut metrics =
         MetricsAccumulator::of_scenario(scenario, planner.source().goal(), GOAL_TOLERANCE);
-    let mut summary = Summary { scenario: scenario.name.clone(), ..Summary::default() };
-    summary.controller = scenario.controller.first().describe();
     let mut approved = Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None };
     let start = Instant::now();
     // The steps, as a closure: a run that ends early still has the summary of what it ran.
@@ -178,7 +218,7 @@ pub fn run_in_process_with<S: SampleSink>(
         for k in 0..=steps {
             // The tick names the instance that answers the step: after a swap or a restart, the
             // new one (a restart first, as the supervisor switches at most once per step).
-            let switch = if replacement_due == Some(k) {
+            let switch = if let Some(law) = law.filter(|_| replacement_due == Some(k)) {
                 replacement_due = None;
                 Some((law, decision::REPLACING_FAILED))
             } else {
@@ -207,7 +247,7 @@ pub fn run_in_process_with<S: SampleSink>(
                 next.take_over(&estimate, &reference, &approved.tau_v).map_err(at(k))?;
                 let text = decision::swap(controller.instance(), active, why, next_law.name());
                 sink.record(&event(k, period, EventKind::Swap, active, &text));
-                (controller, law) = (next, next_law);
+                (controller, law) = (Box::new(next), Some(next_law));
             }
             // The controller's step, as its process would take it: a step past the deadline is
             // not waited for, a failed one ends the instance. Past the deadline means the injected
@@ -217,11 +257,12 @@ pub fn run_in_process_with<S: SampleSink>(
                 faults::slow_down(&scenario.faults, FaultRole::Controller, k);
             }
             let result = faults::controller_step(
-                &mut controller,
+                controller.as_mut(),
                 &scenario.faults,
                 k,
                 &estimate,
                 &reference,
+                &approved.tau_v,
             );
             let late = match wall_deadline {
                 Some(deadline) => asked.elapsed() > deadline,
@@ -238,6 +279,9 @@ pub fn run_in_process_with<S: SampleSink>(
                     let text = samples::failure_text("controller", active, k, &e);
                     let h = Header { step: k, sim_time: k as f64 * period, sender: active };
                     sink.record(&Event::new(h, EventKind::ComponentFault, active, &text));
+                    if law.is_none() {
+                        return Err(RunError::Stage { step: k, source: e });
+                    }
                     failed = Some(text);
                     None
                 }

@@ -36,6 +36,9 @@ pub enum StageError {
     /// A fault injected by the scenario (`[[faults]]`, kind `error`).
     #[error("injected fault: the controller's step fails")]
     Injected,
+    /// A controller hosted from outside the built-in laws failed its step (its own error).
+    #[error("{0}")]
+    Hosted(Box<dyn std::error::Error + Send + Sync>),
     /// A sample arrived for the wrong step.
     #[error("expected step {expected}, got {got}")]
     OutOfStep {
@@ -193,6 +196,55 @@ pub fn controller_inputs(
         controller::Estimate { q: e.q, dq: e.dq, disturbance: e.disturbance },
         controller::Reference { q: r.q, dq: r.dq, ddq: r.ddq, tau_ff: r.tau_ff },
     )
+}
+
+/// A controller the in-process runner hosts: a built-in law ([`ControllerStage`]) or one
+/// written against the controller protocol (the `ballbot` Python package's `simulate`).
+pub trait HostedController {
+    /// This instance's id.
+    fn instance(&self) -> InstanceId;
+
+    /// Takes over mid-run: internal states start from this estimate, reference and the torque
+    /// the plant is holding, so the take-over does not jump.
+    fn take_over(
+        &mut self,
+        e: &Estimate,
+        r: &Reference,
+        applied: &[f64; 3],
+    ) -> Result<(), StageError>;
+
+    /// The command of the estimate's step, with the torque the plant applied over the last
+    /// interval.
+    fn command(
+        &mut self,
+        e: &Estimate,
+        r: &Reference,
+        applied: &[f64; 3],
+    ) -> Result<Command, StageError>;
+}
+
+impl HostedController for ControllerStage {
+    fn instance(&self) -> InstanceId {
+        self.instance
+    }
+
+    fn take_over(
+        &mut self,
+        e: &Estimate,
+        r: &Reference,
+        applied: &[f64; 3],
+    ) -> Result<(), StageError> {
+        ControllerStage::take_over(self, e, r, applied)
+    }
+
+    fn command(
+        &mut self,
+        e: &Estimate,
+        r: &Reference,
+        _applied: &[f64; 3],
+    ) -> Result<Command, StageError> {
+        self.on_inputs(e, r)
+    }
 }
 
 /// A controller instance: estimate and reference in, command out (through the run's

@@ -223,7 +223,8 @@ impl Controller for BuiltIn {
             self.stage.take_over(e, r, &input.applied_tau_v)?;
         }
         faults::slow_down(&self.injected, FaultRole::Controller, input.step);
-        let c = faults::controller_step(&mut self.stage, &self.injected, input.step, e, r)?;
+        let (step, applied) = (input.step, &input.applied_tau_v);
+        let c = faults::controller_step(&mut self.stage, &self.injected, step, e, r, applied)?;
         Ok(Output {
             tau_v: c.tau_v,
             tau: Some(c.tau),

@@ -1,7 +1,8 @@
 //! LQR on the estimate, as a controller process of a ballbot run: copy this crate to start
 //! your own controller in Rust.
 //!
-//! The gain is designed at start-up on the 3D model linearised at upright rest with the
+//! The gain is designed at the first step, for the run's robot (`input.limits.params`: Table 1
+//! with the scenario's `[params]`), on the 3D model linearised at upright rest with the
 //! paper's weights (Eq. 97-98): `tau = -K ([q_hat, q_hat'] - [q_r, q_r'])`, answered as
 //! virtual torques `Omega^-1 tau`. It is the built-in `lqr-3d` law written against the
 //! controller protocol alone, so a run with it repeats the built-in run.
@@ -45,10 +46,25 @@ impl Lqr {
     }
 }
 
-impl Controller for Lqr {
-    type Error = std::convert::Infallible;
+/// The law, designed at its first step for the run's robot.
+#[derive(Default)]
+struct OnRunsRobot(Option<Lqr>);
+
+impl Controller for OnRunsRobot {
+    type Error = model::riccati::RiccatiError;
 
     fn step(&mut self, input: &Input) -> Result<Output, Self::Error> {
+        let law = match &mut self.0 {
+            Some(law) => law,
+            None => self.0.insert(Lqr::design(&input.limits.params)?),
+        };
+        Ok(law.output(input))
+    }
+}
+
+impl Lqr {
+    /// The answer to `input`.
+    fn output(&self, input: &Input) -> Output {
         let (est, r) = (&input.estimate, &input.reference);
         let mut e = SVector::<f64, 10>::zeros();
         for i in 0..5 {
@@ -56,14 +72,14 @@ impl Controller for Lqr {
             e[i + 5] = est.dq[i] - r.dq[i];
         }
         let tau_v = self.omega_inv * -(self.gain * e);
-        Ok(Output::torques(tau_v.into()))
+        Output::torques(tau_v.into())
     }
 }
 
 fn main() -> ExitCode {
     let run = || -> Result<(), Box<dyn std::error::Error>> {
         let join = Join::from_args_or_env(std::env::args().skip(1), "lqr-example (Rust)")?;
-        let mut law = Lqr::design(&Params::default())?;
+        let mut law = OnRunsRobot::default();
         eprintln!("lqr-example: controller {} joining run {}", join.instance, join.run);
         serve(&mut law, &join)?;
         Ok(())

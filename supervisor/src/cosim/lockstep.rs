@@ -1287,15 +1287,11 @@ fn spawn_controller(procs: &mut Procs, id: InstanceId, spec: &ControllerSpec) ->
 
 /// The part of every admission that depends on the scenario only.
 fn admission_of(scenario: &Scenario) -> Admission {
-    let omega = model::omega::omega(&scenario.params);
-    let config = &scenario.controller.config;
-    Admission {
-        protocol_version: PROTOCOL_VERSION,
-        control_period: scenario.control_period_s,
-        theta_max: config.theta_max,
-        tau_max: config.tau_max,
-        omega: std::array::from_fn(|i| omega[(i / 3, i % 3)]),
-        step_deadline: scenario.timing.step_deadline_ms / 1e3,
-        ..protocol::safety::admission_fields(&scenario.params, config, scenario.safety.filter)
-    }
+    protocol::safety::run_admission(
+        &scenario.params,
+        &scenario.controller.config,
+        scenario.safety.filter,
+        scenario.control_period_s,
+        scenario.timing.step_deadline_ms / 1e3,
+    )
 }
