@@ -1,6 +1,5 @@
 """Type hints of the extension module ``ballbot._ballbot`` (see ``ballbot``)."""
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
