@@ -52,3 +52,25 @@ def scenario_variant(tmp: Path, base: str, name: str, change) -> Path:
 @pytest.fixture
 def tmp(tmp_path: Path) -> Path:
     return tmp_path
+
+
+def ballbot_run(tmp: Path, scenario: Path, name: str, *args: str) -> Path:
+    """Runs `ballbot run scenario` (multi-process unless `--in-process` is among `args`) with
+    its MCAP in `tmp/name`; returns that folder."""
+    out = tmp / name
+    command = [str(ballbot_bin()), "run", str(scenario), "--out", str(out), "--rerun", "off"]
+    done = subprocess.run(command + list(args), cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out
+
+
+def mcap_topic(path: Path, topic: str) -> list:
+    """The decoded messages of `topic` in the MCAP file `path`, read by the PyPI `mcap`
+    reader (not ours), in step order."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        found = [m for _, _, _, m in reader.iter_decoded_messages(topics=[topic])]
+    return sorted(found, key=lambda m: m.step)
