@@ -380,10 +380,10 @@ fn each_hostile_python_controller_is_named_on_the_terminal() {
         (
             &["short", "once"],
             &[
-                "fault: controller 100 failed at step 1000: TypeError: step() returned list of \
-                 2, expected 3 floats or a ballbot.Output",
+                "fault: controller 100 failed at step 1000: ProtocolError: step() returned list of \
+                 2, not 3 floats or a ballbot.Output",
                 "Traceback (most recent call last):",
-                "TypeError: step() returned list of 2, expected 3 floats or a ballbot.Output: \
+                "ProtocolError: step() returned list of 2, not 3 floats or a ballbot.Output: \
                  [np.float64(",
                 "fault: controller 100 failed (its step returned an error) at step 1000; \
                  restart 1 of 1",
@@ -392,12 +392,12 @@ fn each_hostile_python_controller_is_named_on_the_terminal() {
         ),
         (
             &["string"],
-            &["TypeError: step() returned str, expected 3 floats or a ballbot.Output: 'tau'"],
-            Some("TypeError: step() returned str, expected 3 floats or a ballbot.Output"),
+            &["ProtocolError: step() returned str, not 3 floats or a ballbot.Output: 'tau'"],
+            Some("ProtocolError: step() returned str, not 3 floats or a ballbot.Output"),
         ),
         (
             &["none", "once"],
-            &["TypeError: step() returned None, expected 3 floats or a ballbot.Output: does it \
+            &["ProtocolError: step() returned None, not 3 floats or a ballbot.Output: does it \
                end without `return`?"],
             None,
         ),

@@ -70,7 +70,7 @@ impl protocol::Controller for PyController {
 }
 
 /// The [`protocol::Output`] of what `step` returned: an [`Output`], or 3 floats (`tau_v`).
-/// Anything else is a TypeError that says what came back and what was expected, in that
+/// Anything else is a `ProtocolError` (a TypeError) that says what came back and what was wanted, in that
 /// order and briefly, as the supervisor's event text (and so the terminal's fault line) keeps
 /// only the first [`bus::samples::TEXT_LEN`] bytes of the report.
 fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
@@ -80,10 +80,10 @@ fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
     if let Ok(tau_v) = arrays::floats::<3>(answer, "tau_v") {
         return Ok(protocol::Output::torques(tau_v));
     }
-    let expected = "expected 3 floats or a ballbot.Output";
+    let not_a_command = "not 3 floats or a ballbot.Output";
     if answer.is_none() {
         return Err(ProtocolError::new_err(format!(
-            "step() returned None, {expected}: does it end without `return`?"
+            "step() returned None, {not_a_command}: does it end without `return`?"
         )));
     }
     let mut shown = answer.repr()?.to_string();
@@ -91,7 +91,7 @@ fn output_of(answer: &Bound<'_, PyAny>) -> PyResult<protocol::Output> {
         shown = shown.chars().take(77).chain("...".chars()).collect();
     }
     Err(ProtocolError::new_err(format!(
-        "step() returned {}, {expected}: {shown}",
+        "step() returned {}, {not_a_command}: {shown}",
         what_is(answer)?
     )))
 }
