@@ -77,14 +77,23 @@ fn difference(a: &Log, b: &Log, topic: &str) -> (f64, usize) {
     (worst, identical)
 }
 
-/// Runs `external` (multi-process) and the built-in `law` (in process) over scenario 1 and
-/// checks that every truth sample agrees within 1e-9.
-fn reproduces(name: &str, external: &[&str], law: &str) {
+/// Runs `external` (multi-process) and the built-in `law` (in process) over scenario 1 with the
+/// robot of Table 1 overridden by `params` (`[params]`), and checks that every truth sample
+/// agrees within 1e-9.
+fn reproduces(name: &str, external: &[&str], law: &str, params: &[(&str, f64)]) {
     let dir = TestDir::new(name);
-    let scenario = with_exec(&dir, "external.toml", "rest_to_rest", external);
+    let robot = |t: &mut toml::Table| {
+        for &(field, value) in params {
+            set(t, "params", field, value);
+        }
+    };
+    let scenario = scenario_variant(&dir, "external.toml", "rest_to_rest", |t| {
+        robot(t);
+        set(t, "controller", "exec", argv(external));
+    });
+    let base = scenario_variant(&dir, "builtin.toml", "rest_to_rest", robot);
     let (own, builtin) = (dir.join("own"), dir.join("builtin"));
     run_scenario(&scenario, &own, &[]).assert_ok("run with the external controller");
-    let base = self::scenario("rest_to_rest");
     run_scenario(&base, &builtin, &["--in-process", "--controller", law]).assert_ok(law);
     let (a, b) = (Log::read(&own.join("run.mcap")), Log::read(&builtin.join("run.mcap")));
     assert_eq!(a.of("/truth").len(), 25_001, "the whole of scenario 1");
@@ -100,17 +109,28 @@ fn reproduces(name: &str, external: &[&str], law: &str) {
     assert!(worst_tau <= 1e-9, "applied torques differ by {worst_tau}");
 }
 
+/// Another robot than Table 1, for the examples that design their gains on the run's robot.
+const OTHER_ROBOT: [(&str, f64); 4] = [("m_a", 5.4), ("l", 0.58), ("j_az", 0.08), ("r_w", 0.055)];
+
 #[test]
 fn a_python_port_of_pd_eso_reproduces_the_built_in_law() {
     let _turn = serial();
-    reproduces("python-pd-eso", &[python(), PD_ESO_PY], "pd-eso");
+    reproduces("python-pd-eso", &[python(), PD_ESO_PY], "pd-eso", &[]);
+}
+
+#[test]
+fn the_examples_design_their_gains_on_the_runs_robot() {
+    let _turn = serial();
+    reproduces("python-pd-eso-params", &[python(), PD_ESO_PY], "pd-eso", &OTHER_ROBOT);
+    let exe = rust_example();
+    reproduces("rust-lqr-params", &[exe.to_str().unwrap()], "lqr-3d", &OTHER_ROBOT);
 }
 
 #[test]
 fn the_rust_example_reproduces_lqr_3d() {
     let _turn = serial();
     let exe = rust_example();
-    reproduces("rust-lqr", &[exe.to_str().unwrap()], "lqr-3d");
+    reproduces("rust-lqr", &[exe.to_str().unwrap()], "lqr-3d", &[]);
 }
 
 #[test]
