@@ -90,3 +90,62 @@ fn in_process_deadlines_are_simulated_unless_the_wall_clock_is_asked_for() {
     let wall = run_in_process(&s, &mut sim::lockstep::Discard).unwrap();
     assert!(wall.deadline_misses > 150, "{} of 200 steps over 1 ns", wall.deadline_misses);
 }
+
+/// A built-in law handed to [`sim::lockstep::run_hosting`] as the run's own controller runs as
+/// the scenario's law does, bit for bit; one whose step fails ends the run with its error at
+/// that step (nothing restarts a hosted controller), after the fault's event.
+#[test]
+fn a_hosted_controller_runs_as_the_scenarios_law_and_its_failure_ends_the_run() {
+    use sim::lockstep::{Hosted, RunError, run_hosting};
+    use sim::reference::ReferenceSource;
+    use sim::stages::{ControllerStage, HostedController, StageError};
+    let mut s = scenario("balance.toml");
+    s.duration_s = 1.0;
+    let law = s.controller.config.law;
+    let stage = || ControllerStage::new(&s, law, samples::InstanceId::FIRST_CONTROLLER).unwrap();
+    let plan = || ReferenceSource::plan(&s).unwrap();
+    let (mut own, mut built_in) = (Collect::default(), Collect::default());
+    let hosted = Hosted { controller: Box::new(stage()), describe: "own".into() };
+    let summary = run_hosting(&s, plan(), Some(hosted), &mut own).unwrap();
+    run_in_process(&s, &mut built_in).unwrap();
+    assert_eq!(summary.controller, "own");
+    assert!(own.0 == built_in.0, "samples differ");
+
+    /// The law until step 300, then a failure.
+    struct FailsAt300(ControllerStage);
+    impl HostedController for FailsAt300 {
+        fn instance(&self) -> samples::InstanceId {
+            self.0.instance()
+        }
+        fn take_over(
+            &mut self,
+            e: &samples::Estimate,
+            r: &samples::Reference,
+            applied: &[f64; 3],
+        ) -> Result<(), StageError> {
+            self.0.take_over(e, r, applied)
+        }
+        fn command(
+            &mut self,
+            e: &samples::Estimate,
+            r: &samples::Reference,
+            applied: &[f64; 3],
+        ) -> Result<samples::Command, StageError> {
+            if e.header.step == 300 {
+                return Err(StageError::Hosted("boom".into()));
+            }
+            HostedController::command(&mut self.0, e, r, applied)
+        }
+    }
+    let hosted = Hosted { controller: Box::new(FailsAt300(stage())), describe: "own".into() };
+    let mut failed = Collect::default();
+    match run_hosting(&s, plan(), Some(hosted), &mut failed) {
+        Err(RunError::Ended { summary, source }) => {
+            assert!(matches!(*source, RunError::Stage { step: 300, .. }), "{source}");
+            assert_eq!(summary.steps, 300);
+            assert!(source.to_string().contains("boom"), "{source}");
+        }
+        other => panic!("expected the run to end at step 300, got {other:?}"),
+    }
+    assert_eq!(failed.0.last().map(|(name, _)| *name), Some("ballbot.Event"), "the fault's event");
+}
