@@ -56,7 +56,8 @@ impl Params {
     }
 
     /// Every field by name (in alphabetical order).
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    #[pyo3(name = "to_dict")]
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let dict = PyDict::new(py);
         for (name, value) in self.table() {
             dict.set_item(name, value.as_float())?;
@@ -184,6 +185,10 @@ pub fn lqr_gain<'py>(
     Ok(rows(py, &k))
 }
 
+/// `(M, N, J)` of a planar model as arrays.
+type PlanarArrays<'py> =
+    (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The planar model of the ``"xz"`` (x, phi_y; driven by tau_y, Eq. 17) or ``"yz"`` plane
 /// (y, phi_x; driven by tau_x, Eq. 19) at tilt ``phi`` and tilt rate ``dphi``:
 /// ``M [pos'', phi''] + N = J u``, as ``(M (2, 2), N (2,), J (2,))``.
@@ -195,7 +200,7 @@ pub fn planar<'py>(
     plane: &str,
     phi: f64,
     dphi: f64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<PlanarArrays<'py>> {
     let plane = match plane {
         "xz" => Plane::Xz,
         "yz" => Plane::Yz,
