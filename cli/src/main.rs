@@ -36,6 +36,8 @@ enum Command {
     Ps(commands::swap::PsArgs),
     /// Print the model (M, N, J, q'', energy, planar models, S1, S2, LQR gain) at a state as JSON.
     Model(commands::model::ModelArgs),
+    /// FMI 3.0: export the plant as a Co-Simulation FMU, or print what an FMU declares.
+    Fmu(commands::fmu::FmuArgs),
     /// Run one component process of a run (started by `ballbot run`).
     #[command(hide = true)]
     Node(roles::NodeArgs),
@@ -71,6 +73,7 @@ fn main() -> ExitCode {
         Command::Swap(args) => commands::swap::run(args).map(|_| ()),
         Command::Ps(args) => commands::swap::ps(args).map(|_| ()),
         Command::Model(args) => commands::model::run(args),
+        Command::Fmu(args) => commands::fmu::run(args),
         Command::Node(args) => roles::run(args),
     };
     match result {

@@ -114,6 +114,19 @@ impl Plant {
         self.sensor.read(&self.state.q)
     }
 
+    /// Replaces the scenario's pushes by one force `force` \[N\] (world axes) at `height` \[m\]
+    /// above the ball centre, acting from now on until the next call; a zero force removes
+    /// every push. What an input that is held over each step needs (the FMU's push input):
+    /// the pushes of a scenario act over their own time windows instead.
+    pub fn hold_push(&mut self, force: [f64; 3], height: f64) {
+        self.config.pushes = if force == [0.0; 3] {
+            Vec::new()
+        } else {
+            // Plant time starts at 0 and only grows: this window holds every stage from now on.
+            vec![Push { force, height, start: 0.0, duration: f64::INFINITY }]
+        };
+    }
+
     /// Advances one control period with virtual torques `tau_v = [tau_x, tau_y, tau_z]`, applied
     /// to the wheels as `tau = Omega tau_v` (Eq. 13) and held constant over the period.
     pub fn step(&mut self, tau_v: &[f64; 3]) -> Result<(), PlantError> {

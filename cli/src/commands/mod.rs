@@ -2,6 +2,7 @@
 
 pub mod compare;
 pub mod flags;
+pub mod fmu;
 pub mod model;
 pub mod plan;
 pub mod replay;
