@@ -257,3 +257,64 @@ impl Instance {
         self.held_push = ([0.0; 3], 0.0);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reference(name: &str) -> u32 {
+        VARIABLES.iter().position(|v| v.name == name).unwrap() as u32
+    }
+
+    #[test]
+    fn parameters_are_fixed_once_stepping_and_reset_restores_the_start() {
+        let mut fmu = Instance::new(&Params::default());
+        fmu.set(reference("m_a"), 6.0).unwrap();
+        fmu.set(reference("phi_x"), 0.1).unwrap();
+        assert!(fmu.set(reference("energy"), 1.0).is_err(), "a calculated output");
+        fmu.enter_initialization(0.0).unwrap();
+        fmu.exit_initialization().unwrap();
+        assert_eq!(fmu.get(reference("m_a")).unwrap(), 6.0);
+        let err = fmu.set(reference("m_a"), 5.0).unwrap_err().0;
+        assert!(err.contains("m_a (parameter) cannot be set in Step Mode"), "{err}");
+        fmu.set(reference("tau_1"), 0.3).unwrap();
+        assert!(fmu.set(reference("tau_1"), f64::NAN).unwrap_err().0.contains("not a finite"));
+        assert_eq!(fmu.do_step(0.0, 5e-3).unwrap(), 5e-3);
+        assert!(fmu.get(reference("phi_x")).unwrap() != 0.1, "the body moved");
+        fmu.reset();
+        assert_eq!(fmu.mode(), Mode::Instantiated);
+        assert_eq!(fmu.get(reference("m_a")).unwrap(), 4.59);
+        assert_eq!(fmu.get(reference("phi_x")).unwrap(), 0.0);
+        assert_eq!(fmu.get(reference("time")).unwrap(), 0.0);
+    }
+
+    #[test]
+    fn invalid_parameters_and_off_grid_steps_are_refused_with_the_reason() {
+        let mut fmu = Instance::new(&Params::default());
+        fmu.set(reference("l"), -0.5).unwrap();
+        fmu.enter_initialization(0.0).unwrap();
+        let err = fmu.exit_initialization().unwrap_err().0;
+        assert!(err.contains("`l` = -0.5"), "{err}");
+        let mut fmu = Instance::new(&Params::default());
+        fmu.enter_initialization(2.0).unwrap();
+        fmu.exit_initialization().unwrap();
+        assert!(fmu.do_step(2.0, 2.5e-3).unwrap_err().0.contains("whole number"));
+        assert!(fmu.do_step(1.0, 1e-3).unwrap_err().0.contains("the FMU is at t = 2 s"));
+        assert!(fmu.get(99).unwrap_err().0.contains("value reference 99"));
+        assert_eq!(fmu.do_step(2.0, 1e-3).unwrap(), 2.001);
+    }
+
+    #[test]
+    fn a_held_push_moves_the_robot() {
+        let run = |push: f64| {
+            let mut fmu = Instance::new(&Params::default());
+            fmu.enter_initialization(0.0).unwrap();
+            fmu.exit_initialization().unwrap();
+            fmu.set(reference("push_x"), push).unwrap();
+            fmu.do_step(0.0, 0.1).unwrap();
+            fmu.get(reference("phi_y")).unwrap()
+        };
+        assert_eq!(run(0.0), 0.0, "upright at rest stays");
+        assert!(run(20.0) > 1e-3, "a push towards +x at 0.5 m tilts the top towards +x");
+    }
+}

@@ -169,3 +169,38 @@ pub const VARIABLES: [Variable; 34] = [
     var("friction_ball", Kind::FrictionBall, "N.s/m", "Viscous friction of the ball"),
     var("friction_body", Kind::FrictionBody, "N.m.s/rad", "Viscous friction of the body"),
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_robot_parameter_is_named_after_its_params_field() {
+        // Field i holds i + 1: the TOML key that holds it must be the variable's name.
+        let numbered = Params::from_array(std::array::from_fn(|i| (i + 1) as f64));
+        let table = toml::Table::try_from(numbered).expect("params as a table");
+        let robot: Vec<_> = VARIABLES
+            .iter()
+            .filter_map(|v| match v.kind {
+                Kind::Robot(i) => Some((v.name, i)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(robot.len(), table.len(), "one variable per parameter");
+        for (name, i) in robot {
+            assert_eq!(table[name].as_float(), Some((i + 1) as f64), "{name}");
+        }
+    }
+
+    #[test]
+    fn names_are_unique_and_units_declared() {
+        let mut names: Vec<_> = VARIABLES.iter().map(|v| v.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), VARIABLES.len());
+        let units: Vec<_> = crate::description::UNITS.iter().map(|u| u.0).collect();
+        for v in &VARIABLES {
+            assert!(units.contains(&v.unit), "{} has undeclared unit {}", v.name, v.unit);
+        }
+    }
+}
