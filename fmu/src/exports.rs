@@ -290,7 +290,15 @@ pub extern "C" fn fmi3Terminate(instance: *mut c_void) -> c_int {
 /// `fmi3Reset`: back to the start values, instantiated.
 #[unsafe(no_mangle)]
 pub extern "C" fn fmi3Reset(instance: *mut c_void) -> c_int {
-    change_mode(instance, "fmi3Reset", |i| Ok(i.reset()), "reset")
+    change_mode(
+        instance,
+        "fmi3Reset",
+        |i| {
+            i.reset();
+            Ok(())
+        },
+        "reset",
+    )
 }
 
 /// `fmi3GetFloat64` (scalars: one value per reference).

@@ -4,11 +4,11 @@
 //! Built as a shared library (`cdylib`, the FMU's binary) and as a Rust library (`rlib`) that
 //! `ballbot fmu export` uses to write the model description from the same variable table.
 //!
-//! - [`variables`]: the variables (names, units, causality), one table for both sides;
-//! - [`description`]: `modelDescription.xml`;
-//! - [`instance`]: the Co-Simulation state machine around the plant;
-//! - [`logger`]: the importer's logger and the log categories;
-//! - [`exports`]: every fmi3 function.
+//! - [`variables`] has the variables (names, units, causality), one table for both sides;
+//! - [`description`] writes `modelDescription.xml`;
+//! - [`instance`] is the Co-Simulation state machine around the plant;
+//! - [`logger`] holds the importer's logger and the log categories;
+//! - [`exports`] has every fmi3 function.
 
 pub mod description;
 pub mod exports;
