@@ -219,6 +219,47 @@ fn a_communication_step_off_the_internal_grid_is_an_error_the_logger_explains() 
     assert_eq!(out["unknown_category"], 3, "an unknown category is refused");
 }
 
+/// `ballbot fmu simulate` and FMPy's `simulate_fmu` of `fmu` with the inputs of `csv` (1 s,
+/// 10 ms): the largest difference of any output at any row.
+fn simulate_against_fmpy(dir: &TestDir, fmu: &Path, csv: &str) -> f64 {
+    let input = dir.join("in.csv");
+    std::fs::write(&input, csv).unwrap();
+    let ours = dir.join("ours.csv");
+    let mut command = ballbot();
+    command.args(["fmu", "simulate"]).arg(fmu).args(["--step", "0.01", "--stop", "1"]);
+    command.arg("--input").arg(&input).arg("--out").arg(&ours);
+    let printed = ok(command.output().unwrap(), "ballbot fmu simulate");
+    assert!(printed.contains("101 rows of 11 outputs"), "{printed}");
+    let fmpy = fmpy_check("simulate", fmu, &[input.to_str().unwrap(), "1", "0.01"]);
+    let text = std::fs::read_to_string(&ours).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 101);
+    let mut worst = 0.0f64;
+    for (column, name) in header.iter().enumerate() {
+        let theirs = fmpy[*name].as_array().unwrap_or_else(|| panic!("FMPy has no {name}"));
+        assert_eq!(theirs.len(), rows.len(), "{name}");
+        for (row, value) in rows.iter().zip(theirs) {
+            worst = worst.max((row[column] - value.as_f64().unwrap()).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn fmu_simulate_gives_fmpy_s_output() {
+    let Some((dir, fmu)) = exported_for_fmpy("fmu-simulate", "plant.fmu") else { return };
+    let held = "time,tau_1,tau_2,tau_3\n0,0.1,0.2,-0.1\n1,0.1,0.2,-0.1\n";
+    assert_eq!(simulate_against_fmpy(&dir, &fmu, held), 0.0, "constant inputs: bit for bit");
+    // Between the rows both interpolate the inputs linearly, each in its own floating-point
+    // order: the inputs differ in their last bits, the outputs by ~1e-14.
+    let ramps = "time,tau_1,tau_2,tau_3\n0,0.1,0.2,-0.1\n0.5,0.3,-0.2,0.1\n1,0,0,0\n";
+    let worst = simulate_against_fmpy(&dir, &fmu, ramps);
+    assert!(worst > 0.0 && worst < 1e-12, "interpolated inputs: worst difference {worst:e}");
+}
+
 fn info(fmu: &Path) -> Output {
     ballbot().args(["fmu", "info"]).arg(fmu).output().unwrap()
 }
@@ -276,6 +317,12 @@ fn fmu_info_lists_the_variables_of_ours_and_of_a_pythonfmu3_fmu() {
         .map(|(n, c)| ("Float64".to_owned(), n.to_string(), c.to_string()))
         .collect();
     assert_eq!(rows, expected, "{printed}");
+    // Its binary needs libpython loaded by the importer, which `ballbot` does not have.
+    let mut command = ballbot();
+    command.args(["fmu", "simulate"]).arg(dir.join("Gain.fmu"));
+    command.args(["--step", "0.1", "--stop", "1", "--out"]).arg(dir.join("gain.csv"));
+    let err = refused(command.output().unwrap());
+    assert!(err.contains("Gain.so") && err.contains("undefined symbol"), "{err}");
 }
 
 /// A zip archive at `path` holding `files`.

@@ -6,6 +6,9 @@
   steps FMU IN_JSON      FMU3Slave: the start values, then one doStep per row of torques;
                          the 10 states after each step as IEEE-754 bit patterns
   parameters FMU         the start values FMPy reads for the FMU's parameters, with units
+  simulate FMU IN_CSV STOP STEP
+                         fmpy.simulate_fmu with IN_CSV's inputs to STOP, output every STEP:
+                         each output column, time first
   log FMU                a communication step that is not a whole number of internal steps:
                          the status FMPy raises and what the FMU logged; the same with
                          logStatusError switched off; an unknown category
@@ -81,6 +84,16 @@ def parameters(path):
             for v in md.modelVariables if v.causality == "parameter"}
 
 
+def simulate(path, input_csv, stop, step):
+    from contextlib import redirect_stdout
+    from fmpy.util import read_csv
+    # FMPy prints its warnings (inputs the file does not give) to stdout: keep it for the JSON.
+    with redirect_stdout(sys.stderr):
+        result = simulate_fmu(path, stop_time=stop, output_interval=step,
+                              input=read_csv(input_csv))
+    return {name: [float(v) for v in result[name]] for name in result.dtype.names}
+
+
 def log(path):
     messages = []
 
@@ -124,6 +137,8 @@ if __name__ == "__main__":
     elif command == "steps":
         with open(sys.argv[3]) as f:
             out = steps(path, json.load(f))
+    elif command == "simulate":
+        out = simulate(path, sys.argv[3], float(sys.argv[4]), float(sys.argv[5]))
     elif command == "parameters":
         out = parameters(path)
     else:
