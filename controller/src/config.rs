@@ -144,11 +144,23 @@ impl Default for EcbfConfig {
 }
 
 /// The scenario's `[safety]` table: a safety filter for whatever controller is active.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SafetyConfig {
     /// What the filter keeps (default `"off"`).
     pub filter: SafetyMode,
+    /// The obstacle barrier's rate `lambda` \[1/s\]: all four roots of its exponential CBF
+    /// at `-lambda` ([`crate::ecbf::obstacle`]). Ours, default 4, measured on scenario 3
+    /// (`cli/tests/obstacle_barrier.rs`): with 2 the barrier slows HSMC-ESO's arrival by 4 s
+    /// (27.3 against 23.4 s), with 1 it fights the reference; with 4 arrival is 23.5 s and a
+    /// 10 N push at the closest approach keeps the footprint clear.
+    pub obstacle_rate: f64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self { filter: SafetyMode::Off, obstacle_rate: 4.0 }
+    }
 }
 
 /// What `[safety] filter` projects every command onto.
@@ -162,24 +174,28 @@ pub enum SafetyMode {
     /// command, whatever the controller (a built-in law, an `exec`'d or attached one).
     #[serde(rename = "tilt")]
     Tilt,
-    /// The tilt barrier and an in-loop obstacle barrier: not built yet, refused by
-    /// [`SafetyConfig::validate`].
+    /// The tilt barrier and the in-loop obstacle barrier on the flat output
+    /// ([`crate::ecbf::obstacle`]), whose half-planes come with every reference.
     #[serde(rename = "tilt+obstacles")]
     TiltObstacles,
 }
 
-impl SafetyConfig {
-    /// Refuses what is not built yet.
-    pub fn validate(&self) -> Result<(), ControlError> {
-        if self.filter == SafetyMode::TiltObstacles {
-            return Err(ControlError::NotAvailable {
-                field: "safety.filter",
-                value: "tilt+obstacles",
-                reason: "the in-loop obstacle barrier is not built; use \"tilt\" (with \
-                         [planner] tracking_margin for the obstacles) or \"off\"",
-            });
+impl SafetyMode {
+    /// The name scenario files use (`off`, `tilt`, `tilt+obstacles`); the same as its serde
+    /// name.
+    pub fn name(self) -> &'static str {
+        match self {
+            SafetyMode::Off => "off",
+            SafetyMode::Tilt => "tilt",
+            SafetyMode::TiltObstacles => "tilt+obstacles",
         }
-        Ok(())
+    }
+}
+
+impl SafetyConfig {
+    /// A positive finite `obstacle_rate`.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        positive(&[("safety.obstacle_rate", self.obstacle_rate)])
     }
 }
 

@@ -16,16 +16,6 @@ pub enum ControlError {
         /// The rule it breaks.
         rule: &'static str,
     },
-    /// A setting asks for something not built yet.
-    #[error("`{field}` = \"{value}\" is not available yet: {reason}")]
-    NotAvailable {
-        /// The setting, as spelled in the scenario.
-        field: &'static str,
-        /// Its value.
-        value: &'static str,
-        /// What is missing and what to use instead.
-        reason: &'static str,
-    },
     /// The control period is not a finite positive number of seconds.
     #[error("control period {0} s is invalid: must be finite and > 0")]
     InvalidPeriod(f64),
@@ -55,6 +45,12 @@ pub enum ControlError {
         /// The value found.
         value: f64,
     },
+    /// A reference names more obstacle half-planes than it carries.
+    #[error(
+        "reference.obstacle_count = {0} is more than the {rows} half-planes a reference carries",
+        rows = crate::io::OBSTACLE_ROWS
+    )]
+    TooManyObstacles(usize),
     /// The HSMC's input gain `k_alpha g1 + k_beta g2` (Eq. 48) vanished at this estimate.
     #[error("HSMC input gain k_alpha g1 + k_beta g2 = {0} is too small at this estimate")]
     SingularInputGain(f64),

@@ -8,7 +8,18 @@
 //!           -Omega tau_v <= tau_max        (rows R+3..R+6)
 //! ```
 //!
-//! `R` is 1 for the paper's cone and `K` for the polygon ([`crate::ecbf`]). If the nominal
+//! `R` is 1 for the paper's cone and `K` for the polygon ([`crate::ecbf`]), plus, with
+//! `[safety] filter = "tilt+obstacles"`, the obstacle rows ([`crate::ecbf::obstacle`]) last.
+//! Those are soft: they share one slack `e >= 0` with the exact (L1) penalty `w e`,
+//!
+//! ```text
+//! a_k . tau_v + e >= c_k   (obstacle rows),   e >= 0,   cost + OBSTACLE_PENALTY e
+//! ```
+//!
+//! so that `e = 0` (the rows hold exactly) whenever a torque within the limit meets them with
+//! the tilt rows (the penalty exceeds every multiplier such a solution has), and otherwise the
+//! tilt rows and the limit stay hard while the obstacle rows give
+//! ([`Filtered::relaxed_obstacles`]). If the nominal
 //! `tau_n` satisfies every row it is the QP's answer and is returned as it is, without a solve.
 //! Otherwise Clarabel solves it; Clarabel's form is `A x + s = b`, `s >= 0`, so the rows above
 //! are stored as `A = [-a (-1); Omega (0); -Omega (0)]`, `b = [-c; tau_max; tau_max]`, and its
@@ -60,6 +71,8 @@ pub enum FilterOutcome {
         /// What the nominal command lacked of the barrier rows, `max_k c_k - a_k . tau_n`
         /// (<= 0 when only a torque limit was violated).
         deficit: f64,
+        /// The obstacle rows' slack `e >= 0` (0 when they held).
+        relaxed: f64,
     },
     /// Infeasible or failed; the nominal command is passed on.
     Fallback {
@@ -90,7 +103,21 @@ impl Filtered {
             FilterOutcome::Fallback { .. } => true,
         }
     }
+
+    /// Whether the obstacle rows were relaxed (their slack beyond the solver's accuracy).
+    pub fn relaxed_obstacles(&self) -> bool {
+        matches!(self.outcome, FilterOutcome::Solved { relaxed, .. } if relaxed > RELAXED_BEYOND)
+    }
 }
+
+/// The exact penalty `w` of the obstacle rows' slack: above every multiplier of a solution
+/// that meets them (a multiplier `z` moves the torque by `|a| z`, `|a|` of order 100 for the
+/// paper's robot, so `z <= 1` covers a change far beyond the torque limit).
+const OBSTACLE_PENALTY: f64 = 100.0;
+
+/// A slack of the obstacle rows above this counts as relaxed (the solver's tolerances are
+/// 1e-10).
+const RELAXED_BEYOND: f64 = 1e-6;
 
 /// The rows of the torque limit after the barrier's.
 const LIMIT_ROWS: usize = 6;
@@ -100,20 +127,25 @@ const LIMIT_ROWS: usize = 6;
 /// otherwise the whole QP is solved. Of 16 rows one or two are active at a time.
 const SUBSET_ROWS: usize = 3;
 
-/// One Clarabel solver set up once for a number of barrier rows and the torque limit, its data
-/// overwritten in place at every solve.
+/// One Clarabel solver set up once for a number of barrier rows (the last `soft` of them
+/// sharing the penalised slack) and the torque limit, its data overwritten in place at every
+/// solve.
 struct Qp {
     solver: Option<DefaultSolver<f64>>,
+    /// How many of the barrier rows (the last) are soft.
+    soft: usize,
     /// `A`'s entries, column-major over every row (zeros stored).
     a: Vec<f64>,
     b: Vec<f64>,
     q: Vec<f64>,
 }
 
-/// A solved QP: the torques, the barrier rows' violation and the multipliers in row order.
+/// A solved QP: the torques, the barrier rows' violation, the soft rows' slack and the
+/// multipliers in row order.
 struct Solution<'s> {
     x: [f64; 3],
     violation: f64,
+    relaxed: f64,
     z: &'s [f64],
 }
 
@@ -121,13 +153,19 @@ impl Qp {
     fn new(
         torque: &TorqueMap,
         relaxation: Option<f64>,
-        barriers: usize,
+        (barriers, soft): (usize, usize),
         settings: &DefaultSettings<f64>,
     ) -> Self {
-        let rows = barriers + LIMIT_ROWS;
-        let n = if relaxation.is_some() { 4 } else { 3 };
-        let mut qp =
-            Self { solver: None, a: vec![0.0; rows * n], b: vec![0.0; rows], q: vec![0.0; n] };
+        let slack_row = usize::from(soft > 0);
+        let rows = barriers + LIMIT_ROWS + slack_row;
+        let n = 3 + usize::from(relaxation.is_some()) + slack_row;
+        let mut qp = Self {
+            solver: None,
+            soft,
+            a: vec![0.0; rows * n],
+            b: vec![0.0; rows],
+            q: vec![0.0; n],
+        };
         let omega = torque.omega();
         for j in 0..3 {
             for i in 0..3 {
@@ -136,11 +174,20 @@ impl Qp {
             }
         }
         if relaxation.is_some() {
-            for k in 0..barriers {
+            for k in 0..barriers - soft {
                 qp.a[3 * rows + k] = -1.0;
             }
         }
-        for bound in &mut qp.b[barriers..] {
+        if soft > 0 {
+            // The soft rows' slack, its column last: a_k . tau + e >= c_k and -e <= 0.
+            let column = (n - 1) * rows;
+            for k in barriers - soft..barriers {
+                qp.a[column + k] = -1.0;
+            }
+            qp.a[column + rows - 1] = -1.0;
+            qp.q[n - 1] = OBSTACLE_PENALTY;
+        }
+        for bound in &mut qp.b[barriers..barriers + LIMIT_ROWS] {
             *bound = torque.tau_max();
         }
         qp.solver = qp.set_up(relaxation, settings);
@@ -160,6 +207,9 @@ impl Qp {
         let mut p = CscMatrix::identity(n);
         if let Some(rho) = relaxation {
             p.nzval[3] = rho;
+        }
+        if self.soft > 0 {
+            p.nzval[n - 1] = 0.0; // the soft rows' slack costs linearly
         }
         let cones = [NonnegativeConeT(m)];
         DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, settings.clone()).ok()
@@ -190,12 +240,14 @@ impl Qp {
         solver.solve();
         let solution = &solver.solution;
         let x = [solution.x[0], solution.x[1], solution.x[2]];
-        let violation = if self.q.len() == 4 { solution.x[3].max(0.0) } else { 0.0 };
+        let tilt_slacks = self.q.len() - 3 - usize::from(self.soft > 0);
+        let violation = if tilt_slacks == 1 { solution.x[3].max(0.0) } else { 0.0 };
+        let relaxed = if self.soft > 0 { solution.x[self.q.len() - 1].max(0.0) } else { 0.0 };
         match solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved
-                if x.iter().all(|v| v.is_finite()) && violation.is_finite() =>
+                if x.iter().all(|v| v.is_finite()) && (violation + relaxed).is_finite() =>
             {
-                Ok(Solution { x, violation, z: &solution.z })
+                Ok(Solution { x, violation, relaxed, z: &solution.z })
             }
             status => Err(status),
         }
@@ -207,10 +259,13 @@ pub struct SafetyFilter {
     torque: TorqueMap,
     relaxation: Option<f64>,
     barriers: usize,
+    /// How many of the barrier rows (the last) are the soft obstacle rows.
+    soft: usize,
     settings: DefaultSettings<f64>,
     /// Every barrier row.
     full: Qp,
-    /// The [`SUBSET_ROWS`] rows the nominal violates most, for a polygon with more rows.
+    /// The [`SUBSET_ROWS`] tilt rows the nominal violates most and every soft row, for a
+    /// polygon with more rows.
     subset: Option<Qp>,
     /// The rows the subset took, most violated first.
     chosen: Vec<usize>,
@@ -219,13 +274,14 @@ pub struct SafetyFilter {
 }
 
 impl SafetyFilter {
-    /// A filter for the torque map (and its limit) `torque` with `barriers` barrier rows;
-    /// `relaxation` is the weight `rho` of the rows' violation (`None`: the hard QP). Validated
-    /// by the caller.
+    /// A filter for the torque map (and its limit) `torque` with `barriers` barrier rows, the
+    /// last `soft` of them the soft obstacle rows; `relaxation` is the weight `rho` of the tilt
+    /// rows' violation (`None`: the hard QP). Validated by the caller.
     pub fn new(
         torque: TorqueMap,
         relaxation: Option<f64>,
         barriers: usize,
+        soft: usize,
     ) -> Result<Self, ControlError> {
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
@@ -241,7 +297,7 @@ impl SafetyFilter {
                 value: torque.tau_max(),
                 rule: "QP solver settings rejected",
             })?;
-        let filter = Self::with_settings(torque, relaxation, barriers, settings);
+        let filter = Self::with_settings(torque, relaxation, (barriers, soft), settings);
         if filter.full.solver.is_none()
             || filter.subset.as_ref().is_some_and(|s| s.solver.is_none())
         {
@@ -257,21 +313,22 @@ impl SafetyFilter {
     fn with_settings(
         torque: TorqueMap,
         relaxation: Option<f64>,
-        barriers: usize,
+        (barriers, soft): (usize, usize),
         settings: DefaultSettings<f64>,
     ) -> Self {
-        let full = Qp::new(&torque, relaxation, barriers, &settings);
-        let subset =
-            (barriers > SUBSET_ROWS).then(|| Qp::new(&torque, relaxation, SUBSET_ROWS, &settings));
+        let full = Qp::new(&torque, relaxation, (barriers, soft), &settings);
+        let subset = (barriers - soft > SUBSET_ROWS)
+            .then(|| Qp::new(&torque, relaxation, (SUBSET_ROWS + soft, soft), &settings));
         Self {
             torque,
             relaxation,
             barriers,
+            soft,
             settings,
             full,
             subset,
             chosen: Vec::with_capacity(barriers),
-            multipliers: vec![0.0; barriers + LIMIT_ROWS],
+            multipliers: vec![0.0; barriers + LIMIT_ROWS + usize::from(soft > 0)],
         }
     }
 
@@ -280,7 +337,8 @@ impl SafetyFilter {
         &self.torque
     }
 
-    /// The multipliers `z` of the last solve, in row order (barrier rows, then the limit's).
+    /// The multipliers `z` of the last solve, in row order (barrier rows, then the limit's,
+    /// then the soft rows' slack's when there are soft rows).
     pub fn multipliers(&self) -> &[f64] {
         &self.multipliers
     }
@@ -298,12 +356,12 @@ impl SafetyFilter {
             Some(answer) => Ok(answer),
             None => self.full.solve(nominal, barrier.iter()).map(|s| {
                 self.multipliers.copy_from_slice(s.z);
-                (s.x, s.violation)
+                (s.x, s.violation, s.relaxed)
             }),
         };
         match answer {
-            Ok((x, violation)) => {
-                let outcome = FilterOutcome::Solved { violation, deficit };
+            Ok((x, violation, relaxed)) => {
+                let outcome = FilterOutcome::Solved { violation, deficit, relaxed };
                 Filtered { tau_v: x, outcome }
             }
             Err(status) => {
@@ -312,36 +370,39 @@ impl SafetyFilter {
         }
     }
 
-    /// The QP on the rows the nominal violates most, if its answer meets every row (then it is
-    /// the whole QP's answer, and the multipliers of the rows left out are 0).
+    /// The QP on the tilt rows the nominal violates most and every soft row, if its answer
+    /// meets every tilt row (then it is the whole QP's answer, and the multipliers of the rows
+    /// left out are 0).
     fn solve_subset(
         &mut self,
         nominal: &[f64; 3],
         barrier: &[BarrierRow],
         lack: &impl Fn(&BarrierRow) -> f64,
-    ) -> Option<([f64; 3], f64)> {
+    ) -> Option<([f64; 3], f64, f64)> {
         let subset = self.subset.as_mut()?;
+        let tilt = self.barriers - self.soft;
         self.chosen.clear();
-        self.chosen.extend(0..barrier.len());
+        self.chosen.extend(0..tilt);
         // Most violated first; ties by index, so the choice depends on the data alone.
         self.chosen.sort_unstable_by(|&i, &j| {
             lack(&barrier[j]).total_cmp(&lack(&barrier[i])).then(i.cmp(&j))
         });
         self.chosen.truncate(SUBSET_ROWS);
+        self.chosen.extend(tilt..self.barriers);
         let s = subset.solve(nominal, self.chosen.iter().map(|&k| &barrier[k])).ok()?;
         let meets = |b: &BarrierRow| {
             let lhs: f64 = b.a.iter().zip(&s.x).map(|(a, t)| a * t).sum();
             lhs + s.violation >= b.c - 1e-9 * (1.0 + b.c.abs())
         };
-        if !barrier.iter().all(meets) {
+        if !barrier[..tilt].iter().all(meets) {
             return None;
         }
         self.multipliers.fill(0.0);
         for (i, &k) in self.chosen.iter().enumerate() {
             self.multipliers[k] = s.z[i];
         }
-        self.multipliers[self.barriers..].copy_from_slice(&s.z[SUBSET_ROWS..]);
-        Some((s.x, s.violation))
+        self.multipliers[self.barriers..].copy_from_slice(&s.z[self.chosen.len()..]);
+        Some((s.x, s.violation, s.relaxed))
     }
 }
 
@@ -349,7 +410,8 @@ impl Clone for SafetyFilter {
     /// A filter with the same settings and solvers of its own (a Clarabel solver is not
     /// `Clone`); every answer depends on its step's data alone, so the copy answers alike.
     fn clone(&self) -> Self {
-        Self::with_settings(self.torque, self.relaxation, self.barriers, self.settings.clone())
+        let rows = (self.barriers, self.soft);
+        Self::with_settings(self.torque, self.relaxation, rows, self.settings.clone())
     }
 }
 
@@ -377,9 +439,9 @@ mod tests {
         let torque = TorqueMap::new(&Params::default(), 10.0);
         for relaxation in [None, Some(100.0)] {
             let fresh = |nominal: [f64; 3], c| {
-                SafetyFilter::new(torque, relaxation, 2).unwrap().filter(&nominal, &rows(c))
+                SafetyFilter::new(torque, relaxation, 2, 0).unwrap().filter(&nominal, &rows(c))
             };
-            let mut reused = SafetyFilter::new(torque, relaxation, 2).unwrap();
+            let mut reused = SafetyFilter::new(torque, relaxation, 2, 0).unwrap();
             for (i, &c) in [5.0, 40.0, -3.0, 12.5, 80.0, 5.0].iter().enumerate() {
                 let nominal = [0.3 * i as f64, -0.2, 0.1];
                 let answer = reused.filter(&nominal, &rows(c));

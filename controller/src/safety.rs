@@ -1,18 +1,23 @@
 //! The tilt safety filter as one component: a command in, the safe command out, for any law
-//! (the built-in ones, and through `[safety] filter`, a user's controller).
+//! (the built-in ones, and through `[safety] filter`, a user's controller); with
+//! `filter = "tilt+obstacles"` the obstacle rows of [`crate::ecbf::obstacle`] join the tilt
+//! rows in the same QP.
 
 use crate::ControlError;
-use crate::config::{ControllerConfig, EcbfConfig};
+use crate::config::{ControllerConfig, EcbfConfig, SafetyConfig, SafetyMode};
+use crate::ecbf::obstacle::ObstacleBarrier;
 use crate::ecbf::{BarrierRow, Ecbf};
-use crate::io::{Estimate, flags};
+use crate::io::{Estimate, HalfPlane, OBSTACLE_ROWS, flags};
 use crate::qp::{FilterOutcome, SafetyFilter};
 use crate::torque::TorqueMap;
 use model::Params;
 
-/// The barrier's rows and the QP that projects a command onto them.
+/// The barrier's rows and the QP that projects a command onto them: the tilt rows, then (with
+/// the obstacle barrier) [`OBSTACLE_ROWS`] obstacle rows.
 #[derive(Clone, Debug)]
 pub struct TiltFilter {
     ecbf: Ecbf,
+    obstacles: Option<ObstacleBarrier>,
     qp: SafetyFilter,
     rows: Vec<BarrierRow>,
 }
@@ -25,7 +30,8 @@ pub struct SafeCommand {
     /// Their wheel torques `Omega tau_v` (Eq. 13) \[N m\].
     pub tau: [f64; 3],
     /// [`flags::SAFETY_FILTERED`] when the filter changed the command, [`flags::QP_FALLBACK`]
-    /// when its QP was infeasible (the command is then passed on as it was).
+    /// when its QP was infeasible (the command is then passed on as it was),
+    /// [`flags::OBSTACLE_RELAXED`] when the obstacle rows were relaxed.
     pub flags: u64,
 }
 
@@ -34,7 +40,8 @@ pub struct SafeCommand {
 pub struct Projected {
     /// The safe virtual torques (before the torque map's saturation).
     pub tau_v: [f64; 3],
-    /// [`flags::QP_ACTIVE`] and [`flags::QP_FALLBACK`] as they apply.
+    /// [`flags::QP_ACTIVE`], [`flags::QP_FALLBACK`] and [`flags::OBSTACLE_RELAXED`] as they
+    /// apply.
     pub flags: u64,
 }
 
@@ -47,24 +54,55 @@ impl TiltFilter {
         config: &EcbfConfig,
         torque: &TorqueMap,
     ) -> Result<Self, ControlError> {
-        let ecbf = Ecbf::new(params, theta_max, config, torque)?;
-        let rows = vec![BarrierRow::default(); ecbf.row_count()];
-        let qp = SafetyFilter::new(*torque, config.relaxation_weight, rows.len())?;
-        Ok(Self { ecbf, qp, rows })
+        Self::with_obstacles(params, theta_max, config, torque, None)
     }
 
-    /// The filter of the run's `[safety]` table for a controller configured as `config` (its
-    /// `theta_max`, `tau_max` and `[controller.ecbf]`).
-    pub fn of_run(params: &Params, config: &ControllerConfig) -> Result<Self, ControlError> {
+    fn with_obstacles(
+        params: &Params,
+        theta_max: f64,
+        config: &EcbfConfig,
+        torque: &TorqueMap,
+        obstacles: Option<ObstacleBarrier>,
+    ) -> Result<Self, ControlError> {
+        let ecbf = Ecbf::new(params, theta_max, config, torque)?;
+        let soft = if obstacles.is_some() { OBSTACLE_ROWS } else { 0 };
+        let rows = vec![BarrierRow::default(); ecbf.row_count() + soft];
+        let qp = SafetyFilter::new(*torque, config.relaxation_weight, rows.len(), soft)?;
+        Ok(Self { ecbf, obstacles, qp, rows })
+    }
+
+    /// The filter of the run's `[safety]` table `safety` for a controller configured as
+    /// `config` (its `theta_max`, `tau_max` and `[controller.ecbf]`); `None` when it is off.
+    pub fn of_run(
+        params: &Params,
+        config: &ControllerConfig,
+        safety: &SafetyConfig,
+    ) -> Result<Option<Self>, ControlError> {
+        safety.validate()?;
         let torque = TorqueMap::new(params, config.tau_max);
-        Self::new(params, config.theta_max, &config.ecbf, &torque)
+        let obstacles = match safety.filter {
+            SafetyMode::Off => return Ok(None),
+            SafetyMode::Tilt => None,
+            SafetyMode::TiltObstacles => Some(ObstacleBarrier::new(params, safety.obstacle_rate)),
+        };
+        Self::with_obstacles(params, config.theta_max, &config.ecbf, &torque, obstacles).map(Some)
+    }
+
+    /// The obstacle barrier, when the filter keeps the obstacles.
+    pub fn obstacle_barrier(&self) -> Option<&ObstacleBarrier> {
+        self.obstacles.as_ref()
     }
 
     /// The run's `[safety]` filter applied to a controller's command `tau_v` at the estimate
-    /// the command was computed from.
-    pub fn filter_command(&mut self, est: &Estimate, tau_v: &[f64; 3]) -> SafeCommand {
-        let projected = self.project(est, tau_v);
-        let mut bits = projected.flags & flags::QP_FALLBACK;
+    /// the command was computed from and the obstacle half-planes of its reference.
+    pub fn filter_command(
+        &mut self,
+        est: &Estimate,
+        obstacles: &[HalfPlane],
+        tau_v: &[f64; 3],
+    ) -> SafeCommand {
+        let projected = self.project_with(est, obstacles, tau_v);
+        let mut bits = projected.flags & (flags::QP_FALLBACK | flags::OBSTACLE_RELAXED);
         if projected.flags & flags::QP_ACTIVE != 0 {
             bits |= flags::SAFETY_FILTERED;
         }
@@ -72,11 +110,31 @@ impl TiltFilter {
         SafeCommand { tau_v: projected.tau_v, tau, flags: bits }
     }
 
-    /// The safe command closest to `nominal` at the estimate `est`.
+    /// The safe command closest to `nominal` at the estimate `est` (the tilt rows only: a
+    /// law's own filter).
     pub fn project(&mut self, est: &Estimate, nominal: &[f64; 3]) -> Projected {
-        self.ecbf.rows(est, nominal, &mut self.rows);
+        self.project_with(est, &[], nominal)
+    }
+
+    /// The safe command closest to `nominal` at the estimate `est` with the obstacle rows of
+    /// `obstacles` (ignored without the obstacle barrier).
+    fn project_with(
+        &mut self,
+        est: &Estimate,
+        obstacles: &[HalfPlane],
+        nominal: &[f64; 3],
+    ) -> Projected {
+        let tilt_rows = self.ecbf.row_count();
+        let (tilt, obstacle) = self.rows.split_at_mut(tilt_rows);
+        self.ecbf.rows(est, nominal, tilt);
+        if let Some(barrier) = &self.obstacles {
+            barrier.rows(est, obstacles, obstacle);
+        }
         let filtered = self.qp.filter(nominal, &self.rows);
         let mut bits = 0;
+        if filtered.relaxed_obstacles() {
+            bits |= flags::OBSTACLE_RELAXED;
+        }
         if matches!(filtered.outcome, FilterOutcome::Solved { .. }) {
             bits |= flags::QP_ACTIVE;
         }

@@ -96,7 +96,7 @@ fn check(rho: Option<f64>, form: BarrierForm) {
             continue;
         };
         let polygon = ecbf.polygon().map(|p| (p.sides(), p.braking()));
-        let mut filter = SafetyFilter::new(torque, rho, ecbf.row_count()).unwrap();
+        let mut filter = SafetyFilter::new(torque, rho, ecbf.row_count(), 0).unwrap();
         let mut est = Estimate::default();
         est.q[2] = rng.uniform(-0.11, 0.11);
         est.q[3] = rng.uniform(-0.11, 0.11);

@@ -4,18 +4,28 @@
 //! (`controller::safety::TiltFilter`), before the command is sent.
 
 use bus::samples::Admission;
-use controller::config::{BarrierForm, ControllerConfig, EcbfConfig, SafetyMode};
+use controller::config::{BarrierForm, ControllerConfig, EcbfConfig, SafetyConfig, SafetyMode};
+use controller::io::HalfPlane;
 use controller::safety::TiltFilter;
-use controller::{ControlError, Estimate};
+use controller::{ControlError, Estimate, Reference};
 use model::Params;
 
-/// An admission with the robot, the barrier's settings and the filter `mode` of a run (every
-/// other field default), for the supervisor to complete.
-pub fn admission_fields(params: &Params, config: &ControllerConfig, mode: SafetyMode) -> Admission {
+/// An admission with the robot, the barrier's settings and the run's `[safety]` table
+/// `safety` (every other field default), for the supervisor to complete.
+pub fn admission_fields(
+    params: &Params,
+    config: &ControllerConfig,
+    safety: &SafetyConfig,
+) -> Admission {
     let ecbf = &config.ecbf;
     Admission {
         params: params.to_array(),
-        safety_filter: u64::from(mode != SafetyMode::Off),
+        safety_filter: match safety.filter {
+            SafetyMode::Off => 0,
+            SafetyMode::Tilt => 1,
+            SafetyMode::TiltObstacles => 2,
+        },
+        safety_obstacle_rate: safety.obstacle_rate,
         ecbf_form: match ecbf.form {
             BarrierForm::Polygon => 0,
             BarrierForm::Paper => 1,
@@ -38,7 +48,15 @@ pub fn params_of(admission: &Admission) -> Params {
 
 /// The filter an admission asks for, if any (the supervisor validated its settings).
 pub fn filter_of(admission: &Admission) -> Result<Option<TiltFilter>, ControlError> {
-    if admission.safety_filter == 0 {
+    let safety = SafetyConfig {
+        filter: match admission.safety_filter {
+            0 => SafetyMode::Off,
+            1 => SafetyMode::Tilt,
+            _ => SafetyMode::TiltObstacles,
+        },
+        obstacle_rate: admission.safety_obstacle_rate,
+    };
+    if safety.filter == SafetyMode::Off {
         return Ok(None);
     }
     let ecbf = EcbfConfig {
@@ -61,12 +79,24 @@ pub fn filter_of(admission: &Admission) -> Result<Option<TiltFilter>, ControlErr
     };
     let params = params_of(admission);
     params.validate()?;
-    TiltFilter::of_run(&params, &config).map(Some)
+    TiltFilter::of_run(&params, &config, &safety)
 }
 
 /// The controller's estimate of a bus estimate.
 pub fn estimate_of(e: &bus::samples::Estimate) -> Estimate {
     Estimate { q: e.q, dq: e.dq, disturbance: e.disturbance }
+}
+
+/// The obstacle half-planes of a bus reference (for the filter; the rest of the reference is
+/// the controller's own business).
+pub fn obstacles_of(r: &bus::samples::Reference) -> Reference {
+    let (obstacles, obstacle_count) = HalfPlane::rows_of(
+        r.obstacle_count,
+        &r.obstacle_normal,
+        &r.obstacle_offset,
+        &r.obstacle_speed,
+    );
+    Reference { obstacles, obstacle_count, ..Reference::default() }
 }
 
 #[cfg(test)]
@@ -80,22 +110,30 @@ mod tests {
         config.ecbf.sides = 12;
         config.ecbf.k = [400.0, 40.0];
         config.ecbf.relaxation_weight = Some(50.0);
-        let admission = Admission {
-            theta_max: config.theta_max,
-            tau_max: config.tau_max,
-            ..admission_fields(&params, &config, SafetyMode::Tilt)
-        };
-        assert_eq!(params_of(&admission), params);
-        let mut sent = filter_of(&admission).unwrap().expect("on");
-        let mut direct = TiltFilter::of_run(&params, &config).unwrap();
+        let wall = HalfPlane { normal: [1.0, 0.0], offset: 0.3, speed: 0.0 };
         let est = Estimate {
-            q: [0.0, 0.0, 0.05, -0.02, 0.0],
-            dq: [0.0, 0.0, 0.4, 0.3, 0.0],
+            q: [0.2, 0.0, 0.05, -0.02, 0.0],
+            dq: [0.5, 0.0, 0.4, 0.3, 0.0],
             ..Estimate::default()
         };
         let nominal = [2.0, -1.0, 0.1];
-        assert_eq!(sent.filter_command(&est, &nominal), direct.filter_command(&est, &nominal));
-        let off = admission_fields(&params, &config, SafetyMode::Off);
-        assert!(filter_of(&off).unwrap().is_none());
+        for filter in [SafetyMode::Tilt, SafetyMode::TiltObstacles] {
+            let safety = SafetyConfig { filter, obstacle_rate: 3.0 };
+            let admission = Admission {
+                theta_max: config.theta_max,
+                tau_max: config.tau_max,
+                ..admission_fields(&params, &config, &safety)
+            };
+            assert_eq!(params_of(&admission), params);
+            let mut sent = filter_of(&admission).unwrap().expect("on");
+            let mut direct = TiltFilter::of_run(&params, &config, &safety).unwrap().expect("on");
+            assert_eq!(
+                sent.filter_command(&est, &[wall], &nominal),
+                direct.filter_command(&est, &[wall], &nominal),
+                "{filter:?}"
+            );
+        }
+        let off = SafetyConfig { filter: SafetyMode::Off, ..SafetyConfig::default() };
+        assert!(filter_of(&admission_fields(&params, &config, &off)).unwrap().is_none());
     }
 }

@@ -18,7 +18,7 @@ use bus::{affinity, with_waiter};
 
 use crate::io::{Input, Limits, Output};
 use crate::join::{CONTROLLER_ROLE, Join, JoinError};
-use crate::safety::estimate_of;
+use crate::safety::{estimate_of, obstacles_of};
 use controller::safety::TiltFilter;
 
 /// A control law: one [`Output`] per [`Input`]. Written once, it runs in the lockstep with
@@ -129,7 +129,9 @@ impl<C: Controller> Node<'_, C> {
     /// The command of `output`, with its absent diagnostics derived, through the run's
     /// `[safety]` filter when it is on (the controller's torques are then the nominal ones).
     fn command(&mut self, input: &Input, output: &Output) -> Command {
-        let own_flags = output.flags & !(command_flags::IDLE | command_flags::SAFETY_FILTERED);
+        let reserved =
+            command_flags::IDLE | command_flags::SAFETY_FILTERED | command_flags::OBSTACLE_RELAXED;
+        let own_flags = output.flags & !reserved;
         let mut command = Command {
             header: Header::default(),
             tau_v: output.tau_v,
@@ -139,7 +141,12 @@ impl<C: Controller> Node<'_, C> {
             flags: own_flags,
         };
         if let Some(safety) = &mut self.safety {
-            let safe = safety.filter_command(&estimate_of(&input.estimate), &output.tau_v);
+            let obstacles = obstacles_of(&input.reference);
+            let safe = safety.filter_command(
+                &estimate_of(&input.estimate),
+                obstacles.obstacles(),
+                &output.tau_v,
+            );
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
         }

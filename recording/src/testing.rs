@@ -77,8 +77,18 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
         }
         .into(),
         Estimate { header: header(k, 4), q: a5(9), dq: a5(10), disturbance: a4(11) }.into(),
-        Reference { header: header(k, 5), q: a5(12), dq: a5(13), ddq: a5(14), tau_ff: a3(15) }
-            .into(),
+        Reference {
+            header: header(k, 5),
+            q: a5(12),
+            dq: a5(13),
+            ddq: a5(14),
+            tau_ff: a3(15),
+            obstacle_count: k % 5,
+            obstacle_normal: <[f64; 8]>::try_from(arr(8, 22)).unwrap(),
+            obstacle_offset: a4(23),
+            obstacle_speed: a4(24),
+        }
+        .into(),
         Command {
             header: header(k, 3),
             tau_v: a3(16),

@@ -150,7 +150,21 @@ pub struct Reference {
     pub ddq: [f64; 5],
     /// Feedforward virtual torques `[tau_x, tau_y, tau_z]` (Eq. 92) \[N m\].
     pub tau_ff: [f64; 3],
+    /// How many of the [`OBSTACLE_ROWS`] half-planes below are set (the nearest obstacles of
+    /// the reference's flat output, nearest first; 0 without obstacles).
+    pub obstacle_count: u64,
+    /// Outward unit normals `n` of the half-planes `n . p_F <= d` the flat output `p_F` must
+    /// keep, `[n_x, n_y]` per row.
+    pub obstacle_normal: [f64; 2 * OBSTACLE_ROWS],
+    /// Offsets `d` of the half-planes \[m\] (the obstacle's supporting line moved out by the
+    /// footprint radius).
+    pub obstacle_offset: [f64; OBSTACLE_ROWS],
+    /// Rates `d'` of the offsets \[m/s\] (0 for a static obstacle).
+    pub obstacle_speed: [f64; OBSTACLE_ROWS],
 }
+
+/// How many obstacle half-planes a [`Reference`] carries at most.
+pub const OBSTACLE_ROWS: usize = 4;
 
 /// Bits of [`Command::flags`].
 pub mod command_flags {
@@ -163,6 +177,9 @@ pub mod command_flags {
     /// The run's `[safety]` filter changed the controller's command (its QP was solved).
     /// Reserved: set only by the filter, never from a controller's own flags.
     pub const SAFETY_FILTERED: u64 = 1 << 62;
+    /// The run's `[safety]` filter could not keep every obstacle half-plane and relaxed them
+    /// (`filter = "tilt+obstacles"`). Reserved like [`SAFETY_FILTERED`].
+    pub const OBSTACLE_RELAXED: u64 = 1 << 61;
     /// The sender is not the active controller of the step and computed nothing (the
     /// supervisor ignores the command). Reserved: a controller's own flags never carry it.
     pub const IDLE: u64 = 1 << 63;
@@ -210,6 +227,9 @@ pub enum EventKind {
     /// Samples of a publisher that may not publish on their topic were refused (the first of
     /// each such publisher; see `bus::trust`).
     Foreign = 9,
+    /// The run's safety filter relaxed the obstacle barrier (the first step of each stretch of
+    /// commands flagged `OBSTACLE_RELAXED`).
+    ObstacleRelaxed = 10,
 }
 
 impl EventKind {
@@ -363,7 +383,7 @@ impl ControlRequest {
 /// Version of the controller protocol: the meaning of [`Estimate`], [`Reference`], [`Tick`],
 /// [`Command`], [`JoinRequest`] and [`Admission`] as a controller sees them. A controller
 /// announces the version it speaks when it joins; the supervisor admits only its own.
-pub const PROTOCOL_VERSION: u64 = 1;
+pub const PROTOCOL_VERSION: u64 = 2;
 
 /// Controller -> supervisor: a controller process asks to join the run (the first thing it
 /// does). Answered by an [`Admission`] addressed to `header.sender`.
@@ -428,9 +448,12 @@ pub struct Admission {
     pub takes_over: u64,
     /// The run's robot (Table 1), in `model::Params::to_array` order.
     pub params: [f64; 13],
-    /// The run's `[safety] filter`: 0 off, 1 the tilt barrier on every command of this
-    /// controller (applied by the `protocol` crate after the controller's step).
+    /// The run's `[safety] filter`: 0 off, 1 the tilt barrier, 2 the tilt and the obstacle
+    /// barriers on every command of this controller (applied by the `protocol` crate after the
+    /// controller's step; the obstacles come with each [`Reference`]).
     pub safety_filter: u64,
+    /// `[safety] obstacle_rate` \[1/s\] (with `safety_filter = 2`).
+    pub safety_obstacle_rate: f64,
     /// `[controller.ecbf] form`: 0 the polygon, 1 the paper's cone.
     pub ecbf_form: u64,
     /// `[controller.ecbf] sides`.
@@ -466,6 +489,7 @@ impl Default for Admission {
             takes_over: 0,
             params: [0.0; 13],
             safety_filter: 0,
+            safety_obstacle_rate: 0.0,
             ecbf_form: 0,
             ecbf_sides: 0,
             ecbf_k: [0.0; 2],
@@ -566,7 +590,10 @@ record!(PlantTruth, "ballbot.PlantTruth", {
     q: F64s, dq: F64s, tau: F64s, push: F64s, energy: F64, disturbance: F64s
 });
 record!(Estimate, "ballbot.Estimate", { q: F64s, dq: F64s, disturbance: F64s });
-record!(Reference, "ballbot.Reference", { q: F64s, dq: F64s, ddq: F64s, tau_ff: F64s });
+record!(Reference, "ballbot.Reference", {
+    q: F64s, dq: F64s, ddq: F64s, tau_ff: F64s, obstacle_count: U64, obstacle_normal: F64s,
+    obstacle_offset: F64s, obstacle_speed: F64s
+});
 record!(Command, "ballbot.Command", {
     tau_v: F64s, tau: F64s, nominal_tau_v: F64s, barrier: F64, flags: U64
 });
@@ -617,6 +644,7 @@ impl Record for Admission {
         f("takes_over", Value::U64(self.takes_over));
         f("params", Value::F64s(&self.params));
         f("safety_filter", Value::U64(self.safety_filter));
+        f("safety_obstacle_rate", Value::F64(self.safety_obstacle_rate));
         f("ecbf_form", Value::U64(self.ecbf_form));
         f("ecbf_sides", Value::U64(self.ecbf_sides));
         f("ecbf_k", Value::F64s(&self.ecbf_k));

@@ -6,7 +6,7 @@
 
 use crate::gate::{Approved, Gate, Refusal};
 use crate::scenario::MissPolicy;
-use samples::{Command, Estimate, EventKind, InstanceId, Reference};
+use samples::{Command, Estimate, EventKind, InstanceId, Reference, command_flags};
 
 /// An event to log: its kind, the instance it is about, its text.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,7 +38,9 @@ impl Decision {
 /// Decides step `step`'s actuation with the gate: the active instance's command if it passes,
 /// else what the policy says, with a refusal event (a missing command has its own
 /// [`deadline_miss`] event, logged by the runner that waited for it) and a fallback or hold
-/// event. `Err` is the abort policy's refusal and its reason.
+/// event; and an [`EventKind::ObstacleRelaxed`] event when the approved command begins a
+/// stretch of commands whose safety filter relaxed the obstacle barrier. `Err` is the abort
+/// policy's refusal and its reason.
 pub fn decide(
     gate: &mut Gate,
     active: InstanceId,
@@ -67,8 +69,21 @@ pub fn decide(
             text: text.into(),
         });
     }
+    let relaxed = command.filter(|_| approved.refusal.is_none());
+    let flagged = relaxed.is_some_and(|c| c.flags & command_flags::OBSTACLE_RELAXED != 0);
+    if gate.obstacle_relaxation_begins(flagged) {
+        notes.push(Note {
+            kind: EventKind::ObstacleRelaxed,
+            subject: relaxed.map_or(active, |c| c.header.sender),
+            text: OBSTACLE_RELAXED_TEXT.into(),
+        });
+    }
     Ok(Decision { approved, notes })
 }
+
+/// The text of an [`EventKind::ObstacleRelaxed`] event.
+pub const OBSTACLE_RELAXED_TEXT: &str = "the safety filter relaxed the obstacle barrier: no \
+     torque within the tilt bound and the torque limit keeps every obstacle row";
 
 /// The text of a deadline miss: what is missing for step `step`, and from which role of the
 /// chain (the first that did not deliver).

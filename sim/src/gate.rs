@@ -101,6 +101,8 @@ pub struct Gate {
     policy: MissPolicy,
     fallback: ControllerStage,
     last: [f64; 3],
+    /// The last approved command carried `OBSTACLE_RELAXED`.
+    relaxing: bool,
 }
 
 impl Gate {
@@ -115,7 +117,16 @@ impl Gate {
                 InstanceId::SUPERVISOR,
             )?,
             last: [0.0; 3],
+            relaxing: false,
         })
+    }
+
+    /// Whether an approved command flagged `OBSTACLE_RELAXED` (`relaxed`) begins a stretch of
+    /// such commands (the previous approved one was not flagged).
+    pub fn obstacle_relaxation_begins(&mut self, relaxed: bool) -> bool {
+        let begins = relaxed && !self.relaxing;
+        self.relaxing = relaxed;
+        begins
     }
 
     /// The check a command passes.

@@ -7,7 +7,8 @@
 //! - [`gate`]: the check of every command and the supervisor's fallback controller;
 //! - [`arbiter`]: what the plant applies each step (a command or the supervisor's decision);
 //! - [`lockstep`]: the in-process runner of the lockstep schedule;
-//! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary.
+//! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary;
+//! - [`obstacles`]: the nearest obstacles as half-planes on the reference's flat output.
 
 pub mod arbiter;
 pub mod controller_section;
@@ -16,6 +17,7 @@ pub mod faults;
 pub mod gate;
 pub mod lockstep;
 pub mod metrics;
+pub mod obstacles;
 pub mod reference;
 pub mod scenario;
 pub mod stages;

@@ -146,7 +146,7 @@ pub fn run_in_process_with<S: SampleSink>(
     let at = |step| move |source| RunError::Stage { step, source };
     let mut plant = PlantStage::new(scenario).map_err(at(0))?;
     let mut estimator = EstimatorStage::new(scenario).map_err(at(0))?;
-    let planner = PlannerStage::with_source(source, period);
+    let planner = PlannerStage::with_source(source, scenario);
     let mut gate = Gate::new(scenario).map_err(at(0))?;
     let mut controllers_started = 0;
     let mut law = scenario.controller.config.law;

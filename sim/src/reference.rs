@@ -40,6 +40,7 @@ impl ReferenceSource {
                     dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
                     ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
                     tau_ff: [s.tau_x, s.tau_y, 0.0],
+                    ..Reference::default()
                 }
             }
         }

@@ -14,7 +14,7 @@
 //! ```
 
 pub use crate::controller_section::ControllerSection;
-use controller::config::{SafetyConfig, SafetyMode};
+use controller::config::SafetyConfig;
 use controller::safety::TiltFilter;
 use controller::{ControlError, Controller, ControllerConfig, Law};
 use estimator::{Estimator, EstimatorConfig};
@@ -290,10 +290,8 @@ impl Scenario {
     /// one of them cannot be discretised is refused before any process starts.
     fn check_buildable(&self) -> Result<(), String> {
         let period = self.control_period_s;
-        if self.safety.filter == SafetyMode::Tilt {
-            TiltFilter::of_run(&self.params, &self.controller.config)
-                .map_err(|e| format!("safety.filter = \"tilt\": {e}"))?;
-        }
+        TiltFilter::of_run(&self.params, &self.controller.config, &self.safety)
+            .map_err(|e| format!("safety.filter = \"{}\": {e}", self.safety.filter.name()))?;
         Estimator::new(&self.params, &self.estimator, period)
             .map_err(|e| format!("control_period_s = {period}: estimator: {e}"))?;
         let mut laws = Vec::new();

@@ -7,9 +7,10 @@
 //! estimator turns the measurement into the estimate of step `k`; the planner publishes the
 //! reference of step `k` on the tick; the controller answers with the command of step `k`.
 
+use crate::obstacles::NearestObstacles;
 use crate::reference::ReferenceSource;
 use crate::scenario::Scenario;
-use controller::config::SafetyMode;
+use controller::io::HalfPlane;
 use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
@@ -147,18 +148,26 @@ impl EstimatorStage {
 #[derive(Clone, Debug)]
 pub struct PlannerStage {
     source: ReferenceSource,
+    obstacles: Option<NearestObstacles>,
     period: f64,
 }
 
 impl PlannerStage {
     /// Plans the scenario's reference.
     pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
-        Ok(Self::with_source(ReferenceSource::plan(scenario)?, scenario.control_period_s))
+        Ok(Self::with_source(ReferenceSource::plan(scenario)?, scenario))
     }
 
-    /// A planner stage publishing an already planned reference.
-    pub fn with_source(source: ReferenceSource, period: f64) -> Self {
-        Self { source, period }
+    /// A planner stage publishing an already planned reference of `scenario`, with the
+    /// nearest of the scenario's obstacles as half-planes ([`crate::obstacles`]).
+    pub fn with_source(source: ReferenceSource, scenario: &Scenario) -> Self {
+        let obstacles = scenario.planner.as_ref().and_then(|p| {
+            // A validated scenario's obstacles are valid polygons.
+            let polygons = p.polygons().unwrap_or_default();
+            (!polygons.is_empty())
+                .then(|| NearestObstacles::new(&scenario.params, polygons, p.footprint_radius))
+        });
+        Self { source, obstacles, period: scenario.control_period_s }
     }
 
     /// The reference source (for viewers: obstacles, tree, waypoints).
@@ -174,13 +183,25 @@ impl PlannerStage {
     /// The reference of step `k` (it depends on nothing but `k`).
     pub fn at_step(&self, k: u64) -> Reference {
         let r = self.source.at(k as f64 * self.period);
-        Reference {
+        let mut reference = Reference {
             header: header(k, self.period, InstanceId::PLANNER),
             q: r.q,
             dq: r.dq,
             ddq: r.ddq,
             tau_ff: r.tau_ff,
+            ..Reference::default()
+        };
+        if let Some(obstacles) = &self.obstacles {
+            let (rows, count) =
+                obstacles.at(obstacles.flat_output([r.q[0], r.q[1]], r.q[3], r.q[2]));
+            reference.obstacle_count = count as u64;
+            for (i, row) in rows.iter().enumerate() {
+                reference.obstacle_normal[2 * i..2 * i + 2].copy_from_slice(&row.normal);
+                reference.obstacle_offset[i] = row.offset;
+                reference.obstacle_speed[i] = row.speed;
+            }
         }
+        reference
     }
 }
 
@@ -189,9 +210,22 @@ pub fn controller_inputs(
     e: &Estimate,
     r: &Reference,
 ) -> (controller::Estimate, controller::Reference) {
+    let (obstacles, obstacle_count) = HalfPlane::rows_of(
+        r.obstacle_count,
+        &r.obstacle_normal,
+        &r.obstacle_offset,
+        &r.obstacle_speed,
+    );
     (
         controller::Estimate { q: e.q, dq: e.dq, disturbance: e.disturbance },
-        controller::Reference { q: r.q, dq: r.dq, ddq: r.ddq, tau_ff: r.tau_ff },
+        controller::Reference {
+            q: r.q,
+            dq: r.dq,
+            ddq: r.ddq,
+            tau_ff: r.tau_ff,
+            obstacles,
+            obstacle_count,
+        },
     )
 }
 
@@ -210,9 +244,7 @@ impl ControllerStage {
     pub fn new(scenario: &Scenario, law: Law, instance: InstanceId) -> Result<Self, StageError> {
         let config = ControllerConfig { law, ..scenario.controller.config };
         let mut stage = Self::unfiltered(scenario, law, instance)?;
-        if scenario.safety.filter != SafetyMode::Off {
-            stage.safety = Some(TiltFilter::of_run(&scenario.params, &config)?);
-        }
+        stage.safety = TiltFilter::of_run(&scenario.params, &config, &scenario.safety)?;
         Ok(stage)
     }
 
@@ -253,7 +285,7 @@ impl ControllerStage {
         let (est, reference) = controller_inputs(e, r);
         let mut c = self.controller.step(&est, &reference)?;
         if let Some(safety) = &mut self.safety {
-            let safe = safety.filter_command(&est, &c.tau_v);
+            let safe = safety.filter_command(&est, reference.obstacles(), &c.tau_v);
             (c.tau_v, c.tau) = (safe.tau_v, safe.tau);
             c.flags |= safe.flags;
         }

@@ -158,12 +158,17 @@ fn every_duration_and_count_is_range_checked() {
 }
 
 #[test]
-fn a_safety_filter_not_built_yet_is_refused_and_tilt_is_taken() {
-    let parse = |filter: &str| {
-        let text = format!("{HEAD}[safety]\nfilter = \"{filter}\"\n");
+fn every_safety_filter_is_taken_and_a_bad_obstacle_rate_is_refused() {
+    let parse = |table: &str| {
+        let text = format!("{HEAD}[safety]\n{table}\n");
         Scenario::parse(&text, Path::new("s.toml"))
     };
-    let text = parse("tilt+obstacles").expect_err("not built").to_string();
-    assert!(text.contains("safety.filter") && text.contains("not available yet"), "{text}");
-    assert!(parse("tilt").is_ok());
+    for filter in ["off", "tilt", "tilt+obstacles"] {
+        let scenario = parse(&format!("filter = \"{filter}\"")).expect(filter);
+        assert_eq!(scenario.safety.filter.name(), filter);
+    }
+    let text = parse("filter = \"tilt+obstacles\"\nobstacle_rate = -1.0")
+        .expect_err("a negative rate")
+        .to_string();
+    assert!(text.contains("safety.obstacle_rate") && text.contains("> 0"), "{text}");
 }

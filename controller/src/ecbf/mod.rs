@@ -22,6 +22,7 @@
 //! inputs (`eps`, `gamma`, `P`, `fdot_max`).
 
 pub mod cone;
+pub mod obstacle;
 pub mod polygon;
 
 use crate::ControlError;

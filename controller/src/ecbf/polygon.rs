@@ -204,7 +204,7 @@ mod tests {
         let torque = TorqueMap::new(&params, 10.0);
         let config = EcbfConfig { form, ..EcbfConfig::default() };
         let ecbf = Ecbf::new(&params, THETA_MAX, &config, &torque).unwrap();
-        let qp = SafetyFilter::new(torque, None, ecbf.row_count()).unwrap();
+        let qp = SafetyFilter::new(torque, None, ecbf.row_count(), 0).unwrap();
         (ecbf, qp, torque)
     }
 

@@ -1296,6 +1296,6 @@ fn admission_of(scenario: &Scenario) -> Admission {
         tau_max: config.tau_max,
         omega: std::array::from_fn(|i| omega[(i / 3, i % 3)]),
         step_deadline: scenario.timing.step_deadline_ms / 1e3,
-        ..protocol::safety::admission_fields(&scenario.params, config, scenario.safety.filter)
+        ..protocol::safety::admission_fields(&scenario.params, config, &scenario.safety)
     }
 }

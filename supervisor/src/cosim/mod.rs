@@ -179,7 +179,7 @@ pub fn run_multi_process<S: SampleSink>(
     };
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;
-    let planner = PlannerStage::with_source(source, scenario.control_period_s);
+    let planner = PlannerStage::with_source(source, scenario);
     let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink, trust)?;
     let mut sources: Vec<&dyn Wakeable> = vec![&ports.events, &ports.control, &ports.joins];
     if options.realtime.is_some() {

@@ -1,0 +1,161 @@
+//! The in-loop obstacle barrier (`[safety] filter = "tilt+obstacles"`,
+//! `controller::ecbf::obstacle`) on scenario 3 (`indoor_rrt_cone.toml`), in process with the
+//! real plant: the planner's reference keeps the barrier, a 40 N push towards the nearest
+//! obstacle at the closest approach keeps the footprint clear with it and not without, the
+//! baselines keep it, and HSMC-ESO's defaults never fall back.
+
+use bus::samples::{EventKind, command_flags};
+use controller::Law;
+use controller::config::SafetyMode;
+use plant::Push;
+use report::RunTrace;
+use sim::Scenario;
+use sim::lockstep::run_in_process;
+use sim::metrics::Summary;
+use std::path::Path;
+
+fn scenario_3(law: Law, filter: SafetyMode) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/indoor_rrt_cone.toml");
+    let mut scenario = Scenario::load(&path).expect("scenario");
+    scenario.controller.config.law = law;
+    scenario.safety.filter = filter;
+    scenario
+}
+
+fn run(scenario: &Scenario) -> (Summary, RunTrace) {
+    let mut trace = RunTrace::new();
+    let summary = run_in_process(scenario, &mut trace).expect("run");
+    (summary, trace)
+}
+
+fn count(trace: &RunTrace, flag: u64) -> usize {
+    trace.command.iter().filter(|c| c.flags & flag != 0).count()
+}
+
+/// `h = d - n . p_F` of the reference's own flat output against each half-plane it carries.
+#[test]
+fn the_planners_reference_keeps_its_own_obstacle_barrier() {
+    let scenario = scenario_3(Law::HsmcEso, SafetyMode::TiltObstacles);
+    let planner = sim::stages::PlannerStage::new(&scenario).expect("plan");
+    let config = scenario.planner.as_ref().unwrap();
+    let nearest =
+        sim::obstacles::NearestObstacles::new(&scenario.params, config.polygons().unwrap(), 0.2);
+    let (mut least, mut rows) = (f64::INFINITY, 0);
+    for k in 0..scenario.steps() {
+        let r = planner.at_step(k);
+        let (_, reference) = sim::stages::controller_inputs(&Default::default(), &r);
+        let p = nearest.flat_output([r.q[0], r.q[1]], r.q[3], r.q[2]);
+        for half_plane in reference.obstacles() {
+            least = least.min(half_plane.margin(p));
+            rows += 1;
+        }
+    }
+    println!("the reference's flat output keeps h >= {least:.4} m over {rows} rows");
+    assert!(rows > scenario.steps() as usize, "every step has obstacles near");
+    // The tube (0.06 m) less l_F times the reference's tilt (<= 0.06 rad in planning).
+    assert!(least >= 0.06 - 0.546 * 0.06 - 1e-6, "h = {least}");
+}
+
+/// The step and the direction (a unit vector in the ground plane) of the closest approach of
+/// a run: towards the nearest obstacle from the ball there.
+fn closest_approach(scenario: &Scenario, trace: &RunTrace) -> (f64, [f64; 2], f64) {
+    let config = scenario.planner.as_ref().unwrap();
+    let polygons = config.polygons().unwrap();
+    let mut best = (f64::INFINITY, 0.0, [0.0; 2]);
+    for truth in &trace.truth {
+        let ball = [truth.q[0], truth.q[1]];
+        for polygon in &polygons {
+            let b = polygon.closest_point(ball);
+            let d = (b[0] - ball[0]).hypot(b[1] - ball[1]);
+            if d < best.0 {
+                best = (d, truth.header.sim_time, [(b[0] - ball[0]) / d, (b[1] - ball[1]) / d]);
+            }
+        }
+    }
+    (best.1, best.2, best.0 - config.footprint_radius)
+}
+
+/// Scenario 3 with `law` and `filter`, pushed for 0.1 s with `force` \[N\] towards the nearest
+/// obstacle, the push ending at the closest approach of the run without the obstacle barrier:
+/// its summary and trace.
+fn pushed(law: Law, filter: SafetyMode, force: f64) -> (Summary, RunTrace) {
+    let (_, unpushed) = run(&scenario_3(law, SafetyMode::Tilt));
+    let (t, towards, clearance) = closest_approach(&scenario_3(law, SafetyMode::Tilt), &unpushed);
+    println!("closest approach at t = {t:.3} s, clearance {clearance:.4} m, towards {towards:?}");
+    let mut scenario = scenario_3(law, filter);
+    scenario.plant.pushes = vec![Push {
+        force: [force * towards[0], force * towards[1], 0.0],
+        height: 0.5,
+        start: t - 0.1,
+        duration: 0.1,
+    }];
+    let (summary, trace) = run(&scenario);
+    println!(
+        "{force} N, {}: min clearance {:.4} m, {} commands relaxed the obstacle rows ({} events), \
+         {} QP fallbacks",
+        filter.name(),
+        summary.min_clearance_m.unwrap(),
+        count(&trace, command_flags::OBSTACLE_RELAXED),
+        trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).count(),
+        count(&trace, command_flags::QP_FALLBACK)
+    );
+    (summary, trace)
+}
+
+#[test]
+fn a_10_n_push_towards_the_nearest_obstacle_keeps_the_footprint_clear_with_the_barrier() {
+    let clearance = |filter| pushed(Law::HsmcEso, filter, 10.0).0.min_clearance_m.unwrap();
+    let (without, with) = (clearance(SafetyMode::Tilt), clearance(SafetyMode::TiltObstacles));
+    assert!(with >= 0.0, "the barrier keeps the footprint clear: {with} m");
+    assert!(with > without + 0.01, "and keeps more than without it: {with} against {without} m");
+}
+
+/// A 40 N push for 0.1 s gives the robot about 1 m/s towards the obstacle 0.05 m away: no
+/// braking within the tilt bound stops that in time (`g_eff theta_max` = 0.74 m/s^2 needs
+/// 0.7 m), so the filter relaxes the obstacle rows, flags the commands and logs the event.
+#[test]
+fn a_40_n_push_is_more_than_the_barrier_can_hold_and_it_says_so() {
+    let (without, _) = pushed(Law::HsmcEso, SafetyMode::Tilt, 40.0);
+    let (with, trace) = pushed(Law::HsmcEso, SafetyMode::TiltObstacles, 40.0);
+    let relaxed = count(&trace, command_flags::OBSTACLE_RELAXED);
+    let events: Vec<_> =
+        trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).collect();
+    println!(
+        "min clearance {:?} without, {:?} with",
+        without.min_clearance_m, with.min_clearance_m
+    );
+    assert!(relaxed > 0 && !events.is_empty(), "{relaxed} relaxed, {} events", events.len());
+    assert!(events.len() <= relaxed, "one event per stretch of relaxed commands");
+    assert!(events[0].text().contains("relaxed the obstacle barrier"), "{}", events[0].text());
+    assert_eq!(count(&trace, command_flags::QP_FALLBACK), 0, "the tilt rows stay hard");
+}
+
+#[test]
+fn the_baselines_keep_the_footprint_clear_under_the_obstacle_barrier() {
+    for law in [Law::PdEso, Law::Lqr3d] {
+        let (summary, trace) = run(&scenario_3(law, SafetyMode::TiltObstacles));
+        let least = summary.min_clearance_m.unwrap();
+        println!(
+            "{}: min clearance {least:.4} m, arrival {:?} s, {} filtered, {} relaxed",
+            law.label(),
+            summary.time_to_goal_s,
+            count(&trace, command_flags::SAFETY_FILTERED),
+            count(&trace, command_flags::OBSTACLE_RELAXED)
+        );
+        assert!(least >= 0.0, "{}: {least}", law.label());
+        assert!(summary.time_to_goal_s.is_some(), "{} arrives", law.label());
+    }
+}
+
+#[test]
+fn hsmc_eso_never_falls_back_with_the_obstacle_rows() {
+    for file in ["rest_to_rest.toml", "indoor_rrt_cone.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(file);
+        let mut scenario = Scenario::load(&path).expect("scenario");
+        scenario.safety.filter = SafetyMode::TiltObstacles;
+        let (summary, trace) = run(&scenario);
+        let fallbacks = count(&trace, command_flags::QP_FALLBACK);
+        println!("{file}: {fallbacks} QP fallbacks, min clearance {:?}", summary.min_clearance_m);
+        assert_eq!(fallbacks, 0, "{file}");
+    }
+}
