@@ -2,7 +2,11 @@
 //! `controller::ecbf::obstacle`) on scenario 3 (`indoor_rrt_cone.toml`), in process with the
 //! real plant: the planner's reference keeps the barrier, a 40 N push towards the nearest
 //! obstacle at the closest approach keeps the footprint clear with it and not without, the
-//! baselines keep it, and HSMC-ESO's defaults never fall back.
+//! baselines keep it, and HSMC-ESO's defaults never fall back; and a filtered law served
+//! across processes (`protocol::serve`, as an exec'd or attached controller is) is
+//! bit-identical to the in-process run.
+
+mod cosim_common;
 
 use bus::samples::{EventKind, command_flags};
 use controller::Law;
@@ -158,4 +162,29 @@ fn hsmc_eso_never_falls_back_with_the_obstacle_rows() {
         println!("{file}: {fallbacks} QP fallbacks, min clearance {:?}", summary.min_clearance_m);
         assert_eq!(fallbacks, 0, "{file}");
     }
+}
+
+#[test]
+fn the_obstacle_filter_is_bit_identical_in_and_out_of_process() {
+    let _turn = cosim_common::serial();
+    let dir = cosim_common::TestDir::new("obstacles-in-and-out");
+    let scenario = cosim_common::scenario_variant(&dir, "pd.toml", "indoor_rrt_cone", |t| {
+        cosim_common::set(t, "controller", "law", "pd-eso");
+        cosim_common::set(t, "safety", "filter", "tilt+obstacles");
+    });
+    let (multi, inproc) = (dir.join("multi"), dir.join("in-process"));
+    let run = cosim_common::run_scenario;
+    run(&scenario, &multi, &["--duration", "9"]).assert_ok("multi-process");
+    run(&scenario, &inproc, &["--duration", "9", "--in-process"]).assert_ok("in process");
+    let read = |d: &Path| cosim_common::Log::read(&d.join("run.mcap"));
+    let (a, b) = (read(&multi), read(&inproc));
+    cosim_common::assert_same_samples(&a, &b, "tilt+obstacles, multi-process vs in-process");
+    let carried = a.of("/reference").iter().filter(|m| m.u64("obstacle_count").unwrap() > 0);
+    assert!(carried.count() > 8000, "the references carry the nearest obstacles");
+    let filtered = a
+        .of("/command")
+        .iter()
+        .filter(|m| m.u64("flags").unwrap() & command_flags::SAFETY_FILTERED != 0)
+        .count();
+    assert!(filtered > 0, "the filter acts on PD-ESO");
 }
