@@ -187,4 +187,26 @@ fn the_obstacle_filter_is_bit_identical_in_and_out_of_process() {
         .filter(|m| m.u64("flags").unwrap() & command_flags::SAFETY_FILTERED != 0)
         .count();
     assert!(filtered > 0, "the filter acts on PD-ESO");
+    // The record: the rows that bound each command, the obstacle rows' margins.
+    let commands = a.of("/command");
+    let margins = commands.iter().filter(|m| m.f64s::<4>("obstacle_margin").unwrap()[0] != 0.0);
+    assert!(margins.count() > 8000, "the nearest obstacle's margin is recorded");
+    let rows = |m: &&recording::sample::Message| m.u64("active_rows").unwrap();
+    let bound = commands.iter().filter(|m| rows(m) >> 32 != 0);
+    let multipliers = bound.map(|m| m.f64s::<4>("obstacle_multiplier").unwrap());
+    let bound: Vec<[f64; 4]> = multipliers.collect();
+    println!("{} commands bound by obstacle rows", bound.len());
+    assert!(!bound.is_empty(), "the obstacle rows bind PD-ESO on its way");
+    assert!(bound.iter().all(|z| z.iter().any(|z| *z > 0.0)), "with positive multipliers");
+    // And shown in the Rerun view (`ballbot replay --save`, read by the rerun CLI).
+    let rrd = dir.join("run.rrd");
+    let (mcap, rrd_arg) = (multi.join("run.mcap"), rrd.to_str().unwrap());
+    cosim_common::run(&["replay", mcap.to_str().unwrap(), "--save", rrd_arg]).assert_ok("replay");
+    let printed =
+        std::process::Command::new("rerun").args(["rrd", "print", "-vvv"]).arg(&rrd).output();
+    let printed = printed.expect("the rerun CLI (pip install rerun-sdk==0.36.3)");
+    let text = String::from_utf8_lossy(&printed.stdout);
+    for path in ["plots/safety/obstacle_margin", "plots/safety/active_rows"] {
+        assert!(text.contains(path), "the Rerun view lacks {path}");
+    }
 }

@@ -22,6 +22,20 @@ pub struct TiltFilter {
     rows: Vec<BarrierRow>,
 }
 
+/// Which barrier rows bound the filter's answer, for the record.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ActiveRows {
+    /// Bit `k` set: tilt row `k` had a positive multiplier; bit `32 + i`: obstacle row `i`.
+    pub mask: u64,
+    /// The obstacle rows' multipliers (0 when inactive or not solved).
+    pub obstacle_multiplier: [f64; OBSTACLE_ROWS],
+    /// `h = d - n . p_F` of each obstacle row at the estimate \[m\] (0 for an unused row).
+    pub obstacle_margin: [f64; OBSTACLE_ROWS],
+}
+
+/// The bit of [`ActiveRows::mask`] of the first obstacle row.
+pub const FIRST_OBSTACLE_BIT: u32 = 32;
+
 /// A command after the run's `[safety]` filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SafeCommand {
@@ -33,6 +47,8 @@ pub struct SafeCommand {
     /// when its QP was infeasible (the command is then passed on as it was),
     /// [`flags::OBSTACLE_RELAXED`] when the obstacle rows were relaxed.
     pub flags: u64,
+    /// The rows that bound it.
+    pub rows: ActiveRows,
 }
 
 /// What the filter made of a command.
@@ -107,7 +123,38 @@ impl TiltFilter {
             bits |= flags::SAFETY_FILTERED;
         }
         let tau = self.qp.torque().wheel(&projected.tau_v).into();
-        SafeCommand { tau_v: projected.tau_v, tau, flags: bits }
+        let rows = self.active_rows(est, obstacles, projected.flags & flags::QP_ACTIVE != 0);
+        SafeCommand { tau_v: projected.tau_v, tau, flags: bits, rows }
+    }
+
+    /// The rows of the last projection with a positive multiplier (`solved`: it solved the
+    /// QP) and the obstacle rows' margins at `est`.
+    fn active_rows(&self, est: &Estimate, obstacles: &[HalfPlane], solved: bool) -> ActiveRows {
+        let mut rows = ActiveRows::default();
+        let tilt = self.ecbf.row_count();
+        if let Some(barrier) = &self.obstacles {
+            let p = barrier.flat_output(est);
+            for (margin, o) in rows.obstacle_margin.iter_mut().zip(obstacles) {
+                *margin = o.margin(p);
+            }
+        }
+        if !solved {
+            return rows;
+        }
+        // A multiplier above the solver's accuracy marks an active row (at most 32 tilt rows,
+        // `polygon::MAX_SIDES`).
+        let z = self.qp.multipliers();
+        for (k, _) in z[..tilt].iter().enumerate().filter(|(_, z)| **z > 1e-9) {
+            rows.mask |= 1 << k;
+        }
+        let obstacle = &z[tilt..self.rows.len()];
+        for (i, (&zi, out)) in obstacle.iter().zip(&mut rows.obstacle_multiplier).enumerate() {
+            *out = zi;
+            if zi > 1e-9 {
+                rows.mask |= 1 << (FIRST_OBSTACLE_BIT as usize + i);
+            }
+        }
+        rows
     }
 
     /// The safe command closest to `nominal` at the estimate `est` (the tilt rows only: a

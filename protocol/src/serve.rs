@@ -139,6 +139,7 @@ impl<C: Controller> Node<'_, C> {
             nominal_tau_v: output.nominal_tau_v.unwrap_or(output.tau_v),
             barrier: output.barrier.unwrap_or_else(|| self.limits.barrier(&input.estimate.q)),
             flags: own_flags,
+            ..Command::default()
         };
         if let Some(safety) = &mut self.safety {
             let obstacles = obstacles_of(&input.reference);
@@ -149,6 +150,9 @@ impl<C: Controller> Node<'_, C> {
             );
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
+            command.active_rows = safe.rows.mask;
+            command.obstacle_multiplier = safe.rows.obstacle_multiplier;
+            command.obstacle_margin = safe.rows.obstacle_margin;
         }
         command
     }

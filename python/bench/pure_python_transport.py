@@ -36,7 +36,8 @@ Reference = sample_type(
     [("q", 5), ("dq", 5), ("ddq", 5), ("tau_ff", 3), ("obstacle_count", 1), ("obstacle_normal", 8),
      ("obstacle_offset", 4), ("obstacle_speed", 4)],
 )
-Command = sample_type("Command", [("tau_v", 3), ("tau", 3), ("nominal_tau_v", 3), ("rest", 2)])
+# rest: barrier, flags, active_rows (f64 and u64s of the same 8 bytes), then the obstacle rows.
+Command = sample_type("Command", [("tau_v", 3), ("tau", 3), ("nominal_tau_v", 3), ("rest", 11)])
 
 
 def ports(node, name, kind):

@@ -96,6 +96,9 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
             nominal_tau_v: a3(18),
             barrier: -f(19),
             flags: k % 8,
+            active_rows: (k % 3) << 32 | k % 16,
+            obstacle_multiplier: a4(25),
+            obstacle_margin: a4(26),
         }
         .into(),
         StepTiming { header: header(k, 1), stage_ns: [k, 2 * k, 3 * k, u64::MAX - k], step_ns: 7 }

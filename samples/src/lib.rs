@@ -202,6 +202,14 @@ pub struct Command {
     pub barrier: f64,
     /// [`command_flags`] bits.
     pub flags: u64,
+    /// The run's `[safety]` filter's rows that bound the command: bit `k` tilt row `k`, bit
+    /// `32 + i` obstacle row `i` (0 without the filter or when it did not solve).
+    pub active_rows: u64,
+    /// The obstacle rows' multipliers (`filter = "tilt+obstacles"`).
+    pub obstacle_multiplier: [f64; OBSTACLE_ROWS],
+    /// `h = d - n . p_F` of each obstacle row at the estimate \[m\]: the first is the nearest
+    /// obstacle's (0 for an unused row).
+    pub obstacle_margin: [f64; OBSTACLE_ROWS],
 }
 
 /// Kinds of [`Event`].
@@ -595,7 +603,8 @@ record!(Reference, "ballbot.Reference", {
     obstacle_offset: F64s, obstacle_speed: F64s
 });
 record!(Command, "ballbot.Command", {
-    tau_v: F64s, tau: F64s, nominal_tau_v: F64s, barrier: F64, flags: U64
+    tau_v: F64s, tau: F64s, nominal_tau_v: F64s, barrier: F64, flags: U64, active_rows: U64,
+    obstacle_multiplier: F64s, obstacle_margin: F64s
 });
 record!(StepTiming, "ballbot.StepTiming", { stage_ns: U64s, step_ns: U64 });
 record!(Stop, "ballbot.Stop", { target: Id });

@@ -283,19 +283,24 @@ impl ControllerStage {
             return Err(StageError::OutOfStep { expected: e.header.step, got: r.header.step });
         }
         let (est, reference) = controller_inputs(e, r);
-        let mut c = self.controller.step(&est, &reference)?;
-        if let Some(safety) = &mut self.safety {
-            let safe = safety.filter_command(&est, reference.obstacles(), &c.tau_v);
-            (c.tau_v, c.tau) = (safe.tau_v, safe.tau);
-            c.flags |= safe.flags;
-        }
-        Ok(Command {
+        let c = self.controller.step(&est, &reference)?;
+        let mut command = Command {
             header: header(e.header.step, self.period, self.instance),
             tau_v: c.tau_v,
             tau: c.tau,
             nominal_tau_v: c.nominal_tau_v,
             barrier: c.barrier,
             flags: c.flags,
-        })
+            ..Command::default()
+        };
+        if let Some(safety) = &mut self.safety {
+            let safe = safety.filter_command(&est, reference.obstacles(), &c.tau_v);
+            (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
+            command.flags |= safe.flags;
+            command.active_rows = safe.rows.mask;
+            command.obstacle_multiplier = safe.rows.obstacle_multiplier;
+            command.obstacle_margin = safe.rows.obstacle_margin;
+        }
+        Ok(command)
     }
 }

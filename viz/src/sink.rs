@@ -383,9 +383,28 @@ impl VizSink {
             bit(command_flags::QP_FALLBACK),
             bit(command_flags::SATURATED),
             bit(command_flags::SAFETY_FILTERED),
+            bit(command_flags::OBSTACLE_RELAXED),
         ];
-        let names = ["QP active", "QP fallback", "saturated", "safety filtered"];
-        self.scalars("plots/safety/flags", &names, &values)
+        let names =
+            ["QP active", "QP fallback", "saturated", "safety filtered", "obstacle relaxed"];
+        self.scalars("plots/safety/flags", &names, &values)?;
+        self.obstacle_rows(msg)
+    }
+
+    /// The run's safety filter's obstacle rows (`[safety] filter = "tilt+obstacles"`): each
+    /// row's margin `h` (the first is the nearest obstacle's) and multiplier, and how many
+    /// tilt and obstacle rows bound the command.
+    fn obstacle_rows(&mut self, msg: &Message) -> Result<(), VizError> {
+        let names = ["h nearest [m]", "h 2nd [m]", "h 3rd [m]", "h 4th [m]"];
+        self.scalars("plots/safety/obstacle_margin", &names, &msg.f64s::<4>("obstacle_margin")?)?;
+        let names = ["z nearest", "z 2nd", "z 3rd", "z 4th"];
+        let z = msg.f64s::<4>("obstacle_multiplier")?;
+        self.scalars("plots/safety/obstacle_multiplier", &names, &z)?;
+        let mask = msg.u64("active_rows")?;
+        let tilt = f64::from((mask & 0xffff_ffff).count_ones());
+        let obstacle = f64::from((mask >> 32).count_ones());
+        let names = ["active tilt rows", "active obstacle rows"];
+        self.scalars("plots/safety/active_rows", &names, &[tilt, obstacle])
     }
 
     fn tick(&mut self, msg: &Message) -> Result<(), VizError> {
