@@ -3,9 +3,12 @@
 //!
 //! First prints median and p99 of individually timed steps (criterion reports means and
 //! medians but no tail), then runs the criterion benchmarks.
+//! The run's `[safety]` filter with the obstacle rows is timed alone (`filter, ...`).
 //! Run: `cargo bench -p controller --bench step`.
 
-use controller::config::BarrierForm;
+use controller::config::{BarrierForm, SafetyConfig, SafetyMode};
+use controller::io::HalfPlane;
+use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Estimate, Law, Reference, flags};
 use criterion::Criterion;
 use estimator::{Estimator, EstimatorConfig};
@@ -60,6 +63,43 @@ fn cases() -> Vec<(&'static str, Controller, Estimate)> {
     ]
 }
 
+/// The run's `[safety] filter = "tilt+obstacles"` on a command, with four obstacle rows: at
+/// rest away from them (no solve), moving at a wall 0.1 m ahead (the obstacle rows bind), and
+/// that while leaning out of the cone (tilt and obstacle rows bind).
+fn obstacle_filter_cases() {
+    let safety = SafetyConfig { filter: SafetyMode::TiltObstacles, ..SafetyConfig::default() };
+    let config = ControllerConfig::default();
+    let filter = TiltFilter::of_run(&Params::default(), &config, &safety).unwrap().unwrap();
+    let walls = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]].map(|normal| HalfPlane {
+        normal,
+        offset: 0.1,
+        speed: 0.0,
+    });
+    let mut moving = calm();
+    moving.dq[0] = 0.3;
+    let mut both = leaning();
+    both.dq[0] = 0.3;
+    // HSMC-ESO's command at the calm estimate meets the tilt rows there.
+    let reference = Reference::default();
+    let nominal = controller(Law::HsmcEso, None).step(&calm(), &reference).unwrap().tau_v;
+    for (name, est, solves) in [
+        ("filter, obstacles idle", calm(), false),
+        ("filter, obstacle rows active", moving, true),
+        ("filter, tilt+obstacle active", both, true),
+    ] {
+        let mut filter = filter.clone();
+        let walls = if solves { &walls[..] } else { &walls[..0] };
+        let out = filter.filter_command(&est, walls, &nominal);
+        assert_eq!(out.flags & flags::SAFETY_FILTERED != 0, solves, "{name}: {:?}", out);
+        if solves {
+            assert!(out.rows.mask >> 32 != 0, "{name}: an obstacle row binds: {:?}", out.rows);
+        }
+        percentiles(name, || {
+            black_box(filter.filter_command(black_box(&est), walls, &nominal));
+        });
+    }
+}
+
 fn percentiles(name: &str, mut f: impl FnMut()) {
     let n = 100_000;
     for _ in 0..1000 {
@@ -110,6 +150,7 @@ fn main() {
             black_box(c.step(black_box(&e), &reference).expect("command"));
         });
     }
+    obstacle_filter_cases();
     let mut est = Estimator::new(&Params::default(), &EstimatorConfig::default(), PERIOD).unwrap();
     percentiles("estimator", || {
         black_box(est.step(black_box(&[0.01, 0.02, 0.03, 0.04, 0.05]), &[0.1, 0.2, 0.0]).unwrap());
