@@ -38,7 +38,7 @@
 //! ahead of `p_F` while the body leans back to brake). The planner's tube
 //! (`[planner] tracking_margin`, 0.06 m) covers the reference: its ball position keeps the
 //! margin, so its `p_F` keeps `h >= margin - l_F |theta_r| > 0` for every reference tilt
-//! below `margin / l_F` = 0.11 rad (`sim/tests/obstacle_reference.rs`).
+//! below `margin / l_F` = 0.11 rad (`cli/tests/obstacle_barrier.rs`).
 //!
 //! **When it has to give.** The tilt rows and the torque limit bound the braking deceleration
 //! of `p_F` (`g_eff` times the polygon's tilt), so a robot pushed towards an obstacle faster
