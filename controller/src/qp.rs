@@ -127,6 +127,10 @@ const LIMIT_ROWS: usize = 6;
 /// otherwise the whole QP is solved. Of 16 rows one or two are active at a time.
 const SUBSET_ROWS: usize = 3;
 
+/// How many of the soft obstacle rows the first solve takes (those the nominal violates most);
+/// an answer that meets the rest with its slack is the whole QP's answer likewise.
+const SUBSET_SOFT_ROWS: usize = 2;
+
 /// One Clarabel solver set up once for a number of barrier rows (the last `soft` of them
 /// sharing the penalised slack) and the torque limit, its data overwritten in place at every
 /// solve.
@@ -264,8 +268,8 @@ pub struct SafetyFilter {
     settings: DefaultSettings<f64>,
     /// Every barrier row.
     full: Qp,
-    /// The [`SUBSET_ROWS`] tilt rows the nominal violates most and every soft row, for a
-    /// polygon with more rows.
+    /// The [`SUBSET_ROWS`] tilt rows and [`SUBSET_SOFT_ROWS`] soft rows the nominal violates
+    /// most, for a polygon with more rows.
     subset: Option<Qp>,
     /// The rows the subset took, most violated first.
     chosen: Vec<usize>,
@@ -317,8 +321,9 @@ impl SafetyFilter {
         settings: DefaultSettings<f64>,
     ) -> Self {
         let full = Qp::new(&torque, relaxation, (barriers, soft), &settings);
+        let taken = soft.min(SUBSET_SOFT_ROWS);
         let subset = (barriers - soft > SUBSET_ROWS)
-            .then(|| Qp::new(&torque, relaxation, (SUBSET_ROWS + soft, soft), &settings));
+            .then(|| Qp::new(&torque, relaxation, (SUBSET_ROWS + taken, taken), &settings));
         Self {
             torque,
             relaxation,
@@ -370,9 +375,9 @@ impl SafetyFilter {
         }
     }
 
-    /// The QP on the tilt rows the nominal violates most and every soft row, if its answer
-    /// meets every tilt row (then it is the whole QP's answer, and the multipliers of the rows
-    /// left out are 0).
+    /// The QP on the tilt rows and the soft rows the nominal violates most, if its answer meets
+    /// every row (the soft ones with its slack; then it is the whole QP's answer, and the
+    /// multipliers of the rows left out are 0).
     fn solve_subset(
         &mut self,
         nominal: &[f64; 3],
@@ -381,20 +386,23 @@ impl SafetyFilter {
     ) -> Option<([f64; 3], f64, f64)> {
         let subset = self.subset.as_mut()?;
         let tilt = self.barriers - self.soft;
+        // Most violated first; ties by index, so the choice depends on the data alone.
+        let by_lack =
+            |i: &usize, j: &usize| lack(&barrier[*j]).total_cmp(&lack(&barrier[*i])).then(i.cmp(j));
         self.chosen.clear();
         self.chosen.extend(0..tilt);
-        // Most violated first; ties by index, so the choice depends on the data alone.
-        self.chosen.sort_unstable_by(|&i, &j| {
-            lack(&barrier[j]).total_cmp(&lack(&barrier[i])).then(i.cmp(&j))
-        });
+        self.chosen.sort_unstable_by(by_lack);
         self.chosen.truncate(SUBSET_ROWS);
         self.chosen.extend(tilt..self.barriers);
+        self.chosen[SUBSET_ROWS..].sort_unstable_by(by_lack);
+        self.chosen.truncate(SUBSET_ROWS + self.soft.min(SUBSET_SOFT_ROWS));
         let s = subset.solve(nominal, self.chosen.iter().map(|&k| &barrier[k])).ok()?;
-        let meets = |b: &BarrierRow| {
+        let meets = |(k, b): (usize, &BarrierRow)| {
             let lhs: f64 = b.a.iter().zip(&s.x).map(|(a, t)| a * t).sum();
-            lhs + s.violation >= b.c - 1e-9 * (1.0 + b.c.abs())
+            let slack = if k < tilt { s.violation } else { s.relaxed };
+            lhs + slack >= b.c - 1e-9 * (1.0 + b.c.abs())
         };
-        if !barrier[..tilt].iter().all(meets) {
+        if !barrier.iter().enumerate().all(meets) {
             return None;
         }
         self.multipliers.fill(0.0);
@@ -432,6 +440,52 @@ mod tests {
 
     fn rows(c: f64) -> [BarrierRow; 2] {
         [BarrierRow { a: [-24.0, 3.0, 0.0], c }, BarrierRow { a: [5.0, -24.0, 0.0], c: c / 2.0 }]
+    }
+
+    /// With 16 hard rows and 4 soft ones (the subset solve takes 3 and 2 of them), the answer
+    /// meets the KKT conditions of the whole QP with the reported multipliers: stationarity in
+    /// the torques and in the soft rows' slack, and every row held (the soft ones with it).
+    #[test]
+    fn the_subset_answer_with_soft_rows_is_the_whole_qps() {
+        let torque = TorqueMap::new(&Params::default(), 10.0);
+        let omega = torque.omega();
+        let mut filter = SafetyFilter::new(torque, None, 20, 4).unwrap();
+        let mut solved = 0;
+        for case in 0..40 {
+            let angle = case as f64 * 0.7;
+            let rows: Vec<BarrierRow> = (0..20)
+                .map(|k| {
+                    let t = angle + k as f64 * std::f64::consts::TAU / 16.0;
+                    let scale = if k < 16 { 24.0 } else { 150.0 };
+                    let c =
+                        if k < 16 { -1.0 + 0.4 * (case % 5) as f64 } else { 20.0 - case as f64 };
+                    BarrierRow { a: [scale * t.cos(), scale * t.sin(), 0.0], c }
+                })
+                .collect();
+            let nominal = [0.1 * angle.sin(), -0.2, 0.05];
+            let out = filter.filter(&nominal, &rows);
+            let FilterOutcome::Solved { relaxed, .. } = out.outcome else { continue };
+            solved += 1;
+            let z = filter.multipliers();
+            for j in 0..3 {
+                let mut g = out.tau_v[j] - nominal[j];
+                for (k, row) in rows.iter().enumerate() {
+                    g -= z[k] * row.a[j];
+                }
+                for i in 0..3 {
+                    g += (z[20 + i] - z[23 + i]) * omega[(i, j)];
+                }
+                assert!(g.abs() < 1e-6, "case {case}: stationarity in tau_{j}: {g}");
+            }
+            let slack = OBSTACLE_PENALTY - z[16..20].iter().sum::<f64>() - z[26];
+            assert!(slack.abs() < 1e-6, "case {case}: stationarity in the slack: {slack}");
+            for (k, row) in rows.iter().enumerate() {
+                let lhs: f64 = row.a.iter().zip(&out.tau_v).map(|(a, t)| a * t).sum();
+                let give = if k < 16 { 0.0 } else { relaxed };
+                assert!(lhs + give >= row.c - 1e-6, "case {case}: row {k}");
+            }
+        }
+        assert!(solved >= 20, "{solved} of 40 cases solved a QP");
     }
 
     #[test]
