@@ -8,7 +8,7 @@ use controller::ControlError;
 use controller::safety::TiltFilter;
 
 use crate::io::{Input, Limits, Output};
-use crate::safety::{estimate_of, filter_of};
+use crate::safety::{estimate_of, filter_of, obstacles_of};
 
 /// One admitted controller instance: the run's limits, its `[safety]` filter and whether its
 /// first step takes over from another controller.
@@ -69,7 +69,9 @@ impl Session {
     /// with its absent diagnostics derived, through the run's `[safety]` filter when it is on
     /// (the controller's torques are then the nominal ones).
     pub fn command(&mut self, input: &Input, output: &Output) -> Command {
-        let own_flags = output.flags & !(command_flags::IDLE | command_flags::SAFETY_FILTERED);
+        let reserved =
+            command_flags::IDLE | command_flags::SAFETY_FILTERED | command_flags::OBSTACLE_RELAXED;
+        let own_flags = output.flags & !reserved;
         let mut command = Command {
             header: Header::default(),
             tau_v: output.tau_v,
@@ -77,11 +79,20 @@ impl Session {
             nominal_tau_v: output.nominal_tau_v.unwrap_or(output.tau_v),
             barrier: output.barrier.unwrap_or_else(|| self.limits.barrier(&input.estimate.q)),
             flags: own_flags,
+            ..Command::default()
         };
         if let Some(safety) = &mut self.safety {
-            let safe = safety.filter_command(&estimate_of(&input.estimate), &output.tau_v);
+            let obstacles = obstacles_of(&input.reference);
+            let safe = safety.filter_command(
+                &estimate_of(&input.estimate),
+                obstacles.obstacles(),
+                &output.tau_v,
+            );
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
+            command.active_rows = safe.rows.mask;
+            command.obstacle_multiplier = safe.rows.obstacle_multiplier;
+            command.obstacle_margin = safe.rows.obstacle_margin;
         }
         command
     }

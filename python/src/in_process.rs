@@ -169,7 +169,7 @@ pub fn simulate<'py>(
     let admission = protocol::safety::run_admission(
         &scenario.params,
         &scenario.controller.config,
-        scenario.safety.filter,
+        &scenario.safety,
         scenario.control_period_s,
         scenario.timing.step_deadline_ms / 1e3,
     );

@@ -1290,7 +1290,7 @@ fn admission_of(scenario: &Scenario) -> Admission {
     protocol::safety::run_admission(
         &scenario.params,
         &scenario.controller.config,
-        scenario.safety.filter,
+        &scenario.safety,
         scenario.control_period_s,
         scenario.timing.step_deadline_ms / 1e3,
     )
