@@ -68,6 +68,8 @@ impl Input {
                 dq: floats_or(dq_ref, "dq_ref", [0.0; 5])?,
                 ddq: floats_or(ddq_ref, "ddq_ref", [0.0; 5])?,
                 tau_ff: floats_or(tau_ff, "tau_ff", [0.0; 3])?,
+                // No obstacles near: a constructed input tests a law, not the room.
+                ..Default::default()
             },
             applied_tau_v: floats_or(applied_tau_v, "applied_tau_v", [0.0; 3])?,
             limits: Limits {
