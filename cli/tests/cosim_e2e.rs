@@ -11,9 +11,9 @@ use serde_json::json;
 use sim::InstanceId;
 use std::process::Command;
 
-/// Decodes every message of the file given as argument with its stored protobuf schema and
-/// prints, per topic, the count and each message's header and the bits of its first float
-/// field (JSON).
+/// Decodes every message of our channels (not the `foxglove.*` ones) in the file given as
+/// argument with its stored protobuf schema and prints, per topic, the count and each message's
+/// header and the bits of its first float field (JSON).
 const PY_DECODE: &str = r#"
 import json, struct, sys
 from mcap.reader import make_reader
@@ -23,6 +23,8 @@ with open(sys.argv[1], "rb") as f:
     reader = make_reader(f, decoder_factories=[DecoderFactory()])
     for schema, channel, message, proto in reader.iter_decoded_messages(log_time_order=False):
         assert schema.encoding == "protobuf", schema.encoding
+        if schema.name.startswith("foxglove."):
+            continue  # Foxglove's schemas beside ours: cli/tests/foxglove.rs
         t = out.setdefault(channel.topic, {"schema": schema.name, "rows": []})
         row = [proto.step, struct.unpack("<Q", struct.pack("<d", proto.sim_time))[0],
                proto.sender, message.log_time, message.sequence]

@@ -49,6 +49,7 @@
 //! [`writer`] is the background [`Recorder`], and [`reader`] replays a file, also a truncated one.
 
 pub mod codec;
+pub mod derived;
 pub mod reader;
 pub mod sample;
 pub mod schema;
@@ -56,6 +57,7 @@ pub mod schema;
 pub mod testing;
 pub mod writer;
 
+pub use derived::{DerivedChannel, DerivedChannels, Emit};
 pub use reader::{ReadError, RecordReader, read_metadata, read_records};
 pub use sample::{FieldError, FieldValue, Message, Sample, Topic};
 pub use writer::{ChunkCompression, Recorder, RecorderConfig, RecorderError, RecorderStats};

@@ -3,6 +3,8 @@
 //!
 //! A file cut short by a crash (no footer, or a half-written last chunk) is read up to its last
 //! complete chunk; the reader then stops and reports why in [`RecordReader::warning`].
+//! Channels that are not ours (the Foxglove channels written beside them, see
+//! [`crate::derived`]) are passed over.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
@@ -14,7 +16,7 @@ use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use super::codec;
-use super::sample::Message;
+use super::sample::{Message, Topic};
 use super::schema::{ENCODING, MessageLayout, SchemaError};
 
 /// A file that cannot be read at all.
@@ -41,7 +43,9 @@ pub type MetadataRecords = BTreeMap<String, BTreeMap<String, String>>;
 
 struct ChannelInfo {
     topic: String,
-    layout: Result<Arc<MessageLayout>, String>,
+    /// The layout of its messages; `Ok(None)` for a channel that is not ours (the Foxglove
+    /// channels written beside ours, see [`crate::derived`]), whose messages are passed over.
+    layout: Result<Option<Arc<MessageLayout>>, String>,
 }
 
 /// Iterator over the decoded messages of a file, in file order (see [`read_records`]).
@@ -206,7 +210,10 @@ impl RecordReader {
             }
             Record::Channel(channel) => {
                 let layout = match self.schemas.get(&channel.schema_id) {
-                    Some(layout) if channel.message_encoding == ENCODING => layout.clone(),
+                    _ if Topic::from_log_channel(&channel.topic).is_none() => Ok(None),
+                    Some(layout) if channel.message_encoding == ENCODING => {
+                        layout.clone().map(Some)
+                    }
                     Some(_) => Err(format!("message encoding `{}`", channel.message_encoding)),
                     None => Err(format!("unknown schema id {}", channel.schema_id)),
                 };
@@ -217,10 +224,13 @@ impl RecordReader {
                     .channels
                     .get(&header.channel_id)
                     .ok_or_else(|| format!("message on unknown channel {}", header.channel_id))?;
-                let layout = channel
+                let Some(layout) = channel
                     .layout
                     .as_ref()
-                    .map_err(|e| format!("channel {}: {e}", channel.topic))?;
+                    .map_err(|e| format!("channel {}: {e}", channel.topic))?
+                else {
+                    return Ok(None);
+                };
                 let fields = codec::decode(layout, &data)
                     .map_err(|e| format!("channel {}: {e}", channel.topic))?;
                 return Ok(Some(Message {

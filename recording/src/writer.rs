@@ -23,6 +23,7 @@ use samples::topic::WALL_EVENT_CHANNEL;
 use samples::{Event, EventKind, Header, InstanceId};
 
 use super::codec::{self, TimeError};
+use super::derived::DerivedChannels;
 use super::sample::{Sample, Topic};
 use super::schema::{ENCODING, MessageLayout};
 
@@ -96,6 +97,8 @@ pub struct RecorderStats {
     /// CPU time the writer thread used (encoding, MCAP records, writing the file): on a
     /// machine with few cores, the work done beside the lockstep.
     pub writer_cpu: Duration,
+    /// Messages written per derived channel (see [`crate::derived`]), by topic.
+    pub derived_messages: BTreeMap<String, u64>,
 }
 
 /// Why recording failed.
@@ -183,6 +186,16 @@ impl Recorder {
     /// Creates `path`, writes the run metadata and the schema and channel of every [`Topic`],
     /// and starts the writer thread.
     pub fn create(path: &Path, config: RecorderConfig) -> Result<Self, RecorderError> {
+        Self::create_with_derived(path, config, None)
+    }
+
+    /// [`Recorder::create`], and also writes the channels of `derived`, which the writer
+    /// thread computes from the samples (see [`crate::derived`]).
+    pub fn create_with_derived(
+        path: &Path,
+        config: RecorderConfig,
+        derived: Option<Box<dyn DerivedChannels>>,
+    ) -> Result<Self, RecorderError> {
         if config.queue_capacity == 0 || config.chunk_size == 0 {
             return Err(RecorderError::Config(
                 "queue_capacity and chunk_size must be positive".to_owned(),
@@ -229,6 +242,8 @@ impl Recorder {
                 .map_err(mc)?;
             *id = writer.add_channel(schema, channel, ENCODING, &BTreeMap::new()).map_err(mc)?;
         }
+        let derived =
+            derived.map(|d| DerivedWriter::declare(d, &mut writer)).transpose().map_err(mc)?;
         let batch_size = BATCH.min(config.queue_capacity);
         let queued_batches = (config.queue_capacity / batch_size).max(1);
         let (tx, rx) = sync_channel(queued_batches);
@@ -239,7 +254,7 @@ impl Recorder {
             .name("mcap-writer".to_owned())
             .spawn(move || {
                 let queues = Queues { commands: rx, spare: spare_tx, capacity };
-                write_loop(writer, ids, queues, flush_interval, thread_path)
+                write_loop(writer, ids, derived, queues, flush_interval, thread_path)
             })
             .map_err(io)?;
         Ok(Self {
@@ -422,6 +437,7 @@ struct Queues {
 fn write_loop(
     mut writer: mcap::Writer<BufWriter<File>>,
     ids: ChannelIds,
+    mut derived: Option<DerivedWriter>,
     queues: Queues,
     flush_interval: Duration,
     path: PathBuf,
@@ -432,6 +448,8 @@ fn write_loop(
     let mut counts = [0u64; Topic::ALL.len() + 1];
     let mut buf = Vec::with_capacity(512);
     let mut dirty_since: Option<Instant> = None;
+    // Log time of the newest sample: the time of what the derived channels emit at the end.
+    let mut last_time = 0;
     // Commands taken since the thread last slept: a queue's worth means the caller may be
     // waiting on a full queue, and then the next sample is waited for, not slept over.
     let mut taken = 0;
@@ -464,15 +482,12 @@ fn write_loop(
                         .map_err(|source| RecorderError::Time { path: path.clone(), source })?;
                     buf.clear();
                     codec::encode(sample, &mut buf);
-                    let header = MessageHeader {
-                        channel_id: ids[index],
-                        sequence: sequence[index],
-                        log_time: time,
-                        publish_time: time,
-                    };
-                    sequence[index] = sequence[index].wrapping_add(1);
-                    writer.write_to_known_channel(&header, &buf).map_err(mc)?;
-                    counts[index] += 1;
+                    let channels = (&ids[..], &mut sequence[..], &mut counts[..]);
+                    write_message(&mut writer, channels, index, time, &buf).map_err(mc)?;
+                    last_time = time;
+                    if let Some(derived) = &mut derived {
+                        derived.derive(&mut writer, sample, time).map_err(mc)?;
+                    }
                 }
                 dirty_since.get_or_insert_with(Instant::now);
                 taken += batch.len();
@@ -493,6 +508,10 @@ fn write_loop(
             dirty_since = None;
         }
     }
+    if let Some(derived) = &mut derived {
+        derived.finish(&mut writer, last_time).map_err(mc)?;
+        stats.derived_messages = derived.counts();
+    }
     writer.finish().map_err(mc)?;
     for (topic, count) in Topic::ALL.iter().chain([&Topic::Event]).zip(counts) {
         if count > 0 {
@@ -508,4 +527,99 @@ fn write_loop(
     stats.file_bytes =
         file.metadata().map_err(|source| RecorderError::Io { path: path.clone(), source })?.len();
     Ok(stats)
+}
+
+/// The writer thread's side of a [`DerivedChannels`]: its MCAP channel ids, sequence numbers
+/// and message counts.
+struct DerivedWriter {
+    channels: Box<dyn DerivedChannels>,
+    topics: Vec<String>,
+    ids: Vec<u16>,
+    sequence: Vec<u32>,
+    counts: Vec<u64>,
+}
+
+impl DerivedWriter {
+    /// Writes the schema and channel records of `channels`.
+    fn declare<W: std::io::Write + std::io::Seek>(
+        channels: Box<dyn DerivedChannels>,
+        writer: &mut mcap::Writer<W>,
+    ) -> Result<Self, mcap::McapError> {
+        let declared = channels.channels();
+        let mut ids = Vec::with_capacity(declared.len());
+        for c in &declared {
+            let schema = writer.add_schema(&c.schema_name, &c.schema_encoding, &c.schema_data)?;
+            ids.push(writer.add_channel(
+                schema,
+                &c.topic,
+                &c.message_encoding,
+                &BTreeMap::new(),
+            )?);
+        }
+        Ok(Self {
+            channels,
+            topics: declared.into_iter().map(|c| c.topic).collect(),
+            sequence: vec![0; ids.len()],
+            counts: vec![0; ids.len()],
+            ids,
+        })
+    }
+
+    /// Writes what the derived channels make of `sample` (logged at `time`).
+    fn derive<W: std::io::Write + std::io::Seek>(
+        &mut self,
+        writer: &mut mcap::Writer<W>,
+        sample: &Sample,
+        time: u64,
+    ) -> Result<(), mcap::McapError> {
+        let Self { channels, ids, sequence, counts, .. } = self;
+        let mut result = Ok(());
+        channels.derive(sample, time, &mut |channel, bytes| {
+            if result.is_ok() {
+                result = write_message(writer, (ids, sequence, counts), channel, time, bytes);
+            }
+        });
+        result
+    }
+
+    /// Writes what the derived channels still have at the end of the recording.
+    fn finish<W: std::io::Write + std::io::Seek>(
+        &mut self,
+        writer: &mut mcap::Writer<W>,
+        time: u64,
+    ) -> Result<(), mcap::McapError> {
+        let Self { channels, ids, sequence, counts, .. } = self;
+        let mut result = Ok(());
+        channels.finish(&mut |channel, bytes| {
+            if result.is_ok() {
+                result = write_message(writer, (ids, sequence, counts), channel, time, bytes);
+            }
+        });
+        result
+    }
+
+    /// Messages written per topic.
+    fn counts(&self) -> BTreeMap<String, u64> {
+        self.topics.iter().cloned().zip(self.counts.iter().copied()).collect()
+    }
+}
+
+/// Writes one message on the `channel`-th of the channels `ids` (counting it and advancing
+/// that channel's sequence number).
+fn write_message<W: std::io::Write + std::io::Seek>(
+    writer: &mut mcap::Writer<W>,
+    (ids, sequence, counts): (&[u16], &mut [u32], &mut [u64]),
+    channel: usize,
+    time: u64,
+    bytes: &[u8],
+) -> Result<(), mcap::McapError> {
+    let header = MessageHeader {
+        channel_id: ids[channel],
+        sequence: sequence[channel],
+        log_time: time,
+        publish_time: time,
+    };
+    sequence[channel] = sequence[channel].wrapping_add(1);
+    counts[channel] += 1;
+    writer.write_to_known_channel(&header, bytes)
 }

@@ -8,10 +8,12 @@
 //! view (robot dimensions, obstacles, RRT* tree, waypoints), which a run stores in its MCAP
 //! metadata ([`SCENE_METADATA`]) so that the replay draws it too.
 
+pub mod foxglove;
 pub mod mode;
 pub mod scene;
 pub mod sink;
 
+pub use foxglove::FoxgloveView;
 pub use mode::{RerunMode, VizTarget};
 pub use scene::{SCENE_METADATA, Scene};
 pub use sink::{VizConfig, VizSink};

@@ -451,7 +451,7 @@ fn log_path(rec: &RecordingStream, path: &Path) -> Result<(), VizError> {
 }
 
 /// Display name and text-log level of an [`EventKind`] number.
-fn event_kind(kind: u64) -> (&'static str, &'static str) {
+pub(crate) fn event_kind(kind: u64) -> (&'static str, &'static str) {
     use rerun::TextLogLevel as L;
     const KINDS: [(EventKind, &str, &str); 8] = [
         (EventKind::DeadlineMiss, "deadline miss", L::WARN),

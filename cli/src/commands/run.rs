@@ -10,7 +10,7 @@ use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
 use supervisor::cosim::{CoSimOptions, RunEnded, run_multi_process};
-use viz::{RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
+use viz::{FoxgloveView, RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
 
 /// Arguments of `ballbot run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -116,7 +116,7 @@ impl RecordingReport {
     pub fn of(stats: &RecorderStats) -> Self {
         Self {
             file_bytes: stats.file_bytes,
-            messages: stats.messages.values().sum(),
+            messages: stats.messages.values().chain(stats.derived_messages.values()).sum(),
             backpressure_events: stats.backpressure_events,
             backpressure_wait_s: stats.backpressure_wait.as_secs_f64(),
             writer_cpu_s: stats.writer_cpu.as_secs_f64(),
@@ -215,7 +215,10 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     } else {
         let compression = args.mcap_zstd.map_or(ChunkCompression::None, ChunkCompression::Zstd);
         let config = RecorderConfig { scenario_text, compression, ..Default::default() };
-        let mut recorder = Recorder::create(&out.join("run.mcap"), config)?;
+        // Foxglove's well-known schemas beside our channels (`/tf`, `/scene`, `/pose`, `/log`).
+        let foxglove = Box::new(FoxgloveView::new(scene.clone())?);
+        let mut recorder =
+            Recorder::create_with_derived(&out.join("run.mcap"), config, Some(foxglove))?;
         recorder.write_metadata(SCENE_METADATA, scene.to_metadata()?)?;
         Some(recorder)
     };

@@ -1,0 +1,206 @@
+//! Foxglove's well-known schemas in a real run's MCAP file (`/tf`, `/scene`, `/pose`, `/log`,
+//! written by the recorder beside our channels), checked by readers that are not ours: the
+//! PyPI `mcap` reader with Foxglove's own precompiled classes (`foxglove-schemas-protobuf`,
+//! `tests/foxglove/check_foxglove.py`), and Rerun's own MCAP import (`rerun mcap convert`,
+//! then `rerun rrd print`).
+
+mod cosim_common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use bus::samples::EventKind;
+use cosim_common::*;
+use recording::testing::{RERUN_CLI, require_tool};
+use serde_json::Value;
+
+/// What [`check`] needs.
+const PYTHON_FOXGLOVE: &str = "python3 with the PyPI packages mcap, mcap-protobuf-support and \
+    foxglove-schemas-protobuf==0.4.0 (CI installs them)";
+
+/// The indoor RRT* scenario, 6 s long, with a swap to LQR at 2 s (an `/event` to log).
+fn scenario_with_a_swap(dir: &TestDir) -> PathBuf {
+    scenario_variant(dir, "indoor.toml", "indoor_rrt", |t| {
+        t.insert("duration_s".into(), 6.0.into());
+        let mut swap = toml::Table::new();
+        swap.insert("at".into(), 2.0.into());
+        swap.insert("controller".into(), "lqr-3d".into());
+        t.insert("events".into(), toml::Value::Array(vec![toml::Value::Table(swap)]));
+    })
+}
+
+/// Runs `scenario` as separate processes into `dir/<name>` and returns the MCAP file.
+fn recorded(dir: &TestDir, scenario: &Path, name: &str) -> PathBuf {
+    let out = dir.join(name);
+    run_scenario(scenario, &out, &[]).assert_ok(name);
+    out.join("run.mcap")
+}
+
+fn python_has_foxglove_schemas() -> bool {
+    let import = "import mcap, mcap_protobuf, foxglove_schemas_protobuf";
+    Command::new("python3").args(["-c", import]).output().is_ok_and(|o| o.status.success())
+}
+
+/// `check_foxglove.py` on `mcap`: its JSON.
+fn check(mcap: &Path) -> Value {
+    let script = root().join("cli/tests/foxglove/check_foxglove.py");
+    let output = Command::new("python3").arg(script).arg(mcap).output().expect("python3");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "check_foxglove.py failed:\n{stderr}");
+    serde_json::from_slice(&output.stdout).expect("check_foxglove.py prints JSON")
+}
+
+fn f64_of(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", v[key]))
+}
+
+#[test]
+fn foxglove_classes_decode_every_foxglove_channel_of_a_real_run() {
+    if !require_tool(PYTHON_FOXGLOVE, python_has_foxglove_schemas()) {
+        return;
+    }
+    let dir = TestDir::new("foxglove-decode");
+    let mcap = recorded(&dir, &scenario_with_a_swap(&dir), "run");
+    let seen = check(&mcap);
+
+    for (topic, schema) in [
+        ("/tf", "foxglove.FrameTransforms"),
+        ("/scene", "foxglove.SceneUpdate"),
+        ("/pose", "foxglove.PosesInFrame"),
+        ("/log", "foxglove.Log"),
+    ] {
+        assert_eq!(seen["schemas"][topic], schema, "{topic}'s schema");
+    }
+    // 50 Hz over 6 s, both ends included.
+    for topic in ["/tf", "/pose"] {
+        assert_eq!(seen["counts"][topic], 301, "{topic}: one message per 20 ms");
+    }
+    let frames: Vec<(String, String)> = serde_json::from_value(seen["frames"].clone()).unwrap();
+    let chain = [
+        ("ball", "body"),
+        ("body", "wheel_1"),
+        ("body", "wheel_2"),
+        ("body", "wheel_3"),
+        ("world", "ball"),
+    ];
+    let chain: Vec<_> = chain.iter().map(|(p, c)| (p.to_string(), c.to_string())).collect();
+    assert_eq!(frames, chain, "world -> ball -> body -> wheels");
+
+    // The ball frame is the ball centre: /truth's x, y at the same log time, at height r_b.
+    assert_eq!(seen["ball_transforms"], 301);
+    assert_eq!(f64_of(&seen, "max_ball_offset"), 0.0, "world -> ball is /truth's x, y");
+    assert_eq!(f64_of(&seen, "max_pose_offset"), 0.0, "/pose is /truth's x, y");
+    assert_eq!(seen["ball_heights"], serde_json::json!([seen["ball_radius"]]));
+    assert!(f64_of(&seen, "ball_travel") > 0.3, "the ball moves: {}", seen["ball_travel"]);
+    assert!(f64_of(&seen, "max_rotation_norm_error") < 1e-12, "unit quaternions");
+    assert_eq!(seen["pose_frames"], serde_json::json!(["world"]));
+
+    // /scene: an entity per obstacle, the robot's parts, the paths and the RRT* tree.
+    let ids: Vec<String> = serde_json::from_value(seen["scene_ids"].clone()).unwrap();
+    let obstacles = seen["scene_obstacles"].as_u64().unwrap();
+    assert!(obstacles >= 3, "the scenario has obstacles");
+    for i in 0..obstacles {
+        assert!(ids.contains(&format!("obstacle/{i}")), "obstacle {i} in {ids:?}");
+    }
+    let others = ["ball", "body", "wheel_1", "wheel_2", "wheel_3", "path/actual"];
+    for id in others.iter().chain(&["path/reference", "rrt/tree", "rrt/waypoints"]) {
+        assert!(ids.contains(&id.to_string()), "{id} in {ids:?}");
+    }
+    assert_eq!(ids.len() as u64, obstacles + 9, "no other entities: {ids:?}");
+
+    // /log: a line per /event, at its time, with its level.
+    let events = seen["events"].as_array().unwrap();
+    let logs = seen["logs"].as_array().unwrap();
+    assert!(!events.is_empty(), "the swap is an /event");
+    assert_eq!(logs.len(), events.len(), "a /log line per /event: {logs:?} {events:?}");
+    for (event, log) in events.iter().zip(logs) {
+        assert_eq!(event["time"], log["time"]);
+        let text = event["text"].as_str().unwrap();
+        assert!(log["message"].as_str().unwrap().ends_with(text), "{log} tells {text}");
+        let level = if event["kind"] == EventKind::Swap as u64 { "INFO" } else { "WARNING" };
+        assert_eq!(log["level"], level, "{log}");
+    }
+
+    // The file grows by under 10 %.
+    let growth = f64_of(&seen, "foxglove_bytes") / f64_of(&seen, "other_message_bytes");
+    assert!(growth < 0.10, "Foxglove channels add {:.1} % to the file", growth * 100.0);
+}
+
+#[test]
+fn two_runs_write_bit_identical_foxglove_channels() {
+    if !require_tool(PYTHON_FOXGLOVE, python_has_foxglove_schemas()) {
+        return;
+    }
+    let dir = TestDir::new("foxglove-determinism");
+    let scenario = scenario_with_a_swap(&dir);
+    let [a, b] = ["a", "b"].map(|name| check(&recorded(&dir, &scenario, name)));
+    assert_eq!(a["counts"]["/tf"], 301);
+    assert_eq!(a["foxglove_digest"], b["foxglove_digest"], "/tf, /scene, /pose, /log bit for bit");
+    assert_eq!(a["logs"], b["logs"]);
+}
+
+/// The `world -> ball` rows of the `Transform3D` of entity `/tf` in `rerun rrd print -vvv`'s
+/// table: their translations `[x, y, z]`, and every `(parent, child)` pair seen.
+fn rerun_transforms(printed: &str) -> (Vec<[f64; 3]>, Vec<(String, String)>) {
+    let mut ball = Vec::new();
+    let mut pairs = Vec::new();
+    for line in printed.lines() {
+        let cells: Vec<&str> =
+            line.split('┆').map(|c| c.trim().trim_end_matches(['│', ' '])).collect();
+        // RowId, three timelines, child, parent, quaternion, translation.
+        if cells.len() != 8 || !cells[4].starts_with('[') || !cells[7].starts_with("[[") {
+            continue;
+        }
+        let name = |c: &str| c.trim_matches(['[', ']']).to_owned();
+        let (child, parent) = (name(cells[4]), name(cells[5]));
+        if !pairs.contains(&(parent.clone(), child.clone())) {
+            pairs.push((parent.clone(), child.clone()));
+        }
+        if (parent.as_str(), child.as_str()) == ("world", "ball") {
+            let numbers: Vec<f64> = cells[7]
+                .trim_matches(['[', ']'])
+                .split(',')
+                .map(|v| v.trim().parse().expect("a translation component"))
+                .collect();
+            ball.push(numbers.try_into().expect("three components"));
+        }
+    }
+    (ball, pairs)
+}
+
+#[test]
+fn rerun_imports_the_frames_as_moving_transforms() {
+    if !require_tool(RERUN_CLI, have("rerun", &["--version"])) {
+        return;
+    }
+    let dir = TestDir::new("foxglove-rerun");
+    let mcap = recorded(&dir, &scenario_with_a_swap(&dir), "run");
+    let rrd = dir.join("imported.rrd");
+    let output = Command::new("rerun")
+        .args(["mcap", "convert"])
+        .arg(&mcap)
+        .arg("-o")
+        .arg(&rrd)
+        .output()
+        .expect("rerun mcap convert");
+    let log = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "rerun mcap convert:\n{log}");
+    let printed = Command::new("rerun").args(["rrd", "print", "-vvv"]).arg(&rrd).output().unwrap();
+    assert!(printed.status.success(), "{}", String::from_utf8_lossy(&printed.stderr));
+    let printed = String::from_utf8_lossy(&printed.stdout);
+    // Rerun's Foxglove lenses: /tf -> Transform3D, /pose -> InstancePoses3D, /log -> TextLog.
+    for component in ["Transform3D:translation", "InstancePoses3D:translations", "TextLog:text"] {
+        assert!(printed.contains(&format!("component: {component}")), "{component} imported");
+    }
+
+    let (ball, pairs) = rerun_transforms(&printed);
+    for frame in ["body", "wheel_1", "wheel_2", "wheel_3"] {
+        let parent = if frame == "body" { "ball" } else { "body" };
+        assert!(pairs.contains(&(parent.to_owned(), frame.to_owned())), "{parent} -> {frame}");
+    }
+    assert_eq!(ball.len(), 301, "world -> ball at 50 Hz");
+    let moved = ball.iter().map(|t| (t[0] - ball[0][0]).hypot(t[1] - ball[0][1]));
+    let moved = moved.fold(0.0, f64::max);
+    assert!(moved > 0.3, "the ball frame moves: {moved} m at most from {:?}", ball[0]);
+    assert!(ball.iter().all(|t| t[2] == ball[0][2] && t[2] > 0.0), "at the ball's height");
+}
