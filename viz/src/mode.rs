@@ -1,19 +1,14 @@
 //! Where the Rerun stream goes (`--rerun off|auto|spawn|save|connect <addr>`), and the viewer
-//! layout sent with it.
+//! layout ([`crate::layout`]) sent with it.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use rerun::RecordingStream;
-use rerun::blueprint::components::PanelState;
-use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial3DView,
-    TextLogView, TimeSeriesView, Vertical,
-};
 
 use super::VizError;
-use super::sink::{EVENTS, PLOT_GROUPS, PLOTS, WORLD};
+use super::layout::blueprint;
 
 /// Address used by `connect` without one (a viewer started with `rerun` listens there).
 pub const DEFAULT_CONNECT: &str = "rerun+http://127.0.0.1:9876/proxy";
@@ -183,23 +178,4 @@ impl fmt::Display for VizTarget {
             Self::Connected { url, .. } => write!(f, "Rerun: streaming to the viewer at {url}"),
         }
     }
-}
-
-/// The viewer layout: the 3D scene and the event log on the left, one time series view per
-/// plot group on the right; the blueprint and selection panels start collapsed to leave the
-/// room to the views.
-pub fn blueprint() -> Blueprint {
-    let scene = Spatial3DView::new("ballbot").with_origin(WORLD);
-    let events = TextLogView::new("events").with_origin(EVENTS);
-    let left = Vertical::new([ContainerLike::from(scene), ContainerLike::from(events)])
-        .with_row_shares([3.0, 1.0]);
-    let plots = PLOT_GROUPS.iter().map(|group| {
-        ContainerLike::from(TimeSeriesView::new(*group).with_origin(format!("{PLOTS}/{group}")))
-    });
-    let right = Grid::new(plots).with_grid_columns(2);
-    let root = Horizontal::new([ContainerLike::from(left), ContainerLike::from(right)])
-        .with_column_shares([1.0, 1.0]);
-    Blueprint::new(root)
-        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
 }

@@ -7,8 +7,9 @@
 //! - `world/ballbot` (translation to the ball centre), `world/ballbot/ball`,
 //!   `world/ballbot/body` (rotation `R`, body box, `com` point, `wheels`),
 //!   `world/ballbot/push` (push force arrow);
-//! - `plots/<group>/<source>` scalar series, one time series view per group of
-//!   [`PLOT_GROUPS`]; `events` text log.
+//! - `plots/<group>/<source>` scalar series (groups `position`, `tilt`, `yaw`, `velocity`,
+//!   `torque`, `disturbance`, `safety`, `energy`, `deadline_misses`, `timing`), shown in the
+//!   tabs of [`crate::layout::TABS`]; `events` text log.
 //!
 //! Timelines: `step` (sequence) and `sim_time` (duration); the wall-clock `log_time` timeline
 //! is disabled so that live and replayed recordings hold the same data.
@@ -33,19 +34,6 @@ pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10
 pub const PLOTS: &str = "plots";
 /// The event log.
 pub const EVENTS: &str = "events";
-/// Groups of time series, one view each (`plots/<group>/...`).
-pub const PLOT_GROUPS: [&str; 10] = [
-    "position",
-    "tilt",
-    "yaw",
-    "velocity",
-    "torque",
-    "disturbance",
-    "safety",
-    "energy",
-    "deadline_misses",
-    "timing",
-];
 
 /// How often each kind of data is logged, in simulated time (0: every sample). Thinning is a
 /// function of the samples only, so live and replay thin alike.

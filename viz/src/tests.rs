@@ -72,6 +72,83 @@ fn wheels_sit_on_the_ball_at_the_table_1_angles() {
 }
 
 #[test]
+fn quaternion_of_a_body_rotation_turns_vectors_as_the_matrix_does() {
+    for (phi_x, phi_y, phi_z) in
+        [(0.1, -0.2, 0.3), (-1.0, 0.5, 2.0), (0.0, 0.0, -3.0), (3.1, 0.0, 0.0)]
+    {
+        let r = body_rotation(phi_x, phi_y, phi_z);
+        let [x, y, z, w] = foxglove::quaternion_of(&r);
+        assert!((x * x + y * y + z * z + w * w - 1.0).abs() < 1e-12);
+        // v' = v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z).
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        };
+        for v in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.3, -0.5, 0.8]] {
+            let uv = cross([x, y, z], v);
+            let uuv = cross([x, y, z], uv);
+            let turned = [0, 1, 2].map(|i| v[i] + 2.0 * w * uv[i] + 2.0 * uuv[i]);
+            let expected = rotate(&r, v);
+            for (t, e) in turned.iter().zip(expected) {
+                assert!((t - e).abs() < 1e-12, "{phi_x} {phi_y} {phi_z}: {turned:?} {expected:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn every_plotted_series_is_in_a_tab_and_every_view_shows_one() {
+    if !require_tool(RERUN_CLI, have("rerun")) {
+        return;
+    }
+    let dir = TestDir::new("viz-tabs");
+    let rrd = dir.join("live.rrd");
+    save_live(&rrd, &synthetic_run(200));
+    let series: Vec<String> = entity_paths(&rrd)
+        .into_iter()
+        .filter(|p| p.starts_with("plots/") && p.matches('/').count() == 2)
+        .collect();
+    assert!(series.len() > 20, "{series:?}");
+    let plots = || {
+        layout::TABS.iter().flat_map(|tab| tab.panels).filter_map(|panel| match panel {
+            layout::Panel::Plot(name, contents) => Some((*name, *contents)),
+            _ => None,
+        })
+    };
+    for path in &series {
+        assert!(plots().any(|(_, contents)| layout::shows(contents, path)), "{path} in no tab");
+    }
+    for (name, contents) in plots() {
+        assert!(series.iter().any(|p| layout::shows(contents, p)), "view {name} shows nothing");
+    }
+    assert!(!layout::shows(&["plots/safety/**", "-plots/safety/flags"], "plots/safety/flags"));
+    for tab in &layout::TABS {
+        assert_eq!(tab.panels.len(), tab.shares.len(), "tab {}: a share per view", tab.name);
+    }
+    // The saved recording carries the blueprint: a container per tab, by name.
+    let printed = Process::new("rerun").args(["rrd", "print", "-vvv"]).arg(&rrd).output().unwrap();
+    let printed = String::from_utf8_lossy(&printed.stdout);
+    for tab in &layout::TABS {
+        assert!(
+            printed.contains(&format!("┆ [{}]", tab.name)),
+            "the blueprint has tab {}",
+            tab.name
+        );
+    }
+    let names: Vec<_> = layout::TABS.iter().map(|t| t.name).collect();
+    assert_eq!(
+        names,
+        [
+            "scene",
+            "tilt and barrier",
+            "tracking",
+            "torques and saturation",
+            "observer",
+            "timing and events"
+        ]
+    );
+}
+
+#[test]
 fn rerun_mode_parses_every_form_and_rejects_the_rest() {
     assert_eq!("off".parse::<RerunMode>().unwrap(), RerunMode::Off);
     assert_eq!("auto".parse::<RerunMode>().unwrap(), RerunMode::Auto);
@@ -214,7 +291,8 @@ fn saved_rrd_verifies_and_holds_every_entity() {
     }
 }
 
-/// The replay of a run's MCAP file gives the same entities and data as the live stream.
+/// The replay of a run's MCAP file (Foxglove channels included) gives the same entities and
+/// data as the live stream.
 #[test]
 fn replay_from_mcap_matches_the_live_stream() {
     if !require_tool(RERUN_CLI, have("rerun")) {
@@ -223,7 +301,10 @@ fn replay_from_mcap_matches_the_live_stream() {
     let dir = TestDir::new("viz-replay");
     let samples = synthetic_run(300);
     let mcap = dir.join("run.mcap");
-    let mut recorder = Recorder::create(&mcap, RecorderConfig::default()).unwrap();
+    // With the Foxglove channels beside ours, which the replay passes over.
+    let foxglove = Box::new(FoxgloveView::new(scene()).unwrap());
+    let mut recorder =
+        Recorder::create_with_derived(&mcap, RecorderConfig::default(), Some(foxglove)).unwrap();
     let mut live = Vec::new();
     for sample in &samples {
         live.push(sample.clone());
