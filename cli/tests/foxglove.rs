@@ -1,8 +1,9 @@
 //! Foxglove's well-known schemas in a real run's MCAP file (`/tf`, `/scene`, `/pose`, `/log`,
 //! written by the recorder beside our channels), checked by readers that are not ours: the
 //! PyPI `mcap` reader with Foxglove's own precompiled classes (`foxglove-schemas-protobuf`,
-//! `tests/foxglove/check_foxglove.py`), and Rerun's own MCAP import (`rerun mcap convert`,
-//! then `rerun rrd print`).
+//! `tests/foxglove/check_foxglove.py`), Foxglove's npm reader `@mcap/core` with types generated
+//! from `@foxglove/schemas` (`tests/foxglove/node/check_foxglove.mjs`), and Rerun's own MCAP
+//! import (`rerun mcap convert`, then `rerun rrd print`).
 
 mod cosim_common;
 
@@ -124,6 +125,61 @@ fn foxglove_classes_decode_every_foxglove_channel_of_a_real_run() {
     // The file grows by under 10 %.
     let growth = f64_of(&seen, "foxglove_bytes") / f64_of(&seen, "other_message_bytes");
     assert!(growth < 0.10, "Foxglove channels add {:.1} % to the file", growth * 100.0);
+}
+
+/// What [`node_check`] needs.
+const NODE_FOXGLOVE: &str = "node with the npm packages of cli/tests/foxglove/node \
+    (`npm ci --prefix cli/tests/foxglove/node`; CI installs them)";
+
+fn node_dir() -> PathBuf {
+    root().join("cli/tests/foxglove/node")
+}
+
+fn node_has_foxglove_packages() -> bool {
+    have("node", &["--version"]) && node_dir().join("node_modules/@mcap/core").is_dir()
+}
+
+/// `check_foxglove.mjs` on `mcap`: its JSON.
+fn node_check(mcap: &Path) -> Value {
+    let script = node_dir().join("check_foxglove.mjs");
+    let output = Command::new("node").arg(script).arg(mcap).output().expect("node");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "check_foxglove.mjs failed:\n{stderr}");
+    serde_json::from_slice(&output.stdout).expect("check_foxglove.mjs prints JSON")
+}
+
+#[test]
+fn foxgloves_npm_reader_decodes_the_channels_with_foxglove_schema_definitions() {
+    if !require_tool(NODE_FOXGLOVE, node_has_foxglove_packages()) {
+        return;
+    }
+    let dir = TestDir::new("foxglove-npm");
+    let mcap = recorded(&dir, &scenario_with_a_swap(&dir), "run");
+    let seen = node_check(&mcap);
+    assert_eq!(seen["schemas"]["/tf"], "foxglove.FrameTransforms");
+    assert_eq!(seen["schemas"]["/scene"], "foxglove.SceneUpdate");
+    assert_eq!(seen["counts"]["/tf"], 301);
+    assert_eq!(seen["counts"]["/pose"], 301);
+    let frames = serde_json::json!([
+        "ball -> body",
+        "body -> wheel_1",
+        "body -> wheel_2",
+        "body -> wheel_3",
+        "world -> ball"
+    ]);
+    assert_eq!(seen["frames"], frames);
+    assert_eq!(seen["ball_transforms"], 301);
+    assert_eq!(f64_of(&seen, "max_ball_offset"), 0.0, "world -> ball is /truth's x, y");
+    assert!(f64_of(&seen, "ball_travel") > 0.3, "the ball moves: {}", seen["ball_travel"]);
+    let ids = seen["scene_ids"].as_array().unwrap();
+    for id in ["obstacle/0", "obstacle/5", "ball", "body", "wheel_3", "path/actual", "rrt/tree"] {
+        assert!(ids.contains(&Value::from(id)), "{id} in {ids:?}");
+    }
+    assert_eq!(seen["events"], 1, "the swap");
+    let logs = seen["logs"].as_array().unwrap();
+    assert_eq!(logs.len(), 1, "a /log line per /event: {logs:?}");
+    assert_eq!(logs[0]["level"], "INFO");
+    assert!(logs[0]["message"].as_str().unwrap().starts_with("swap (instance "), "{logs:?}");
 }
 
 #[test]
