@@ -42,13 +42,17 @@ fn python_has_foxglove_schemas() -> bool {
     Command::new("python3").args(["-c", import]).output().is_ok_and(|o| o.status.success())
 }
 
-/// `check_foxglove.py` on `mcap`: its JSON.
+/// `program script mcap`: the JSON the checking script prints.
+fn script_json(program: &str, script: &Path, mcap: &Path) -> Value {
+    let output = Command::new(program).arg(script).arg(mcap).output().expect(program);
+    let name = script.display();
+    assert!(output.status.success(), "{name} failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_slice(&output.stdout).unwrap_or_else(|e| panic!("{name} prints JSON: {e}"))
+}
+
+/// `check_foxglove.py` on `mcap`.
 fn check(mcap: &Path) -> Value {
-    let script = root().join("cli/tests/foxglove/check_foxglove.py");
-    let output = Command::new("python3").arg(script).arg(mcap).output().expect("python3");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "check_foxglove.py failed:\n{stderr}");
-    serde_json::from_slice(&output.stdout).expect("check_foxglove.py prints JSON")
+    script_json("python3", &root().join("cli/tests/foxglove/check_foxglove.py"), mcap)
 }
 
 fn f64_of(v: &Value, key: &str) -> f64 {
@@ -139,13 +143,9 @@ fn node_has_foxglove_packages() -> bool {
     have("node", &["--version"]) && node_dir().join("node_modules/@mcap/core").is_dir()
 }
 
-/// `check_foxglove.mjs` on `mcap`: its JSON.
+/// `check_foxglove.mjs` on `mcap`.
 fn node_check(mcap: &Path) -> Value {
-    let script = node_dir().join("check_foxglove.mjs");
-    let output = Command::new("node").arg(script).arg(mcap).output().expect("node");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "check_foxglove.mjs failed:\n{stderr}");
-    serde_json::from_slice(&output.stdout).expect("check_foxglove.mjs prints JSON")
+    script_json("node", &node_dir().join("check_foxglove.mjs"), mcap)
 }
 
 #[test]
