@@ -16,7 +16,9 @@
 //! are the simulated time in nanoseconds, so the samples are bit-identical between runs. The file
 //! is chunked (about 256 KiB per chunk), uncompressed unless zstd is asked for
 //! ([`writer::ChunkCompression`]), and its first record is a metadata record `ballbot` with the
-//! scenario text and the software version.
+//! scenario text and the software version. Channels derived from the samples on the writer
+//! thread may sit beside ours ([`derived`]: a run writes Foxglove's `/tf`, `/scene`, `/pose`,
+//! `/log`); the reader passes over channels that are not ours.
 //!
 //! # What Rerun makes of it (checked in the source of `re_mcap` 0.36.3, the loader behind
 //! `rerun run.mcap`)
@@ -40,7 +42,8 @@
 //!   only for well-known `foxglove.*` and ROS 2 schemas.
 //! - Protobuf is therefore kept: it keeps the field names, is decoded by Rerun, Foxglove and the
 //!   PyPI `mcap-protobuf-support` package alike, and needs no hand-written schema text.
-//!   `rerun run.mcap` shows the raw channels; `ballbot replay run.mcap` gives the full view.
+//!   `rerun run.mcap` shows the raw channels, and the robot's frames from the Foxglove `/tf`
+//!   (mapped to Transform3D); `ballbot replay run.mcap` gives the full view.
 //!
 //! # Modules
 //!
