@@ -3,9 +3,10 @@
 //! crate's `FoxgloveView`), so that viewers which know only those schemas show the run.
 //!
 //! A [`DerivedChannels`] sees every sample in the order the recorder writes them and answers
-//! with encoded messages; their log time is the sample's (the simulated time), so they repeat
-//! bit for bit between runs whenever the samples do. Encoding happens on the writer thread,
-//! never in the lockstep.
+//! with encoded messages and their log times (simulated times, chosen by the derived channels:
+//! the order in which samples of different channels reach the file may vary between runs, so
+//! what is derived must depend on the samples' times, not on that order). Encoding happens on
+//! the writer thread, never in the lockstep.
 
 /// One derived channel: its topic and the schema of its messages.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -22,9 +23,9 @@ pub struct DerivedChannel {
     pub message_encoding: String,
 }
 
-/// Where a [`DerivedChannels`] puts its messages: `emit(channel, bytes)` writes `bytes` on
-/// the `channel`-th entry of [`DerivedChannels::channels`] at the current sample's log time.
-pub type Emit<'a> = dyn FnMut(usize, &[u8]) + 'a;
+/// Where a [`DerivedChannels`] puts its messages: `emit(channel, log_time_ns, bytes)` writes
+/// `bytes` on the `channel`-th entry of [`DerivedChannels::channels`] at that log time.
+pub type Emit<'a> = dyn FnMut(usize, u64, &[u8]) + 'a;
 
 /// Messages computed from the samples (see the module doc).
 pub trait DerivedChannels: Send {
@@ -34,7 +35,7 @@ pub trait DerivedChannels: Send {
     /// Called after `sample` is written, with its log time \[ns\]: emits the messages due.
     fn derive(&mut self, sample: &crate::Sample, log_time_ns: u64, emit: &mut Emit<'_>);
 
-    /// Called once after the last sample, at its log time: emits what is still due (e.g. the
-    /// newest point of a path).
+    /// Called once after the last sample: emits what is still due (e.g. the newest point of a
+    /// path).
     fn finish(&mut self, emit: &mut Emit<'_>);
 }

@@ -23,7 +23,7 @@ use samples::topic::WALL_EVENT_CHANNEL;
 use samples::{Event, EventKind, Header, InstanceId};
 
 use super::codec::{self, TimeError};
-use super::derived::DerivedChannels;
+use super::derived::{DerivedChannels, Emit};
 use super::sample::{Sample, Topic};
 use super::schema::{ENCODING, MessageLayout};
 
@@ -448,8 +448,6 @@ fn write_loop(
     let mut counts = [0u64; Topic::ALL.len() + 1];
     let mut buf = Vec::with_capacity(512);
     let mut dirty_since: Option<Instant> = None;
-    // Log time of the newest sample: the time of what the derived channels emit at the end.
-    let mut last_time = 0;
     // Commands taken since the thread last slept: a queue's worth means the caller may be
     // waiting on a full queue, and then the next sample is waited for, not slept over.
     let mut taken = 0;
@@ -484,9 +482,10 @@ fn write_loop(
                     codec::encode(sample, &mut buf);
                     let channels = (&ids[..], &mut sequence[..], &mut counts[..]);
                     write_message(&mut writer, channels, index, time, &buf).map_err(mc)?;
-                    last_time = time;
                     if let Some(derived) = &mut derived {
-                        derived.derive(&mut writer, sample, time).map_err(mc)?;
+                        derived
+                            .write(&mut writer, |d, emit| d.derive(sample, time, emit))
+                            .map_err(mc)?;
                     }
                 }
                 dirty_since.get_or_insert_with(Instant::now);
@@ -509,7 +508,7 @@ fn write_loop(
         }
     }
     if let Some(derived) = &mut derived {
-        derived.finish(&mut writer, last_time).map_err(mc)?;
+        derived.write(&mut writer, |d, emit| d.finish(emit)).map_err(mc)?;
         stats.derived_messages = derived.counts();
     }
     writer.finish().map_err(mc)?;
@@ -565,32 +564,16 @@ impl DerivedWriter {
         })
     }
 
-    /// Writes what the derived channels make of `sample` (logged at `time`).
-    fn derive<W: std::io::Write + std::io::Seek>(
+    /// Runs `step` of the derived channels (their `derive` of a sample, or their `finish`) and
+    /// writes what it emits.
+    fn write<W: std::io::Write + std::io::Seek>(
         &mut self,
         writer: &mut mcap::Writer<W>,
-        sample: &Sample,
-        time: u64,
+        step: impl FnOnce(&mut dyn DerivedChannels, &mut Emit<'_>),
     ) -> Result<(), mcap::McapError> {
         let Self { channels, ids, sequence, counts, .. } = self;
         let mut result = Ok(());
-        channels.derive(sample, time, &mut |channel, bytes| {
-            if result.is_ok() {
-                result = write_message(writer, (ids, sequence, counts), channel, time, bytes);
-            }
-        });
-        result
-    }
-
-    /// Writes what the derived channels still have at the end of the recording.
-    fn finish<W: std::io::Write + std::io::Seek>(
-        &mut self,
-        writer: &mut mcap::Writer<W>,
-        time: u64,
-    ) -> Result<(), mcap::McapError> {
-        let Self { channels, ids, sequence, counts, .. } = self;
-        let mut result = Ok(());
-        channels.finish(&mut |channel, bytes| {
+        step(channels.as_mut(), &mut |channel, time, bytes| {
             if result.is_ok() {
                 result = write_message(writer, (ids, sequence, counts), channel, time, bytes);
             }

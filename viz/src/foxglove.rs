@@ -10,7 +10,7 @@
 //!   [`VIEW_PERIOD`] of simulated time;
 //! - `/pose` (`foxglove.PosesInFrame`): the ball centre with the body's orientation in
 //!   `world`, every [`VIEW_PERIOD`];
-//! - `/scene` (`foxglove.SceneUpdate`): once at the first sample the static entities (the ball,
+//! - `/scene` (`foxglove.SceneUpdate`): once, at log time 0, the static entities (the ball,
 //!   body and wheels locked to their frames, each obstacle as a polygon extruded to
 //!   [`OBSTACLE_HEIGHT`], the RRT* tree, the waypoints); then every [`PATH_PUBLISH_PERIOD`]
 //!   the actual (`/truth`) and reference (`/reference`) paths as line strips with a point
@@ -46,32 +46,30 @@ const SCENE: usize = 1;
 const POSE: usize = 2;
 const LOG: usize = 3;
 
-/// A growing path: a point per [`PATH_POINT_PERIOD`], and the newest position.
+/// A growing path: a point per [`PATH_POINT_PERIOD`] with its time \[s\].
 struct PathPoints {
-    points: Vec<Point3>,
+    points: Vec<(f64, Point3)>,
     next: f64,
-    last: Option<Point3>,
 }
 
 impl PathPoints {
     fn new() -> Self {
-        Self { points: Vec::new(), next: f64::NEG_INFINITY, last: None }
+        Self { points: Vec::new(), next: f64::NEG_INFINITY }
     }
 
-    /// Records the position at `t`; appends it when a point is due.
+    /// Records the position at `t` when a point is due.
     fn push(&mut self, t: f64, x: f64, y: f64) {
-        let point = Point3 { x, y, z: 0.0 };
         if due(t, &mut self.next, PATH_POINT_PERIOD) {
-            self.points.push(point);
+            self.points.push((t, Point3 { x, y, z: 0.0 }));
         }
-        self.last = Some(point);
     }
 
-    /// The points and the newest position, if it is not the last point.
-    fn strip(&self) -> Vec<Point3> {
-        let mut points = self.points.clone();
-        if let Some(last) = self.last.filter(|p| points.last() != Some(p)) {
-            points.push(last);
+    /// The points up to `now` (the planner may have logged references beyond it), then `head`.
+    fn strip(&self, now: f64, head: Option<Point3>) -> Vec<Point3> {
+        let mut points: Vec<Point3> =
+            self.points.iter().take_while(|(t, _)| *t <= now).map(|(_, p)| *p).collect();
+        if let Some(head) = head.filter(|p| points.last() != Some(p)) {
+            points.push(head);
         }
         points
     }
@@ -97,8 +95,8 @@ pub struct FoxgloveView {
     next_paths: f64,
     actual: PathPoints,
     reference: PathPoints,
-    /// Simulated time of the newest sample \[s\].
-    now: f64,
+    /// Log time \[ns\] and position of the newest `/truth` sample: the paths' time and head.
+    newest_truth: Option<(u64, Point3)>,
     buf: Vec<u8>,
 }
 
@@ -115,21 +113,27 @@ impl FoxgloveView {
             next_paths: f64::NEG_INFINITY,
             actual: PathPoints::new(),
             reference: PathPoints::new(),
-            now: 0.0,
+            newest_truth: None,
             buf: Vec::with_capacity(1024),
         })
     }
 
-    /// Encodes `message` and emits it on `channel`.
-    fn emit(&mut self, emit: &mut Emit<'_>, channel: usize, message: &impl prost::Message) {
+    /// Encodes `message` and emits it on `channel` at log time `time_ns`.
+    fn emit(
+        &mut self,
+        emit: &mut Emit<'_>,
+        channel: usize,
+        time_ns: u64,
+        message: &impl prost::Message,
+    ) {
         self.buf.clear();
         message.encode(&mut self.buf).expect("a Vec grows as needed");
-        emit(channel, &self.buf);
+        emit(channel, time_ns, &self.buf);
     }
 
-    /// The `/tf` and `/pose` messages of the true state `q` at `t`.
-    fn view(&mut self, emit: &mut Emit<'_>, t: f64, q: &[f64; 5]) {
-        let timestamp = Some(timestamp(t));
+    /// The `/tf` and `/pose` messages of the true state `q` at `time_ns`.
+    fn view(&mut self, emit: &mut Emit<'_>, time_ns: u64, q: &[f64; 5]) {
+        let timestamp = Some(timestamp(time_ns));
         let r = body_rotation(q[2], q[3], q[4]);
         let orientation = quaternion_of(&r);
         let ball = [q[0], q[1], self.scene.params.r_b];
@@ -147,32 +151,30 @@ impl FoxgloveView {
         for (frame, wheel) in FRAMES[3..].iter().zip(&self.wheel_poses) {
             transforms.push(transform(FRAMES[2], frame, wheel));
         }
-        self.emit(emit, TF, &FrameTransforms { transforms });
+        self.emit(emit, TF, time_ns, &FrameTransforms { transforms });
         let poses = vec![pose(ball, orientation)];
-        self.emit(emit, POSE, &PosesInFrame { timestamp, frame_id: FRAMES[0].to_owned(), poses });
+        let message = PosesInFrame { timestamp, frame_id: FRAMES[0].to_owned(), poses };
+        self.emit(emit, POSE, time_ns, &message);
     }
 
-    /// The `/scene` update of the two paths.
+    /// The `/scene` update of the two paths, at the newest `/truth` sample.
     fn paths(&mut self, emit: &mut Emit<'_>) {
-        let t = self.now;
+        let Some((time_ns, head)) = self.newest_truth else {
+            return;
+        };
+        let now = time_ns as f64 * 1e-9;
         let entities = [
-            ("path/actual", &self.actual, color(30, 110, 230)),
-            ("path/reference", &self.reference, color(40, 160, 40)),
+            ("path/actual", self.actual.strip(now, Some(head)), color(30, 110, 230)),
+            ("path/reference", self.reference.strip(now, None), color(40, 160, 40)),
         ]
         .into_iter()
-        .filter(|(_, path, _)| path.last.is_some())
-        .map(|(id, path, c)| SceneEntity {
-            lines: vec![line(line_primitive::Type::LineStrip, path.strip(), c, 0.01)],
-            ..entity(t, FRAMES[0], id)
+        .filter(|(_, points, _)| !points.is_empty())
+        .map(|(id, points, c)| SceneEntity {
+            lines: vec![line(line_primitive::Type::LineStrip, points, c, 0.01)],
+            ..entity(time_ns, FRAMES[0], id)
         })
         .collect();
-        self.emit(emit, SCENE, &SceneUpdate { deletions: Vec::new(), entities });
-    }
-
-    /// The `/scene` update with the static entities.
-    fn static_scene(&mut self, emit: &mut Emit<'_>) {
-        let entities = static_entities(&self.scene, self.now);
-        self.emit(emit, SCENE, &SceneUpdate { deletions: Vec::new(), entities });
+        self.emit(emit, SCENE, time_ns, &SceneUpdate { deletions: Vec::new(), entities });
     }
 }
 
@@ -187,18 +189,20 @@ impl DerivedChannels for FoxgloveView {
     }
 
     fn derive(&mut self, sample: &Sample, log_time_ns: u64, emit: &mut Emit<'_>) {
-        let t = log_time_ns as f64 * 1e-9;
-        self.now = t;
         if !self.static_sent {
             self.static_sent = true;
-            self.static_scene(emit);
+            let entities = static_entities(&self.scene);
+            self.emit(emit, SCENE, 0, &SceneUpdate { deletions: Vec::new(), entities });
         }
+        let t = log_time_ns as f64 * 1e-9;
         match sample {
             Sample::Truth(truth) => {
                 if due(t, &mut self.next_view, VIEW_PERIOD) {
-                    self.view(emit, t, &truth.q);
+                    self.view(emit, log_time_ns, &truth.q);
                 }
                 self.actual.push(t, truth.q[0], truth.q[1]);
+                let head = Point3 { x: truth.q[0], y: truth.q[1], z: 0.0 };
+                self.newest_truth = Some((log_time_ns, head));
                 if due(t, &mut self.next_paths, PATH_PUBLISH_PERIOD) {
                     self.paths(emit);
                 }
@@ -208,23 +212,21 @@ impl DerivedChannels for FoxgloveView {
                 let (name, level) = event_kind(event.kind);
                 let message = format!("{name} (instance {}): {}", event.subject.0, event.text());
                 let log = Log {
-                    timestamp: Some(timestamp(t)),
+                    timestamp: Some(timestamp(log_time_ns)),
                     level: log_level(level) as i32,
                     message,
                     name: format!("instance {}", event.header.sender.0),
                     file: String::new(),
                     line: 0,
                 };
-                self.emit(emit, LOG, &log);
+                self.emit(emit, LOG, log_time_ns, &log);
             }
             _ => {}
         }
     }
 
     fn finish(&mut self, emit: &mut Emit<'_>) {
-        if self.actual.last.is_some() || self.reference.last.is_some() {
-            self.paths(emit);
-        }
+        self.paths(emit);
     }
 }
 
@@ -251,8 +253,10 @@ fn log_level(rerun_level: &str) -> log::Level {
     }
 }
 
-/// The static entities: robot parts locked to their frames, obstacles, tree, waypoints.
-fn static_entities(scene: &Scene, t: f64) -> Vec<SceneEntity> {
+/// The static entities (at time 0): robot parts locked to their frames, obstacles, tree,
+/// waypoints.
+fn static_entities(scene: &Scene) -> Vec<SceneEntity> {
+    let t = 0;
     let p = &scene.params;
     let identity = [0.0, 0.0, 0.0, 1.0];
     let locked = |frame: &str, id: &str| SceneEntity { frame_locked: true, ..entity(t, frame, id) };
@@ -335,10 +339,10 @@ fn extruded(polygon: &[[f64; 2]], height: f64) -> Vec<Point3> {
     points
 }
 
-/// A scene entity at `t` in `frame`, kept until replaced (no lifetime).
-fn entity(t: f64, frame: &str, id: &str) -> SceneEntity {
+/// A scene entity at `time_ns` in `frame`, kept until replaced (no lifetime).
+fn entity(time_ns: u64, frame: &str, id: &str) -> SceneEntity {
     SceneEntity {
-        timestamp: Some(timestamp(t)),
+        timestamp: Some(timestamp(time_ns)),
         frame_id: frame.to_owned(),
         id: id.to_owned(),
         ..Default::default()
@@ -378,10 +382,9 @@ fn color(r: u8, g: u8, b: u8) -> Color {
     Color { r: f64::from(r) / 255.0, g: f64::from(g) / 255.0, b: f64::from(b) / 255.0, a: 1.0 }
 }
 
-/// The simulated time `t` \[s\] as a timestamp (from 0, as the log time).
-fn timestamp(t: f64) -> Timestamp {
-    let ns = (t * 1e9).round() as u64;
-    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+/// A log time \[ns\] (the simulated time) as a timestamp.
+fn timestamp(time_ns: u64) -> Timestamp {
+    Timestamp::new((time_ns / 1_000_000_000) as u32, (time_ns % 1_000_000_000) as u32)
 }
 
 /// The unit quaternion `[x, y, z, w]` of a rotation matrix (row-major; Shepperd's method, the
