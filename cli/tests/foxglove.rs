@@ -183,16 +183,27 @@ fn foxgloves_npm_reader_decodes_the_channels_with_foxglove_schema_definitions() 
 }
 
 #[test]
-fn two_runs_write_bit_identical_foxglove_channels() {
+fn runs_write_bit_identical_foxglove_channels_in_and_across_processes() {
     if !require_tool(PYTHON_FOXGLOVE, python_has_foxglove_schemas()) {
         return;
     }
     let dir = TestDir::new("foxglove-determinism");
     let scenario = scenario_with_a_swap(&dir);
     let [a, b] = ["a", "b"].map(|name| check(&recorded(&dir, &scenario, name)));
+    let out = dir.join("in-process");
+    run_scenario(&scenario, &out, &["--in-process"]).assert_ok("in-process");
+    let c = check(&out.join("run.mcap"));
     assert_eq!(a["counts"]["/tf"], 301);
-    assert_eq!(a["foxglove_digest"], b["foxglove_digest"], "/tf, /scene, /pose, /log bit for bit");
-    assert_eq!(a["logs"], b["logs"]);
+    assert_eq!(a["counts"]["/log"], 1);
+    for topic in ["/tf", "/scene", "/pose", "/log"] {
+        let digest = &a["foxglove_digests"][topic];
+        assert!(digest.is_string(), "{topic}: {digest}");
+        assert_eq!(digest, &b["foxglove_digests"][topic], "{topic}: two runs bit for bit");
+        assert_eq!(
+            digest, &c["foxglove_digests"][topic],
+            "{topic}: in-process as across processes"
+        );
+    }
 }
 
 /// The `world -> ball` rows of the `Transform3D` of entity `/tf` in `rerun rrd print -vvv`'s

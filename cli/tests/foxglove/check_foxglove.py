@@ -27,7 +27,7 @@ def main(path):
     events = []
     tf, poses, scene_ids, logs = [], [], set(), []
     schemas, counts, sizes = {}, {}, {}
-    digest = hashlib.sha256()
+    digests = {topic: hashlib.sha256() for topic in FOXGLOVE}  # per channel, in its order
     decoders = DecoderFactory()
     decode_of = {}
     with open(path, "rb") as f:
@@ -43,7 +43,8 @@ def main(path):
             # A message record: opcode, length, channel id, sequence, two times, data.
             sizes[topic] = sizes.get(topic, 0) + 1 + 8 + 2 + 4 + 8 + 8 + len(message.data)
             if topic in FOXGLOVE:
-                digest.update(topic.encode() + message.log_time.to_bytes(8, "little"))
+                digest = digests[topic]
+                digest.update(message.log_time.to_bytes(8, "little"))
                 digest.update(len(message.data).to_bytes(8, "little") + message.data)
                 decoded = FOXGLOVE[topic].FromString(message.data)
             elif topic in ("/truth", "/event"):
@@ -98,7 +99,7 @@ def main(path):
         "logs": logs,
         "foxglove_bytes": foxglove_bytes,
         "other_message_bytes": sum(sizes.values()) - foxglove_bytes,
-        "foxglove_digest": digest.hexdigest(),
+        "foxglove_digests": {topic: d.hexdigest() for topic, d in digests.items()},
     }, sys.stdout)
 
 
