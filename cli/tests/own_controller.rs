@@ -329,10 +329,9 @@ fn faulty_python_controllers_are_handled_like_built_in_laws() {
     // Another protocol version: refused with both versions, the run goes on with HSMC-ESO.
     let (log, _) = faulty(&dir, "old_protocol.py");
     let refused = texts(&log, EventKind::CommandRefused);
-    assert!(
-        refused.iter().any(|t| t.contains("protocol version 2") && t.contains("version 1")),
-        "{refused:?}"
-    );
+    let (theirs, ours) = (protocol::PROTOCOL_VERSION + 1, protocol::PROTOCOL_VERSION);
+    let versions = format!("protocol version {theirs}, this run speaks version {ours}");
+    assert!(refused.iter().any(|t| t.contains(&versions)), "{versions}: {refused:?}");
     assert!(log.events_of(EventKind::Swap).is_empty(), "no swap to a refused controller");
     assert_eq!(log.steps("/command"), steps, "HSMC-ESO commands every step");
     assert!(log.events_of(EventKind::Fallback).is_empty());
