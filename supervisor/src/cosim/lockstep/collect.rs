@@ -1,0 +1,199 @@
+//! Collecting one step: taking every sample waiting on the bus into the step's slots (and those
+//! of later steps for later), judging each command, and waiting until the step is complete, its
+//! deadline passes or the component it waits for has ended; the plant is waited for beyond the
+//! deadline and restarted when it dies or hangs.
+
+use super::{Ended, Supervisor};
+use crate::cosim::slots::{StepSlots, Verdict, judge};
+use crate::cosim::{GO_AHEAD, HUNG_DEADLINES, POLL, SLICE, TERMINATED};
+use crate::role::Role;
+use anyhow::{Result, bail};
+use bus::samples::EventKind;
+use bus::step_buffer::StepBuffer;
+use bus::{Subscriber, Waiter, Wake, Wakeable};
+use sim::InstanceId;
+use sim::decision;
+use sim::lockstep::SampleSink;
+use std::time::Instant;
+
+impl<S: SampleSink> Supervisor<'_, S> {
+    /// Collects step `k` until it is complete, its deadline passes, or the component it waits
+    /// for has died. The plant's outputs are waited for beyond the deadline (a late plant is a
+    /// miss), and a dead or hung plant is restarted and the step retried. Returns whether the
+    /// plant missed the deadline.
+    pub(super) fn collect_plant(&mut self, w: &mut Waiter<'_>, slots: &mut StepSlots) -> Result<bool> {
+        let k = slots.step;
+        let mut deadline = self.step_start + self.step_deadline;
+        let mut missed = false;
+        let mut silent = 0;
+        loop {
+            slots.heard.plant = false;
+            self.collect(w, slots, deadline)?;
+            if slots.plant_done() {
+                return Ok(missed);
+            }
+            let hung = if let Some(i) = self.ended.iter().position(|e| e.exit.role == Role::Plant) {
+                self.ended.remove(i)
+            } else {
+                missed = true;
+                let text = decision::deadline_miss(k, &["plant output"], Role::Plant.name());
+                self.emit(k, EventKind::DeadlineMiss, InstanceId::PLANT, &text)?;
+                let waited = self.step_start.elapsed().as_secs_f64() * 1e3;
+                let text = format!("step {k}: waited {waited:.1} ms for the plant");
+                self.emit(k, EventKind::Info, InstanceId::PLANT, &text)?;
+                silent = if slots.heard.plant { 0 } else { silent + 1 };
+                if silent < HUNG_DEADLINES {
+                    deadline += self.step_deadline;
+                    continue;
+                }
+                let Some(exit) = self.procs.kill(InstanceId::PLANT) else {
+                    bail!("step {k}: the plant process is gone");
+                };
+                Ended { exit, hung: true, noticed: Instant::now(), step: k }
+            };
+            self.restart(hung)?;
+            self.await_ready(w, k)?;
+            // The new plant replayed the steps before k: it runs k on the decided actuation
+            // of k - 1, and may run k + 1 on its own.
+            self.publish_go(k, Some(self.approved))?;
+            self.go_ahead()?;
+            deadline = Instant::now() + self.step_deadline;
+        }
+    }
+
+    /// Sleeps and drains until the step is complete, `deadline` passes, or the first component
+    /// of the chain still owing its output has ended.
+    fn collect(
+        &mut self,
+        w: &mut Waiter<'_>,
+        slots: &mut StepSlots,
+        deadline: Instant,
+    ) -> Result<()> {
+        loop {
+            self.drain(slots)?;
+            self.check_page()?;
+            if slots.complete() {
+                return Ok(());
+            }
+            if let Some(culprit) = slots.culprit()
+                && self.has_ended(culprit)
+            {
+                return Ok(());
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(());
+            }
+            let slice = if self.options.realtime.is_some() { SLICE } else { POLL };
+            match w.wait((deadline - now).min(slice))? {
+                Wake::Terminate => bail!("{TERMINATED} at step {}", slots.step),
+                Wake::Timeout => self.poll_exits(),
+                Wake::Notified => {}
+            }
+        }
+    }
+
+    /// Ends the run, with an event and a message, if the run's doorbell page was truncated
+    /// (by another process: see `bus::page_guard`): no ring reaches anyone any more.
+    pub(super) fn check_page(&mut self) -> Result<()> {
+        let bells = self.ports.events.doorbells();
+        if !bells.truncated() {
+            return Ok(());
+        }
+        let text = format!(
+            "the run's doorbell page {} was truncated by another process: the run cannot go on",
+            bells.path().display()
+        );
+        self.emit(self.current, EventKind::Foreign, InstanceId::NONE, &text)?;
+        bail!("step {}: {text}", self.current)
+    }
+
+    /// Whether the process serving `role` has ended.
+    fn has_ended(&self, role: Role) -> bool {
+        let id = self.instance_of(role);
+        self.ended.iter().any(|e| e.exit.role == role && e.exit.instance == id)
+    }
+
+    /// Takes every sample waiting, keeps those of the step (and of the next, for later),
+    /// judges commands.
+    fn drain(&mut self, slots: &mut StepSlots) -> Result<()> {
+        let p = self.ports;
+        let (k, early) = (slots.step, &mut self.early);
+        let heard = &mut slots.heard;
+        take_into(&p.ticks, &mut early.ticks, &mut heard.plant, k)?;
+        take_into(&p.measurements, &mut early.measurements, &mut heard.plant, k)?;
+        take_into(&p.truths, &mut early.truths, &mut heard.plant, k)?;
+        take_into(&p.estimates, &mut early.estimates, &mut heard.estimator, k)?;
+        take_into(&p.references, &mut early.references, &mut heard.planner, k)?;
+        let at = self.step_start.elapsed().as_nanos() as u64;
+        slots.fill_from(early, at);
+        let mut commands = std::mem::take(&mut early.commands);
+        let (procs, mut forged) = (&self.procs, Vec::new());
+        p.commands.drain_from(|c, origin| {
+            let (step, sender) = (c.header.step, c.header.sender);
+            if procs.is_running(sender) && !procs.owns(sender, origin) {
+                forged.push(format!(
+                    "ignored a command for step {step} claiming instance {sender} from pid \
+                     {origin}: not that instance's process"
+                ));
+            } else {
+                commands.push(c);
+            }
+        })?;
+        for why in forged {
+            self.emit(k, EventKind::Foreign, InstanceId::NONE, &why)?;
+        }
+        let active = self.controllers.active();
+        let mut refused = Vec::new();
+        for c in commands {
+            let sender = c.header.sender;
+            if sender == active {
+                slots.heard.controller = true;
+            }
+            let known = self.controllers.is_known(sender);
+            if c.header.step > k && c.header.step <= k + GO_AHEAD && known {
+                self.early.commands.push(c);
+                continue;
+            }
+            match judge(&c, k, active, |id| self.controllers.is_known(id), slots.command.is_some())
+            {
+                Verdict::Accept => slots.put_command(c, at),
+                Verdict::Ignore => {}
+                Verdict::Refuse(reason) => refused.push((sender, reason)),
+            }
+        }
+        for (sender, reason) in refused {
+            self.summary.faults += 1;
+            self.emit(k, EventKind::CommandRefused, sender, &reason)?;
+        }
+        self.drain_events()?;
+        self.report_foreign()
+    }
+
+    /// Logs each publisher the supervisor's subscribers refused since the last call.
+    fn report_foreign(&mut self) -> Result<()> {
+        for foreign in self.ports.guarded().iter().flat_map(|s| s.take_foreign()) {
+            self.emit(self.current, EventKind::Foreign, InstanceId::NONE, &foreign.describe())?;
+        }
+        Ok(())
+    }
+
+    /// Samples the supervisor's subscribers refused in the whole run.
+    pub(super) fn foreign_samples(&self) -> u64 {
+        self.ports.guarded().iter().map(|s| s.refused()).sum()
+    }
+}
+
+/// Moves every sample waiting on `subscriber` into `buffer` (those of steps before `k` are
+/// stale) and notes whether its role was `heard`.
+fn take_into<T: bus::Sample>(
+    subscriber: &Subscriber<T>,
+    buffer: &mut StepBuffer<T>,
+    heard: &mut bool,
+    k: u64,
+) -> Result<()> {
+    if subscriber.drain(|s| buffer.push(s, Some(k)))? > 0 {
+        *heard = true;
+    }
+    Ok(())
+}
