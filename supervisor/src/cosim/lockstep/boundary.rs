@@ -23,23 +23,15 @@ impl<S: SampleSink> Supervisor<'_, S> {
         self.expire_requests(k)?;
         let procs = &self.procs;
         if let Some((old, next)) = self.controllers.activate(k, |id| procs.is_ready(id)) {
-            let why = match next.why {
-                Why::Scheduled => String::new(),
-                Why::Requested { step, at, .. } => format!(
-                    ", requested at step {step}: {} steps, {:.1} ms later",
-                    k - step,
-                    at.elapsed().as_secs_f64() * 1e3
-                ),
-                Why::Restart => decision::REPLACING_FAILED.to_owned(),
-            };
+            let why = why_switched(&next.why, k, Instant::now());
             let text = decision::swap(old, next.instance, &why, &next.kind.describe());
             self.emit(k, EventKind::Swap, next.instance, &text)?;
         }
         Ok(())
     }
 
-    /// Starts the process of the next scripted swap when its step is about [`SPAWN_AHEAD`]
-    /// of wall time after step `k`.
+    /// Starts the process of the next scripted swap when its step is about
+    /// [`SPAWN_AHEAD`](crate::cosim::SPAWN_AHEAD) of wall time after step `k`.
     pub(super) fn start_scheduled(&mut self, k: u64) -> Result<()> {
         let ahead = self.steps_ahead(k);
         if let Some((due, spec)) = self.controllers.next_scheduled(k, ahead) {
@@ -64,7 +56,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
 
     /// Notes every process that has exited since the last look (one `waitpid` per process:
     /// done when a wait times out, while waiting for processes, and every
-    /// [`EXIT_CHECK_STEPS`] steps, not on every step).
+    /// [`EXIT_CHECK_STEPS`](crate::cosim::EXIT_CHECK_STEPS) steps, not on every step).
     pub(super) fn poll_exits(&mut self) {
         let noticed = Instant::now();
         let exits = self.procs.exited();
@@ -112,5 +104,40 @@ impl<S: SampleSink> Supervisor<'_, S> {
         self.paused += waited;
         self.pacing_origin += waited;
         Ok(())
+    }
+}
+
+/// What the `Swap` event of a switch at step `k` (at `now`) says of why, after the instances:
+/// nothing for a scripted swap; for a requested one, the step it was asked at and the steps and
+/// wall time since; for a restart, that it replaces a failed instance.
+fn why_switched(why: &Why, k: u64, now: Instant) -> String {
+    match *why {
+        Why::Scheduled => String::new(),
+        Why::Requested { step, at, .. } => format!(
+            ", requested at step {step}: {} steps, {:.1} ms later",
+            k.saturating_sub(step),
+            now.saturating_duration_since(at).as_secs_f64() * 1e3
+        ),
+        Why::Restart => decision::REPLACING_FAILED.to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_switch_says_why_a_requested_one_how_long_after_the_request() {
+        let at = Instant::now();
+        let now = at + Duration::from_micros(2_460);
+        let requested = Why::Requested { by: InstanceId(7), step: 120, at };
+        assert_eq!(
+            why_switched(&requested, 123, now),
+            ", requested at step 120: 3 steps, 2.5 ms later"
+        );
+        assert_eq!(why_switched(&Why::Scheduled, 123, now), "");
+        assert_eq!(why_switched(&Why::Restart, 123, now), decision::REPLACING_FAILED);
+        let late = Why::Requested { by: InstanceId(7), step: 124, at: now };
+        assert_eq!(why_switched(&late, 123, at), ", requested at step 124: 0 steps, 0.0 ms later");
     }
 }

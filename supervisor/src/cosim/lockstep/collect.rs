@@ -3,9 +3,10 @@
 //! deadline passes or the component it waits for has ended; the plant is waited for beyond the
 //! deadline and restarted when it dies or hangs.
 
+use super::recovery::after_deadline;
 use super::{Ended, Supervisor};
 use crate::cosim::slots::{StepSlots, Verdict, judge};
-use crate::cosim::{GO_AHEAD, HUNG_DEADLINES, POLL, SLICE, TERMINATED};
+use crate::cosim::{GO_AHEAD, POLL, SLICE, TERMINATED};
 use crate::role::Role;
 use anyhow::{Result, bail};
 use bus::samples::EventKind;
@@ -14,14 +15,18 @@ use bus::{Subscriber, Waiter, Wake, Wakeable};
 use sim::InstanceId;
 use sim::decision;
 use sim::lockstep::SampleSink;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 impl<S: SampleSink> Supervisor<'_, S> {
     /// Collects step `k` until it is complete, its deadline passes, or the component it waits
     /// for has died. The plant's outputs are waited for beyond the deadline (a late plant is a
     /// miss), and a dead or hung plant is restarted and the step retried. Returns whether the
     /// plant missed the deadline.
-    pub(super) fn collect_plant(&mut self, w: &mut Waiter<'_>, slots: &mut StepSlots) -> Result<bool> {
+    pub(super) fn collect_plant(
+        &mut self,
+        w: &mut Waiter<'_>,
+        slots: &mut StepSlots,
+    ) -> Result<bool> {
         let k = slots.step;
         let mut deadline = self.step_start + self.step_deadline;
         let mut missed = false;
@@ -41,8 +46,9 @@ impl<S: SampleSink> Supervisor<'_, S> {
                 let waited = self.step_start.elapsed().as_secs_f64() * 1e3;
                 let text = format!("step {k}: waited {waited:.1} ms for the plant");
                 self.emit(k, EventKind::Info, InstanceId::PLANT, &text)?;
-                silent = if slots.heard.plant { 0 } else { silent + 1 };
-                if silent < HUNG_DEADLINES {
+                let is_hung;
+                (silent, is_hung) = after_deadline(silent, !slots.heard.plant);
+                if !is_hung {
                     deadline += self.step_deadline;
                     continue;
                 }
@@ -84,8 +90,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
             if now >= deadline {
                 return Ok(());
             }
-            let slice = if self.options.realtime.is_some() { SLICE } else { POLL };
-            match w.wait((deadline - now).min(slice))? {
+            match w.wait(wait_slice(deadline - now, self.options.realtime.is_some()))? {
                 Wake::Terminate => bail!("{TERMINATED} at step {}", slots.step),
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
@@ -151,7 +156,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
                 slots.heard.controller = true;
             }
             let known = self.controllers.is_known(sender);
-            if c.header.step > k && c.header.step <= k + GO_AHEAD && known {
+            if kept_for_later(c.header.step, k, known) {
                 self.early.commands.push(c);
                 continue;
             }
@@ -196,4 +201,44 @@ fn take_into<T: bus::Sample>(
         *heard = true;
     }
     Ok(())
+}
+
+/// How long collection sleeps at most, `left` before the deadline: [`SLICE`] where the commands
+/// wake it (`--realtime`), [`POLL`] where it looks at the chain instead.
+fn wait_slice(left: Duration, realtime: bool) -> Duration {
+    left.min(if realtime { SLICE } else { POLL })
+}
+
+/// Whether a command for `step` of a `known` controller, come while step `k` is collected, is
+/// kept for its own step: one of the [`GO_AHEAD`] steps the plant may run ahead.
+fn kept_for_later(step: u64, k: u64, known: bool) -> bool {
+    known && step > k && step - k <= GO_AHEAD
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn collection_sleeps_a_slice_under_realtime_a_poll_otherwise_never_past_the_deadline() {
+        let long = Duration::from_secs(1);
+        assert_eq!(wait_slice(long, true), SLICE);
+        assert_eq!(wait_slice(long, false), POLL);
+        let short = Duration::from_micros(50);
+        assert_eq!(wait_slice(short, true), short);
+        assert_eq!(wait_slice(short, false), short);
+        assert_eq!(wait_slice(Duration::ZERO, false), Duration::ZERO);
+    }
+
+    #[test]
+    fn commands_of_the_steps_the_plant_may_run_ahead_are_kept_for_their_step() {
+        assert!(kept_for_later(11, 10, true));
+        assert!(kept_for_later(10 + GO_AHEAD, 10, true), "the last step of the window");
+        assert!(!kept_for_later(11 + GO_AHEAD, 10, true), "past the window");
+        assert!(!kept_for_later(10, 10, true), "the step itself is judged now");
+        assert!(!kept_for_later(9, 10, true), "a late one too");
+        assert!(!kept_for_later(11, 10, false), "an unknown sender's is judged (refused) now");
+        assert!(kept_for_later(u64::MAX, u64::MAX - GO_AHEAD, true), "no overflow");
+        assert!(!kept_for_later(u64::MAX, 0, true));
+    }
 }

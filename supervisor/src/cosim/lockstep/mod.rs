@@ -54,7 +54,7 @@ pub struct Ports {
     estimates: Subscriber<Estimate>,
     references: Subscriber<Reference>,
     /// Commands: the supervisor sleeps on these under `--realtime` (each step waits for its
-    /// decision there; otherwise it looks at them every [`POLL`]) ...
+    /// decision there; otherwise it looks at them every [`POLL`](super::POLL)) ...
     pub commands: Subscriber<Command>,
     /// ... always on events (components announcing themselves) ...
     pub events: Subscriber<Event>,
@@ -135,7 +135,7 @@ pub struct Supervisor<'a, S: SampleSink> {
     step_deadline: Duration,
     startup_deadline: Duration,
     /// Samples of steps not collected yet (the planner publishes ahead, see `ballbot node` (the `cli` crate);
-    /// the plant runs up to [`GO_AHEAD`] steps ahead).
+    /// the plant runs up to [`GO_AHEAD`](super::GO_AHEAD) steps ahead).
     early: Early,
     /// Events of the nodes about steps not collected yet, logged when their step is.
     early_events: Vec<Event>,
@@ -347,16 +347,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         }
         if let Some(culprit) = slots.culprit() {
             missed = true;
-            let missing: Vec<&str> = [
-                ("estimate", slots.estimate.is_none()),
-                ("reference", slots.reference.is_none()),
-                ("command", slots.command.is_none()),
-            ]
-            .iter()
-            .filter_map(|(name, gone)| gone.then_some(*name))
-            .collect();
             let subject = self.instance_of(culprit);
-            let text = decision::deadline_miss(k, &missing, culprit.name());
+            let text = decision::deadline_miss(k, &missing(&slots), culprit.name());
             self.emit(k, EventKind::DeadlineMiss, subject, &text)?;
             let waited = self.step_start.elapsed().as_secs_f64() * 1e3;
             let text = format!("step {k}: waited {waited:.1} ms for the {}", culprit.name());
@@ -459,6 +451,19 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     }
 }
 
+/// The samples after the plant's that step `slots` lacks, in the chain's order, as a deadline
+/// miss names them.
+fn missing(slots: &StepSlots) -> Vec<&'static str> {
+    [
+        ("estimate", slots.estimate.is_none()),
+        ("reference", slots.reference.is_none()),
+        ("command", slots.command.is_none()),
+    ]
+    .into_iter()
+    .filter_map(|(name, gone)| gone.then_some(name))
+    .collect()
+}
+
 /// Starts controller `id` as `spec` says: `ballbot node controller --law ...` or the external
 /// program.
 fn spawn_controller(procs: &mut Procs, id: InstanceId, spec: &ControllerSpec) -> Result<()> {
@@ -477,4 +482,20 @@ fn admission_of(scenario: &Scenario) -> Admission {
         scenario.control_period_s,
         scenario.timing.step_deadline_ms / 1e3,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_miss_names_the_samples_the_step_lacks_in_the_chains_order() {
+        let mut slots = StepSlots::new(4);
+        assert_eq!(missing(&slots), ["estimate", "reference", "command"]);
+        slots.reference = Some(Reference::default());
+        assert_eq!(missing(&slots), ["estimate", "command"]);
+        slots.estimate = Some(Estimate::default());
+        slots.command = Some(Command::default());
+        assert!(missing(&slots).is_empty());
+    }
 }

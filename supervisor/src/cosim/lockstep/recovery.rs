@@ -6,7 +6,7 @@
 use super::{Ended, Supervisor, spawn_controller};
 use crate::catch_up;
 use crate::cosim::controllers::{Kind, Pending, Trial, Why};
-use crate::cosim::slots::{CHAIN, StepSlots};
+use crate::cosim::slots::{CHAIN, Early, StepSlots};
 use crate::cosim::{HUNG_DEADLINES, REPORT_GRACE};
 use crate::role::Role;
 use anyhow::Result;
@@ -28,14 +28,11 @@ impl<S: SampleSink> Supervisor<'_, S> {
         for role in CHAIN[1..].iter().copied() {
             let id = self.instance_of(role);
             let blamed = culprit == Some(role) && self.procs.is_running(id);
-            let silent = &mut self.silent[role];
-            *silent = if blamed && !slots.heard[role] { *silent + 1 } else { 0 };
-            if *silent >= HUNG_DEADLINES {
-                *silent = 0;
-                if let Some(exit) = self.procs.end_hung(id, REPORT_GRACE) {
-                    let step = self.current;
-                    self.ended.push(Ended { exit, hung: true, noticed: Instant::now(), step });
-                }
+            let (silent, hung) = after_deadline(self.silent[role], blamed && !slots.heard[role]);
+            self.silent[role] = if hung { 0 } else { silent };
+            if hung && let Some(exit) = self.procs.end_hung(id, REPORT_GRACE) {
+                let step = self.current;
+                self.ended.push(Ended { exit, hung: true, noticed: Instant::now(), step });
             }
         }
     }
@@ -131,16 +128,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
     /// the decided steps', and those it ran ahead on its own.
     fn plant_history(&mut self) -> Vec<Tick> {
         let done = self.standby.measurements().len();
-        let mut ticks = self.standby.ticks()[..done].to_vec();
-        let e = &self.early;
-        while let Some(t) = e.ticks.get(ticks.len() as u64) {
-            let step = t.header.step;
-            if !(e.measurements.has(step) && e.truths.has(step)) {
-                break;
-            }
-            ticks.push(*t);
-        }
-        ticks
+        completed_ticks(&self.standby.ticks()[..done], &self.early)
     }
 
     /// Every measurement the plant published: the decided steps', and those it ran ahead. The
@@ -184,11 +172,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
                         c.header.step == step && check.check(step, active, Some(c)).is_ok()
                     }))
         };
-        let mut step = k + 1;
-        while self.go_out.is_some_and(|out| step <= out) && passed(step - 1) {
-            step += 1;
-        }
-        step
+        first_undecided(k, self.go_out, passed)
     }
 
     /// Logs the fault of an ended process and starts its replacement: the plant and the
@@ -254,5 +238,100 @@ impl<S: SampleSink> Supervisor<'_, S> {
                 Ok(())
             }
         }
+    }
+}
+
+/// Consecutive completely silent deadlines of a component after one more deadline, `count`
+/// before: one more if it was `silent` through it, none once it was heard; and whether that
+/// many make it hung ([`HUNG_DEADLINES`]).
+pub(super) fn after_deadline(count: u32, silent: bool) -> (u32, bool) {
+    let count = if silent { count.saturating_add(1) } else { 0 };
+    (count, count >= HUNG_DEADLINES)
+}
+
+/// The first step after `k` whose actuation the supervisor decides, the newest `Go` out being
+/// `go_out`'s: the plant runs a step on its own only when its undecided `Go` is out and the
+/// command of the step before `passed` the gate's check.
+fn first_undecided(k: u64, go_out: Option<u64>, passed: impl Fn(u64) -> bool) -> u64 {
+    let mut step = k + 1;
+    while go_out.is_some_and(|out| step <= out) && passed(step - 1) {
+        step += 1;
+    }
+    step
+}
+
+/// The ticks of the steps a plant completed: the `decided` steps' (their measurements in), then
+/// those of the steps it ran ahead on its own, in order, as long as each one's tick, truth and
+/// measurement are in `early`.
+fn completed_ticks(decided: &[Tick], early: &Early) -> Vec<Tick> {
+    let mut ticks = decided.to_vec();
+    while let Some(t) = early.ticks.get(ticks.len() as u64) {
+        let step = t.header.step;
+        if !(early.measurements.has(step) && early.truths.has(step)) {
+            break;
+        }
+        ticks.push(*t);
+    }
+    ticks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bus::samples::{Header, Measurement, PlantTruth};
+
+    #[test]
+    fn a_component_is_hung_after_hung_deadlines_silent_deadlines_in_a_row() {
+        let mut count = 0;
+        for _ in 1..HUNG_DEADLINES {
+            let hung;
+            (count, hung) = after_deadline(count, true);
+            assert!(!hung, "{count} silent deadlines");
+        }
+        assert_eq!(after_deadline(count, true), (HUNG_DEADLINES, true));
+        assert_eq!(after_deadline(count, false), (0, false), "heard once: the count starts over");
+        assert_eq!(after_deadline(0, false), (0, false));
+        assert_eq!(after_deadline(u32::MAX, true), (u32::MAX, true), "no overflow");
+    }
+
+    #[test]
+    fn the_supervisor_decides_the_first_step_the_plant_cannot_run_on_its_own() {
+        let all = |_| true;
+        assert_eq!(first_undecided(10, None, all), 11, "no go-ahead out");
+        assert_eq!(first_undecided(10, Some(10), all), 11, "only the step's own");
+        assert_eq!(first_undecided(10, Some(13), all), 14, "every go-ahead out runs");
+        assert_eq!(first_undecided(10, Some(13), |s| s != 12), 13, "step 12's command failed");
+        assert_eq!(first_undecided(10, Some(13), |s| s != 10), 11, "step 10's command failed");
+        assert_eq!(first_undecided(10, Some(5), all), 11, "an old go-ahead");
+    }
+
+    fn header(step: u64) -> Header {
+        Header { step, ..Header::default() }
+    }
+
+    fn tick(step: u64) -> Tick {
+        Tick { header: header(step), ..Tick::default() }
+    }
+
+    #[test]
+    fn a_plants_history_runs_to_the_last_step_it_completed_without_a_gap() {
+        let decided = [tick(0), tick(1)];
+        let mut early = Early::default();
+        assert_eq!(completed_ticks(&decided, &early), decided, "nothing run ahead");
+        for step in [2, 3, 5] {
+            early.ticks.push(tick(step), None);
+            early.truths.push(PlantTruth { header: header(step), ..Default::default() }, None);
+        }
+        for step in [2, 5] {
+            let m = Measurement { header: header(step), ..Default::default() };
+            early.measurements.push(m, None);
+        }
+        let steps: Vec<u64> =
+            completed_ticks(&decided, &early).iter().map(|t| t.header.step).collect();
+        assert_eq!(steps, [0, 1, 2], "step 3 has no measurement: 5 is not reached");
+        early.measurements.push(Measurement { header: header(3), ..Default::default() }, None);
+        let steps: Vec<u64> =
+            completed_ticks(&decided, &early).iter().map(|t| t.header.step).collect();
+        assert_eq!(steps, [0, 1, 2, 3], "no tick of step 4");
     }
 }

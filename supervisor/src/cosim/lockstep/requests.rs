@@ -89,22 +89,18 @@ impl<S: SampleSink> Supervisor<'_, S> {
             let text = format!("ignored a join request for instance {id}: {why}");
             return self.emit(k, EventKind::Foreign, InstanceId::NONE, &text);
         }
-        let refusal = if join.protocol_version != PROTOCOL_VERSION {
-            Some(format!(
-                "it speaks controller protocol version {}, this run speaks version {PROTOCOL_VERSION}",
-                join.protocol_version
-            ))
-        } else if self.controllers.is_known(id) && !self.controllers.is_retired(id) {
-            None
-        } else if id.is_attached() && !self.controllers.is_known(id) {
-            self.controllers.attach(id, join.text());
-            self.procs.attach(id, origin);
-            self.trust.admit(origin);
-            let text = format!("controller {id} attached as a standby: {}", join.text());
-            self.emit(k, EventKind::Info, id, &text)?;
-            None
-        } else {
-            Some(format!("instance {id} was neither started by this run nor an attach id"))
+        let retired = self.controllers.is_retired(id);
+        let refusal = match join_answer(join.protocol_version, id, known, retired) {
+            JoinAnswer::Admit => None,
+            JoinAnswer::Attach => {
+                self.controllers.attach(id, join.text());
+                self.procs.attach(id, origin);
+                self.trust.admit(origin);
+                let text = format!("controller {id} attached as a standby: {}", join.text());
+                self.emit(k, EventKind::Info, id, &text)?;
+                None
+            }
+            JoinAnswer::Refuse(reason) => Some(reason),
         };
         let answer = Admission {
             header: self.header(k),
@@ -198,19 +194,19 @@ impl<S: SampleSink> Supervisor<'_, S> {
     fn list_processes(&mut self, by: InstanceId) -> Result<()> {
         let mut lines = Vec::new();
         for (role, id, pid, ready) in self.procs.list() {
-            let state = if role != Role::Controller {
-                if ready { "running" } else { "starting" }
-            } else if id == self.controllers.active() {
-                "active"
-            } else if self.controllers.is_retired(id) {
-                "retiring"
-            } else if self.controllers.standbys().any(|(s, _)| *s == id) {
-                "standby"
-            } else if ready {
-                "ready"
-            } else {
-                "starting"
-            };
+            let controller = (role == Role::Controller).then(|| {
+                let c = &self.controllers;
+                if id == c.active() {
+                    Serving::Active
+                } else if c.is_retired(id) {
+                    Serving::Retiring
+                } else if c.standbys().any(|(s, _)| *s == id) {
+                    Serving::Standby
+                } else {
+                    Serving::Other
+                }
+            });
+            let state = process_state(controller, ready);
             let what = match role {
                 Role::Controller => self.controllers.describe(id),
                 _ => String::new(),
@@ -249,5 +245,97 @@ impl<S: SampleSink> Supervisor<'_, S> {
             }
         }
         Ok(())
+    }
+}
+
+/// The answer to a controller's join request (one that comes from the process of the instance
+/// it names).
+#[derive(Debug, PartialEq)]
+enum JoinAnswer {
+    /// An instance this run started: admitted.
+    Admit,
+    /// An attach id the run does not know yet: admitted as a standby.
+    Attach,
+    /// Refused, for this reason.
+    Refuse(String),
+}
+
+/// The answer to instance `id` speaking protocol `version`, `known` to the run and `retired` or
+/// not: a protocol version other than [`PROTOCOL_VERSION`] is refused first; then an instance
+/// the run started and still runs is admitted, a new attach id attached, anything else refused.
+fn join_answer(version: u64, id: InstanceId, known: bool, retired: bool) -> JoinAnswer {
+    if version != PROTOCOL_VERSION {
+        JoinAnswer::Refuse(format!(
+            "it speaks controller protocol version {version}, this run speaks version \
+             {PROTOCOL_VERSION}"
+        ))
+    } else if known && !retired {
+        JoinAnswer::Admit
+    } else if id.is_attached() && !known {
+        JoinAnswer::Attach
+    } else {
+        JoinAnswer::Refuse(format!(
+            "instance {id} was neither started by this run nor an attach id"
+        ))
+    }
+}
+
+/// What a controller process is to the run, for `ballbot ps`.
+#[derive(Clone, Copy, Debug)]
+enum Serving {
+    /// The active controller.
+    Active,
+    /// Swapped out, stopping.
+    Retiring,
+    /// An attached standby.
+    Standby,
+    /// Starting or ready for a swap or a restart not yet due.
+    Other,
+}
+
+/// The state `ballbot ps` shows of a process: a component's (`controller` `None`) running once
+/// ready; a controller's what it is to the run, or, for one not active, retiring nor a standby,
+/// whether it is ready yet.
+fn process_state(controller: Option<Serving>, ready: bool) -> &'static str {
+    match controller {
+        Some(Serving::Active) => "active",
+        Some(Serving::Retiring) => "retiring",
+        Some(Serving::Standby) => "standby",
+        None if ready => "running",
+        Some(Serving::Other) if ready => "ready",
+        None | Some(Serving::Other) => "starting",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_join_is_refused_for_another_protocol_version_first_then_admitted_or_attached() {
+        let (started, attach) = (InstanceId::controller(3), InstanceId::attached(4242));
+        let other = PROTOCOL_VERSION + 1;
+        let refused = |a: JoinAnswer| matches!(a, JoinAnswer::Refuse(_));
+        assert!(refused(join_answer(other, started, true, false)), "even a started instance");
+        let JoinAnswer::Refuse(why) = join_answer(other, attach, false, false) else { panic!() };
+        assert!(why.contains(&format!("version {other}, this run speaks version")), "{why}");
+        let v = PROTOCOL_VERSION;
+        assert_eq!(join_answer(v, started, true, false), JoinAnswer::Admit);
+        assert!(refused(join_answer(v, started, true, true)), "retired: no way back");
+        assert!(refused(join_answer(v, started, false, false)), "not started by this run");
+        assert_eq!(join_answer(v, attach, false, false), JoinAnswer::Attach);
+        assert_eq!(join_answer(v, attach, true, false), JoinAnswer::Admit, "attached before");
+        assert!(refused(join_answer(v, attach, true, true)), "a retired standby");
+    }
+
+    #[test]
+    fn ps_shows_a_components_readiness_and_what_a_controller_is_to_the_run() {
+        assert_eq!(process_state(None, false), "starting");
+        assert_eq!(process_state(None, true), "running");
+        assert_eq!(process_state(Some(Serving::Active), false), "active");
+        assert_eq!(process_state(Some(Serving::Retiring), true), "retiring");
+        assert_eq!(process_state(Some(Serving::Standby), true), "standby");
+        assert_eq!(process_state(Some(Serving::Other), true), "ready");
+        assert_eq!(process_state(Some(Serving::Other), false), "starting");
     }
 }
