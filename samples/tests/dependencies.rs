@@ -1,7 +1,11 @@
-//! The sample types are a crate of their own with no transport in it: without the `zero-copy`
-//! feature nothing is in their dependency tree, with it only iceoryx2's derive and its trait
-//! (not iceoryx2 itself), and the pure lockstep layer (`sim`) pulls in no IPC, recording,
-//! viewer or plotting crate, nor the supervisor any recording, viewer or plotting one.
+//! What each crate's dependency tree holds, by `cargo tree`: the sample types are a crate of their
+//! own with no transport in it (without the `zero-copy` feature nothing is in their tree, with it
+//! only iceoryx2's derive and its trait, not iceoryx2 itself); the pure lockstep layer (`sim`)
+//! pulls in no IPC, recording, viewer or plotting crate, nor the supervisor any recording, viewer
+//! or plotting one; and the protocol crate, what an external controller depends on, holds the bus
+//! (iceoryx2) and the `controller` crate with its pure-Rust QP solver (the run's `[safety]` filter
+//! runs in the controller's process, `protocol::safety`), and nothing of the supervisor, the
+//! lockstep, the recording, the viewer or the plots.
 
 use std::path::Path;
 use std::process::Command;
@@ -46,5 +50,18 @@ fn the_supervisor_records_and_shows_nothing_itself() {
     assert!(crates.iter().any(|c| c == "bus"), "{crates:?}");
     for banned in ["recording", "viz", "report", "rerun", "mcap", "plotters", "indicatif"] {
         assert!(!crates.iter().any(|c| c == banned), "{banned} is in the supervisor's tree");
+    }
+}
+
+#[test]
+fn the_protocol_crate_pulls_in_no_supervisor_rerun_mcap_or_plotting_crate() {
+    let crates = tree("protocol", &[]);
+    assert!(crates.iter().any(|c| c == "iceoryx2"), "the bus is in the tree: {crates:?}");
+    assert!(
+        crates.iter().any(|c| c == "controller"),
+        "the safety filter is in the tree: {crates:?}"
+    );
+    for banned in ["supervisor", "sim", "rerun", "mcap", "plotters", "planner", "plant"] {
+        assert!(!crates.iter().any(|c| c == banned), "{banned} is in the protocol's tree");
     }
 }

@@ -2,7 +2,7 @@
 //! started ahead of time, every process the next step needs waited for (simulated time stands
 //! still meanwhile), and the switch of the active controller when a swap is due.
 
-use super::{Ended, Supervisor, spawn_controller};
+use super::{Supervisor, spawn_controller};
 use crate::cosim::TERMINATED;
 use crate::cosim::controllers::{Kind, Pending, Why};
 use crate::role::Role;
@@ -52,16 +52,6 @@ impl<S: SampleSink> Supervisor<'_, S> {
             .chain(std::iter::once(self.controllers.active()))
             .chain(self.controllers.due_by(step))
             .filter(|id| self.procs.is_running(*id) && !self.procs.is_ready(*id))
-    }
-
-    /// Notes every process that has exited since the last look (one `waitpid` per process:
-    /// done when a wait times out, while waiting for processes, and every
-    /// [`EXIT_CHECK_STEPS`](crate::cosim::EXIT_CHECK_STEPS) steps, not on every step).
-    pub(super) fn poll_exits(&mut self) {
-        let noticed = Instant::now();
-        let exits = self.procs.exited();
-        let step = self.current;
-        self.ended.extend(exits.into_iter().map(|exit| Ended { exit, hung: false, noticed, step }));
     }
 
     /// Waits (simulated time standing still) until [`Self::unready`] is empty, restarting what

@@ -9,7 +9,7 @@
 //! - [`collect`]: taking a step's samples from the bus until they are in or the deadline passes;
 //! - [`requests`]: the components' events, controllers' join requests and control requests
 //!   (`ballbot swap`, `ballbot ps`);
-//! - [`recovery`]: hung and ended processes, failed swaps, and restarts with their histories.
+//! - [`recovery`]: hung and exited processes, failed swaps, and restarts with their histories.
 
 mod boundary;
 mod collect;
@@ -134,8 +134,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     steps: u64,
     step_deadline: Duration,
     startup_deadline: Duration,
-    /// Samples of steps not collected yet (the planner publishes ahead, see `ballbot node` (the `cli` crate);
-    /// the plant runs up to [`GO_AHEAD`](super::GO_AHEAD) steps ahead).
+    /// Samples of steps not collected yet (the planner publishes ahead, see `ballbot node` in
+    /// the `cli` crate; the plant runs up to [`GO_AHEAD`](super::GO_AHEAD) steps ahead).
     early: Early,
     /// Events of the nodes about steps not collected yet, logged when their step is.
     early_events: Vec<Event>,

@@ -96,7 +96,7 @@ fn steps_in_spawn_ahead(k: u64, running: Duration, realtime: Option<f64>, period
     (SPAWN_AHEAD.as_secs_f64() / per_step.max(1e-7)).ceil() as u64
 }
 
-/// When step `k` of period `period` [s] is due under `--realtime` at `factor` (2.0: twice as
+/// When step `k` of period `period` \[s\] is due under `--realtime` at `factor` (2.0: twice as
 /// fast as real time), after the pacing's origin; `None` for a time no [`Duration`] holds.
 fn due_after(k: u64, period: f64, factor: f64) -> Option<Duration> {
     Duration::try_from_secs_f64(k as f64 * period / factor).ok()

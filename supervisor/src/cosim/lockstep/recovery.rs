@@ -1,7 +1,7 @@
-//! Processes that hung or ended: the silence that makes a component hung, the fate of each ended
-//! process (expected, a standby or a failed swap's, restarted, or forgotten), and the restart,
-//! with the history of its inputs for a plant or an estimator and the first step the supervisor
-//! must decide for a controller.
+//! Processes that hung or ended: the silence that makes a component hung, the exits noticed,
+//! the fate of each ended process (expected, a standby or a failed swap's, restarted, or
+//! forgotten), and the restart, with the history of its inputs for a plant or an estimator and
+//! the first step the supervisor must decide for a controller.
 
 use super::{Ended, Supervisor, spawn_controller};
 use crate::catch_up;
@@ -35,6 +35,16 @@ impl<S: SampleSink> Supervisor<'_, S> {
                 self.ended.push(Ended { exit, hung: true, noticed: Instant::now(), step });
             }
         }
+    }
+
+    /// Notes every process that has exited since the last look (one `waitpid` per process:
+    /// done when a wait times out, while waiting for processes, and every
+    /// [`EXIT_CHECK_STEPS`](crate::cosim::EXIT_CHECK_STEPS) steps, not on every step).
+    pub(super) fn poll_exits(&mut self) {
+        let noticed = Instant::now();
+        let exits = self.procs.exited();
+        let step = self.current;
+        self.ended.extend(exits.into_iter().map(|exit| Ended { exit, hung: false, noticed, step }));
     }
 
     /// Restarts (or forgets) every process that has ended.

@@ -19,7 +19,8 @@ use sim::scenario::{ControllerSpec, ExecSpec};
 use std::time::Instant;
 
 impl<S: SampleSink> Supervisor<'_, S> {
-    /// Takes events (components announcing themselves) and control requests.
+    /// Takes events (components announcing themselves or their failed step), join requests and
+    /// control requests.
     pub(super) fn drain_events(&mut self) -> Result<()> {
         let (mut events, me) = (Vec::new(), std::process::id());
         self.ports.events.drain_from(|e, origin| {
