@@ -61,3 +61,32 @@ fn a_completed_run_has_outcome_completed() {
     assert_eq!(summary["outcome"], "completed", "{summary}");
     assert!(summary.get("reason").is_none(), "{summary}");
 }
+
+/// A plant that hangs at step 100 (an injected 3 s delay), and so does its restart: each
+/// process gets the same HUNG_DEADLINES (3) missed deadlines before it is killed, the restarted
+/// one too, then the run gives up with both faults told.
+#[test]
+fn a_restarted_plant_gets_its_own_deadlines_before_it_is_called_hung() {
+    let _serial = serial();
+    let dir = TestDir::new("plant-hangs-twice");
+    let file = scenario_variant(&dir, "plant_hangs.toml", "rest_to_rest", |t| {
+        set(t, "timing", "max_restarts", 1);
+        let mut fault = toml::Table::new();
+        for (key, value) in [("role", "plant"), ("kind", "slow")] {
+            fault.insert(key.to_owned(), toml::Value::from(value));
+        }
+        fault.insert("step".to_owned(), toml::Value::Integer(100));
+        fault.insert("ms".to_owned(), toml::Value::Float(3000.0));
+        t.insert("faults".to_owned(), toml::Value::Array(vec![toml::Value::Table(fault)]));
+    });
+    let out = dir.join("out");
+    let done = run_scenario(&file, &out, &["--duration", "1"]);
+    assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
+    let log = Log::read(&out.join("run.mcap"));
+    let misses = log.events_of(bus::samples::EventKind::DeadlineMiss);
+    let plant = misses.iter().filter(|e| e.0 == 100 && e.3.contains("plant output")).count();
+    assert_eq!(plant, 6, "3 missed deadlines for each plant process: {misses:?}");
+    let hung = log.events_of(bus::samples::EventKind::ComponentFault);
+    assert_eq!(hung.len(), 2, "{hung:?}");
+    assert!(hung.iter().all(|e| e.3.contains("hung (no output for 3 deadlines)")), "{hung:?}");
+}

@@ -58,6 +58,8 @@ impl<S: SampleSink> Supervisor<'_, S> {
                 Ended { exit, hung: true, noticed: Instant::now(), step: k }
             };
             self.restart(hung)?;
+            // The new plant's silence is its own: it too gets HUNG_DEADLINES deadlines.
+            silent = 0;
             self.await_ready(w, k)?;
             // The new plant replayed the steps before k: it runs k on the decided actuation
             // of k - 1, and may run k + 1 on its own.
