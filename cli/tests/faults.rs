@@ -105,19 +105,8 @@ struct Killed {
 
 fn run_and_kill(dir: &TestDir, name: &str, role: &str, rng: &mut TestRng) -> Killed {
     let out = dir.join(name);
-    let scenario = scenario("rest_to_rest");
-    let mut live = Live::start(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "--duration",
-        DURATION,
-        "--realtime",
-        REALTIME,
-        "--rerun",
-        "off",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let extra = ["--duration", DURATION, "--realtime", REALTIME];
+    let mut live = Live::run(&scenario("rest_to_rest"), &out, &extra);
     live.wait_for("all components ready", Duration::from_secs(60));
     let victim = node(live.child.id(), role, Duration::from_secs(5));
     std::thread::sleep(Duration::from_secs_f64(0.02 + 0.38 * rng.unit()));

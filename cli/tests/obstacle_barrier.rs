@@ -181,11 +181,7 @@ fn the_obstacle_filter_is_bit_identical_in_and_out_of_process() {
     cosim_common::assert_same_samples(&a, &b, "tilt+obstacles, multi-process vs in-process");
     let carried = a.of("/reference").iter().filter(|m| m.u64("obstacle_count").unwrap() > 0);
     assert!(carried.count() > 8000, "the references carry the nearest obstacles");
-    let filtered = a
-        .of("/command")
-        .iter()
-        .filter(|m| m.u64("flags").unwrap() & command_flags::SAFETY_FILTERED != 0)
-        .count();
+    let filtered = cosim_common::commands_flagged(&a, command_flags::SAFETY_FILTERED);
     assert!(filtered > 0, "the filter acts on PD-ESO");
     // The record: the rows that bound each command, the obstacle rows' margins.
     let commands = a.of("/command");

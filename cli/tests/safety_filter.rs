@@ -52,10 +52,7 @@ fn a_python_controller_that_tips_the_robot_over_stays_inside_the_bound_under_the
         run_scenario(&scenario, &out, &["--duration", "1.5"]).assert_ok(name);
         let log = Log::read(&out.join("run.mcap"));
         let commands = log.of("/command");
-        let filtered = commands
-            .iter()
-            .filter(|m| m.u64("flags").unwrap() & command_flags::SAFETY_FILTERED != 0)
-            .count();
+        let filtered = commands_flagged(&log, command_flags::SAFETY_FILTERED);
         let nominal_kept =
             commands.iter().all(|m| m.f64s::<3>("nominal_tau_v").unwrap() == [3.0, 0.0, 0.0]);
         assert!(nominal_kept, "{name}: the log keeps the controller's own command as the nominal");
@@ -87,11 +84,7 @@ fn a_filtered_built_in_law_is_bit_identical_in_and_out_of_process() {
     run_scenario(&scenario, &inproc, &["--duration", "6", "--in-process"]).assert_ok("in process");
     let (a, b) = (Log::read(&multi.join("run.mcap")), Log::read(&inproc.join("run.mcap")));
     assert_same_samples(&a, &b, "[safety] filter = \"tilt\", multi-process vs in-process");
-    let filtered = a
-        .of("/command")
-        .iter()
-        .filter(|m| m.u64("flags").unwrap() & command_flags::SAFETY_FILTERED != 0)
-        .count();
+    let filtered = commands_flagged(&a, command_flags::SAFETY_FILTERED);
     // PD-ESO follows scenario 1's reference out of the cone (0.164 rad); filtered, it stays in.
     assert!(filtered > 0, "the filter acts on PD-ESO");
     assert!(max_tilt(&a) <= THETA_MAX + 1e-3, "PD-ESO filtered: {}", max_tilt(&a));

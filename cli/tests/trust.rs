@@ -154,21 +154,8 @@ fn a_rogue_process_cannot_steer_or_stop_a_run() {
 /// The `ballbot run` of a trust test: scenario 1 for `seconds` at real time under run id
 /// `run_id`, writing into `out`, once every component is ready.
 fn live_run(out: &std::path::Path, run_id: &str, seconds: &str) -> Live {
-    let scenario = scenario("rest_to_rest");
-    let mut live = Live::start(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "--duration",
-        seconds,
-        "--realtime",
-        "1",
-        "--rerun",
-        "off",
-        "--out",
-        out.to_str().unwrap(),
-        "--run-id",
-        run_id,
-    ]);
+    let extra = ["--duration", seconds, "--realtime", "1", "--run-id", run_id];
+    let mut live = Live::run(&scenario("rest_to_rest"), out, &extra);
     live.wait_for("all components ready", Duration::from_secs(60));
     live
 }

@@ -187,6 +187,11 @@ pub fn max_tilt(log: &Log) -> f64 {
     log.of("/truth").iter().map(tilt).fold(0.0, f64::max)
 }
 
+/// How many of the run's commands carry `flag` (a bit of `bus::samples::command_flags`).
+pub fn commands_flagged(log: &Log, flag: u64) -> usize {
+    log.of("/command").iter().filter(|m| m.u64("flags").unwrap() & flag != 0).count()
+}
+
 /// The channels of the simulated robot, present in every run.
 pub const PHYSICAL: [&str; 6] =
     ["/tick", "/measurement", "/truth", "/estimate", "/reference", "/command"];
