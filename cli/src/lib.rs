@@ -4,3 +4,4 @@
 //! `viz` (Rerun) and `report` (tables, figures).
 
 pub mod commands;
+pub mod fmi_import;

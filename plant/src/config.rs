@@ -1,6 +1,7 @@
 //! The plant's scenario settings (the `[plant]` table of a scenario file).
 
 use crate::PlantError;
+use crate::fmu_config::{FmuConfig, deserialize_fmu};
 use serde::{Deserialize, Serialize};
 
 /// The most RK4 steps per control period: 1000 take about 2 ms of a step, past which a finer
@@ -25,6 +26,10 @@ pub struct PlantConfig {
     pub pushes: Vec<Push>,
     /// Viscous friction (0 by default, as in the paper).
     pub friction: Friction,
+    /// An FMI 3.0 Co-Simulation FMU that the plant process steps instead of the built-in
+    /// plant (see [`crate::fmu_config`]).
+    #[serde(deserialize_with = "deserialize_fmu", skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<FmuConfig>,
 }
 
 impl Default for PlantConfig {
@@ -37,6 +42,7 @@ impl Default for PlantConfig {
             quantization: [0.0; 5],
             pushes: Vec::new(),
             friction: Friction::default(),
+            fmu: None,
         }
     }
 }
@@ -137,6 +143,18 @@ impl PlantConfig {
         for (field, c) in [("ball", self.friction.ball), ("body", self.friction.body)] {
             if !(c.is_finite() && c >= 0.0) {
                 return bad(format!("plant.friction.{field} = {c} must be finite and >= 0"));
+            }
+        }
+        if let Some(fmu) = &self.fmu {
+            fmu.validate().map_err(PlantError::Config)?;
+            // The FMU integrates itself: the built-in plant's integration and friction would
+            // silently not apply to it.
+            if self.substeps != 1 || self.friction != Friction::default() {
+                return bad(format!(
+                    "plant.substeps and plant.friction are the built-in plant's; the FMU {} \
+                     integrates itself (set its parameters in [plant.fmu.parameters])",
+                    fmu.path.display()
+                ));
             }
         }
         Ok(())

@@ -4,10 +4,12 @@
 
 mod config;
 mod disturbance;
+pub mod fmu_config;
 mod integrator;
 mod sensor;
 
 pub use config::{Friction, NoiseConfig, PlantConfig, Push};
+pub use fmu_config::FmuConfig;
 pub use disturbance::generalized_disturbance;
 pub use integrator::rk4_step;
 pub use sensor::Sensor;

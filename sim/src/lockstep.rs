@@ -55,6 +55,12 @@ pub enum RunError {
          (the in-process runner hosts the built-in laws only)"
     )]
     ExternalController(String),
+    /// The scenario's plant is an FMU, which only the plant process loads.
+    #[error(
+        "the scenario's plant is the FMU {0}: run it without --in-process (the FMU runs in the \
+         plant process)"
+    )]
+    FmuPlant(String),
     /// The scenario injects a fault that only processes can have.
     #[error(
         "the scenario's fault {0} concerns processes (another role than the controller, or a \
@@ -182,6 +188,9 @@ pub fn run_hosting<S: SampleSink>(
     let external_swap = scenario.events.iter().map(ScheduledSwap::spec).find(|s| s.law().is_none());
     if let Some(spec) = external_swap {
         return Err(RunError::ExternalController(spec.describe()));
+    }
+    if let Some(fmu) = &scenario.plant.fmu {
+        return Err(RunError::FmuPlant(fmu.path.display().to_string()));
     }
     if let Some(fault) = scenario.faults.iter().find(|f| f.needs_processes()) {
         return Err(RunError::ProcessFault(format!("{fault:?}")));

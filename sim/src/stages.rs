@@ -16,7 +16,8 @@ use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{Vector3, Vector5};
-use plant::Plant;
+use model::eom::{Dynamics, State};
+use plant::{Plant, PlantConfig};
 use samples::{Command, Estimate, Header, InstanceId, Measurement, PlantTruth, Reference, Tick};
 
 /// A stage could not produce its output.
@@ -40,6 +41,9 @@ pub enum StageError {
     /// A controller hosted from outside the built-in laws failed its step (its own error).
     #[error("{0}")]
     Hosted(Box<dyn std::error::Error + Send + Sync>),
+    /// An FMU component failed a call (the message names the FMU, the call and the step).
+    #[error("{0}")]
+    Fmu(String),
     /// A sample arrived for the wrong step.
     #[error("expected step {expected}, got {got}")]
     OutOfStep {
@@ -50,7 +54,8 @@ pub enum StageError {
     },
 }
 
-fn header(step: u64, period: f64, sender: InstanceId) -> Header {
+/// The header of a sample of step `step`.
+pub fn header(step: u64, period: f64, sender: InstanceId) -> Header {
     Header { step, sim_time: step as f64 * period, sender }
 }
 
@@ -88,35 +93,57 @@ impl PlantStage {
     }
 
     fn truth(&self, h: Header, applied: &[f64; 3]) -> PlantTruth {
-        let state = *self.plant.state();
-        let dynamics = self.plant.dynamics();
-        let tau = self.plant.last_wheel_torques();
-        let config_push = self.plant.last_push();
-        let f_ext = plant::generalized_disturbance(
-            dynamics,
-            self.plant.config(),
-            &state,
-            self.plant.time(),
-        );
-        let qdd: Vector5<f64> = dynamics.acceleration(&state, &tau, &f_ext);
-        // Total disturbance of each plane as the ESO defines it: q'' - g u, with g = M^-1 J of
-        // the plane at the true tilt.
-        let plane_f = |plane, ip: usize, it: usize, u: f64| {
-            let g =
-                PlanarModel::at(dynamics.params(), plane, state.q[it], state.dq[it]).input_gain();
-            [qdd[ip] - g[0] * u, qdd[it] - g[1] * u]
-        };
-        let [fx, fpy] = plane_f(Plane::Xz, 0, 3, applied[1]);
-        let [fy, fpx] = plane_f(Plane::Yz, 1, 2, applied[0]);
-        PlantTruth {
-            header: h,
-            q: state.q.into(),
-            dq: state.dq.into(),
-            tau: tau.into(),
-            push: Vector3::from(config_push).into(),
-            energy: self.plant.energy(),
-            disturbance: [fx, fpy, fy, fpx],
-        }
+        let p = &self.plant;
+        let (tau, push) = (p.last_wheel_torques(), p.last_push());
+        let sampled = TrueState { state: p.state(), tau: &tau, push: &push, energy: p.energy() };
+        truth(h, p.dynamics(), p.config(), &sampled, p.time(), applied)
+    }
+}
+
+/// What a plant reports of the end of a step: the state, the wheel torques and push it held,
+/// and its energy.
+#[derive(Clone, Copy, Debug)]
+pub struct TrueState<'a> {
+    /// `[q, q']` at the step's end.
+    pub state: &'a State,
+    /// Wheel torques applied over the step \[N m\].
+    pub tau: &'a Vector3<f64>,
+    /// Push force (world axes) at the step's end \[N\].
+    pub push: &'a Vector3<f64>,
+    /// Total mechanical energy (Eq. 5-7) \[J\].
+    pub energy: f64,
+}
+
+/// The truth sample of a plant's state at time `t`: with the total disturbance of each plane
+/// that the scenario's model (`dynamics`, the pushes and friction of `config`) gives at that
+/// state, as the ESO defines it (`q'' - g u`, Eq. 9 and the planar models).
+pub fn truth(
+    h: Header,
+    dynamics: &Dynamics,
+    config: &PlantConfig,
+    sampled: &TrueState,
+    t: f64,
+    applied: &[f64; 3],
+) -> PlantTruth {
+    let state = sampled.state;
+    let f_ext = plant::generalized_disturbance(dynamics, config, state, t);
+    let qdd: Vector5<f64> = dynamics.acceleration(state, sampled.tau, &f_ext);
+    // Total disturbance of each plane as the ESO defines it: q'' - g u, with g = M^-1 J of
+    // the plane at the true tilt.
+    let plane_f = |plane, ip: usize, it: usize, u: f64| {
+        let g = PlanarModel::at(dynamics.params(), plane, state.q[it], state.dq[it]).input_gain();
+        [qdd[ip] - g[0] * u, qdd[it] - g[1] * u]
+    };
+    let [fx, fpy] = plane_f(Plane::Xz, 0, 3, applied[1]);
+    let [fy, fpx] = plane_f(Plane::Yz, 1, 2, applied[0]);
+    PlantTruth {
+        header: h,
+        q: state.q.into(),
+        dq: state.dq.into(),
+        tau: (*sampled.tau).into(),
+        push: (*sampled.push).into(),
+        energy: sampled.energy,
+        disturbance: [fx, fpy, fy, fpx],
     }
 }
 

@@ -34,6 +34,7 @@ use anyhow::{Context, Result, bail};
 use bus::samples::{
     Estimate, InstanceId, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick,
 };
+use crate::fmi_import::plant::FmuPlantStage;
 use bus::{Bus, BusError, Component, Inputs, Lookahead, RunId, Trust, run_ahead, run_node_with};
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
@@ -117,10 +118,34 @@ impl Faults {
     }
 }
 
-/// The plant stage as a node.
+/// The plant stage as a node: the built-in plant, or an FMU (`[plant] fmu`).
 struct PlantNode {
-    stage: PlantStage,
+    stage: PlantKind,
     faults: Faults,
+}
+
+/// What integrates the plant process's steps.
+enum PlantKind {
+    /// The built-in plant.
+    Native(PlantStage),
+    /// The scenario's FMU.
+    Fmu(Box<FmuPlantStage>),
+}
+
+impl PlantKind {
+    fn new(scenario: &Scenario) -> Result<Self> {
+        Ok(match scenario.plant.fmu {
+            None => Self::Native(PlantStage::new(scenario)?),
+            Some(_) => Self::Fmu(Box::new(FmuPlantStage::new(scenario)?)),
+        })
+    }
+
+    fn on_tick(&mut self, tick: &Tick) -> Result<(Measurement, PlantTruth), StageError> {
+        match self {
+            Self::Native(stage) => stage.on_tick(tick),
+            Self::Fmu(stage) => stage.on_tick(tick),
+        }
+    }
 }
 
 /// The estimator stage as a node.
@@ -247,7 +272,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     };
     let exit = match args.role {
         Role::Plant => {
-            let mut stage = PlantStage::new(&scenario)?;
+            let mut stage = PlantKind::new(&scenario)?;
             let check = CommandCheck::new(&scenario);
             let history = if args.catch_up { read_history::<Tick>()? } else { Vec::new() };
             for tick in &history {

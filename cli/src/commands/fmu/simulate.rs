@@ -4,6 +4,7 @@
 //! point, every output recorded.
 
 use super::info;
+use crate::fmi_import::archive::Unpacked;
 use anyhow::{Context, Result, bail};
 use fmi_rs::fmi3::LibraryKind;
 use fmi_rs::model_description::fmi3::{Causality, ModelDescription};
@@ -11,7 +12,7 @@ use fmi_rs::sim::fmi3::csv::{read_csv, write_csv};
 use fmi_rs::sim::fmi3::input::StaticInput;
 use fmi_rs::sim::fmi3::recorder::Recorder;
 use fmi_rs::sim::fmi3::{SimulationSettings, Trajectories, cs};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 /// Arguments of `ballbot fmu simulate`.
@@ -36,32 +37,6 @@ pub struct SimulateArgs {
 /// Relative tolerance on time comparisons (a communication point reaching the stop time).
 const TIME_TOLERANCE: f64 = 1e-9;
 
-/// The FMU unpacked into a fresh folder, removed when dropped.
-struct Unpacked(PathBuf);
-
-impl Unpacked {
-    fn new(fmu: &Path) -> Result<Self> {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.subsec_nanos());
-        let dir = std::env::temp_dir()
-            .join(format!("ballbot-fmu-simulate-{}-{nanos}", std::process::id()));
-        let file =
-            std::fs::File::open(fmu).with_context(|| format!("cannot open {}", fmu.display()))?;
-        zip::ZipArchive::new(file)
-            .and_then(|mut archive| archive.extract(&dir))
-            .with_context(|| format!("cannot unpack {} into {}", fmu.display(), dir.display()))?;
-        Ok(Self(dir))
-    }
-}
-
-impl Drop for Unpacked {
-    fn drop(&mut self) {
-        // Best effort: a folder left in the temporary directory harms nothing.
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// Runs `ballbot fmu simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     if !(args.step.is_finite() && args.step > 0.0 && args.stop.is_finite() && args.stop > 0.0) {
@@ -74,7 +49,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         bail!("{} has no Co-Simulation interface (it declares {declared:?})", args.fmu.display());
     }
     let unpacked = Unpacked::new(&args.fmu)?;
-    let description = unpacked.0.join("modelDescription.xml");
+    let description = unpacked.dir().join("modelDescription.xml");
     let model = Arc::new(
         ModelDescription::from_path(&description)
             .with_context(|| format!("{}: modelDescription.xml", args.fmu.display()))?,
@@ -98,7 +73,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         .collect();
     let recorder = Arc::new(Recorder::new(Trajectories::new(model.clone(), outputs)));
     let settings = SimulationSettings {
-        unzipdir: unpacked.0.clone(),
+        unzipdir: unpacked.dir().to_path_buf(),
         model_description: model,
         library_kind: LibraryKind::Native,
         enable_dae: false,
