@@ -137,7 +137,7 @@ impl FmuPlantStage {
         let unpacked = Unpacked::new(&name)?;
         let binary = unpacked.dir().join(binary_entry(&fmu.model_identifier));
         let library = match NativeLibrary::load(&binary) {
-            Err(e) if python::needs_libpython(&e.to_string()) => {
+            Err(e) if python::needs_libpython(&e) => {
                 python::load_libpython().with_context(|| format!("the FMU {}", name.display()))?;
                 NativeLibrary::load(&binary)
             }

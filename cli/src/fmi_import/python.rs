@@ -16,9 +16,13 @@ use std::path::PathBuf;
 /// The variable naming the libpython to load.
 pub const LIBPYTHON_ENV: &str = "BALLBOT_LIBPYTHON";
 
-/// Whether a failure to load an FMU's binary is that of a binary that needs libpython.
-pub fn needs_libpython(load_error: &str) -> bool {
-    load_error.contains("undefined symbol: Py") || load_error.contains("undefined symbol: _Py")
+/// Whether a failure to load an FMU's binary (or one of its causes) is that of a binary that
+/// needs libpython.
+pub fn needs_libpython(load_error: &(dyn std::error::Error + 'static)) -> bool {
+    std::iter::successors(Some(load_error), |e| e.source()).any(|e| {
+        let text = e.to_string();
+        text.contains("undefined symbol: Py") || text.contains("undefined symbol: _Py")
+    })
 }
 
 /// The libpython to load (see the module documentation).
