@@ -203,3 +203,27 @@ fn an_fmu_failing_or_crashing_inside_do_step_is_a_plant_fault_under_the_policy()
         assert_eq!(processes_of(&run_id), Vec::<String>::new(), "no process left behind");
     }
 }
+
+/// An installed layout (`prefix/bin/ballbot`, as `cargo install` leaves it): `fmu export`
+/// says where it looked for the FMU's binary, and finds it in `prefix/lib/`.
+#[test]
+fn an_installed_ballbot_finds_the_fmu_binary_in_the_lib_beside_its_bin() {
+    let dir = TestDir::new("fmu-installed");
+    let built = Path::new(env!("CARGO_BIN_EXE_ballbot"));
+    let library = format!("{}fmu{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    std::fs::create_dir_all(dir.join("bin")).unwrap();
+    std::fs::copy(built, dir.join("bin/ballbot")).unwrap();
+    let export = || {
+        let mut command = Command::new(dir.join("bin/ballbot"));
+        command.env_remove("BALLBOT_FMU_LIBRARY").args(["fmu", "export", "--out"]);
+        command.arg(dir.join("plant.fmu")).output().unwrap()
+    };
+    let missing = export();
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert!(!missing.status.success() && err.contains("bin/../lib/libfmu.so"), "{err}");
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    std::fs::copy(built.with_file_name(&library), dir.join("lib").join(&library)).unwrap();
+    let found = export();
+    assert!(found.status.success(), "{}", String::from_utf8_lossy(&found.stderr));
+    assert!(dir.join("plant.fmu").is_file());
+}

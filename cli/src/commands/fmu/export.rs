@@ -36,8 +36,10 @@ fn platform_tuple() -> String {
     format!("{}-{os}", std::env::consts::ARCH)
 }
 
-/// The FMU's shared library: `BALLBOT_FMU_LIBRARY` if set, else the one cargo builds beside
-/// the `ballbot` binary.
+/// The FMU's shared library, looked up in this order: `BALLBOT_FMU_LIBRARY` if set; beside the
+/// `ballbot` binary (where `cargo build` puts it, or its `deps/`); `../lib/` of the binary's
+/// folder (an install prefix: `~/.cargo/bin/ballbot` and `~/.cargo/lib/libfmu.so`, since
+/// `cargo install` installs binaries only).
 fn plant_library() -> Result<PathBuf> {
     if let Some(path) = std::env::var_os("BALLBOT_FMU_LIBRARY") {
         let path = PathBuf::from(path);
@@ -48,14 +50,15 @@ fn plant_library() -> Result<PathBuf> {
     }
     let exe = std::env::current_exe().context("cannot locate the ballbot binary")?;
     let dir = exe.parent().unwrap_or(Path::new("."));
-    let candidates = [dir.join(library_file_name()), dir.join("deps").join(library_file_name())];
+    let name = library_file_name();
+    let candidates = [dir.join(&name), dir.join("deps").join(&name), dir.join("../lib").join(&name)];
     candidates.iter().find(|p| p.is_file()).cloned().with_context(|| {
+        let looked: Vec<String> = candidates.iter().map(|p| p.display().to_string()).collect();
         format!(
-            "the FMU's binary {} is not beside ballbot (looked for {} and {}); `cargo build \
-             --release` builds it there, or set BALLBOT_FMU_LIBRARY to its path",
-            library_file_name(),
-            candidates[0].display(),
-            candidates[1].display()
+            "the FMU's binary {name} is not beside ballbot (looked in {}); `cargo build \
+             --release` builds it there (after `cargo install`, copy target/release/{name} to \
+             the lib/ beside the bin/ of ballbot), or set BALLBOT_FMU_LIBRARY to its path",
+            looked.join(", ")
         )
     })
 }
