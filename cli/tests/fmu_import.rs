@@ -108,7 +108,7 @@ fn fmus_the_lockstep_cannot_step_are_refused_before_any_process_starts() {
     let clock = "<ModelVariables>\n    <Clock name=\"tick\" valueReference=\"99\" \
                  causality=\"input\" variability=\"discrete\" intervalVariability=\"triggered\"/>";
     let clocked = described(&dir, &fmu, "clocked.fmu", "<ModelVariables>", clock);
-    let cases: [(&Path, Option<(&str, &str)>, &str); 7] = [
+    let cases: [(&Path, Option<(&str, &str)>, &str); 8] = [
         (&dir.join("missing.fmu"), None, "cannot open"),
         (&not_a_zip, None, "is not an FMU: not a zip archive"),
         (&no_binary, None, "has no binary for this platform (x86_64-linux; it has binaries for: none)"),
@@ -116,6 +116,7 @@ fn fmus_the_lockstep_cannot_step_are_refused_before_any_process_starts() {
         (&model_exchange, None, "has no Co-Simulation interface (it declares [\"ModelExchange\"])"),
         (&clocked, None, "has clocks or clocked variables (tick): they need event mode"),
         (&fmu, Some(("body.roll", "phi_x")), "has no variable `body.roll` for `phi_x`"),
+        (&fmu, Some(("energy", "tau_1")), "variable `energy` (for `tau_1`) is Output, not an input"),
     ];
     for (i, (file, map, cause)) in cases.into_iter().enumerate() {
         let scenario = tilted(&dir, &format!("case{i}.toml"), |p| {
@@ -171,6 +172,14 @@ fn an_fmu_failing_or_crashing_inside_do_step_is_a_plant_fault_under_the_policy()
         .unwrap();
     assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
     let fmu = dir.join("FailingPlant.fmu");
+    // Its outputs have no start values: a tilted start cannot be given to it.
+    let tilted_start = tilted(&dir, "tilted.toml", |p| {
+        p.insert("fmu".to_owned(), fmu.to_str().unwrap().into());
+    });
+    let done = run_scenario(&tilted_start, &dir.join("tilted"), &[]);
+    let refusal = "FailingPlant.fmu's output `phi_x` has no start value, so the scenario's \
+                   initial phi_x = 0.03 cannot be set";
+    assert!(done.stderr.contains(refusal), "{}", done.stderr);
     let cases = [
         (0.0, "the FMU {fmu} returned fmi3Discard from fmi3DoStep at step 40", "failed at step 40"),
         (1.0, "the FMU {fmu} returned fmi3Fatal from fmi3DoStep at step 40", "failed at step 40"),
