@@ -317,12 +317,19 @@ fn fmu_info_lists_the_variables_of_ours_and_of_a_pythonfmu3_fmu() {
         .map(|(n, c)| ("Float64".to_owned(), n.to_string(), c.to_string()))
         .collect();
     assert_eq!(rows, expected, "{printed}");
-    // Its binary needs libpython loaded by the importer, which `ballbot` does not have.
+    // Its binary needs libpython in the importing process: `ballbot` loads it (see
+    // cli/src/fmi_import/python.rs), then runs it as any FMU.
+    let input = dir.join("gain_in.csv");
+    std::fs::write(&input, "time,u\n0,1.5\n1,1.5\n").unwrap();
     let mut command = ballbot();
-    command.args(["fmu", "simulate"]).arg(dir.join("Gain.fmu"));
+    command.args(["fmu", "simulate"]).arg(dir.join("Gain.fmu")).arg("--input").arg(&input);
     command.args(["--step", "0.1", "--stop", "1", "--out"]).arg(dir.join("gain.csv"));
-    let err = refused(command.output().unwrap());
-    assert!(err.contains("Gain.so") && err.contains("undefined symbol"), "{err}");
+    ok(command.output().unwrap(), "ballbot fmu simulate Gain.fmu");
+    let csv = std::fs::read_to_string(dir.join("gain.csv")).unwrap();
+    let y: Vec<f64> =
+        csv.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+    assert_eq!(y.len(), 11, "{csv}");
+    assert!(y[1..].iter().all(|&y| y == 3.0), "y = k u = 2 * 1.5 after the first step: {csv}");
 }
 
 /// A zip archive at `path` holding `files`.

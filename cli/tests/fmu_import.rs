@@ -7,7 +7,9 @@
 
 mod cosim_common;
 
-use cosim_common::{Log, TestDir, assert_same_physics, ballbot, run_scenario, scenario_variant, set};
+use cosim_common::{
+    Log, TestDir, assert_same_physics, ballbot, run_scenario, scenario_variant, set,
+};
 use recording::testing::require_tool;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -103,20 +105,27 @@ fn fmus_the_lockstep_cannot_step_are_refused_before_any_process_starts() {
     let no_binary =
         rewritten(&dir, &fmu, "no-binary.fmu", |e, b| (!e.starts_with("binaries/")).then_some(b));
     let fmi2 = described(&dir, &fmu, "fmi2.fmu", "fmiVersion=\"3.0\"", "fmiVersion=\"2.0\"");
-    let model_exchange =
-        described(&dir, &fmu, "me.fmu", "<CoSimulation", "<ModelExchange");
+    let model_exchange = described(&dir, &fmu, "me.fmu", "<CoSimulation", "<ModelExchange");
     let clock = "<ModelVariables>\n    <Clock name=\"tick\" valueReference=\"99\" \
                  causality=\"input\" variability=\"discrete\" intervalVariability=\"triggered\"/>";
     let clocked = described(&dir, &fmu, "clocked.fmu", "<ModelVariables>", clock);
     let cases: [(&Path, Option<(&str, &str)>, &str); 8] = [
         (&dir.join("missing.fmu"), None, "cannot open"),
         (&not_a_zip, None, "is not an FMU: not a zip archive"),
-        (&no_binary, None, "has no binary for this platform (x86_64-linux; it has binaries for: none)"),
+        (
+            &no_binary,
+            None,
+            "has no binary for this platform (x86_64-linux; it has binaries for: none)",
+        ),
         (&fmi2, None, "is an FMI 2.0 FMU"),
         (&model_exchange, None, "has no Co-Simulation interface (it declares [\"ModelExchange\"])"),
         (&clocked, None, "has clocks or clocked variables (tick): they need event mode"),
         (&fmu, Some(("body.roll", "phi_x")), "has no variable `body.roll` for `phi_x`"),
-        (&fmu, Some(("energy", "tau_1")), "variable `energy` (for `tau_1`) is Output, not an input"),
+        (
+            &fmu,
+            Some(("energy", "tau_1")),
+            "variable `energy` (for `tau_1`) is Output, not an input",
+        ),
     ];
     for (i, (file, map, cause)) in cases.into_iter().enumerate() {
         let scenario = tilted(&dir, &format!("case{i}.toml"), |p| {
@@ -183,7 +192,11 @@ fn an_fmu_failing_or_crashing_inside_do_step_is_a_plant_fault_under_the_policy()
     let cases = [
         (0.0, "the FMU {fmu} returned fmi3Discard from fmi3DoStep at step 40", "failed at step 40"),
         (1.0, "the FMU {fmu} returned fmi3Fatal from fmi3DoStep at step 40", "failed at step 40"),
-        (2.0, "the FMU {fmu} crashed (signal 11) inside fmi3DoStep at step 40", "killed by signal 11"),
+        (
+            2.0,
+            "the FMU {fmu} crashed (signal 11) inside fmi3DoStep at step 40",
+            "killed by signal 11",
+        ),
     ];
     for (failure, told, fault) in cases {
         let told = told.replace("{fmu}", fmu.to_str().unwrap());

@@ -9,8 +9,8 @@ mod integrator;
 mod sensor;
 
 pub use config::{Friction, NoiseConfig, PlantConfig, Push};
-pub use fmu_config::FmuConfig;
 pub use disturbance::generalized_disturbance;
+pub use fmu_config::FmuConfig;
 pub use integrator::rk4_step;
 pub use sensor::Sensor;
 

@@ -14,9 +14,9 @@ use controller::io::HalfPlane;
 use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
+use model::eom::{Dynamics, State};
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{Vector3, Vector5};
-use model::eom::{Dynamics, State};
 use plant::{Plant, PlantConfig};
 use samples::{Command, Estimate, Header, InstanceId, Measurement, PlantTruth, Reference, Tick};
 

@@ -30,11 +30,11 @@
 //! idle commands, and an instance that replaces another takes over at its first active step
 //! from that step's estimate, reference and applied torque, as the in-process runner's swap does.
 
+use crate::fmi_import::plant::FmuPlantStage;
 use anyhow::{Context, Result, bail};
 use bus::samples::{
     Estimate, InstanceId, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick,
 };
-use crate::fmi_import::plant::FmuPlantStage;
 use bus::{Bus, BusError, Component, Inputs, Lookahead, RunId, Trust, run_ahead, run_node_with};
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;

@@ -62,7 +62,8 @@ impl Steppable {
         // FMI 2.0).
         let declaration = info::read(fmu)?;
         let name = fmu.display();
-        let interfaces: Vec<&str> = declaration.interfaces.iter().map(|(n, _)| n.as_str()).collect();
+        let interfaces: Vec<&str> =
+            declaration.interfaces.iter().map(|(n, _)| n.as_str()).collect();
         let Some((_, cs)) = declaration.interfaces.iter().find(|(n, _)| n == "CoSimulation") else {
             bail!(
                 "the FMU {name} has no Co-Simulation interface (it declares {interfaces:?}): the \
@@ -87,7 +88,9 @@ impl Steppable {
         let mut archive = zip::ZipArchive::new(file)?;
         let entry = binary_entry(model_identifier);
         if archive.by_name(&entry).is_err() {
-            bail!("the FMU {name} has no binary {entry} (its modelIdentifier is {model_identifier:?})");
+            bail!(
+                "the FMU {name} has no binary {entry} (its modelIdentifier is {model_identifier:?})"
+            );
         }
         let mut xml = String::new();
         std::io::Read::read_to_string(&mut archive.by_name("modelDescription.xml")?, &mut xml)?;
@@ -96,7 +99,9 @@ impl Steppable {
         let clocks: Vec<&str> = model
             .modelVariables
             .iter()
-            .filter(|v| matches!(v.variableType, VariableType::Clock { .. }) || !v.clocks.is_empty())
+            .filter(|v| {
+                matches!(v.variableType, VariableType::Clock { .. }) || !v.clocks.is_empty()
+            })
             .map(|v| v.name.as_str())
             .collect();
         if !clocks.is_empty() {

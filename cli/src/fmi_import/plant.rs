@@ -8,11 +8,11 @@
 use super::archive::{Steppable, Unpacked, binary_entry};
 use super::variables::{Use, find, resolve};
 use super::{crash, python};
+
 use anyhow::{Context, Result, bail};
 use bus::samples::{InstanceId, Measurement, PlantTruth, Tick};
 use fmi_rs::fmi3::FMU3;
 use fmi_rs::fmi3::log::Logger;
-use fmi_rs::fmi3::native::NativeLibrary;
 use fmi_rs::fmi3::types::{fmi3Status, fmi3ValueReference};
 use model::eom::{Dynamics, State};
 use model::omega::omega;
@@ -47,9 +47,14 @@ impl PlantVariables {
     /// an output without a settable start value, an unknown parameter.
     pub fn resolve(fmu: &Steppable, config: &FmuConfig, plant: &PlantConfig) -> Result<Self> {
         let (path, model) = (&fmu.fmu, &*fmu.model);
-        let var = |signal: &str, usage| resolve(path, model, &config.variable_of(signal), signal, usage);
+        let var =
+            |signal: &str, usage| resolve(path, model, &config.variable_of(signal), signal, usage);
         let present = |signal: &str| find(model, &config.variable_of(signal)).is_some();
-        let tau = [var(PLANT_INPUTS[0], Use::Input)?, var(PLANT_INPUTS[1], Use::Input)?, var(PLANT_INPUTS[2], Use::Input)?];
+        let tau = [
+            var(PLANT_INPUTS[0], Use::Input)?,
+            var(PLANT_INPUTS[1], Use::Input)?,
+            var(PLANT_INPUTS[2], Use::Input)?,
+        ];
         let push = if PLANT_INPUTS[3..].iter().any(|s| present(s)) || !plant.pushes.is_empty() {
             let p = |i: usize| var(PLANT_INPUTS[3 + i], Use::Input);
             Some([p(0)?, p(1)?, p(2)?])
@@ -136,14 +141,7 @@ impl FmuPlantStage {
         let name = config.path.clone();
         let unpacked = Unpacked::new(&name)?;
         let binary = unpacked.dir().join(binary_entry(&fmu.model_identifier));
-        let library = match NativeLibrary::load(&binary) {
-            Err(e) if python::needs_libpython(&e) => {
-                python::load_libpython().with_context(|| format!("the FMU {}", name.display()))?;
-                NativeLibrary::load(&binary)
-            }
-            loaded => loaded,
-        }
-        .with_context(|| format!("the FMU {}: loading its binary", name.display()))?;
+        let library = python::load_binary(&binary, &name)?;
         crash::watch(&name);
         let resources = unpacked.dir().join("resources");
         let instance = FMU3::instantiateCoSimulation(
@@ -193,7 +191,8 @@ impl FmuPlantStage {
     fn initialise(mut self) -> Result<Self> {
         let v = &self.variables;
         let values: Vec<_> = v.parameters.iter().chain(&v.start).copied().collect();
-        self.set(&values, "fmi3SetFloat64 (parameters and start values)").map_err(anyhow::Error::msg)?;
+        self.set(&values, "fmi3SetFloat64 (parameters and start values)")
+            .map_err(anyhow::Error::msg)?;
         let status = self.instance.enterInitializationMode(None, 0.0, None);
         self.status(status, "fmi3EnterInitializationMode").map_err(anyhow::Error::msg)?;
         let status = self.instance.exitInitializationMode();
@@ -206,10 +205,8 @@ impl FmuPlantStage {
         let mut x = [0.0; 10];
         let status = self.instance.getFloat64(&self.variables.state, &mut x);
         self.status(status, "fmi3GetFloat64 (the state)")?;
-        self.state = State {
-            q: Vector5::from_fn(|i, _| x[i]),
-            dq: Vector5::from_fn(|i, _| x[i + 5]),
-        };
+        self.state =
+            State { q: Vector5::from_fn(|i, _| x[i]), dq: Vector5::from_fn(|i, _| x[i + 5]) };
         Ok(())
     }
 
@@ -218,7 +215,10 @@ impl FmuPlantStage {
             return Ok(self.dynamics.energy(&self.state));
         };
         let mut energy = [0.0];
-        self.status(self.instance.getFloat64(&[reference], &mut energy), "fmi3GetFloat64 (energy)")?;
+        self.status(
+            self.instance.getFloat64(&[reference], &mut energy),
+            "fmi3GetFloat64 (energy)",
+        )?;
         Ok(energy[0])
     }
 
@@ -230,7 +230,8 @@ impl FmuPlantStage {
         let fail = StageError::Fmu;
         let tau = self.omega * Vector3::from(*tau_v);
         let t0 = self.step as f64 * self.period;
-        let mut inputs: Vec<_> = self.variables.tau.iter().copied().zip(tau.iter().copied()).collect();
+        let mut inputs: Vec<_> =
+            self.variables.tau.iter().copied().zip(tau.iter().copied()).collect();
         if let Some(push) = self.variables.push {
             let force = self.config.push_force_at(t0);
             inputs.extend(push.iter().copied().zip(force.iter().copied()));
@@ -238,7 +239,15 @@ impl FmuPlantStage {
         self.set(&inputs, "fmi3SetFloat64 (inputs)").map_err(fail)?;
         let (mut event, mut terminate, mut early, mut last) = (false, false, false, 0.0);
         let status = crash::inside(k, || {
-            self.instance.doStep(t0, self.period, true, &mut event, &mut terminate, &mut early, &mut last)
+            self.instance.doStep(
+                t0,
+                self.period,
+                true,
+                &mut event,
+                &mut terminate,
+                &mut early,
+                &mut last,
+            )
         });
         self.status(status, &format!("fmi3DoStep at step {k} (t = {t0} s)")).map_err(fail)?;
         if terminate {
@@ -249,7 +258,10 @@ impl FmuPlantStage {
         }
         self.read_state().map_err(fail)?;
         if self.state.q.iter().chain(self.state.dq.iter()).any(|v| !v.is_finite()) {
-            return Err(fail(format!("the FMU {}'s state is not finite at step {k}", self.fmu.display())));
+            return Err(fail(format!(
+                "the FMU {}'s state is not finite at step {k}",
+                self.fmu.display()
+            )));
         }
         self.step += 1;
         self.tau = tau;

@@ -10,8 +10,10 @@
 //! for any process.
 
 use anyhow::{Context, Result, bail};
+use fmi_rs::fmi3::native::NativeLibrary;
 use std::ffi::CString;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The variable naming the libpython to load.
 pub const LIBPYTHON_ENV: &str = "BALLBOT_LIBPYTHON";
@@ -57,4 +59,16 @@ pub fn load_libpython() -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Loads the binary `binary` of the FMU `fmu`, with libpython first if it needs it.
+pub fn load_binary(binary: &Path, fmu: &Path) -> Result<Arc<NativeLibrary>> {
+    match NativeLibrary::load(binary) {
+        Err(e) if needs_libpython(&e) => {
+            load_libpython().with_context(|| format!("the FMU {}", fmu.display()))?;
+            NativeLibrary::load(binary)
+        }
+        loaded => loaded,
+    }
+    .with_context(|| format!("the FMU {}: loading its binary", fmu.display()))
 }

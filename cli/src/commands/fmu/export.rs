@@ -51,7 +51,8 @@ fn plant_library() -> Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot locate the ballbot binary")?;
     let dir = exe.parent().unwrap_or(Path::new("."));
     let name = library_file_name();
-    let candidates = [dir.join(&name), dir.join("deps").join(&name), dir.join("../lib").join(&name)];
+    let candidates =
+        [dir.join(&name), dir.join("deps").join(&name), dir.join("../lib").join(&name)];
     candidates.iter().find(|p| p.is_file()).cloned().with_context(|| {
         let looked: Vec<String> = candidates.iter().map(|p| p.display().to_string()).collect();
         format!(

@@ -4,7 +4,8 @@
 //! point, every output recorded.
 
 use super::info;
-use crate::fmi_import::archive::Unpacked;
+use crate::fmi_import::archive::{Unpacked, binary_entry};
+use crate::fmi_import::python::load_binary;
 use anyhow::{Context, Result, bail};
 use fmi_rs::fmi3::LibraryKind;
 use fmi_rs::model_description::fmi3::{Causality, ModelDescription};
@@ -74,7 +75,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let recorder = Arc::new(Recorder::new(Trajectories::new(model.clone(), outputs)));
     let settings = SimulationSettings {
         unzipdir: unpacked.dir().to_path_buf(),
-        model_description: model,
+        model_description: model.clone(),
         library_kind: LibraryKind::Native,
         enable_dae: false,
         start_time: 0.0,
@@ -96,6 +97,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         initial_fmu_state_file: None,
         final_fmu_state_file: None,
     };
+    // Loaded once here so that a pythonfmu3 FMU finds libpython in the process (see
+    // `fmi_import::python`); `cs::simulate` loads the same binary again.
+    let identifier = model.coSimulation.as_ref().map(|cs| cs.modelIdentifier.clone());
+    if let Some(identifier) = identifier {
+        let binary = unpacked.dir().join(binary_entry(&identifier));
+        load_binary(&binary, &args.fmu)?;
+    }
     cs::simulate(&settings, input, recorder.clone())
         .with_context(|| format!("simulating {}", args.fmu.display()))?;
     let trajectories = recorder.trajectories.borrow();
