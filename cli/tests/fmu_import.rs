@@ -109,7 +109,9 @@ fn fmus_the_lockstep_cannot_step_are_refused_before_any_process_starts() {
     let clock = "<ModelVariables>\n    <Clock name=\"tick\" valueReference=\"99\" \
                  causality=\"input\" variability=\"discrete\" intervalVariability=\"triggered\"/>";
     let clocked = described(&dir, &fmu, "clocked.fmu", "<ModelVariables>", clock);
-    let cases: [(&Path, Option<(&str, &str)>, &str); 8] = [
+    // The FMU, a map entry (FMU variable, plant signal) if any, the cause told.
+    type Case<'a> = (&'a Path, Option<(&'a str, &'a str)>, &'a str);
+    let cases: [Case; 8] = [
         (&dir.join("missing.fmu"), None, "cannot open"),
         (&not_a_zip, None, "is not an FMU: not a zip archive"),
         (

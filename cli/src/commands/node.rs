@@ -129,14 +129,14 @@ enum PlantKind {
     /// The built-in plant.
     Native(PlantStage),
     /// The scenario's FMU.
-    Fmu(Box<FmuPlantStage>),
+    Fmu(FmuPlantStage),
 }
 
 impl PlantKind {
     fn new(scenario: &Scenario) -> Result<Self> {
         Ok(match scenario.plant.fmu {
             None => Self::Native(PlantStage::new(scenario)?),
-            Some(_) => Self::Fmu(Box::new(FmuPlantStage::new(scenario)?)),
+            Some(_) => Self::Fmu(FmuPlantStage::new(scenario)?),
         })
     }
 
