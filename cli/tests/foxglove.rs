@@ -15,20 +15,17 @@ use cosim_common::*;
 use recording::testing::{RERUN_CLI, require_tool};
 use serde_json::Value;
 
+/// The channels in Foxglove's well-known schemas and their schemas.
+const FOXGLOVE_CHANNELS: [(&str, &str); 4] = [
+    ("/tf", "foxglove.FrameTransforms"),
+    ("/scene", "foxglove.SceneUpdate"),
+    ("/pose", "foxglove.PosesInFrame"),
+    ("/log", "foxglove.Log"),
+];
+
 /// What [`check`] needs.
 const PYTHON_FOXGLOVE: &str = "python3 with the PyPI packages mcap, mcap-protobuf-support and \
     foxglove-schemas-protobuf==0.4.0 (CI installs them)";
-
-/// The indoor RRT* scenario, 6 s long, with a swap to LQR at 2 s (an `/event` to log).
-fn scenario_with_a_swap(dir: &TestDir) -> PathBuf {
-    scenario_variant(dir, "indoor.toml", "indoor_rrt", |t| {
-        t.insert("duration_s".into(), 6.0.into());
-        let mut swap = toml::Table::new();
-        swap.insert("at".into(), 2.0.into());
-        swap.insert("controller".into(), "lqr-3d".into());
-        t.insert("events".into(), toml::Value::Array(vec![toml::Value::Table(swap)]));
-    })
-}
 
 /// Runs `scenario` as separate processes into `dir/<name>` and returns the MCAP file.
 fn recorded(dir: &TestDir, scenario: &Path, name: &str) -> PathBuf {
@@ -65,15 +62,10 @@ fn foxglove_classes_decode_every_foxglove_channel_of_a_real_run() {
         return;
     }
     let dir = TestDir::new("foxglove-decode");
-    let mcap = recorded(&dir, &scenario_with_a_swap(&dir), "run");
+    let mcap = recorded(&dir, &indoor_with_a_swap(&dir, 6.0, 2.0), "run");
     let seen = check(&mcap);
 
-    for (topic, schema) in [
-        ("/tf", "foxglove.FrameTransforms"),
-        ("/scene", "foxglove.SceneUpdate"),
-        ("/pose", "foxglove.PosesInFrame"),
-        ("/log", "foxglove.Log"),
-    ] {
+    for (topic, schema) in FOXGLOVE_CHANNELS {
         assert_eq!(seen["schemas"][topic], schema, "{topic}'s schema");
     }
     // 50 Hz over 6 s, both ends included.
@@ -154,7 +146,7 @@ fn foxgloves_npm_reader_decodes_the_channels_with_foxglove_schema_definitions() 
         return;
     }
     let dir = TestDir::new("foxglove-npm");
-    let mcap = recorded(&dir, &scenario_with_a_swap(&dir), "run");
+    let mcap = recorded(&dir, &indoor_with_a_swap(&dir, 6.0, 2.0), "run");
     let seen = node_check(&mcap);
     assert_eq!(seen["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(seen["schemas"]["/scene"], "foxglove.SceneUpdate");
@@ -188,7 +180,7 @@ fn runs_write_bit_identical_foxglove_channels_in_and_across_processes() {
         return;
     }
     let dir = TestDir::new("foxglove-determinism");
-    let scenario = scenario_with_a_swap(&dir);
+    let scenario = indoor_with_a_swap(&dir, 6.0, 2.0);
     let [a, b] = ["a", "b"].map(|name| check(&recorded(&dir, &scenario, name)));
     let out = dir.join("in-process");
     run_scenario(&scenario, &out, &["--in-process"]).assert_ok("in-process");
@@ -241,7 +233,7 @@ fn rerun_imports_the_frames_as_moving_transforms() {
         return;
     }
     let dir = TestDir::new("foxglove-rerun");
-    let mcap = recorded(&dir, &scenario_with_a_swap(&dir), "run");
+    let mcap = recorded(&dir, &indoor_with_a_swap(&dir, 6.0, 2.0), "run");
     let rrd = dir.join("imported.rrd");
     let output = Command::new("rerun")
         .args(["mcap", "convert"])
@@ -270,4 +262,31 @@ fn rerun_imports_the_frames_as_moving_transforms() {
     let moved = moved.fold(0.0, f64::max);
     assert!(moved > 0.3, "the ball frame moves: {moved} m at most from {:?}", ball[0]);
     assert!(ball.iter().all(|t| t[2] == ball[0][2] && t[2] > 0.0), "at the ball's height");
+}
+
+#[test]
+fn compare_records_the_foxglove_channels_and_the_scene_too() {
+    if !require_tool(PYTHON_FOXGLOVE, python_has_foxglove_schemas()) {
+        return;
+    }
+    let dir = TestDir::new("foxglove-compare");
+    let out = dir.join("report");
+    let scenario = scenario("indoor_rrt");
+    let args = ["compare", scenario.to_str().unwrap(), "--controllers", "hsmc-eso,lqr-3d"];
+    let extra = ["--duration", "2", "--in-process", "--out", out.to_str().unwrap()];
+    run(&[&args[..], &extra[..]].concat()).assert_ok("ballbot compare");
+    for law in ["hsmc-eso", "lqr-3d"] {
+        let mcap = out.join(law).join("run.mcap");
+        let seen = check(&mcap);
+        for (topic, schema) in FOXGLOVE_CHANNELS {
+            assert_eq!(seen["schemas"][topic], schema, "{law}: {topic}'s schema");
+        }
+        assert_eq!(seen["counts"]["/tf"], 101, "{law}: 50 Hz over 2 s, both ends");
+        assert_eq!(f64_of(&seen, "max_ball_offset"), 0.0, "{law}: world -> ball is /truth's");
+        assert!(seen["scene_obstacles"].as_u64().unwrap() >= 3, "{law}: the scene's obstacles");
+        // The scene in the metadata lets `ballbot replay` draw the run.
+        let rrd = dir.join(&format!("{law}.rrd"));
+        run(&["replay", mcap.to_str().unwrap(), "--save", rrd.to_str().unwrap()])
+            .assert_ok("ballbot replay of a compare run");
+    }
 }

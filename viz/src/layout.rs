@@ -1,20 +1,15 @@
 //! The viewer layout sent with every stream (live and `ballbot replay`): one tab per concern
-//! ([`TABS`]), each with a few full-width views stacked, so that every plot is wide and its
-//! legend (in a corner) stays clear of most of the curves.
-
-use rerun::blueprint::components::PanelState;
-use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, SelectionPanel, Spatial3DView, Tabs, TextLogView,
-    TimeSeriesView, Vertical,
-};
-
-use super::sink::{EVENTS, WORLD};
+//! //! ([`TABS`]), each with a few wide views, each plot with few series (reference against truth,
+//! estimate against truth), so that its legend (top left, [`crate::blueprint`]) is a short box
+//! clear of most of the curves at 1600 x 1000.
 
 /// One view of a tab.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Panel {
     /// The 3D scene (origin `world`).
     Scene,
+    /// The same scene seen from straight above (x right, y up): the map.
+    Map,
     /// The event log.
     Events,
     /// A time series view: its name and the entity paths it shows (a trailing `/**` takes a
@@ -22,15 +17,23 @@ pub enum Panel {
     Plot(&'static str, &'static [&'static str]),
 }
 
-/// A tab: its name, its views top to bottom and their height shares.
+/// A tab: its name, its rows of views top to bottom (a row's views side by side) and the rows'
+/// height shares.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tab {
     /// The tab's title.
     pub name: &'static str,
-    /// The views, top to bottom.
-    pub panels: &'static [Panel],
-    /// Their relative heights.
+    /// The rows, top to bottom; each row's views left to right.
+    pub rows: &'static [&'static [Panel]],
+    /// The rows' relative heights.
     pub shares: &'static [f32],
+}
+
+impl Tab {
+    /// The tab's views, row by row.
+    pub fn panels(&self) -> impl Iterator<Item = &'static Panel> {
+        self.rows.iter().flat_map(|row| row.iter())
+    }
 }
 
 /// The tabs, by concern (the time series are the `plots/<group>/<source>` entities of
@@ -38,68 +41,98 @@ pub struct Tab {
 pub const TABS: [Tab; 6] = [
     Tab {
         name: "scene",
-        panels: &[Panel::Scene, Panel::Plot("energy", &["plots/energy/**"])],
+        rows: &[&[Panel::Scene, Panel::Map], &[Panel::Plot("energy", &["plots/energy/**"])]],
         shares: &[4.0, 1.0],
     },
     Tab {
         name: "tilt and barrier",
-        panels: &[
-            Panel::Plot("tilt against the bound", &["plots/tilt/**"]),
-            Panel::Plot("barrier", &["plots/safety/**", "-plots/safety/flags"]),
+        rows: &[
+            &[Panel::Plot("tilt against the bound", &[
+                "plots/tilt/truth",
+                "plots/tilt/reference",
+                "plots/tilt/bound",
+            ])],
+            &[
+                Panel::Plot("tilt barrier and active rows", &[
+                    "plots/safety/barrier",
+                    "plots/safety/active_rows",
+                ]),
+                Panel::Plot("obstacle margins and multipliers", &[
+                    "plots/safety/obstacle_margin",
+                    "plots/safety/obstacle_multiplier",
+                ]),
+            ],
         ],
         shares: &[1.0, 1.0],
     },
     Tab {
         name: "tracking",
-        panels: &[
-            Panel::Plot("x, y", &["plots/position/**"]),
-            Panel::Plot("yaw", &["plots/yaw/**"]),
-            Panel::Plot("velocity", &["plots/velocity/**"]),
+        rows: &[
+            &[Panel::Plot("x, y", &["plots/position/reference", "plots/position/truth"])],
+            &[Panel::Plot("yaw", &["plots/yaw/reference", "plots/yaw/truth"])],
+            &[Panel::Plot("velocity", &["plots/velocity/reference", "plots/velocity/truth"])],
         ],
         shares: &[1.0, 1.0, 1.0],
     },
     Tab {
         name: "torques and saturation",
-        panels: &[
-            Panel::Plot("wheel torques", &["plots/torque/wheels"]),
-            Panel::Plot(
-                "virtual torques",
-                &[
-                    "plots/torque/command",
-                    "plots/torque/nominal",
-                    "plots/torque/applied",
-                    "plots/torque/feedforward",
-                ],
-            ),
-            Panel::Plot("push", &["plots/torque/push"]),
-            Panel::Plot("QP and saturation", &["plots/safety/flags"]),
+        rows: &[
+            &[Panel::Plot("wheel torques", &["plots/torque/wheels"])],
+            &[Panel::Plot("virtual torques: command against nominal", &[
+                "plots/torque/command",
+                "plots/torque/nominal",
+            ])],
+            &[
+                Panel::Plot("virtual torques applied", &["plots/torque/applied"]),
+                Panel::Plot("feedforward", &["plots/torque/feedforward"]),
+            ],
+            &[
+                Panel::Plot("push", &["plots/torque/push"]),
+                Panel::Plot("QP and saturation", &["plots/safety/flags"]),
+            ],
         ],
-        shares: &[1.0, 1.0, 0.6, 0.6],
+        shares: &[1.0, 1.0, 1.0, 1.0],
     },
     Tab {
         name: "observer",
-        panels: &[
-            Panel::Plot("disturbance: ESO against truth", &["plots/disturbance/**"]),
-            Panel::Plot(
-                "state: estimate against truth",
-                &[
+        rows: &[
+            &[Panel::Plot("disturbance: ESO against truth", &["plots/disturbance/**"])],
+            &[
+                Panel::Plot("position: estimate, measured, truth", &[
                     "plots/position/estimate",
+                    "plots/position/measured",
                     "plots/position/truth",
+                ]),
+                Panel::Plot("tilt: estimate, measured, truth", &[
                     "plots/tilt/estimate",
+                    "plots/tilt/measured",
                     "plots/tilt/truth",
-                ],
-            ),
+                ]),
+            ],
+            &[
+                Panel::Plot("yaw: estimate, measured, truth", &[
+                    "plots/yaw/estimate",
+                    "plots/yaw/measured",
+                    "plots/yaw/truth",
+                ]),
+                Panel::Plot("velocity: estimate, truth", &[
+                    "plots/velocity/estimate",
+                    "plots/velocity/truth",
+                ]),
+            ],
         ],
-        shares: &[1.0, 1.0],
+        shares: &[1.0, 1.0, 1.0],
     },
     Tab {
         name: "timing and events",
-        panels: &[
-            Panel::Plot("stage times", &["plots/timing/**"]),
-            Panel::Plot("deadline misses", &["plots/deadline_misses/**"]),
-            Panel::Events,
+        rows: &[
+            &[
+                Panel::Plot("stage times", &["plots/timing/**"]),
+                Panel::Plot("deadline misses", &["plots/deadline_misses/**"]),
+            ],
+            &[Panel::Events],
         ],
-        shares: &[2.0, 1.0, 2.0],
+        shares: &[1.0, 1.0],
     },
 ];
 
@@ -115,31 +148,9 @@ pub fn shows(contents: &[&str], path: &str) -> bool {
 }
 
 /// Rerun's query expression of one entry of a [`Panel::Plot`]'s contents.
-fn query(entry: &str) -> String {
+pub(crate) fn query(entry: &str) -> String {
     match entry.strip_prefix('-') {
         Some(path) => format!("- /{path}"),
         None => format!("+ /{entry}"),
     }
-}
-
-fn view(panel: &Panel) -> ContainerLike {
-    match panel {
-        Panel::Scene => Spatial3DView::new("ballbot").with_origin(WORLD).into(),
-        Panel::Events => TextLogView::new("events").with_origin(EVENTS).into(),
-        Panel::Plot(name, contents) => {
-            TimeSeriesView::new(*name).with_contents(contents.iter().map(|c| query(c))).into()
-        }
-    }
-}
-
-/// The viewer layout: the [`TABS`], the scene first; the blueprint and selection panels start
-/// collapsed to leave the room to the views.
-pub fn blueprint() -> Blueprint {
-    let tabs = TABS.iter().map(|tab| {
-        let views = tab.panels.iter().map(view);
-        Vertical::new(views).with_name(tab.name).with_row_shares(tab.shares.to_vec()).into()
-    });
-    Blueprint::new(Tabs::new(tabs))
-        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
 }

@@ -4,17 +4,21 @@
 //! [`recording::read_records`]) and logs them to a `rerun::RecordingStream`.
 //!
 //! [`RerunMode`] is the `--rerun off|auto|spawn|save|connect <addr>` choice and opens the
-//! stream (with the viewer layout of [`layout::blueprint`], tabs by concern); [`Scene`] is the
+//! stream; [`VizSink::new`] sends the viewer layout ([`layout::TABS`], tabs by concern, written by
+//! [`blueprint::Layout`]) with the scene's map frame; [`Scene`] is the
 //! static part of the view (robot dimensions, obstacles, RRT* tree, waypoints), which a run
 //! stores in its MCAP metadata ([`SCENE_METADATA`]) so that the replay draws it too;
 //! [`FoxgloveView`] writes the run in Foxglove's well-known schemas into the MCAP file.
 
+pub mod blueprint;
 pub mod foxglove;
 pub mod layout;
 pub mod mode;
 pub mod scene;
+pub mod screenshot;
 pub mod sink;
 
+pub use blueprint::{Layout, MapFrame};
 pub use foxglove::FoxgloveView;
 pub use mode::{RerunMode, VizTarget};
 pub use scene::{SCENE_METADATA, Scene};

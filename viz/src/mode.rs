@@ -1,5 +1,5 @@
-//! Where the Rerun stream goes (`--rerun off|auto|spawn|save|connect <addr>`), and the viewer
-//! layout ([`crate::layout`]) sent with it.
+//! Where the Rerun stream goes (`--rerun off|auto|spawn|save|connect <addr>`); the viewer
+//! layout ([`crate::layout`]) follows with the scene ([`crate::VizSink::new`]).
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -8,7 +8,6 @@ use std::str::FromStr;
 use rerun::RecordingStream;
 
 use super::VizError;
-use super::layout::blueprint;
 
 /// Address used by `connect` without one (a viewer started with `rerun` listens there).
 pub const DEFAULT_CONNECT: &str = "rerun+http://127.0.0.1:9876/proxy";
@@ -54,9 +53,7 @@ impl RerunMode {
     /// Opens the stream. `rrd` is the file for `save` (and for `auto` without a viewer).
     pub fn open(&self, recording_name: &str, rrd: &Path) -> Result<VizTarget, VizError> {
         let builder = || {
-            rerun::RecordingStreamBuilder::new(APP_ID)
-                .recording_name(recording_name)
-                .with_blueprint(blueprint())
+            rerun::RecordingStreamBuilder::new(APP_ID).recording_name(recording_name)
         };
         let rerun_err = |e: rerun::RecordingStreamError| VizError::Rerun(e.to_string());
         let save = || -> Result<VizTarget, VizError> {

@@ -7,6 +7,7 @@ use model::Params;
 use serde::{Deserialize, Serialize};
 
 use super::VizError;
+use super::blueprint::MapFrame;
 
 /// Name of the MCAP metadata record that carries a [`Scene`] (key `json`), so that a replay
 /// shows the same static geometry as the live run.
@@ -81,7 +82,22 @@ impl Scene {
         scene.validate()?;
         Ok(scene)
     }
+
+    /// The floor the map shows: the box around the start (the origin), the obstacles, the RRT*
+    /// tree and the waypoints, [`MAP_MARGIN`] wider on every side.
+    pub fn map_frame(&self) -> MapFrame {
+        let points = self.obstacles.iter().flatten().chain(self.tree_edges.iter().flatten());
+        let (lo, hi) = points.chain(&self.waypoints).fold(([0.0_f64; 2], [0.0_f64; 2]), |(lo, hi), p| {
+            ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+        });
+        let half = (0..2).map(|i| (hi[i] - lo[i]) / 2.0).fold(0.0, f64::max);
+        MapFrame { centre: [0, 1].map(|i| (lo[i] + hi[i]) / 2.0), half_width: half + MAP_MARGIN }
+    }
 }
+
+/// Free floor the map shows around the scene's extent \[m\] (a balancing robot alone gets a
+/// square this wide on each side of the origin).
+pub const MAP_MARGIN: f64 = 1.0;
 
 /// Body rotation `R = Rz(phi_z) Ry(phi_y) Rx(phi_x)` (row-major), the convention of the model:
 /// the body's centre of mass is at the ball centre `+ R [0, 0, l]`.

@@ -21,6 +21,8 @@ use rerun::components::FillMode;
 use samples::{EventKind, command_flags};
 
 use super::VizError;
+use super::blueprint::Layout;
+use super::layout::TABS;
 use super::scene::{Scene, body_rotation, quaternion_from_z, rotate, wheels};
 use recording::{Message, Sample, Topic};
 
@@ -35,8 +37,8 @@ pub const PLOTS: &str = "plots";
 /// The event log.
 pub const EVENTS: &str = "events";
 
-/// How often each kind of data is logged, in simulated time (0: every sample). Thinning is a
-/// function of the samples only, so live and replay thin alike.
+/// How often each kind of data is logged, in simulated time (0: every sample), and the tab the
+/// viewer opens on. Thinning is a function of the samples only, so live and replay thin alike.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VizConfig {
     /// Period of the time series \[s\].
@@ -47,11 +49,19 @@ pub struct VizConfig {
     pub path_period: f64,
     /// Length of the push arrow per newton \[m/N\].
     pub push_scale: f64,
+    /// Index in [`crate::layout::TABS`] of the tab shown first.
+    pub first_tab: usize,
 }
 
 impl Default for VizConfig {
     fn default() -> Self {
-        Self { plot_period: 0.005, scene_period: 0.02, path_period: 0.1, push_scale: 0.02 }
+        Self {
+            plot_period: 0.005,
+            scene_period: 0.02,
+            path_period: 0.1,
+            push_scale: 0.02,
+            first_tab: 0,
+        }
     }
 }
 
@@ -101,7 +111,8 @@ pub struct VizSink {
     deadline_misses: u64,
 }
 
-fn rerun(e: rerun::RecordingStreamError) -> VizError {
+/// The SDK's error as ours.
+pub(crate) fn rerun(e: rerun::RecordingStreamError) -> VizError {
     VizError::Rerun(e.to_string())
 }
 
@@ -110,7 +121,8 @@ fn f32s<const N: usize>(v: [f64; N]) -> [f32; N] {
 }
 
 impl VizSink {
-    /// Validates the scene, logs its static part and returns the sink.
+    /// Validates the scene, sends the viewer layout (the scene tab first, the map framing the
+    /// scene), logs the static part and returns the sink.
     pub fn new(rec: RecordingStream, scene: Scene, config: VizConfig) -> Result<Self, VizError> {
         scene.validate()?;
         for (name, v) in [
@@ -123,7 +135,15 @@ impl VizSink {
                 return Err(VizError::BadScene(format!("viz config {name} = {v}")));
             }
         }
+        if config.first_tab >= TABS.len() {
+            return Err(VizError::BadScene(format!(
+                "viz config first_tab = {} but there are {} tabs",
+                config.first_tab,
+                TABS.len()
+            )));
+        }
         rec.set_log_time_enabled(false);
+        Layout { active_tab: config.first_tab, map: scene.map_frame() }.send(&rec)?;
         let path = |entity, color| Path {
             entity,
             color,

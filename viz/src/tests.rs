@@ -109,7 +109,7 @@ fn every_plotted_series_is_in_a_tab_and_every_view_shows_one() {
         .collect();
     assert!(series.len() > 20, "{series:?}");
     let plots = || {
-        layout::TABS.iter().flat_map(|tab| tab.panels).filter_map(|panel| match panel {
+        layout::TABS.iter().flat_map(|tab| tab.panels()).filter_map(|panel| match panel {
             layout::Panel::Plot(name, contents) => Some((*name, *contents)),
             _ => None,
         })
@@ -122,7 +122,7 @@ fn every_plotted_series_is_in_a_tab_and_every_view_shows_one() {
     }
     assert!(!layout::shows(&["plots/safety/**", "-plots/safety/flags"], "plots/safety/flags"));
     for tab in &layout::TABS {
-        assert_eq!(tab.panels.len(), tab.shares.len(), "tab {}: a share per view", tab.name);
+        assert_eq!(tab.rows.len(), tab.shares.len(), "tab {}: a share per row", tab.name);
     }
     // The saved recording carries the blueprint: a container per tab, by name.
     let printed = Process::new("rerun").args(["rrd", "print", "-vvv"]).arg(&rrd).output().unwrap();
@@ -134,6 +134,11 @@ fn every_plotted_series_is_in_a_tab_and_every_view_shows_one() {
             tab.name
         );
     }
+    // Its view properties: a legend corner per plot, the map's top-down eye, the active tab.
+    let plots = plots().count();
+    assert!(printed.matches("PlotLegend:corner").count() >= plots, "a legend corner per plot");
+    assert!(printed.contains("EyeControls3D:look_target"), "the map's eye");
+    assert!(printed.contains("ActiveTab"), "the tab shown first");
     let names: Vec<_> = layout::TABS.iter().map(|t| t.name).collect();
     assert_eq!(
         names,

@@ -3,13 +3,13 @@
 //! [`report`]: Table 2 (Markdown, CSV), one `summary.json` per controller and the
 //! paper's figures (SVG, PNG).
 
-use crate::commands::run::RunSinks;
+use crate::commands::run::{RunSinks, scene_of, viewable_recorder};
 use anyhow::{Context, Result, bail};
 use bus::Sample;
 use bus::samples::Tick;
 use controller::Law;
 use indicatif::{ProgressBar, ProgressStyle};
-use recording::{Recorder, RecorderConfig};
+use recording::RecorderConfig;
 use report::folder::Report;
 use report::{ControllerRun, RunTrace, Tee, write_report};
 use sim::Scenario;
@@ -159,20 +159,21 @@ impl Attachment for RunSinks {
 }
 
 /// Runs `ballbot compare` and prints the table; each controller's run is recorded to
-/// `<out>/<law>/run.mcap`.
+/// `<out>/<law>/run.mcap`, with Foxglove's channels and the scene as `ballbot run` records them.
 pub fn run(args: &CompareArgs) -> Result<Report> {
-    run_with(args, |dir, scenario| {
+    run_with(args, |dir, scenario, source| {
         let config =
             RecorderConfig { scenario_text: toml::to_string(scenario)?, ..Default::default() };
-        Ok(RunSinks::new(Some(Recorder::create(&dir.join("run.mcap"), config)?), None))
+        let scene = scene_of(scenario, source)?;
+        Ok(RunSinks::new(Some(viewable_recorder(&dir.join("run.mcap"), config, &scene)?), None))
     })
 }
 
-/// [`run`] with `attach(controller_folder, scenario)` giving an extra sink for each
+/// [`run`] with `attach(controller_folder, scenario, reference)` giving an extra sink for each
 /// controller's run (the MCAP recorder, for one), fed every sample after the report's trace.
 pub fn run_with<X: Attachment>(
     args: &CompareArgs,
-    mut attach: impl FnMut(&Path, &Scenario) -> Result<X>,
+    mut attach: impl FnMut(&Path, &Scenario, &ReferenceSource) -> Result<X>,
 ) -> Result<Report> {
     let loaded = Scenario::load(&args.scenario)?;
     let base = shortened(&loaded, args.duration, &args.scenario)?;
@@ -188,7 +189,7 @@ pub fn run_with<X: Attachment>(
         let dir = out.join(law.name());
         let path = write_scenario(&dir, &scenario)?;
         let bar = progress_bar(scenario.steps() + 1, law.label(), "steps");
-        let extra = attach(&dir, &scenario)?;
+        let extra = attach(&dir, &scenario, &source)?;
         let mut sink = Tee::new(Tee::new(RunTrace::new(), StepProgress(bar.clone())), extra);
         let summary = host(hosting, &path, &scenario, &source, &mut sink)
             .with_context(|| format!("{} run of {}", law.label(), args.scenario.display()))?;

@@ -203,6 +203,16 @@ pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> 
     Ok(scene)
 }
 
+/// The run's MCAP recorder with Foxglove's well-known schemas beside our channels (`/tf`,
+/// `/scene`, `/pose`, `/log`) and the scene in the metadata ([`SCENE_METADATA`], which
+/// `ballbot replay` draws): a file any viewer shows.
+pub fn viewable_recorder(path: &Path, config: RecorderConfig, scene: &Scene) -> Result<Recorder> {
+    let foxglove = Box::new(FoxgloveView::new(scene.clone())?);
+    let mut recorder = Recorder::create_with_derived(path, config, Some(foxglove))?;
+    recorder.write_metadata(SCENE_METADATA, scene.to_metadata()?)?;
+    Ok(recorder)
+}
+
 /// Runs `ballbot run`.
 pub fn run(args: &RunArgs) -> Result<Summary> {
     let scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
@@ -221,12 +231,7 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     } else {
         let compression = args.mcap_zstd.map_or(ChunkCompression::None, ChunkCompression::Zstd);
         let config = RecorderConfig { scenario_text, compression, ..Default::default() };
-        // Foxglove's well-known schemas beside our channels (`/tf`, `/scene`, `/pose`, `/log`).
-        let foxglove = Box::new(FoxgloveView::new(scene.clone())?);
-        let mut recorder =
-            Recorder::create_with_derived(&out.join("run.mcap"), config, Some(foxglove))?;
-        recorder.write_metadata(SCENE_METADATA, scene.to_metadata()?)?;
-        Some(recorder)
+        Some(viewable_recorder(&out.join("run.mcap"), config, &scene)?)
     };
     let mode = RerunMode::parse(&args.rerun[0], args.rerun.get(1).map(String::as_str))?;
     let target: VizTarget = mode.open(&scenario.name, &out.join("run.rrd"))?;

@@ -56,6 +56,18 @@ pub fn scenario_variant(
     path
 }
 
+/// The indoor RRT* scenario (obstacles, tree, paths), `duration` s long, with a swap to LQR at
+/// `swap_at` s (an `/event` to log).
+pub fn indoor_with_a_swap(dir: &TestDir, duration: f64, swap_at: f64) -> PathBuf {
+    scenario_variant(dir, "indoor.toml", "indoor_rrt", |t| {
+        t.insert("duration_s".into(), duration.into());
+        let mut swap = toml::Table::new();
+        swap.insert("at".into(), swap_at.into());
+        swap.insert("controller".into(), "lqr-3d".into());
+        t.insert("events".into(), toml::Value::Array(vec![toml::Value::Table(swap)]));
+    })
+}
+
 /// `table[section][key] = value`, creating the section.
 pub fn set(table: &mut toml::Table, section: &str, key: &str, value: impl Into<toml::Value>) {
     let entry = table.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
