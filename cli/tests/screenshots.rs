@@ -14,10 +14,11 @@ use viz::layout::TABS;
 use viz::screenshot::{WINDOW, file_stem, read_rgb};
 
 /// A picture below these is blank: the share of coloured pixels (channel spread above
-/// [`SPREAD`]) below the tab bar, and the number of distinct colours. The six tabs of a run
-/// measure 0.5 to 1.1 % and 4900 to 14000; an empty tab 0.05 % and 570.
-const MIN_COLOURED: f64 = 0.002;
-const MIN_COLOURS: usize = 2000;
+/// [`SPREAD`]) below the tab bar, and the number of distinct colours. The six tabs of scenario
+/// 3 measure 0.5 to 1.1 % and 4900 to 14000, those of this test's 4 s run 0.19 to 0.8 % and
+/// 2300 to 12400 (the timing tab least); an empty tab 0.05 % and 570.
+const MIN_COLOURED: f64 = 0.001;
+const MIN_COLOURS: usize = 1200;
 const SPREAD: u8 = 60;
 
 /// Rows of the tab bar and the time bar, left out of the measure (the same in every tab).
