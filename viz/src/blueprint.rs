@@ -4,8 +4,8 @@
 //! top-down eye: three settings the SDK's `rerun::blueprint` builder keeps to itself in 0.36.3.
 
 use rerun::blueprint::components::{
-    ActiveTab, BackgroundKind, ContainerKind, Corner2D, Eye3DKind, IncludedContent, PanelState, PlayState,
-    QueryExpression, RootContainer, RowShare, ViewClass,
+    ActiveTab, BackgroundKind, ContainerKind, Corner2D, Eye3DKind, IncludedContent, PanelState,
+    PlayState, QueryExpression, RootContainer, RowShare, ViewClass,
 };
 use rerun::components::{Name, Position3D, Vector3D};
 use rerun::datatypes::{Float32, Utf8, Vec3D};
@@ -92,7 +92,10 @@ impl Layout {
         let root = ContainerBlueprint::new(ContainerKind::Tabs)
             .with_active_tab(ActiveTab(tabs[self.active_tab].as_str().into()));
         let (root, _) = log_container(bp, &mut ids, root, &tabs)?;
-        bp.log("viewport", &ViewportBlueprint::new().with_root_container(RootContainer(root.into())))?;
+        bp.log(
+            "viewport",
+            &ViewportBlueprint::new().with_root_container(RootContainer(root.into())),
+        )?;
         bp.log("blueprint_panel", &PanelBlueprint::new().with_state(PanelState::Collapsed))?;
         bp.log("selection_panel", &PanelBlueprint::new().with_state(PanelState::Collapsed))?;
         bp.log(
@@ -114,9 +117,13 @@ impl Layout {
         let path = ids.view();
         let (class, name, origin, contents) = match panel {
             Panel::Scene => ("3D", "ballbot", WORLD, vec![format!("+ /{WORLD}/**")]),
-            Panel::Map => ("3D", "map (top down, x right, y up)", WORLD, vec![format!("+ /{WORLD}/**")]),
+            Panel::Map => {
+                ("3D", "map (top down, x right, y up)", WORLD, vec![format!("+ /{WORLD}/**")])
+            }
             Panel::Events => ("TextLog", "events", EVENTS, vec![format!("+ /{EVENTS}/**")]),
-            Panel::Plot(name, entries) => ("TimeSeries", *name, "/", entries.iter().map(|e| query(e)).collect()),
+            Panel::Plot(name, entries) => {
+                ("TimeSeries", *name, "/", entries.iter().map(|e| query(e)).collect())
+            }
         };
         bp.log(
             format!("{path}/ViewContents"),
@@ -130,7 +137,10 @@ impl Layout {
         )?;
         match panel {
             Panel::Plot(..) => {
-                bp.log(format!("{path}/PlotLegend"), &PlotLegend::new().with_corner(Corner2D::LeftTop))?;
+                bp.log(
+                    format!("{path}/PlotLegend"),
+                    &PlotLegend::new().with_corner(Corner2D::LeftTop),
+                )?;
             }
             Panel::Map => {
                 bp.log(format!("{path}/EyeControls3D"), &self.top_down_eye())?;

@@ -47,20 +47,19 @@ pub const TABS: [Tab; 6] = [
     Tab {
         name: "tilt and barrier",
         rows: &[
-            &[Panel::Plot("tilt against the bound", &[
-                "plots/tilt/truth",
-                "plots/tilt/reference",
-                "plots/tilt/bound",
-            ])],
+            &[Panel::Plot(
+                "tilt against the bound",
+                &["plots/tilt/truth", "plots/tilt/reference", "plots/tilt/bound"],
+            )],
             &[
-                Panel::Plot("tilt barrier and active rows", &[
-                    "plots/safety/barrier",
-                    "plots/safety/active_rows",
-                ]),
-                Panel::Plot("obstacle margins and multipliers", &[
-                    "plots/safety/obstacle_margin",
-                    "plots/safety/obstacle_multiplier",
-                ]),
+                Panel::Plot(
+                    "tilt barrier and active rows",
+                    &["plots/safety/barrier", "plots/safety/active_rows"],
+                ),
+                Panel::Plot(
+                    "obstacle margins and multipliers",
+                    &["plots/safety/obstacle_margin", "plots/safety/obstacle_multiplier"],
+                ),
             ],
         ],
         shares: &[1.0, 1.0],
@@ -78,10 +77,10 @@ pub const TABS: [Tab; 6] = [
         name: "torques and saturation",
         rows: &[
             &[Panel::Plot("wheel torques", &["plots/torque/wheels"])],
-            &[Panel::Plot("virtual torques: command against nominal", &[
-                "plots/torque/command",
-                "plots/torque/nominal",
-            ])],
+            &[Panel::Plot(
+                "virtual torques: command against nominal",
+                &["plots/torque/command", "plots/torque/nominal"],
+            )],
             &[
                 Panel::Plot("virtual torques applied", &["plots/torque/applied"]),
                 Panel::Plot("feedforward", &["plots/torque/feedforward"]),
@@ -98,27 +97,24 @@ pub const TABS: [Tab; 6] = [
         rows: &[
             &[Panel::Plot("disturbance: ESO against truth", &["plots/disturbance/**"])],
             &[
-                Panel::Plot("position: estimate, measured, truth", &[
-                    "plots/position/estimate",
-                    "plots/position/measured",
-                    "plots/position/truth",
-                ]),
-                Panel::Plot("tilt: estimate, measured, truth", &[
-                    "plots/tilt/estimate",
-                    "plots/tilt/measured",
-                    "plots/tilt/truth",
-                ]),
+                Panel::Plot(
+                    "position: estimate, measured, truth",
+                    &["plots/position/estimate", "plots/position/measured", "plots/position/truth"],
+                ),
+                Panel::Plot(
+                    "tilt: estimate, measured, truth",
+                    &["plots/tilt/estimate", "plots/tilt/measured", "plots/tilt/truth"],
+                ),
             ],
             &[
-                Panel::Plot("yaw: estimate, measured, truth", &[
-                    "plots/yaw/estimate",
-                    "plots/yaw/measured",
-                    "plots/yaw/truth",
-                ]),
-                Panel::Plot("velocity: estimate, truth", &[
-                    "plots/velocity/estimate",
-                    "plots/velocity/truth",
-                ]),
+                Panel::Plot(
+                    "yaw: estimate, measured, truth",
+                    &["plots/yaw/estimate", "plots/yaw/measured", "plots/yaw/truth"],
+                ),
+                Panel::Plot(
+                    "velocity: estimate, truth",
+                    &["plots/velocity/estimate", "plots/velocity/truth"],
+                ),
             ],
         ],
         shares: &[1.0, 1.0, 1.0],

@@ -52,9 +52,7 @@ impl RerunMode {
 
     /// Opens the stream. `rrd` is the file for `save` (and for `auto` without a viewer).
     pub fn open(&self, recording_name: &str, rrd: &Path) -> Result<VizTarget, VizError> {
-        let builder = || {
-            rerun::RecordingStreamBuilder::new(APP_ID).recording_name(recording_name)
-        };
+        let builder = || rerun::RecordingStreamBuilder::new(APP_ID).recording_name(recording_name);
         let rerun_err = |e: rerun::RecordingStreamError| VizError::Rerun(e.to_string());
         let save = || -> Result<VizTarget, VizError> {
             let stream = builder().save(rrd).map_err(rerun_err)?;

@@ -87,9 +87,10 @@ impl Scene {
     /// tree and the waypoints, [`MAP_MARGIN`] wider on every side.
     pub fn map_frame(&self) -> MapFrame {
         let points = self.obstacles.iter().flatten().chain(self.tree_edges.iter().flatten());
-        let (lo, hi) = points.chain(&self.waypoints).fold(([0.0_f64; 2], [0.0_f64; 2]), |(lo, hi), p| {
-            ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
-        });
+        let (lo, hi) =
+            points.chain(&self.waypoints).fold(([0.0_f64; 2], [0.0_f64; 2]), |(lo, hi), p| {
+                ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+            });
         let half = (0..2).map(|i| (hi[i] - lo[i]) / 2.0).fold(0.0, f64::max);
         MapFrame { centre: [0, 1].map(|i| (lo[i] + hi[i]) / 2.0), half_width: half + MAP_MARGIN }
     }

@@ -33,7 +33,9 @@ pub fn shoot(rrd: &Path, tab: usize, png: &Path) -> Result<(), VizError> {
     let [w, h] = WINDOW;
     let output = Command::new("rerun")
         .arg(rrd)
-        .args(["--headless", "--window-size", &format!("{w}x{h}"), "--screenshot-to"])
+        // `--new`: a viewer of its own on a free port; a running one (port 9876) would be
+        // handed the file instead and no picture taken.
+        .args(["--new", "--headless", "--window-size", &format!("{w}x{h}"), "--screenshot-to"])
         .arg(png)
         .env("RUST_LOG", "error")
         .output()
@@ -81,8 +83,9 @@ fn shrink_to_window(path: &Path) -> Result<(), VizError> {
         for x in 0..sw {
             for c in 0..3 {
                 let block = (0..k).flat_map(|dy| (0..k).map(move |dx| (dy, dx)));
-                let sum: usize =
-                    block.map(|(dy, dx)| rgb[((y * k + dy) * w + x * k + dx) * 3 + c] as usize).sum();
+                let sum: usize = block
+                    .map(|(dy, dx)| rgb[((y * k + dy) * w + x * k + dx) * 3 + c] as usize)
+                    .sum();
                 small.push((sum / (k * k)) as u8);
             }
         }
