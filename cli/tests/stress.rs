@@ -2,7 +2,8 @@
 //! random component or the supervisor SIGKILLed at a random moment (seeded, see `TestRng`).
 //! Every run whose supervisor was not killed completes; afterwards no process of any run is
 //! left, and `/dev/shm` and iceoryx2's directory hold nothing of these runs (only this test's
-//! runs are looked at: another run on the machine may come and go meanwhile).
+//! runs are looked at, and entries of other live runs are told apart by their names: another
+//! run on the machine may come and go meanwhile).
 
 mod cosim_common;
 
@@ -77,6 +78,31 @@ fn note_names(tag: &str, names: &mut BTreeSet<String>) {
     }
 }
 
+/// The names of every live run but those whose id starts with `ours`, as [`note_names`]
+/// notes them (the run ids from their services' names, `ballbot/<run id>/...`).
+fn other_runs_names(ours: &str) -> BTreeSet<String> {
+    let mut ids = BTreeSet::new();
+    let services = std::fs::read_dir("/tmp/iceoryx2/services").into_iter().flatten().flatten();
+    for service in services {
+        let text = String::from_utf8_lossy(&std::fs::read(service.path()).unwrap_or_default())
+            .into_owned();
+        for (at, _) in text.match_indices("ballbot/") {
+            let id: String = text[at + "ballbot/".len()..]
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_')
+                .collect();
+            if !id.is_empty() && !id.starts_with(ours) {
+                ids.insert(id);
+            }
+        }
+    }
+    let mut names = ids.clone();
+    for id in &ids {
+        note_names(id, &mut names);
+    }
+    names
+}
+
 /// Processes of the runs of this test (their command line names its scenario folder).
 fn leftovers(tag: &str) -> Vec<(u32, String)> {
     let mut found = Vec::new();
@@ -114,10 +140,14 @@ fn two_hundred_runs_with_random_kills_leave_nothing_behind() {
         live.wait_for("all components ready", Duration::from_secs(60));
         note_names(&runs, &mut names);
         if i == 0 {
+            // Entries new since `before` that neither this run nor another live run on the
+            // machine (noted just before and after the look) names: what the notes miss.
+            let mut others = other_runs_names(&runs);
             let now = shared_state();
+            others.extend(other_runs_names(&runs));
             let unknown: Vec<_> = now
                 .difference(&before)
-                .filter(|e| !names.iter().any(|n| e.contains(n.as_str())))
+                .filter(|e| !names.iter().chain(&others).any(|n| e.contains(n.as_str())))
                 .collect();
             assert!(unknown.is_empty(), "entries of the first run not noted: {unknown:?}");
         }

@@ -14,7 +14,8 @@
 //! - [`safety`]: the barrier and its QP as one filter of any command;
 //! - [`torque`]: `tau = Omega tau_v` (Eq. 13) and the wheel torque limit;
 //! - [`plane`]: each tilt plane's errors and sign convention;
-//! - [`sampled`]: checks that continuous-time gains survive the control period.
+//! - [`sampled`]: checks that continuous-time gains survive the control period;
+//! - [`upright`]: a plane law's linearised closed loop at upright and its poles.
 
 #![warn(missing_docs)]
 
@@ -31,6 +32,7 @@ pub mod qp;
 pub mod safety;
 pub mod sampled;
 pub mod torque;
+pub mod upright;
 pub mod yaw;
 
 pub use config::{ControllerConfig, Law};

@@ -5,58 +5,10 @@ use controller::config::{HsmcGains, PdGains};
 use controller::hsmc::Hsmc;
 use controller::lqr3d::Lqr3d;
 use controller::pd::PdEso;
-use controller::plane::PlaneErrors;
+use controller::upright::{gain_row, poles};
 use controller::{ControlError, Controller, ControllerConfig, Estimate, Law, Reference, flags};
 use model::Params;
-use model::planar::{PlanarModel, Plane};
-use nalgebra::{Matrix4, Vector2, Vector4};
-
-/// The plane linearised at upright, `[pos, phi, pos', phi']' = A x + B u`, with the drift's
-/// slope by central differences (independent of the crate's closed form).
-fn planar_linear(params: &Params, plane: Plane) -> (Matrix4<f64>, Vector4<f64>, Vector2<f64>) {
-    let h = 1e-6;
-    let drift = |phi| PlanarModel::at(params, plane, phi, 0.0).drift();
-    let a = (drift(h) - drift(-h)) / (2.0 * h);
-    let g = PlanarModel::at(params, plane, 0.0, 0.0).input_gain();
-    let mut am = Matrix4::zeros();
-    am[(0, 2)] = 1.0;
-    am[(1, 3)] = 1.0;
-    am[(2, 1)] = a[0];
-    am[(3, 1)] = a[1];
-    (am, Vector4::new(0.0, 0.0, g[0], g[1]), a)
-}
-
-/// The gain row `u = K x` of a law that is linear in the state (perfect estimation, `f` the
-/// linear drift, zero reference), found by evaluating it on the unit states.
-fn gain_row(
-    params: &Params,
-    plane: Plane,
-    law: impl Fn(&PlaneErrors) -> f64,
-) -> nalgebra::RowVector4<f64> {
-    let (_, b, a) = planar_linear(params, plane);
-    let g = Vector2::new(b[2], b[3]);
-    nalgebra::RowVector4::from_fn(|_, j| {
-        let mut x = [0.0; 4];
-        x[j] = 1.0;
-        law(&PlaneErrors {
-            e_pos: x[0],
-            e_tilt: x[1],
-            de_pos: x[2],
-            de_tilt: x[3],
-            acc_r: 0.0,
-            ddtilt_r: 0.0,
-            f: a * x[1],
-            g,
-        })
-    })
-}
-
-fn poles(params: &Params, plane: Plane, k: &nalgebra::RowVector4<f64>) -> Vec<(f64, f64)> {
-    let (a, b, _) = planar_linear(params, plane);
-    let mut p: Vec<_> = (a + b * k).complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
-    p.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
-    p
-}
+use model::planar::Plane;
 
 #[test]
 fn pd_law_stabilises_both_planes_and_the_printed_sign_does_not() {
@@ -105,12 +57,7 @@ fn hsmc_refuses_gains_with_unstable_sliding_dynamics() {
 
 #[test]
 fn lqr_gain_matches_the_paper() {
-    #[rustfmt::skip]
-    let paper = [
-        [0.0, -1.05, 10.69, 0.0, -0.57, 0.0, -1.87, 2.79, 0.0, -0.58],
-        [0.91, 0.52, -5.34, 9.25, -0.57, 1.62, 0.93, -1.37, 2.41, -0.58],
-        [-0.91, 0.5270, -5.3461, -9.25, -0.57, -1.62, 0.93, -1.39, -2.41, -0.58],
-    ];
+    let paper = model::eq98::PRINTED;
     let lqr = Lqr3d::new(&Params::default(), &Default::default(), 1e-3).unwrap();
     let k = lqr.gain();
     println!("K = {k:.4}");

@@ -15,6 +15,7 @@
 //!   `n_i = [-cos a cos(i b), -cos a sin(i b), sin a]`.
 
 pub mod eom;
+pub mod eq98;
 pub mod flat;
 pub mod linear;
 pub mod omega;

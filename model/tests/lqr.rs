@@ -1,16 +1,10 @@
 //! The LQR-3D gain computed from the model reproduces the paper's Eq. 98.
 
 use model::Params;
+use model::eq98::{PRINTED, agrees_to_printed_digits};
 use model::linear::linearize_upright;
 use model::riccati::{care, care_residual, lqr};
 use nalgebra::{DMatrix, DVector};
-
-/// Eq. 98 as printed (paper Section 4).
-const PAPER_K: [[f64; 10]; 3] = [
-    [0.0, -1.05, 10.69, 0.0, -0.57, 0.0, -1.87, 2.79, 0.0, -0.58],
-    [0.91, 0.52, -5.34, 9.25, -0.57, 1.62, 0.93, -1.37, 2.41, -0.58],
-    [-0.91, 0.5270, -5.3461, -9.25, -0.57, -1.62, 0.93, -1.39, -2.41, -0.58],
-];
 
 fn paper_problem() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let (a, b) = linearize_upright(&Params::default());
@@ -24,21 +18,6 @@ fn paper_problem() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
         q,
         r,
     )
-}
-
-/// Number of decimals printed in the paper's entry.
-fn printed_decimals(v: f64) -> i32 {
-    let s = format!("{v}");
-    s.split('.').nth(1).map_or(0, |d| d.len() as i32).max(2)
-}
-
-/// Whether `printed` is `computed` rounded or truncated to the printed digits (the paper
-/// truncates most entries: -0.5774 is printed -0.57, 0.9377 is printed 0.93).
-fn agrees_to_printed_digits(computed: f64, printed: f64) -> bool {
-    let scale = 10f64.powi(printed_decimals(printed));
-    let rounded = (computed * scale).round() / scale;
-    let truncated = (computed * scale).trunc() / scale;
-    (rounded - printed).abs() < 1e-9 || (truncated - printed).abs() < 1e-9
 }
 
 /// Entries where Eq. 98 as printed is not our gain to its digits, with why.
@@ -68,16 +47,16 @@ fn gain_matches_eq_98_to_the_printed_digits() {
     for i in 0..3 {
         for j in 0..10 {
             let known = KNOWN_DIFFERENCES.iter().find(|(ki, kj, _)| (*ki, *kj) == (i, j));
-            let agrees = agrees_to_printed_digits(k[(i, j)], PAPER_K[i][j]);
+            let agrees = agrees_to_printed_digits(k[(i, j)], PRINTED[i][j]);
             match known {
                 None if !agrees => mismatches.push(format!(
                     "K[{i}][{j}] = {:.4}, paper {}",
                     k[(i, j)],
-                    PAPER_K[i][j]
+                    PRINTED[i][j]
                 )),
                 Some((_, _, why)) => {
                     assert!(!agrees, "K[{i}][{j}] now agrees; drop it from KNOWN_DIFFERENCES");
-                    let rel = (k[(i, j)] - PAPER_K[i][j]).abs() / PAPER_K[i][j].abs();
+                    let rel = (k[(i, j)] - PRINTED[i][j]).abs() / PRINTED[i][j].abs();
                     assert!(rel < 0.02, "K[{i}][{j}] {:.4}: {why}", k[(i, j)]);
                 }
                 None => {}

@@ -236,10 +236,11 @@ pub struct PlannerConfig {
     /// Tracking tube \[m\]: obstacles are inflated by this beyond the footprint, so that the
     /// tracked robot, which leaves its reference by the tracking error, still keeps its
     /// footprint clear of them. No built-in law admits a certified bound on the position's
-    /// error (the ESO's is on the tilt), so the default 0.06 m is a measured one: the largest
-    /// tracking error towards an obstacle of any built-in law over the seeded study of
-    /// scenario 3 (`indoor_rrt_cone.toml`, 50 seeds, robots varied by 20 %, sensor noise) is
-    /// PD-ESO's 0.053 m (HSMC-ESO 0.027, LQR-3D 0.046 m; `cli/tests/clearance.rs`).
+    /// error (the ESO's is on the tilt), so the default 0.06 m is a measured one: more than
+    /// the deepest any built-in law comes into the footprint without it over the seeded study
+    /// of scenario 3 (`indoor_rrt_cone.toml`, 50 seeds, robots varied by 20 %, sensor noise),
+    /// and with it every run keeps its footprint clear (`ballbot results` publishes both,
+    /// `cli/tests/results.rs` asserts them).
     pub tracking_margin: f64,
     /// The map.
     pub map: MapBounds,

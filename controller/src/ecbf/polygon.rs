@@ -49,7 +49,7 @@
 //! 3. `margin_k <= l1 (c - max(0, v_k)^2 / (2 a))` (always, with the robust margin off),
 //!
 //! whatever the tilt, inside or outside the polygon. For the paper's robot, `theta_max = 0.1`,
-//! `tau_max = 10` N m, `K = 16` and `K_l = [10, 10]`: `a = 124` rad/s^2, condition 1 is
+//! `tau_max = 10` N m, `K = 16` and `K_l = [10, 10]`: `a = 121` rad/s^2, condition 1 is
 //! `|phi'| <= 4.9` rad/s, and condition 2 holds there for every `|f| <= 200` rad/s^2 (gravity
 //! at the cone's edge is 5.3 rad/s^2): `tests::the_hard_qp_is_feasible_where_the_proof_says`.
 //! Every row at the solution also holds for the true state up to the robust margin

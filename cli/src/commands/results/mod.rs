@@ -3,11 +3,15 @@
 //! paper's numbers, the findings the prose states (who tracks best, who stays inside the tilt
 //! bound, who arrives first, on scenarios 1 and 3), the disturbance peaks and the sweep's
 //! record. It writes `docs/results.md` and the README's section between the markers
-//! [`BEGIN`] and [`END`]; with `--check` it writes nothing and fails, naming the first line
-//! that differs, when either file is not what the code produces.
+//! [`BEGIN`] and [`END`], and every figure of the prose under "Where we differ from the paper"
+//! between its inline markers ([`differ`], [`inline`]); with `--check` it writes nothing and
+//! fails, naming the first line that differs, when either file is not what the code produces.
 //!
 //! Every run is in process (bit-identical to the multi-process runs, see
 //! `cli/tests/cosim_determinism.rs`), so the output is the same on every machine.
+
+mod differ;
+mod inline;
 
 use crate::commands::compare::with_law;
 use crate::commands::sweep::{Definition, Ranges, sweep};
@@ -45,6 +49,10 @@ pub struct ResultsArgs {
     /// The folder of the scenario files.
     #[arg(long, default_value = "scenarios")]
     pub scenarios: PathBuf,
+    /// Also write the prose's figures as one JSON object, name to text (what the tests
+    /// assert on besides the check).
+    #[arg(long)]
+    pub figures: Option<PathBuf>,
 }
 
 /// Table 2 of the paper (scenario 3): ISE and IAE per output and controller, in the order of
@@ -202,6 +210,8 @@ struct Results {
     /// Per law: runs inside the bound (with the sweep's allowance), runs, largest and median
     /// peak tilt.
     sweep: Vec<(String, usize, usize, f64, f64)>,
+    /// The figures of "Where we differ from the paper".
+    figures: Vec<differ::Figure>,
 }
 
 /// A scenario file as the paper's reproduction runs it: with the paper's barrier (Eq. 58) and
@@ -307,7 +317,13 @@ impl Results {
             })
             .collect();
         let scenario1 = load(dir, "rest_to_rest.toml")?;
-        let defaults = Comparison::of(&load_as_is(dir, "indoor_rrt_cone.toml")?)?;
+        let defaults_scenario3 = load_as_is(dir, "indoor_rrt_cone.toml")?;
+        let defaults = Comparison::of(&defaults_scenario3)?;
+        let figures = differ::figures(
+            &scenario1,
+            &load_as_is(dir, "rest_to_rest_cone.toml")?,
+            &defaults_scenario3,
+        )?;
         let barrier = [
             BarrierRun::of(&scenario1, BarrierForm::Paper)?,
             BarrierRun::of(&scenario1, BarrierForm::Polygon)?,
@@ -325,6 +341,7 @@ impl Results {
             push: push_peaks,
             push_force,
             sweep,
+            figures,
         })
     }
 
@@ -440,7 +457,15 @@ pub fn run(args: &ResultsArgs) -> Result<()> {
     let results = Results::compute(&args.scenarios)?;
     let readme_now = std::fs::read_to_string(&args.readme)
         .with_context(|| format!("reading {}", args.readme.display()))?;
-    let readme = with_section(&readme_now, &results.readme_section())?;
+    let readme =
+        inline::fill(&with_section(&readme_now, &results.readme_section())?, &results.figures)
+            .with_context(|| format!("the figures in {}", args.readme.display()))?;
+    if let Some(path) = &args.figures {
+        let figures: serde_json::Map<String, serde_json::Value> =
+            results.figures.iter().map(|(n, v)| ((*n).to_owned(), v.clone().into())).collect();
+        std::fs::write(path, serde_json::to_string_pretty(&figures)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     let page = results.page();
     for (path, text) in [(&args.readme, &readme), (&args.out, &page)] {
         if args.check {
