@@ -13,7 +13,8 @@
 //!
 //! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 15, about a minute). The
 //! wall time is the summary's `wall_time_s`: the lockstep from the first tick to the last step,
-//! without process start-up and planning.
+//! without process start-up and planning; the start-up to the first step (`startup_s` and its
+//! parts) is printed per configuration too.
 
 use std::path::Path;
 
@@ -30,7 +31,7 @@ const CONFIGS: [(&str, &[&str]); 6] = [
 mod common;
 
 use common::ring;
-use common::{RunFigures, median, run_figures};
+use common::{RunFigures, STARTUP_PARTS, median, run_figures};
 use supervisor::affinity::{CpuMask, Pinned};
 
 /// The rings of 3 driven per repetition: how their processes wait.
@@ -67,6 +68,7 @@ fn main() {
         std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(15).max(1);
     let out = std::env::temp_dir().join(format!("ballbot-bench-{}", std::process::id()));
     let (mut times, mut waits) = (vec![Vec::new(); CONFIGS.len()], vec![0; CONFIGS.len()]);
+    let mut startups = vec![vec![Vec::new(); 6]; CONFIGS.len()];
     let mut rings = vec![Vec::new(); FLOORS.len()];
     for repetition in 0..repetitions {
         let mut order: Vec<usize> = (0..CONFIGS.len()).collect();
@@ -79,6 +81,9 @@ fn main() {
             let run = run_once(CONFIGS[i].1, &out);
             times[i].push(run.us_per_step);
             waits[i] += run.log_waits;
+            for (all, ms) in startups[i].iter_mut().zip(run.startup_ms) {
+                all.push(ms);
+            }
         }
         for (i, kind) in FLOORS.iter().enumerate() {
             rings[i].push(ring_of_3(kind));
@@ -95,6 +100,13 @@ fn main() {
             1e3 / m,
             all.join(", ")
         );
+    }
+    println!("  start-up to the first step (summary.json's startup_s and its parts), medians:");
+    for ((name, _), parts) in CONFIGS.iter().zip(&startups) {
+        let [total, each @ ..] = [0, 1, 2, 3, 4, 5].map(|j| median(parts[j].clone()));
+        let each: Vec<String> =
+            STARTUP_PARTS.iter().zip(each).map(|(p, ms)| format!("{p} {ms:.1}")).collect();
+        println!("  {name:<24} {total:7.1} ms  ({} ms)", each.join(", "));
     }
     // A configuration's cost against another: the median over the repetitions of the ratio of
     // their runs, which ran back to back (robust against the machine's speed moving between

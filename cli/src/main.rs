@@ -50,6 +50,8 @@ struct DefaultRun {
 }
 
 fn main() -> ExitCode {
+    // The start of `ballbot run`'s start-up time (`summary.json`'s `startup_s`).
+    commands::run::mark_command_start();
     // iceoryx2 reads its configuration on first use and warns at its default log level when no
     // config file exists ("No config file was loaded, a config with default values will be
     // used."). That first use may precede any `Bus::open` (which lowers the level itself), e.g.

@@ -128,6 +128,26 @@ fn round_trip_returns_every_sample_in_order_with_metadata() {
     assert!(stats.file_bytes > 0);
 }
 
+/// A recording over an earlier run's file replaces it: the file holds the new run only, and
+/// neither the old file set aside nor one a killed run left behind remains.
+#[test]
+fn a_recording_replaces_an_earlier_file_and_leaves_nothing_aside() {
+    let dir = TestDir::new("replace");
+    let path = dir.join("run.mcap");
+    record(&path, 200, scenario_config());
+    let killed = dir.join("run.mcap.old-1");
+    std::fs::write(&killed, b"left by a killed run").unwrap();
+    let (written, _) = record(&path, 20, scenario_config());
+    let read: Vec<Message> = read_records(&path).expect("open").collect();
+    assert_eq!(read, written, "the file is the second run's");
+    let mut names: Vec<String> = std::fs::read_dir(dir.join(""))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["run.mcap"], "nothing set aside remains");
+}
+
 #[test]
 fn uncompressed_chunks_hold_the_same_messages_and_bad_levels_are_refused() {
     let dir = TestDir::new("compression");

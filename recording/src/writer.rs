@@ -169,6 +169,28 @@ pub struct Recorder {
     batch_opened: Instant,
     backpressure_events: u64,
     backpressure_wait: Duration,
+    /// Removes the file an earlier run left at the path (see [`set_aside`]).
+    remover: Option<JoinHandle<()>>,
+}
+
+/// Moves an earlier run's file at `path` out of the way (renamed to `<name>.old-<pid>`) and
+/// removes it on a thread of its own, with any such file a killed run left, so that a new
+/// recording does not wait for the file system to free the old one's blocks (truncating or
+/// removing a 30 MB file takes 10 to 25 ms here, all of it start-up time).
+fn set_aside(path: &Path) -> Option<JoinHandle<()>> {
+    let name = path.file_name()?.to_string_lossy().into_owned();
+    let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let prefix = format!("{name}.old-");
+    let aside = dir.join(format!("{prefix}{}", std::process::id()));
+    std::fs::rename(path, &aside).ok()?;
+    Some(std::thread::spawn(move || {
+        let _ = std::fs::remove_file(&aside);
+        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }))
 }
 
 /// Channel ids of [`Topic::ALL`], in that order, then of the wall-clock events.
@@ -215,6 +237,7 @@ impl Recorder {
         let path = path.to_path_buf();
         let io = |source| RecorderError::Io { path: path.clone(), source };
         let mc = |source| RecorderError::Mcap { path: path.clone(), source };
+        let remover = set_aside(&path);
         let file = File::create(&path).map_err(io)?;
         let options = mcap::WriteOptions::new()
             .compression(compression)
@@ -268,6 +291,7 @@ impl Recorder {
             batch_opened: Instant::now(),
             backpressure_events: 0,
             backpressure_wait: Duration::ZERO,
+            remover,
         })
     }
 
@@ -371,6 +395,9 @@ impl Recorder {
     fn close(&mut self) -> Result<RecorderStats, RecorderError> {
         let handed = self.hand_over();
         drop(self.tx.take());
+        if let Some(remover) = self.remover.take() {
+            let _ = remover.join();
+        }
         let thread = self
             .thread
             .take()

@@ -8,6 +8,7 @@
 //! - [`arbiter`]: what the plant applies each step (a command or the supervisor's decision);
 //! - [`lockstep`]: the in-process runner of the lockstep schedule;
 //! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary;
+//! - [`startup`]: where the time to a run's first step goes;
 //! - [`obstacles`]: the nearest obstacles as half-planes on the reference's flat output.
 
 pub mod arbiter;
@@ -21,6 +22,7 @@ pub mod obstacles;
 pub mod reference;
 pub mod scenario;
 pub mod stages;
+pub mod startup;
 
 pub use samples::InstanceId;
 pub use scenario::{Scenario, ScenarioError};

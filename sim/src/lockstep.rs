@@ -11,6 +11,7 @@ use crate::scenario::{ControllerSpec, Scenario, ScheduledSwap};
 use crate::stages::{
     ControllerStage, EstimatorStage, HostedController, PlannerStage, PlantStage, StageError,
 };
+use crate::startup::Startup;
 use samples::Sample;
 use samples::{Command, Estimate, Event, EventKind, Header, InstanceId, Reference, Tick};
 use std::time::Instant;
@@ -179,6 +180,7 @@ pub fn run_hosting<S: SampleSink>(
     hosted: Option<Hosted<'_>>,
     sink: &mut S,
 ) -> Result<Summary, RunError> {
+    let entered = Instant::now();
     let external_swap = scenario.events.iter().map(ScheduledSwap::spec).find(|s| s.law().is_none());
     if let Some(spec) = external_swap {
         return Err(RunError::ExternalController(spec.describe()));
@@ -229,6 +231,7 @@ pub fn run_hosting<S: SampleSink>(
         MetricsAccumulator::of_scenario(scenario, planner.source().goal(), GOAL_TOLERANCE);
     let mut approved = Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None };
     let start = Instant::now();
+    summary.startup = Some(Startup::of_runner(entered, start, start).report());
     // The steps, as a closure: a run that ends early still has the summary of what it ran.
     let mut lockstep = || -> Result<(), RunError> {
         for k in 0..=steps {

@@ -186,6 +186,10 @@ pub struct Summary {
     /// Why it ended early (`aborted`, `interrupted`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// Where the time to the first step went, when the run got that far (`startup_s` is its
+    /// total) \[s\].
+    #[serde(default, flatten, skip_serializing_if = "Option::is_none")]
+    pub startup: Option<crate::startup::StartupReport>,
 }
 
 /// How a run ended (`summary.json`'s `outcome`).

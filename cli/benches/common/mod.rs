@@ -20,7 +20,13 @@ pub struct RunFigures {
     pub us_per_step: f64,
     /// Times the lockstep waited for the MCAP writer (0 without MCAP).
     pub log_waits: u64,
+    /// The summary's start-up in milliseconds: `startup_s`, then its parts in the order of
+    /// [`STARTUP_PARTS`].
+    pub startup_ms: [f64; 6],
 }
+
+/// The parts of `summary.json`'s `startup`, in order.
+pub const STARTUP_PARTS: [&str; 5] = ["launch_s", "planning_s", "outputs_s", "spawn_s", "joins_s"];
 
 /// The figures of `ballbot run <args> --rerun off --out <out>`, from its `summary.json`.
 pub fn run_figures(args: &[&str], out: &Path) -> RunFigures {
@@ -38,7 +44,11 @@ pub fn run_figures(args: &[&str], out: &Path) -> RunFigures {
     let wall = summary["wall_time_s"].as_f64().unwrap();
     let steps = summary["steps"].as_f64().unwrap() + 1.0;
     let log_waits = summary["recording"]["backpressure_events"].as_u64().unwrap_or(0);
-    RunFigures { us_per_step: wall / steps * 1e6, log_waits }
+    let mut startup_ms = [summary["startup_s"].as_f64().unwrap() * 1e3; 6];
+    for (ms, part) in startup_ms[1..].iter_mut().zip(STARTUP_PARTS) {
+        *ms = summary["startup"][part].as_f64().unwrap() * 1e3;
+    }
+    RunFigures { us_per_step: wall / steps * 1e6, log_waits, startup_ms }
 }
 
 /// Microseconds per lockstep step of `ballbot run <args> --rerun off --out <out>`.

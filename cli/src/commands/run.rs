@@ -8,9 +8,21 @@ use sim::Scenario;
 use sim::lockstep::{RunError, SampleSink, run_in_process_with};
 use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
+use sim::startup::Startup;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::Instant;
 use supervisor::cosim::{CoSimOptions, RunEnded, run_multi_process};
 use viz::{FoxgloveView, RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
+
+/// When the command started (set by `main`; a caller that does not set it counts from
+/// [`run`]'s start).
+static COMMAND_START: OnceLock<Instant> = OnceLock::new();
+
+/// Marks the command's start, the origin of `summary.json`'s `startup_s`.
+pub fn mark_command_start() {
+    COMMAND_START.get_or_init(Instant::now);
+}
 
 /// Arguments of `ballbot run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -214,7 +226,9 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let scenario_text = std::fs::read_to_string(&args.scenario)?;
+    let planning = Instant::now();
     let source = ReferenceSource::plan(&scenario).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let planned = Instant::now();
     let scene = scene_of(&scenario, &source)?;
     let recorder = if args.no_mcap {
         None
@@ -236,6 +250,7 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         None => None,
     };
     let mut sinks = RunSinks::new(recorder, viz);
+    let before_run = CommandShare::measured(planning, planned);
     let result = if args.in_process {
         // From here SIGINT and SIGTERM are recorded, and the runner ends the run on them with
         // its summary (`outcome` interrupted) instead of the process dying.
@@ -246,7 +261,7 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)
     };
     let summary = match result {
-        Ok(summary) => summary,
+        Ok(summary) => before_run.added_to(summary),
         Err(e) => {
             // The run's record up to its end, then why it ended.
             let ended = match e.downcast_ref::<RunError>() {
@@ -255,7 +270,7 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
             };
             if let Some(summary) = ended {
                 let recording = sinks.finish().ok().flatten();
-                write_summary(&out, summary, recording)?;
+                write_summary(&out, &before_run.added_to(summary.clone()), recording)?;
             }
             return Err(e);
         }
@@ -274,6 +289,30 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     write_summary(&out, &summary, recording)?;
     print_summary(&summary, &out);
     Ok(summary)
+}
+
+/// The command's share of the start-up, before the runner starts the components: its own
+/// start, planning and the outputs, as [`Startup`] parts.
+#[derive(Clone, Copy)]
+struct CommandShare(Startup);
+
+impl CommandShare {
+    /// Measured now, the runner about to start: planning from `planning` to `planned`.
+    fn measured(planning: Instant, planned: Instant) -> Self {
+        let start = *COMMAND_START.get_or_init(|| planning);
+        Self(Startup {
+            launch_s: planning.duration_since(start).as_secs_f64(),
+            planning_s: planned.duration_since(planning).as_secs_f64(),
+            outputs_s: planned.elapsed().as_secs_f64(),
+            ..Startup::default()
+        })
+    }
+
+    /// `summary` with this share added to the runner's start-up.
+    fn added_to(self, mut summary: Summary) -> Summary {
+        summary.startup = summary.startup.map(|runner| runner.startup.plus(self.0).report());
+        summary
+    }
 }
 
 /// Writes `out/summary.json`.
@@ -301,6 +340,19 @@ fn print_summary(s: &Summary, out: &Path) {
         "max tilt {:.4} rad, time to goal {goal}, peak wheel torque {:.3} N m{clearance}",
         s.max_tilt_rad, s.peak_torque_nm
     );
+    if let Some(r) = &s.startup {
+        let p = &r.startup;
+        let ms = |s: f64| format!("{:.1}", s * 1e3);
+        println!(
+            "start-up {} ms: launch {}, planning {}, outputs {}, spawn {}, joins {} ms",
+            ms(r.startup_s),
+            ms(p.launch_s),
+            ms(p.planning_s),
+            ms(p.outputs_s),
+            ms(p.spawn_s),
+            ms(p.joins_s)
+        );
+    }
     println!("{:<6} {:>12} {:>12} {:>12} {:>12}", "output", "ISE", "ITSE", "IAE", "ITAE");
     for (name, c) in &s.metrics {
         println!("{name:<6} {:>12.4e} {:>12.4e} {:>12.4e} {:>12.4e}", c.ise, c.itse, c.iae, c.itae);

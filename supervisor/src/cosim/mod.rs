@@ -77,8 +77,9 @@ use sim::lockstep::SampleSink;
 use sim::metrics::{Outcome, Summary};
 use sim::reference::ReferenceSource;
 use sim::stages::PlannerStage;
+use sim::startup::Startup;
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 pub use slots::{Verdict, judge};
 
@@ -159,6 +160,7 @@ pub fn run_multi_process<S: SampleSink>(
     sink: &mut S,
     options: &CoSimOptions,
 ) -> Result<Summary> {
+    let entered = Instant::now();
     cleanup_stale_nodes().context("cleaning up what earlier runs left in shared memory")?;
     let run = match &options.run_id {
         Some(id) => RunId::new(id)?,
@@ -179,6 +181,7 @@ pub fn run_multi_process<S: SampleSink>(
     };
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;
+    let spawned = Instant::now();
     let planner = PlannerStage::with_source(source, scenario);
     let mut supervisor = Supervisor::new(scenario, options, &ports, procs, planner, sink, trust)?;
     let mut sources: Vec<&dyn Wakeable> = vec![&ports.events, &ports.control, &ports.joins];
@@ -188,8 +191,11 @@ pub fn run_multi_process<S: SampleSink>(
     let outcome = with_waiter(&sources, |waiter| supervisor.run(waiter))?;
     supervisor.stop_all();
     supervisor.tell_fault_counts();
-    outcome.map_err(|error| {
+    let startup =
+        supervisor.first_step().map(|first| Startup::of_runner(entered, spawned, first).report());
+    outcome.map(|summary| Summary { startup, ..summary }).map_err(|error| {
         let mut summary = supervisor.summary();
+        summary.startup = startup;
         let interrupted = error.to_string().starts_with(TERMINATED);
         summary.outcome = if interrupted { Outcome::Interrupted } else { Outcome::Aborted };
         summary.reason = Some(format!("{error:#}"));

@@ -251,6 +251,11 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         Ok(self.summary())
     }
 
+    /// When the first step began, once it has.
+    pub fn first_step(&self) -> Option<Instant> {
+        self.running.then_some(self.run_start)
+    }
+
     /// The summary of the steps run so far (every step once [`Self::run`] has returned it).
     pub fn summary(&mut self) -> Summary {
         let s = &mut self.summary;
