@@ -187,7 +187,8 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
     /// Where the time to the first step went, when the run got that far (`startup_s` is its
-    /// total) \[s\].
+    /// total) \[s\]: a runner fills in its share (`spawn_s`, `joins_s`), `ballbot run` adds
+    /// the command's (`launch_s`, `planning_s`, `outputs_s`).
     #[serde(default, flatten, skip_serializing_if = "Option::is_none")]
     pub startup: Option<crate::startup::StartupReport>,
 }
