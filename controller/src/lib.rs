@@ -11,6 +11,7 @@
 //! - [`ecbf`]: the exponential CBFs on the tilt (the paper's cone, our polygon with braking)
 //!   and the robust margin (Eq. 58-78);
 //! - [`qp`]: the safety filter QP over the three virtual torques (Eq. 59-60);
+//! - `active_set`: that QP solved exactly by the dual active-set method;
 //! - [`safety`]: the barrier and its QP as one filter of any command;
 //! - [`torque`]: `tau = Omega tau_v` (Eq. 13) and the wheel torque limit;
 //! - [`plane`]: each tilt plane's errors and sign convention;
@@ -18,6 +19,7 @@
 
 #![warn(missing_docs)]
 
+mod active_set;
 pub mod config;
 pub mod controller;
 pub mod ecbf;

@@ -21,16 +21,20 @@
 //! tilt rows and the limit stay hard while the obstacle rows give
 //! ([`Filtered::relaxed_obstacles`]). If the nominal
 //! `tau_n` satisfies every row it is the QP's answer and is returned as it is, without a solve.
-//! Otherwise Clarabel solves it; Clarabel's form is `A x + s = b`, `s >= 0`, so the rows above
-//! are stored as `A = [-a (-1); Omega (0); -Omega (0)]`, `b = [-c; tau_max; tau_max]`, and its
-//! multipliers `z >= 0` satisfy `tau_v - tau_n + A_tau^T z = 0` (and `rho d = sum z_k` over the
-//! barrier rows when relaxed).
+//! Otherwise the exact dual active-set solver (`crate::active_set`, Goldfarb-Idnani with the
+//! KKT conditions checked on its answer) solves it in fixed-size arrays, 0.5 to 2 us; only when
+//! it finds no answer (the QP is infeasible) does Clarabel solve it and decide. Clarabel's form
+//! is `A x + s = b`, `s >= 0`, so the rows above are stored as
+//! `A = [-a (-1); Omega (0); -Omega (0)]`, `b = [-c; tau_max; tau_max]`, and the multipliers
+//! `z >= 0` of both solvers satisfy `tau_v - tau_n + A_tau^T z = 0` (and `rho d = sum z_k`
+//! over the barrier rows when relaxed).
 //!
-//! The solver is set up once per filter, with every entry of `A` stored (zeros included), and
-//! each solve overwrites its data in place (`q`, the barrier rows of `A`, `b`): nothing of ours
-//! is allocated per step, and Clarabel's solve allocates once (its timers' map;
-//! `tests/allocations.rs`). Clarabel starts every solve from its default point and equilibration is off, so an
-//! answer depends on that step's data alone, not on the solves before it (test
+//! Both are set up once per filter (Clarabel with every entry of `A` stored, zeros included),
+//! and each solve overwrites their data in place: the step allocates nothing
+//! (`tests/allocations.rs`) except when Clarabel is asked, whose solve allocates once (its
+//! timers' map). Clarabel starts every solve from its default point and equilibration is off,
+//! and the exact solver starts from the unconstrained minimum, so an answer depends on that
+//! step's data alone, not on the solves before it (test
 //! `an_answer_does_not_depend_on_the_solves_before_it`).
 //!
 //! Hard (the default) or relaxed. With the paper's cone the barrier's input gain `a = -2 phi g`
@@ -51,6 +55,7 @@
 //! such too ([`Filtered::gave_up`]); the controller flags both `QP_FALLBACK`.
 
 use crate::ControlError;
+use crate::active_set::{ActiveSet, MAX_DIM, Row};
 use crate::ecbf::BarrierRow;
 use crate::torque::TorqueMap;
 use clarabel::algebra::CscMatrix;
@@ -121,15 +126,6 @@ const RELAXED_BEYOND: f64 = 1e-6;
 
 /// The rows of the torque limit after the barrier's.
 const LIMIT_ROWS: usize = 6;
-
-/// How many of a polygon's rows the first solve takes: those the nominal command violates most.
-/// An answer that meets every row solves the whole QP (it is optimal for a relaxation of it);
-/// otherwise the whole QP is solved. Of 16 rows one or two are active at a time.
-const SUBSET_ROWS: usize = 3;
-
-/// How many of the soft obstacle rows the first solve takes (those the nominal violates most);
-/// an answer that meets the rest with its slack is the whole QP's answer likewise.
-const SUBSET_SOFT_ROWS: usize = 2;
 
 /// One Clarabel solver set up once for a number of barrier rows (the last `soft` of them
 /// sharing the penalised slack) and the torque limit, its data overwritten in place at every
@@ -266,13 +262,10 @@ pub struct SafetyFilter {
     /// How many of the barrier rows (the last) are the soft obstacle rows.
     soft: usize,
     settings: DefaultSettings<f64>,
-    /// Every barrier row.
+    /// The exact dual active-set solver, asked first.
+    exact: ActiveSet,
+    /// Clarabel on every row, asked when the exact solver finds no answer.
     full: Qp,
-    /// The [`SUBSET_ROWS`] tilt rows and [`SUBSET_SOFT_ROWS`] soft rows the nominal violates
-    /// most, for a polygon with more rows.
-    subset: Option<Qp>,
-    /// The rows the subset took, most violated first.
-    chosen: Vec<usize>,
     /// The multipliers `z` of the last solve, in the full QP's row order.
     multipliers: Vec<f64>,
 }
@@ -302,9 +295,7 @@ impl SafetyFilter {
                 rule: "QP solver settings rejected",
             })?;
         let filter = Self::with_settings(torque, relaxation, (barriers, soft), settings);
-        if filter.full.solver.is_none()
-            || filter.subset.as_ref().is_some_and(|s| s.solver.is_none())
-        {
+        if filter.full.solver.is_none() {
             return Err(ControlError::InvalidConfig {
                 field: "tau_max",
                 value: torque.tau_max(),
@@ -321,18 +312,15 @@ impl SafetyFilter {
         settings: DefaultSettings<f64>,
     ) -> Self {
         let full = Qp::new(&torque, relaxation, (barriers, soft), &settings);
-        let taken = soft.min(SUBSET_SOFT_ROWS);
-        let subset = (barriers - soft > SUBSET_ROWS)
-            .then(|| Qp::new(&torque, relaxation, (SUBSET_ROWS + taken, taken), &settings));
+        let exact = exact_solver(&torque, relaxation, (barriers, soft));
         Self {
             torque,
             relaxation,
             barriers,
             soft,
             settings,
+            exact,
             full,
-            subset,
-            chosen: Vec::with_capacity(barriers),
             multipliers: vec![0.0; barriers + LIMIT_ROWS + usize::from(soft > 0)],
         }
     }
@@ -357,12 +345,9 @@ impl SafetyFilter {
         }
         let lack = |b: &BarrierRow| b.c - b.a.iter().zip(nominal).map(|(a, t)| a * t).sum::<f64>();
         let deficit = barrier.iter().map(lack).fold(f64::NEG_INFINITY, f64::max);
-        let answer = match self.solve_subset(nominal, barrier, &lack) {
+        let answer = match self.solve_exact(nominal, barrier) {
             Some(answer) => Ok(answer),
-            None => self.full.solve(nominal, barrier.iter()).map(|s| {
-                self.multipliers.copy_from_slice(s.z);
-                (s.x, s.violation, s.relaxed)
-            }),
+            None => self.solve_clarabel(nominal, barrier),
         };
         match answer {
             Ok((x, violation, relaxed)) => {
@@ -375,43 +360,81 @@ impl SafetyFilter {
         }
     }
 
-    /// The QP on the tilt rows and the soft rows the nominal violates most, if its answer meets
-    /// every row (the soft ones with its slack; then it is the whole QP's answer, and the
-    /// multipliers of the rows left out are 0).
-    fn solve_subset(
+    /// The QP solved by the exact dual active-set method ([`crate::active_set`]), if it finds
+    /// the answer.
+    fn solve_exact(
         &mut self,
         nominal: &[f64; 3],
         barrier: &[BarrierRow],
-        lack: &impl Fn(&BarrierRow) -> f64,
     ) -> Option<([f64; 3], f64, f64)> {
-        let subset = self.subset.as_mut()?;
-        let tilt = self.barriers - self.soft;
-        // Most violated first; ties by index, so the choice depends on the data alone.
-        let by_lack =
-            |i: &usize, j: &usize| lack(&barrier[*j]).total_cmp(&lack(&barrier[*i])).then(i.cmp(j));
-        self.chosen.clear();
-        self.chosen.extend(0..tilt);
-        self.chosen.sort_unstable_by(by_lack);
-        self.chosen.truncate(SUBSET_ROWS);
-        self.chosen.extend(tilt..self.barriers);
-        self.chosen[SUBSET_ROWS..].sort_unstable_by(by_lack);
-        self.chosen.truncate(SUBSET_ROWS + self.soft.min(SUBSET_SOFT_ROWS));
-        let s = subset.solve(nominal, self.chosen.iter().map(|&k| &barrier[k])).ok()?;
-        let meets = |(k, b): (usize, &BarrierRow)| {
-            let lhs: f64 = b.a.iter().zip(&s.x).map(|(a, t)| a * t).sum();
-            let slack = if k < tilt { s.violation } else { s.relaxed };
-            lhs + slack >= b.c - 1e-9 * (1.0 + b.c.abs())
-        };
-        if !barrier.iter().enumerate().all(meets) {
+        for (row, b) in self.exact.rows.iter_mut().zip(barrier) {
+            row.n[..3].copy_from_slice(&b.a);
+            row.b = b.c;
+        }
+        for (c, t) in self.exact.c.iter_mut().zip(nominal) {
+            *c = -t;
+        }
+        let x = self.exact.solve()?;
+        let violation = if self.relaxation.is_some() { x[3].max(0.0) } else { 0.0 };
+        let relaxed = if self.soft > 0 { x[3 + usize::from(self.relaxation.is_some())] } else { 0.0 };
+        let tau = [x[0], x[1], x[2]];
+        if !(tau.iter().all(|v| v.is_finite()) && (violation + relaxed).is_finite()) {
             return None;
         }
-        self.multipliers.fill(0.0);
-        for (i, &k) in self.chosen.iter().enumerate() {
-            self.multipliers[k] = s.z[i];
-        }
-        self.multipliers[self.barriers..].copy_from_slice(&s.z[self.chosen.len()..]);
-        Some((s.x, s.violation, s.relaxed))
+        self.multipliers.copy_from_slice(&self.exact.z);
+        Some((tau, violation, relaxed.max(0.0)))
     }
+
+    /// The QP solved by Clarabel, which also tells an infeasible one.
+    fn solve_clarabel(
+        &mut self,
+        nominal: &[f64; 3],
+        barrier: &[BarrierRow],
+    ) -> Result<([f64; 3], f64, f64), SolverStatus> {
+        let s = self.full.solve(nominal, barrier.iter())?;
+        self.multipliers.copy_from_slice(s.z);
+        Ok((s.x, s.violation, s.relaxed))
+    }
+}
+
+/// The exact solver of the filter's QP: the torques, then `d` when `relaxation` is given, then
+/// the soft rows' slack `e` when there are soft rows; the barrier rows (their torque
+/// coefficients written at each solve), the torque limit's rows and `e >= 0`, in Clarabel's
+/// row order.
+fn exact_solver(
+    torque: &TorqueMap,
+    relaxation: Option<f64>,
+    (barriers, soft): (usize, usize),
+) -> ActiveSet {
+    let mut g = vec![1.0; 3];
+    g.extend(relaxation);
+    let slack = (soft > 0).then_some(g.len());
+    if slack.is_some() {
+        g.push(0.0); // the slack costs linearly
+    }
+    let mut exact = ActiveSet::new(&g, barriers + LIMIT_ROWS + usize::from(soft > 0));
+    for (k, row) in exact.rows[..barriers].iter_mut().enumerate() {
+        match slack {
+            Some(e) if k >= barriers - soft => row.n[e] = 1.0,
+            _ if relaxation.is_some() => row.n[3] = 1.0,
+            _ => {}
+        }
+    }
+    let omega = torque.omega();
+    for i in 0..3 {
+        let mut n = [0.0; MAX_DIM];
+        for (j, nj) in n.iter_mut().enumerate().take(3) {
+            *nj = omega[(i, j)];
+        }
+        let b = -torque.tau_max();
+        exact.rows[barriers + i] = Row { n: n.map(|v| -v), b };
+        exact.rows[barriers + 3 + i] = Row { n, b };
+    }
+    if let Some(e) = slack {
+        exact.rows[barriers + LIMIT_ROWS].n[e] = 1.0;
+        exact.c[e] = OBSTACLE_PENALTY;
+    }
+    exact
 }
 
 impl Clone for SafetyFilter {
@@ -486,6 +509,100 @@ mod tests {
             }
         }
         assert!(solved >= 20, "{solved} of 40 cases solved a QP");
+    }
+
+    /// The QP's cost `1/2 |tau - nominal|^2 + w e (+ rho/2 d^2)` of an answer, and its largest
+    /// miss of a row.
+    fn cost(
+        rows: &[BarrierRow],
+        nominal: &[f64; 3],
+        (tau, violation, relaxed): ([f64; 3], f64, f64),
+        relaxation: Option<f64>,
+    ) -> (f64, f64) {
+        let miss = rows.iter().enumerate().map(|(k, r)| {
+            let give = if k >= 16 { relaxed } else { violation };
+            r.c - r.a.iter().zip(&tau).map(|(a, t)| a * t).sum::<f64>() - give
+        });
+        let torque = TorqueMap::new(&Params::default(), 10.0);
+        let limit = torque.wheel(&tau).map(|t| t.abs() - torque.tau_max());
+        let distance: f64 = tau.iter().zip(nominal).map(|(a, b)| (a - b) * (a - b)).sum();
+        let rho = relaxation.unwrap_or(0.0);
+        let value = 0.5 * distance + OBSTACLE_PENALTY * relaxed + 0.5 * rho * violation * violation;
+        (value, miss.chain(limit.iter().copied()).chain([-relaxed]).fold(0.0, f64::max))
+    }
+
+    /// Wherever Clarabel solves the QP the exact solver gives the same answer (to Clarabel's
+    /// tolerances: no higher a cost, every row held), and it gives none where Clarabel finds the QP infeasible: a sweep of 16 hard
+    /// tilt rows (hard and relaxed) and 4 soft rows that hold, that give against each other,
+    /// and that give until the torque limit pins them.
+    #[test]
+    fn the_exact_answer_is_clarabels_and_found_wherever_the_qp_is_feasible() {
+        let torque = TorqueMap::new(&Params::default(), 10.0);
+        for relaxation in [None, Some(100.0)] {
+            let mut filter = SafetyFilter::new(torque, relaxation, 20, 4).unwrap();
+            let (mut feasible, mut infeasible, mut pinned) = (0, 0, 0);
+            for case in 0..300 {
+                let (beta, angle) = (case as f64 * 0.37, case as f64 * 0.7);
+                let amplitude = 0.5 * (case % 5) as f64;
+                let wall = [-40.0, 30.0, 400.0, 3000.0][case % 4];
+                let rows: Vec<BarrierRow> = (0..20)
+                    .map(|k| {
+                        if k < 16 {
+                            let t = k as f64 * std::f64::consts::TAU / 16.0;
+                            // Case 4 of 5: infeasible (every side asks for a push out); 3: so
+                            // loose that the torque limit pins the soft rows instead.
+                            let c = match case % 5 {
+                                4 => 0.5,
+                                3 => -1000.0,
+                                _ => -1.0 + amplitude * (t - beta).cos(),
+                            };
+                            BarrierRow { a: [24.0 * t.cos(), 24.0 * t.sin(), 0.0], c }
+                        } else {
+                            let t = angle + (k - 16) as f64 * std::f64::consts::FRAC_PI_2;
+                            let c = match k {
+                                16 | 17 => wall / (k - 15) as f64,
+                                // Opposite walls that pin each other, or not.
+                                18 if (case / 20) % 2 == 0 => -50.0,
+                                _ => -5000.0,
+                            };
+                            BarrierRow { a: [150.0 * t.cos(), 150.0 * t.sin(), 0.0], c }
+                        }
+                    })
+                    .collect();
+                let nominal = [0.1 * angle.sin(), -0.2, 0.05 * (case % 3) as f64];
+                let clarabel = filter.solve_clarabel(&nominal, &rows);
+                let ours = filter.solve_exact(&nominal, &rows);
+                let Ok((x, violation, relaxed)) = clarabel else {
+                    assert_eq!(ours, None, "case {case}: an answer to an infeasible QP");
+                    infeasible += 1;
+                    continue;
+                };
+                let (y, our_violation, our_relaxed) =
+                    ours.unwrap_or_else(|| panic!("case {case}: no exact answer, Clarabel {x:?}"));
+                // Clarabel's gap is relative to a cost of up to w e ~ 3e5 and it misses rows
+                // by up to ~1e-9: compare the costs, ours no more than Clarabel's but for what
+                // its misses gain (at most our multipliers times the miss), every row held by
+                // ours.
+                let (cost, our_cost) = (
+                    cost(&rows, &nominal, (x, violation, relaxed), relaxation),
+                    cost(&rows, &nominal, (y, our_violation, our_relaxed), relaxation),
+                );
+                assert!(our_cost.1 <= 1e-9, "case {case}: a row missed by {}", our_cost.1);
+                let gain = filter.multipliers().iter().sum::<f64>() * cost.1;
+                assert!(our_cost.0 <= cost.0 + gain + 1e-10 * (1.0 + cost.0), "case {case}");
+                assert!(torque.within_limits(&y) || !torque.within_limits(&x), "case {case}");
+                // The cost is strongly convex in the torques: Clarabel's answer is as far
+                // from the minimiser as its excess cost allows (it is off by up to 1e-3 N m
+                // where w e dominates the cost).
+                let apart: f64 = x.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum();
+                let excess = cost.0 + gain - our_cost.0 + 1e-10 * (1.0 + cost.0);
+                assert!(apart <= 2.0 * excess, "case {case}: {x:?} against {y:?}");
+                feasible += 1;
+                pinned += usize::from(!torque.within_limits(&[y[0] * 1.001, y[1] * 1.001, y[2]]));
+            }
+            assert!(feasible >= 100 && pinned >= 5, "{feasible} feasible, {pinned} at the limit");
+            assert!(infeasible >= 20 || relaxation.is_some() && infeasible == 0, "{infeasible} infeasible");
+        }
     }
 
     #[test]
