@@ -465,11 +465,11 @@ mod tests {
         [BarrierRow { a: [-24.0, 3.0, 0.0], c }, BarrierRow { a: [5.0, -24.0, 0.0], c: c / 2.0 }]
     }
 
-    /// With 16 hard rows and 4 soft ones (the subset solve takes 3 and 2 of them), the answer
-    /// meets the KKT conditions of the whole QP with the reported multipliers: stationarity in
-    /// the torques and in the soft rows' slack, and every row held (the soft ones with it).
+    /// With 16 hard rows and 4 soft ones, the answer meets the KKT conditions of the whole QP
+    /// with the reported multipliers: stationarity in the torques and in the soft rows' slack,
+    /// and every row held (the soft ones with it).
     #[test]
-    fn the_subset_answer_with_soft_rows_is_the_whole_qps() {
+    fn the_answer_with_soft_rows_meets_the_whole_qps_kkt_conditions() {
         let torque = TorqueMap::new(&Params::default(), 10.0);
         let omega = torque.omega();
         let mut filter = SafetyFilter::new(torque, None, 20, 4).unwrap();
