@@ -165,3 +165,41 @@ fn a_typo_under_controller_is_refused_at_its_line() {
         assert_eq!((children, out), (0, false), "{name}: no process started, nothing written");
     }
 }
+
+/// A scenario with one mover of these keys (`[[planner.movers]]`, from line 8).
+fn with_mover(keys: &str) -> String {
+    format!(
+        "name = \"movers\"\nduration_s = 5.0\n\n[planner]\nmode = \"direct\"\ngoal = [1.0, 0.0]\n\n\
+         [[planner.movers]]\n{keys}"
+    )
+}
+
+#[test]
+fn a_bad_mover_is_refused_with_its_line_or_its_rule() {
+    let dir = TestDir::new("scenario-movers");
+    let cases = [
+        ("key", "radius = 0.25\nwaypoint = [[0.0, 1.0, 1.0]]\n", ":10:1: unknown field `waypoint`"),
+        (
+            "both",
+            "radius = 0.25\nvelocity = [0.1, 0.0]\nwaypoints = [[0.0, 1.0, 1.0]]\n",
+            ":8:1: a mover takes either `waypoints` or both `start` and `velocity`",
+        ),
+        ("radius", "radius = -1.0\nwaypoints = [[0.0, 1.0, 1.0]]\n", "planner.movers[0]: radius"),
+        (
+            "times",
+            "radius = 0.2\nwaypoints = [[1.0, 1.0, 1.0], [0.5, 2.0, 1.0]]\n",
+            "planner.movers[0]: waypoint times must increase: 1 then 0.5",
+        ),
+        (
+            "outside",
+            "radius = 0.2\nstart = [9.0, 0.0]\nvelocity = [0.3, 0.0]\n",
+            "planner.movers[0]: start [9.0, 0.0] puts the disc outside the map",
+        ),
+    ];
+    for (name, keys, expected) in cases {
+        let (code, stderr, children, out) = run_bad(&dir, name, &with_mover(keys));
+        assert_eq!(code, Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(expected), "{name}: expected {expected:?} in\n{stderr}");
+        assert_eq!((children, out), (0, false), "{name}");
+    }
+}

@@ -57,6 +57,63 @@ impl HalfPlane {
     pub fn margin(&self, p: [f64; 2]) -> f64 {
         self.offset - self.normal[0] * p[0] - self.normal[1] * p[1]
     }
+
+    /// The half-plane separating the point `p` from the disc `disc`: normal
+    /// `n = (c - p) / |c - p|`, offset `n . c - radius`, rate `n . v` (the normal held over the
+    /// step); `None` at the disc's centre, where no normal is defined.
+    pub fn separating(disc: &Disc, p: [f64; 2]) -> Option<Self> {
+        let to = [disc.centre[0] - p[0], disc.centre[1] - p[1]];
+        let d = to[0].hypot(to[1]);
+        (d > 0.0).then(|| {
+            let normal = [to[0] / d, to[1] / d];
+            let dot = |v: [f64; 2]| normal[0] * v[0] + normal[1] * v[1];
+            HalfPlane { normal, offset: dot(disc.centre) - disc.radius, speed: dot(disc.velocity) }
+        })
+    }
+}
+
+/// A moving obstacle's disc, its radius grown by the footprint: the flat output must keep out
+/// of it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Disc {
+    /// Centre \[m\].
+    pub centre: [f64; 2],
+    /// Radius with the footprint added \[m\].
+    pub radius: f64,
+    /// Velocity of the centre \[m/s\].
+    pub velocity: [f64; 2],
+}
+
+impl Disc {
+    /// The discs of a bus reference's `obstacle_disc` field (`[c_x, c_y, radius, v_x, v_y]` per
+    /// row; radius 0: a static obstacle's row, `None`).
+    pub fn rows_of(values: &[f64; 5 * OBSTACLE_ROWS]) -> [Option<Disc>; OBSTACLE_ROWS] {
+        std::array::from_fn(|i| {
+            let v = &values[5 * i..5 * i + 5];
+            (v[2] != 0.0).then(|| Disc {
+                centre: [v[0], v[1]],
+                radius: v[2],
+                velocity: [v[3], v[4]],
+            })
+        })
+    }
+
+    /// The `obstacle_disc` values of `rows` (see [`Disc::rows_of`]).
+    pub fn values_of(rows: &[Option<Disc>; OBSTACLE_ROWS]) -> [f64; 5 * OBSTACLE_ROWS] {
+        let mut values = [0.0; 5 * OBSTACLE_ROWS];
+        for (v, disc) in values.chunks_mut(5).zip(rows) {
+            if let Some(d) = disc {
+                v.copy_from_slice(&[
+                    d.centre[0],
+                    d.centre[1],
+                    d.radius,
+                    d.velocity[0],
+                    d.velocity[1],
+                ]);
+            }
+        }
+        values
+    }
 }
 
 /// The estimated state of one step (from the estimator).
@@ -88,12 +145,28 @@ pub struct Reference {
     pub obstacles: [HalfPlane; OBSTACLE_ROWS],
     /// How many of [`Reference::obstacles`] are set.
     pub obstacle_count: usize,
+    /// Per row of [`Reference::obstacles`], the mover's disc it was taken from (`None` for a
+    /// static obstacle): [`Reference::obstacles_at`] takes the half-plane again at the robot.
+    pub discs: [Option<Disc>; OBSTACLE_ROWS],
 }
 
 impl Reference {
     /// The obstacle half-planes that are set.
     pub fn obstacles(&self) -> &[HalfPlane] {
         &self.obstacles[..self.obstacle_count.min(OBSTACLE_ROWS)]
+    }
+
+    /// The half-planes that are set, a mover's taken again as the one separating the flat
+    /// output `p_f` of the robot (not of the reference, which may run through a mover) from its
+    /// disc.
+    pub fn obstacles_at(&self, p_f: [f64; 2]) -> ([HalfPlane; OBSTACLE_ROWS], usize) {
+        let mut rows = self.obstacles;
+        for (row, disc) in rows.iter_mut().zip(&self.discs) {
+            if let Some(moved) = disc.as_ref().and_then(|d| HalfPlane::separating(d, p_f)) {
+                *row = moved;
+            }
+        }
+        (rows, self.obstacles().len())
     }
 
     /// Rest at `q`: zero rates, accelerations and feedforward.
@@ -145,7 +218,11 @@ impl Reference {
             return Err(ControlError::TooManyObstacles(self.obstacle_count));
         }
         for (index, o) in self.obstacles().iter().enumerate() {
+            let disc = self.discs[index].unwrap_or_default();
             let values = [o.normal[0], o.normal[1], o.offset, o.speed];
+            let values =
+                values.into_iter().chain(disc.centre).chain([disc.radius]).chain(disc.velocity);
+            let values: Vec<f64> = values.collect();
             if let Some(&value) = values.iter().find(|v| !v.is_finite()) {
                 return Err(ControlError::NonFinite { input: "reference.obstacles", index, value });
             }

@@ -7,7 +7,7 @@ use crate::ControlError;
 use crate::config::{ControllerConfig, EcbfConfig, SafetyConfig, SafetyMode};
 use crate::ecbf::obstacle::ObstacleBarrier;
 use crate::ecbf::{BarrierRow, Ecbf};
-use crate::io::{Estimate, HalfPlane, OBSTACLE_ROWS, flags};
+use crate::io::{Estimate, HalfPlane, OBSTACLE_ROWS, Reference, flags};
 use crate::qp::{FilterOutcome, SafetyFilter};
 use crate::torque::TorqueMap;
 use model::Params;
@@ -107,6 +107,19 @@ impl TiltFilter {
     /// The obstacle barrier, when the filter keeps the obstacles.
     pub fn obstacle_barrier(&self) -> Option<&ObstacleBarrier> {
         self.obstacles.as_ref()
+    }
+
+    /// The obstacle half-planes of `reference` at the estimate `est`: a mover's taken again at
+    /// the estimate's flat output ([`Reference::obstacles_at`]), the rest as they came.
+    pub fn obstacles_at(
+        &self,
+        est: &Estimate,
+        reference: &Reference,
+    ) -> ([HalfPlane; OBSTACLE_ROWS], usize) {
+        match &self.obstacles {
+            Some(barrier) => reference.obstacles_at(barrier.flat_output(est)),
+            None => (reference.obstacles, reference.obstacles().len()),
+        }
     }
 
     /// The run's `[safety]` filter applied to a controller's command `tau_v` at the estimate

@@ -5,6 +5,7 @@
 //! not publish; the defaults are documented where they are defined.
 
 use crate::geometry::{ConvexPolygon, Point, PolygonError};
+use crate::movers::MoverSpec;
 use serde::{Deserialize, Serialize};
 
 /// How the planner finds the path.
@@ -245,6 +246,9 @@ pub struct PlannerConfig {
     pub map: MapBounds,
     /// Obstacles.
     pub obstacles: Vec<ObstacleSpec>,
+    /// Moving obstacles (`[[planner.movers]]`, [`crate::movers`]); the plan does not avoid
+    /// them, the in-loop obstacle barrier does.
+    pub movers: Vec<MoverSpec>,
     /// RRT* settings (used in [`PlanMode::Rrt`]).
     pub rrt: RrtConfig,
 }
@@ -267,6 +271,7 @@ impl Default for PlannerConfig {
             tracking_margin: 0.06,
             map: MapBounds::default(),
             obstacles: Vec::new(),
+            movers: Vec::new(),
             rrt: RrtConfig::default(),
         }
     }
@@ -325,6 +330,14 @@ pub enum ConfigError {
         index: usize,
         /// What is wrong with it.
         source: PolygonError,
+    },
+    /// A mover is invalid.
+    #[error("planner.movers[{index}]: {rule}")]
+    Mover {
+        /// Index into `planner.movers`.
+        index: usize,
+        /// What is wrong with it.
+        rule: String,
     },
     /// A boundary velocity exceeds `v_max` on an axis.
     #[error("planner.{which} = {velocity:?} exceeds v_max = {v_max} m/s on an axis")]
@@ -470,6 +483,9 @@ impl PlannerConfig {
         }
         if self.mode == PlanMode::Direct && !self.obstacles.is_empty() {
             return Err(ConfigError::DirectWithObstacles);
+        }
+        for (index, mover) in self.movers.iter().enumerate() {
+            mover.check(&self.map).map_err(|rule| ConfigError::Mover { index, rule })?;
         }
         let polygons = self.polygons()?;
         for (which, point) in [("start", self.start), ("goal", self.goal)] {

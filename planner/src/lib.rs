@@ -13,6 +13,7 @@ pub mod corridor;
 pub mod flat_chain;
 pub mod geometry;
 pub mod lp;
+pub mod movers;
 pub mod plan;
 pub mod plot;
 pub mod point_grid;

@@ -5,7 +5,7 @@
 
 use bus::samples::Admission;
 use controller::config::{BarrierForm, ControllerConfig, EcbfConfig, SafetyConfig, SafetyMode};
-use controller::io::HalfPlane;
+use controller::io::{Disc, HalfPlane};
 use controller::safety::TiltFilter;
 use controller::{ControlError, Estimate, Reference};
 use model::Params;
@@ -118,7 +118,8 @@ pub fn obstacles_of(r: &bus::samples::Reference) -> Reference {
         &r.obstacle_offset,
         &r.obstacle_speed,
     );
-    Reference { obstacles, obstacle_count, ..Reference::default() }
+    let discs = Disc::rows_of(&r.obstacle_disc);
+    Reference { obstacles, obstacle_count, discs, ..Reference::default() }
 }
 
 #[cfg(test)]

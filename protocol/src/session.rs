@@ -82,12 +82,10 @@ impl Session {
             ..Command::default()
         };
         if let Some(safety) = &mut self.safety {
-            let obstacles = obstacles_of(&input.reference);
-            let safe = safety.filter_command(
-                &estimate_of(&input.estimate),
-                obstacles.obstacles(),
-                &output.tau_v,
-            );
+            let estimate = estimate_of(&input.estimate);
+            let (obstacles, count) =
+                safety.obstacles_at(&estimate, &obstacles_of(&input.reference));
+            let safe = safety.filter_command(&estimate, &obstacles[..count], &output.tau_v);
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
             command.active_rows = safe.rows.mask;

@@ -30,11 +30,12 @@ def sample_type(name, fields):
 
 Tick = sample_type("Tick", [("tau_v", 3), ("ids", 2)])
 Estimate = sample_type("Estimate", [("q", 5), ("dq", 5), ("disturbance", 4)])
-# obstacle_count (a u64, the same 8 bytes) then the 4 half-planes' normals, offsets and speeds.
+# obstacle_count (a u64, the same 8 bytes) then the 4 half-planes' normals, offsets and speeds,
+# and the movers' discs (5 values a row).
 Reference = sample_type(
     "Reference",
     [("q", 5), ("dq", 5), ("ddq", 5), ("tau_ff", 3), ("obstacle_count", 1), ("obstacle_normal", 8),
-     ("obstacle_offset", 4), ("obstacle_speed", 4)],
+     ("obstacle_offset", 4), ("obstacle_speed", 4), ("obstacle_disc", 20)],
 )
 # rest: barrier, flags, active_rows (f64 and u64s of the same 8 bytes), then the obstacle rows.
 Command = sample_type("Command", [("tau_v", 3), ("tau", 3), ("nominal_tau_v", 3), ("rest", 11)])

@@ -87,6 +87,7 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
             obstacle_normal: <[f64; 8]>::try_from(arr(8, 22)).unwrap(),
             obstacle_offset: a4(23),
             obstacle_speed: a4(24),
+            obstacle_disc: <[f64; 20]>::try_from(arr(20, 25)).unwrap(),
         }
         .into(),
         Command {

@@ -161,7 +161,14 @@ pub struct Reference {
     pub obstacle_offset: [f64; OBSTACLE_ROWS],
     /// Rates `d'` of the offsets \[m/s\] (0 for a static obstacle).
     pub obstacle_speed: [f64; OBSTACLE_ROWS],
+    /// Per row, a mover's disc `[c_x, c_y, radius, v_x, v_y]` (centre \[m\], radius with the
+    /// footprint added \[m\], velocity \[m/s\]), from which the safety filter takes the
+    /// separating half-plane at the estimate's flat output; radius 0 for a static obstacle.
+    pub obstacle_disc: [f64; DISC_VALUES * OBSTACLE_ROWS],
 }
+
+/// How many values [`Reference::obstacle_disc`] holds per row.
+pub const DISC_VALUES: usize = 5;
 
 /// How many obstacle half-planes a [`Reference`] carries at most.
 pub const OBSTACLE_ROWS: usize = 4;
@@ -600,7 +607,7 @@ record!(PlantTruth, "ballbot.PlantTruth", {
 record!(Estimate, "ballbot.Estimate", { q: F64s, dq: F64s, disturbance: F64s });
 record!(Reference, "ballbot.Reference", {
     q: F64s, dq: F64s, ddq: F64s, tau_ff: F64s, obstacle_count: U64, obstacle_normal: F64s,
-    obstacle_offset: F64s, obstacle_speed: F64s
+    obstacle_offset: F64s, obstacle_speed: F64s, obstacle_disc: F64s
 });
 record!(Command, "ballbot.Command", {
     tau_v: F64s, tau: F64s, nominal_tau_v: F64s, barrier: F64, flags: U64, active_rows: U64,

@@ -1,6 +1,8 @@
 //! Tracking metrics (paper Section 4): ISE, ITSE, IAE and ITAE per output, and the run summary.
 
-use planner::geometry::ConvexPolygon;
+use planner::config::MapBounds;
+use planner::geometry::{ConvexPolygon, distance};
+use planner::movers::MoverSpec;
 use samples::{PlantTruth, Reference};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -37,12 +39,25 @@ pub struct MetricsAccumulator {
     obstacles: Clearance,
 }
 
-/// The obstacles a run's ball must keep clear of and the closest it came.
+/// The obstacles and movers a run's ball must keep clear of and the closest it came.
 #[derive(Clone, Debug, Default)]
 struct Clearance {
     polygons: Vec<ConvexPolygon>,
+    movers: Vec<MoverSpec>,
+    map: MapBounds,
     footprint: f64,
     least: Option<f64>,
+}
+
+impl Clearance {
+    /// The clearances of the ball at `ball` at time `t`: from each obstacle and each mover's
+    /// disc, the footprint subtracted \[m\].
+    fn of(&self, ball: [f64; 2], t: f64) -> impl Iterator<Item = f64> + '_ {
+        let obstacles = self.polygons.iter().map(move |p| p.distance(ball));
+        let movers =
+            self.movers.iter().map(move |m| distance(m.at(t, &self.map).centre, ball) - m.radius);
+        obstacles.chain(movers).map(|d| d - self.footprint)
+    }
 }
 
 impl MetricsAccumulator {
@@ -68,7 +83,9 @@ impl MetricsAccumulator {
         let metrics = Self::new(scenario.control_period_s, goal, goal_tolerance);
         match &scenario.planner {
             // A validated scenario's obstacles are valid polygons.
-            Some(p) => metrics.with_obstacles(p.polygons().unwrap_or_default(), p.footprint_radius),
+            Some(p) => metrics
+                .with_obstacles(p.polygons().unwrap_or_default(), p.footprint_radius)
+                .with_movers(p.movers.clone(), p.map),
             None => metrics,
         }
     }
@@ -76,7 +93,15 @@ impl MetricsAccumulator {
     /// The same, also measuring the clearance from `obstacles` (the scenario's, not inflated)
     /// of a robot of footprint radius `footprint` \[m\].
     pub fn with_obstacles(mut self, obstacles: Vec<ConvexPolygon>, footprint: f64) -> Self {
-        self.obstacles = Clearance { polygons: obstacles, footprint, least: None };
+        self.obstacles.polygons = obstacles;
+        self.obstacles.footprint = footprint;
+        self
+    }
+
+    /// The same, also measuring the clearance from the discs of `movers` in the map `map`.
+    pub fn with_movers(mut self, movers: Vec<MoverSpec>, map: MapBounds) -> Self {
+        self.obstacles.movers = movers;
+        self.obstacles.map = map;
         self
     }
 
@@ -98,11 +123,11 @@ impl MetricsAccumulator {
             _ => {}
         }
         let ball = [truth.q[0], truth.q[1]];
-        let o = &mut self.obstacles;
-        for polygon in &o.polygons {
-            let clearance = polygon.distance(ball) - o.footprint;
-            o.least = Some(o.least.map_or(clearance, |least: f64| least.min(clearance)));
-        }
+        let least = self
+            .obstacles
+            .of(ball, t)
+            .fold(self.obstacles.least, |least, c| Some(least.map_or(c, |l: f64| l.min(c))));
+        self.obstacles.least = least;
         for tau in truth.tau {
             self.peak_torque = self.peak_torque.max(tau.abs());
             self.torque_square_sum += tau * tau;
@@ -125,9 +150,9 @@ impl MetricsAccumulator {
         self.arrived_at
     }
 
-    /// The least distance of the ball's centre from an obstacle, less the footprint radius
-    /// (negative: the robot touched it; `-footprint` with the centre inside), if the run has
-    /// obstacles \[m\].
+    /// The least distance of the ball's centre from an obstacle or a mover's disc, less the
+    /// footprint radius (negative: the robot touched it; `-footprint` with the centre inside),
+    /// if the run has obstacles or movers \[m\].
     pub fn min_clearance(&self) -> Option<f64> {
         self.obstacles.least
     }
@@ -174,8 +199,8 @@ pub struct Summary {
     pub peak_torque_nm: f64,
     /// RMS wheel torque \[N m\].
     pub rms_torque_nm: f64,
-    /// Least clearance of the robot from an obstacle: ball centre to the nearest obstacle, the
-    /// footprint radius subtracted (absent without obstacles) \[m\].
+    /// Least clearance of the robot from an obstacle or a mover: ball centre to the nearest
+    /// obstacle or mover's disc, the footprint radius subtracted (absent without either) \[m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_clearance_m: Option<f64>,
     /// Criteria per output.

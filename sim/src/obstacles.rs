@@ -9,17 +9,30 @@
 //! `n . z <= n . b - r` keeps its disc of radius `r` (the footprint) off the obstacle. The
 //! [`OBSTACLE_ROWS`] nearest obstacles give one half-plane each, nearest first (ties by file
 //! order). Static obstacles: the offsets' rates are 0.
+//!
+//! A mover (`[[planner.movers]]`, a disc of radius `R` at `c(t)` moving at `v(t)`) gives the
+//! separating half-plane with `n = (c - p) / |c - p|` through the disc's nearest point
+//! `b = c - R n`: `n . z <= n . c - R - r`. Its offset moves at `d' = n . v` (the normal held
+//! over the step), the rate term of the barrier's `h'` (`controller::ecbf::obstacle`), so the
+//! row brakes for a mover coming at the robot before the offset has reached it.
 
-use controller::io::{HalfPlane, OBSTACLE_ROWS};
+use controller::io::{Disc, HalfPlane, OBSTACLE_ROWS};
 use model::Params;
 use model::flat::FlatMaps;
 use model::planar::Plane;
+use planner::config::MapBounds;
 use planner::geometry::{ConvexPolygon, distance};
+use planner::movers::MoverSpec;
+
+/// The rows of [`NearestObstacles::at`]: half-planes, the movers' discs beside them, how many.
+pub type Rows = ([HalfPlane; OBSTACLE_ROWS], [Option<Disc>; OBSTACLE_ROWS], usize);
 
 /// The obstacles of a scenario and what turns a reference into its flat output.
 #[derive(Clone, Debug)]
 pub struct NearestObstacles {
     polygons: Vec<ConvexPolygon>,
+    movers: Vec<MoverSpec>,
+    map: MapBounds,
     footprint: f64,
     maps: [FlatMaps; 2],
 }
@@ -29,7 +42,14 @@ impl NearestObstacles {
     /// `footprint` \[m\].
     pub fn new(params: &Params, polygons: Vec<ConvexPolygon>, footprint: f64) -> Self {
         let maps = [FlatMaps::new(params, Plane::Xz), FlatMaps::new(params, Plane::Yz)];
-        Self { polygons, footprint, maps }
+        Self { polygons, movers: Vec::new(), map: MapBounds::default(), footprint, maps }
+    }
+
+    /// The same with the movers `movers` of the map `map` (validated by the caller).
+    pub fn with_movers(mut self, movers: Vec<MoverSpec>, map: MapBounds) -> Self {
+        self.movers = movers;
+        self.map = map;
+        self
     }
 
     /// The flat output `p_F = [p_x, p_y]` of the position `[x, y]` and the tilts `phi_y`
@@ -39,26 +59,36 @@ impl NearestObstacles {
         [xz.flat_output(pos[0], phi_y) / xz.s1, yz.flat_output(pos[1], phi_x) / yz.s1]
     }
 
-    /// The half-planes of the obstacles nearest to the flat output `p`, nearest first, and how
-    /// many are set (an obstacle `p` touches gives none).
-    pub fn at(&self, p: [f64; 2]) -> ([HalfPlane; OBSTACLE_ROWS], usize) {
-        let mut near: Vec<(f64, usize, [f64; 2])> = self
-            .polygons
-            .iter()
+    /// The half-planes at time `t` \[s\] of the obstacles and movers nearest to the flat
+    /// output `p`, nearest first (ties: obstacles in file order, then movers), each mover's
+    /// disc beside its row, and how many are set (an obstacle `p` touches gives none; a mover
+    /// gives one unless `p` is at its centre, since the robot, not the reference, must keep
+    /// out of it: the filter takes the row again at the robot, `Reference::obstacles_at`).
+    pub fn at(&self, p: [f64; 2], t: f64) -> Rows {
+        let obstacles = self.polygons.iter().map(|poly| {
+            let b = poly.closest_point(p);
+            let d = distance(b, p);
+            // The disc of radius 0 at b: its separating half-plane is the supporting line.
+            let row = HalfPlane::separating(&Disc { centre: b, ..Disc::default() }, p);
+            (d, row.map(|r| HalfPlane { offset: r.offset - self.footprint, ..r }), None)
+        });
+        let movers = self.movers.iter().map(|m| {
+            let s = m.at(t, &self.map);
+            let disc =
+                Disc { centre: s.centre, radius: m.radius + self.footprint, velocity: s.velocity };
+            (distance(s.centre, p) - m.radius, HalfPlane::separating(&disc, p), Some(disc))
+        });
+        let mut near: Vec<(f64, usize, HalfPlane, Option<Disc>)> = obstacles
+            .chain(movers)
             .enumerate()
-            .map(|(i, poly)| {
-                let b = poly.closest_point(p);
-                (distance(b, p), i, b)
-            })
-            .filter(|(d, _, _)| *d > 0.0)
+            .filter_map(|(i, (d, row, disc))| row.map(|row| (d, i, row, disc)))
             .collect();
         near.sort_by(|u, v| u.0.total_cmp(&v.0).then(u.1.cmp(&v.1)));
         let mut rows = [HalfPlane::default(); OBSTACLE_ROWS];
-        for (row, &(d, _, b)) in rows.iter_mut().zip(&near) {
-            let normal = [(b[0] - p[0]) / d, (b[1] - p[1]) / d];
-            let offset = normal[0] * b[0] + normal[1] * b[1] - self.footprint;
-            *row = HalfPlane { normal, offset, speed: 0.0 };
+        let mut discs = [None; OBSTACLE_ROWS];
+        for ((row, disc), &(_, _, r, d)) in rows.iter_mut().zip(&mut discs).zip(&near) {
+            (*row, *disc) = (r, d);
         }
-        (rows, near.len().min(OBSTACLE_ROWS))
+        (rows, discs, near.len().min(OBSTACLE_ROWS))
     }
 }

@@ -10,7 +10,7 @@
 use crate::obstacles::NearestObstacles;
 use crate::reference::ReferenceSource;
 use crate::scenario::Scenario;
-use controller::io::HalfPlane;
+use controller::io::{Disc, HalfPlane};
 use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
@@ -162,13 +162,15 @@ impl PlannerStage {
     }
 
     /// A planner stage publishing an already planned reference of `scenario`, with the
-    /// nearest of the scenario's obstacles as half-planes ([`crate::obstacles`]).
+    /// nearest of the scenario's obstacles and movers as half-planes ([`crate::obstacles`]).
     pub fn with_source(source: ReferenceSource, scenario: &Scenario) -> Self {
         let obstacles = scenario.planner.as_ref().and_then(|p| {
             // A validated scenario's obstacles are valid polygons.
             let polygons = p.polygons().unwrap_or_default();
-            (!polygons.is_empty())
-                .then(|| NearestObstacles::new(&scenario.params, polygons, p.footprint_radius))
+            (!polygons.is_empty() || !p.movers.is_empty()).then(|| {
+                NearestObstacles::new(&scenario.params, polygons, p.footprint_radius)
+                    .with_movers(p.movers.clone(), p.map)
+            })
         });
         Self { source, obstacles, period: scenario.control_period_s }
     }
@@ -195,14 +197,15 @@ impl PlannerStage {
             ..Reference::default()
         };
         if let Some(obstacles) = &self.obstacles {
-            let (rows, count) =
-                obstacles.at(obstacles.flat_output([r.q[0], r.q[1]], r.q[3], r.q[2]));
+            let p_f = obstacles.flat_output([r.q[0], r.q[1]], r.q[3], r.q[2]);
+            let (rows, discs, count) = obstacles.at(p_f, reference.header.sim_time);
             reference.obstacle_count = count as u64;
             for (i, row) in rows.iter().enumerate() {
                 reference.obstacle_normal[2 * i..2 * i + 2].copy_from_slice(&row.normal);
                 reference.obstacle_offset[i] = row.offset;
                 reference.obstacle_speed[i] = row.speed;
             }
+            reference.obstacle_disc = Disc::values_of(&discs);
         }
         reference
     }
@@ -228,6 +231,7 @@ pub fn controller_inputs(
             tau_ff: r.tau_ff,
             obstacles,
             obstacle_count,
+            discs: Disc::rows_of(&r.obstacle_disc),
         },
     )
 }
@@ -346,7 +350,8 @@ impl ControllerStage {
             ..Command::default()
         };
         if let Some(safety) = &mut self.safety {
-            let safe = safety.filter_command(&est, reference.obstacles(), &c.tau_v);
+            let (obstacles, count) = safety.obstacles_at(&est, &reference);
+            let safe = safety.filter_command(&est, &obstacles[..count], &c.tau_v);
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
             command.active_rows = safe.rows.mask;

@@ -15,7 +15,10 @@
 //!   [`OBSTACLE_HEIGHT`], the RRT* tree, the waypoints); then every [`PATH_PUBLISH_PERIOD`]
 //!   the actual (`/truth`) and reference (`/reference`) paths as line strips with a point
 //!   every [`PATH_POINT_PERIOD`];
-//! - `/log` (`foxglove.Log`): every `/event` (not `/event/wall`) as a line with its level.
+//! - `/log` (`foxglove.Log`): every `/event` (not `/event/wall`) as a line with its level;
+//! - `/obstacles` (`foxglove.SceneUpdate`, only in a run with movers): every [`MOVER_PERIOD`]
+//!   of simulated time, each mover `mover/<i>` as an upright cylinder of its disc's diameter
+//!   and [`MOVER_HEIGHT`], centred at its position at that time.
 
 use foxglove::messages::{
     Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Log,
@@ -25,8 +28,8 @@ use foxglove::messages::{
 use recording::{DerivedChannel, DerivedChannels, Emit, Sample};
 
 use super::VizError;
-use super::scene::{Scene, body_rotation, quaternion_from_z, wheels};
-use super::sink::event_kind;
+use super::scene::{MOVER_PERIOD, Scene, body_rotation, quaternion_from_z, wheels};
+use super::sink::{MOVER_HEIGHT, event_kind};
 
 /// Period of `/tf` and `/pose` in simulated time \[s\] (50 Hz, a viewing rate).
 pub const VIEW_PERIOD: f64 = 0.02;
@@ -45,6 +48,7 @@ const TF: usize = 0;
 const SCENE: usize = 1;
 const POSE: usize = 2;
 const LOG: usize = 3;
+const OBSTACLES: usize = 4;
 
 /// A growing path: a point per [`PATH_POINT_PERIOD`] with its time \[s\].
 struct PathPoints {
@@ -93,6 +97,7 @@ pub struct FoxgloveView {
     static_sent: bool,
     next_view: f64,
     next_paths: f64,
+    next_movers: f64,
     actual: PathPoints,
     reference: PathPoints,
     /// Log time \[ns\] and position of the newest `/truth` sample: the paths' time and head.
@@ -111,6 +116,7 @@ impl FoxgloveView {
             static_sent: false,
             next_view: f64::NEG_INFINITY,
             next_paths: f64::NEG_INFINITY,
+            next_movers: f64::NEG_INFINITY,
             actual: PathPoints::new(),
             reference: PathPoints::new(),
             newest_truth: None,
@@ -157,6 +163,26 @@ impl FoxgloveView {
         self.emit(emit, POSE, time_ns, &message);
     }
 
+    /// The `/obstacles` update of the movers at `time_ns`.
+    fn movers(&mut self, emit: &mut Emit<'_>, time_ns: u64) {
+        let t = time_ns as f64 * 1e-9;
+        let identity = [0.0, 0.0, 0.0, 1.0];
+        let entities = (self.scene.movers.iter().enumerate())
+            .filter_map(|(i, m)| m.at(t).map(|c| (i, m.radius, c)))
+            .map(|(i, r, c)| SceneEntity {
+                cylinders: vec![CylinderPrimitive {
+                    pose: Some(pose([c[0], c[1], MOVER_HEIGHT / 2.0], identity)),
+                    size: Some(Vector3 { x: 2.0 * r, y: 2.0 * r, z: MOVER_HEIGHT }),
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color: Some(color(200, 40, 120)),
+                }],
+                ..entity(time_ns, FRAMES[0], &format!("mover/{i}"))
+            })
+            .collect();
+        self.emit(emit, OBSTACLES, time_ns, &SceneUpdate { deletions: Vec::new(), entities });
+    }
+
     /// The `/scene` update of the two paths, at the newest `/truth` sample.
     fn paths(&mut self, emit: &mut Emit<'_>) {
         let Some((time_ns, head)) = self.newest_truth else {
@@ -180,12 +206,16 @@ impl FoxgloveView {
 
 impl DerivedChannels for FoxgloveView {
     fn channels(&self) -> Vec<DerivedChannel> {
-        vec![
+        let mut channels = vec![
             channel::<FrameTransforms>("/tf"),
             channel::<SceneUpdate>("/scene"),
             channel::<PosesInFrame>("/pose"),
             channel::<Log>("/log"),
-        ]
+        ];
+        if !self.scene.movers.is_empty() {
+            channels.push(channel::<SceneUpdate>("/obstacles"));
+        }
+        channels
     }
 
     fn derive(&mut self, sample: &Sample, log_time_ns: u64, emit: &mut Emit<'_>) {
@@ -199,6 +229,9 @@ impl DerivedChannels for FoxgloveView {
             Sample::Truth(truth) => {
                 if due(t, &mut self.next_view, VIEW_PERIOD) {
                     self.view(emit, log_time_ns, &truth.q);
+                }
+                if !self.scene.movers.is_empty() && due(t, &mut self.next_movers, MOVER_PERIOD) {
+                    self.movers(emit, log_time_ns);
                 }
                 self.actual.push(t, truth.q[0], truth.q[1]);
                 let head = Point3 { x: truth.q[0], y: truth.q[1], z: 0.0 };

@@ -25,6 +25,31 @@ pub struct Scene {
     pub tree_edges: Vec<[[f64; 2]; 2]>,
     /// Waypoints of the planned route \[m\].
     pub waypoints: Vec<[f64; 2]>,
+    /// The moving obstacles (`[[planner.movers]]`), sampled over the run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub movers: Vec<MoverTrack>,
+}
+
+/// Period of a [`MoverTrack`]'s samples in simulated time \[s\]: the rate (10 Hz) at which
+/// the movers are recorded on `/obstacles` and drawn in Rerun.
+pub const MOVER_PERIOD: f64 = 0.1;
+
+/// A moving obstacle's disc, its centre sampled every [`MOVER_PERIOD`] from `t = 0`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MoverTrack {
+    /// Radius of the disc \[m\].
+    pub radius: f64,
+    /// Centre at `t = k MOVER_PERIOD` \[m\].
+    pub centres: Vec<[f64; 2]>,
+}
+
+impl MoverTrack {
+    /// The sample due at `t` (the newest at or before it, 1 ns of tolerance; the last one after
+    /// the track's end), if the track has any.
+    pub fn at(&self, t: f64) -> Option<[f64; 2]> {
+        let k = ((t + 1e-9) / MOVER_PERIOD).floor().max(0.0) as usize;
+        self.centres.get(k).or(self.centres.last()).copied()
+    }
 }
 
 impl Scene {
@@ -36,6 +61,7 @@ impl Scene {
             obstacles: Vec::new(),
             tree_edges: Vec::new(),
             waypoints: Vec::new(),
+            movers: Vec::new(),
         }
     }
 
@@ -58,8 +84,14 @@ impl Scene {
                 return bad(format!("obstacle {i} has {} vertices, needs 3", polygon.len()));
             }
         }
+        if let Some(m) = self.movers.iter().find(|m| !(m.radius.is_finite() && m.radius > 0.0)) {
+            return bad(format!("mover radius {} must be positive", m.radius));
+        }
         let points = self.obstacles.iter().flatten().chain(self.tree_edges.iter().flatten());
-        if let Some(p) = points.chain(&self.waypoints).find(|p| !p.iter().all(|v| v.is_finite())) {
+        let centres = self.movers.iter().flat_map(|m| &m.centres);
+        if let Some(p) =
+            points.chain(&self.waypoints).chain(centres).find(|p| !p.iter().all(|v| v.is_finite()))
+        {
             return bad(format!("point {p:?} is not finite"));
         }
         Ok(())

@@ -4,6 +4,8 @@
 //! Entities (all stable, tests and users rely on them):
 //! - `world/obstacles`, `world/rrt/tree`, `world/rrt/waypoints` (static), `world/path` and
 //!   `world/reference_path` (line strips), `world/reference` (the current reference point);
+//! - `world/movers` (each moving obstacle as an upright cylinder of its radius, every
+//!   [`MOVER_PERIOD`] of simulated time);
 //! - `world/ballbot` (translation to the ball centre), `world/ballbot/ball`,
 //!   `world/ballbot/body` (rotation `R`, body box, `com` point, `wheels`),
 //!   `world/ballbot/push` (push force arrow);
@@ -21,7 +23,7 @@ use rerun::components::FillMode;
 use samples::{EventKind, command_flags};
 
 use super::VizError;
-use super::scene::{Scene, body_rotation, quaternion_from_z, rotate, wheels};
+use super::scene::{MOVER_PERIOD, Scene, body_rotation, quaternion_from_z, rotate, wheels};
 use recording::{Message, Sample, Topic};
 
 /// Root of the 3D scene.
@@ -30,6 +32,8 @@ pub const WORLD: &str = "world";
 /// Longest wait for the stream to reach its viewer or file at the end of a run (a viewer that
 /// was closed never acknowledges it).
 pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+/// Height of the cylinders that stand for the movers \[m\] (a person's).
+pub const MOVER_HEIGHT: f64 = 1.7;
 /// Root of the time series.
 pub const PLOTS: &str = "plots";
 /// The event log.
@@ -94,6 +98,7 @@ pub struct VizSink {
     config: VizConfig,
     plots: BTreeMap<Topic, Thinning>,
     pose: Thinning,
+    movers: Thinning,
     reference_point: Thinning,
     path: Path,
     reference_path: Path,
@@ -134,6 +139,7 @@ impl VizSink {
         let sink = Self {
             plots: Topic::ALL.into_iter().map(|t| (t, Thinning::new(config.plot_period))).collect(),
             pose: Thinning::new(config.scene_period),
+            movers: Thinning::new(MOVER_PERIOD),
             reference_point: Thinning::new(config.scene_period),
             path: path("world/path", rerun::Color::from_rgb(30, 110, 230)),
             reference_path: path("world/reference_path", rerun::Color::from_rgb(40, 160, 40)),
@@ -227,6 +233,21 @@ impl VizSink {
         Ok(())
     }
 
+    /// The movers at `t`: upright cylinders of [`MOVER_HEIGHT`] standing on the floor.
+    fn log_movers(&self, t: f64) -> Result<(), VizError> {
+        let movers = &self.scene.movers;
+        let h = MOVER_HEIGHT as f32;
+        let centres =
+            movers.iter().filter_map(|m| m.at(t)).map(|c| [c[0] as f32, c[1] as f32, h / 2.0]);
+        let cylinders = rerun::Cylinders3D::from_lengths_and_radii(
+            vec![h; movers.len()],
+            movers.iter().map(|m| m.radius as f32),
+        )
+        .with_centers(centres)
+        .with_colors([rerun::Color::from_rgb(200, 40, 120)]);
+        self.rec.log("world/movers", &cylinders).map_err(rerun)
+    }
+
     /// Logs one live sample (the same as [`VizSink::consume`] of its [`Message`]).
     pub fn consume_sample(&mut self, sample: &Sample) -> Result<(), VizError> {
         self.consume(&Message::from_sample(sample).map_err(|e| VizError::Message(e.to_string()))?)
@@ -289,6 +310,9 @@ impl VizSink {
             if let Some(b) = self.scene.tilt_bound_rad {
                 self.scalars("plots/tilt/bound", &["+theta_max", "-theta_max"], &[b, -b])?;
             }
+        }
+        if !self.scene.movers.is_empty() && self.movers.admit(t) {
+            self.log_movers(t)?;
         }
         if self.pose.admit(t) {
             let p = self.scene.params;

@@ -10,6 +10,7 @@ use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
 use supervisor::cosim::{CoSimOptions, RunEnded, run_multi_process};
+use viz::scene::{MOVER_PERIOD, MoverTrack};
 use viz::{FoxgloveView, RerunMode, SCENE_METADATA, Scene, VizConfig, VizSink, VizTarget};
 
 /// Arguments of `ballbot run`.
@@ -182,12 +183,22 @@ pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> R
     Ok(scenario)
 }
 
-/// The viewer's static scene: robot, tilt bound, obstacles, and the RRT* tree and waypoints.
+/// The viewer's static scene: robot, tilt bound, obstacles, movers (sampled over the run), and
+/// the RRT* tree and waypoints.
 pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> {
     let mut scene = Scene::new(scenario.params);
     scene.tilt_bound_rad = Some(scenario.controller.config.theta_max);
     if let Some(config) = &scenario.planner {
         scene.obstacles = config.polygons()?.iter().map(|p| p.vertices().to_vec()).collect();
+        let samples = (scenario.duration_s / MOVER_PERIOD).floor() as usize + 1;
+        scene.movers = (config.movers.iter())
+            .map(|m| MoverTrack {
+                radius: m.radius,
+                centres: (0..samples)
+                    .map(|k| m.at(k as f64 * MOVER_PERIOD, &config.map).centre)
+                    .collect(),
+            })
+            .collect();
     }
     if let ReferenceSource::Planned(plan) = source {
         if let Some(tree) = &plan.tree {

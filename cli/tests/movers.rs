@@ -1,0 +1,147 @@
+//! Issue 32, moving obstacles: `scenarios/indoor_movers.toml` (scenario 3's room, two people of
+//! radius 0.25 m crossing the robot's planned path at 0.4 m/s). Under HSMC-ESO with
+//! `[safety] filter = "tilt+obstacles"` the robot keeps its footprint off the people and the
+//! furniture (`min_clearance_m >= 0`, no relaxed obstacle row) and reaches the goal; with the
+//! tilt filter only the same run walks into them. The movers are recorded on `/obstacles` (read
+//! back by the PyPI `mcap` reader with Foxglove's own classes), drawn in Rerun (`world/movers`,
+//! read back by `rerun rrd print`), and a run as separate processes is bit-identical to the
+//! in-process one.
+
+mod cosim_common;
+
+use bus::samples::command_flags;
+use controller::config::SafetyMode;
+use cosim_common::*;
+use recording::testing::{RERUN_CLI, require_tool};
+use report::RunTrace;
+use sim::Scenario;
+use sim::lockstep::run_in_process;
+use sim::metrics::Summary;
+use std::process::Command;
+
+fn movers_scenario(filter: SafetyMode) -> Scenario {
+    let mut scenario = Scenario::load(&scenario("indoor_movers")).expect("scenario");
+    scenario.safety.filter = filter;
+    scenario
+}
+
+fn run_traced(scenario: &Scenario) -> (Summary, RunTrace) {
+    let mut trace = RunTrace::new();
+    let summary = run_in_process(scenario, &mut trace).expect("run");
+    (summary, trace)
+}
+
+/// The least clearance of the ball's footprint from the movers' discs alone over the run \[m\].
+fn mover_clearance(scenario: &Scenario, trace: &RunTrace) -> f64 {
+    let config = scenario.planner.as_ref().unwrap();
+    let mut least = f64::INFINITY;
+    for truth in &trace.truth {
+        for m in &config.movers {
+            let c = m.at(truth.header.sim_time, &config.map).centre;
+            let d = (truth.q[0] - c[0]).hypot(truth.q[1] - c[1]) - m.radius;
+            least = least.min(d - config.footprint_radius);
+        }
+    }
+    least
+}
+
+#[test]
+fn the_obstacle_barrier_keeps_the_robot_off_the_people_and_it_still_arrives() {
+    let scenario = movers_scenario(SafetyMode::TiltObstacles);
+    let (summary, trace) = run_traced(&scenario);
+    let clearance = summary.min_clearance_m.expect("a run with movers has a clearance");
+    let from_movers = mover_clearance(&scenario, &trace);
+    let relaxed =
+        trace.command.iter().filter(|c| c.flags & command_flags::OBSTACLE_RELAXED != 0).count();
+    let fallback = trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0);
+    println!(
+        "tilt+obstacles: min_clearance_m {clearance:.4} (movers {from_movers:.4}), arrival {:?} s, \
+         {relaxed} relaxed steps",
+        summary.time_to_goal_s
+    );
+    assert!(clearance >= 0.0 && from_movers >= 0.0, "{clearance} {from_movers}");
+    assert!(clearance <= from_movers, "min_clearance_m counts the movers");
+    assert!(summary.time_to_goal_s.is_some_and(|t| t < scenario.duration_s), "{summary:?}");
+    assert_eq!((relaxed, fallback.count(), summary.faults), (0, 0, 0));
+
+    // The same run with the tilt filter only: nothing keeps the robot off the people.
+    let tilt = movers_scenario(SafetyMode::Tilt);
+    let (unguarded, trace) = run_traced(&tilt);
+    let unguarded_movers = mover_clearance(&tilt, &trace);
+    println!(
+        "tilt only: min_clearance_m {:.4} (movers {unguarded_movers:.4})",
+        unguarded.min_clearance_m.unwrap()
+    );
+    assert!(unguarded_movers < -0.1, "the people cross the static plan: {unguarded_movers}");
+    assert!(unguarded.min_clearance_m.unwrap() <= unguarded_movers);
+}
+
+/// What `check_obstacles.py` reads from the `/obstacles` channel of `mcap`.
+fn obstacles_channel(mcap: &std::path::Path) -> serde_json::Value {
+    let script = root().join("cli/tests/movers/check_obstacles.py");
+    let output = Command::new("python3").arg(&script).arg(mcap).output().expect("python3");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_slice(&output.stdout).expect("check_obstacles.py prints JSON")
+}
+
+fn python_has_foxglove_schemas() -> bool {
+    let import = "import mcap, foxglove_schemas_protobuf";
+    Command::new("python3").args(["-c", import]).output().is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn movers_are_recorded_shown_and_identical_in_and_out_of_process() {
+    let _turn = serial();
+    let dir = TestDir::new("movers");
+    let path = scenario("indoor_movers");
+    let (multi, single) = (dir.join("multi"), dir.join("in-process"));
+    run_scenario(&path, &multi, &[]).assert_ok("ballbot run");
+    let (scenario_arg, single_arg) = (path.to_str().unwrap(), single.to_str().unwrap());
+    run(&["run", scenario_arg, "--out", single_arg, "--in-process", "--rerun", "save"])
+        .assert_ok("--in-process");
+    let (a, b) = (Log::read(&multi.join("run.mcap")), Log::read(&single.join("run.mcap")));
+    assert_same_samples(&a, &b, "indoor_movers, processes against in process");
+    assert_eq!(a.steps("/truth").len(), 40_001);
+    let (sa, sb) = (summary(&multi), summary(&single));
+    assert_eq!(sa["min_clearance_m"], sb["min_clearance_m"]);
+    assert!(sa["min_clearance_m"].as_f64().unwrap() >= 0.0, "{sa}");
+
+    // `/obstacles`: every 0.1 s of simulated time, each mover where the scenario puts it.
+    if require_tool(
+        "python3 with the PyPI packages mcap and foxglove-schemas-protobuf==0.4.0",
+        python_has_foxglove_schemas(),
+    ) {
+        let scenario = Scenario::load(&path).unwrap();
+        let config = scenario.planner.as_ref().unwrap();
+        let channel = obstacles_channel(&multi.join("run.mcap"));
+        assert_eq!(channel, obstacles_channel(&single.join("run.mcap")), "the same in process");
+        assert_eq!(channel["schema"], "foxglove.SceneUpdate");
+        let messages = channel["messages"].as_array().unwrap();
+        assert_eq!(messages.len(), 401, "40 s at 10 Hz, both ends");
+        for (k, message) in messages.iter().enumerate() {
+            let t_ns = message["log_time_ns"].as_u64().unwrap();
+            assert_eq!(t_ns, k as u64 * 100_000_000, "message {k}");
+            let entities = message["entities"].as_array().unwrap();
+            assert_eq!(entities.len(), config.movers.len());
+            for (i, (e, m)) in entities.iter().zip(&config.movers).enumerate() {
+                assert_eq!(e["id"], format!("mover/{i}"));
+                let c = m.at(k as f64 * 0.1, &config.map).centre;
+                let got = [0, 1].map(|j| e["centre"][j].as_f64().unwrap());
+                assert!((got[0] - c[0]).abs() < 1e-9 && (got[1] - c[1]).abs() < 1e-9, "{k}: {e}");
+                assert_eq!(e["size"][0].as_f64().unwrap(), 2.0 * m.radius);
+            }
+        }
+    }
+
+    // Rerun: `world/movers`, a cylinder per mover, every 0.1 s.
+    let printed = Command::new("rerun").args(["rrd", "print"]).arg(single.join("run.rrd")).output();
+    if require_tool(RERUN_CLI, printed.as_ref().is_ok_and(|o| o.status.success())) {
+        let text = String::from_utf8_lossy(&printed.unwrap().stdout).into_owned();
+        let rows: usize = text
+            .lines()
+            .filter(|l| l.contains("- /world/movers -") && l.contains("Cylinders3D:centers"))
+            .filter_map(|l| l.split(" with ").nth(1)?.split(' ').next()?.parse::<usize>().ok())
+            .sum();
+        assert_eq!(rows, 401, "{text}");
+    }
+}
