@@ -69,9 +69,11 @@ fn the_obstacle_barrier_keeps_the_robot_off_the_people_and_it_still_arrives() {
     let (unguarded, trace) = run_traced(&tilt);
     let unguarded_movers = mover_clearance(&tilt, &trace);
     println!(
-        "tilt only: min_clearance_m {:.4} (movers {unguarded_movers:.4})",
-        unguarded.min_clearance_m.unwrap()
+        "tilt only: min_clearance_m {:.4} (movers {unguarded_movers:.4}), arrival {:?} s",
+        unguarded.min_clearance_m.unwrap(),
+        unguarded.time_to_goal_s
     );
+    assert!(unguarded.time_to_goal_s.is_some(), "it walks through them to the goal");
     assert!(unguarded_movers < -0.1, "the people cross the static plan: {unguarded_movers}");
     assert!(unguarded.min_clearance_m.unwrap() <= unguarded_movers);
 }
@@ -144,4 +146,40 @@ fn movers_are_recorded_shown_and_identical_in_and_out_of_process() {
             .sum();
         assert_eq!(rows, 401, "{text}");
     }
+}
+
+/// `ballbot sweep <scenario 3 with the obstacle filter> --seeds 10 --movers N --max-push 0`:
+/// `sweep.json`'s runs.
+fn mover_sweep(dir: &TestDir, movers: &str) -> serde_json::Value {
+    let path = scenario_variant(dir, &format!("cone-{movers}.toml"), "indoor_rrt_cone", |t| {
+        set(t, "safety", "filter", "tilt+obstacles");
+    });
+    let out = dir.join(&format!("sweep-{movers}"));
+    let (path_arg, out_arg) = (path.to_str().unwrap(), out.to_str().unwrap());
+    let args = ["sweep", path_arg, "--seeds", "10", "--max-push", "0", "--movers", movers];
+    run(&[&args[..], &["--controllers", "hsmc-eso", "--out", out_arg]].concat())
+        .assert_ok("the sweep");
+    let text = std::fs::read_to_string(out.join("sweep.json")).expect("sweep.json");
+    serde_json::from_str(&text).expect("json")
+}
+
+#[test]
+fn a_sweep_adds_seeded_movers_that_the_clearance_counts() {
+    let _turn = serial();
+    let dir = TestDir::new("movers-sweep");
+    let (none, two) = (mover_sweep(&dir, "0"), mover_sweep(&dir, "2"));
+    let clearances = |json: &serde_json::Value| -> Vec<f64> {
+        let runs = json["runs"].as_array().expect("runs");
+        runs.iter().map(|r| r["result"]["min_clearance_m"].as_f64().unwrap()).collect()
+    };
+    let variations = two["variations"].as_array().unwrap();
+    assert_eq!(variations.len(), 10);
+    assert!(variations.iter().all(|v| v["movers"].as_array().unwrap().len() == 2), "{two}");
+    assert!(none["variations"][0].get("movers").is_none(), "no movers unless asked");
+    let (a, b) = (clearances(&none), clearances(&two));
+    // The same robots and noise, no push: two people in the room take clearance away.
+    let closer = a.iter().zip(&b).filter(|(x, y)| y < x).count();
+    let touched = b.iter().filter(|c| **c < 0.0).count();
+    println!("--movers 2 over 10 seeds: {closer} runs come closer, {touched} touch (min {b:?})");
+    assert!(closer >= 4, "two people in the room come closer than the furniture in most runs");
 }

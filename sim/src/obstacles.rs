@@ -92,3 +92,52 @@ impl NearestObstacles {
         (rows, discs, near.len().min(OBSTACLE_ROWS))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner::movers::Motion;
+
+    /// A room with a square at x in [2, 3] and a person walking towards -y at 0.5 m/s.
+    fn room() -> NearestObstacles {
+        let square = ConvexPolygon::rectangle([2.5, 0.0], [1.0, 1.0], 0.0).unwrap();
+        let walker = MoverSpec {
+            radius: 0.3,
+            motion: Motion::Waypoints(vec![[0.0, 0.0, 2.0], [4.0, 0.0, 0.0]]),
+        };
+        NearestObstacles::new(&Params::default(), vec![square], 0.2)
+            .with_movers(vec![walker], MapBounds::default())
+    }
+
+    #[test]
+    fn a_movers_row_separates_its_disc_and_moves_with_it() {
+        let (rows, discs, count) = room().at([0.0, 0.0], 2.0);
+        assert_eq!(count, 2);
+        // The walker at (0, 1), 0.7 m off the disc: nearest, then the square 1.5 m away.
+        let walker = rows[0];
+        assert_eq!(walker.normal, [0.0, 1.0]);
+        assert!((walker.offset - (1.0 - 0.3 - 0.2)).abs() < 1e-12);
+        assert!((walker.speed + 0.5).abs() < 1e-12, "coming at the robot: d' = n . v < 0");
+        assert_eq!(discs[0], Some(Disc { centre: [0.0, 1.0], radius: 0.5, velocity: [0.0, -0.5] }));
+        assert_eq!((rows[1].normal, rows[1].offset, discs[1]), ([1.0, 0.0], 1.8, None));
+    }
+
+    #[test]
+    fn the_filter_takes_a_movers_row_again_at_the_robot_not_at_the_reference() {
+        // The reference runs through the walker (at its centre side, (0, 1.2)); the robot stays
+        // at the origin: its row must keep it below the walker, whatever side the reference is.
+        let (obstacles, discs, count) = room().at([0.0, 1.2], 2.0);
+        assert_eq!(obstacles[0].normal, [0.0, -1.0], "from the reference the disc is below");
+        let reference = controller::Reference {
+            obstacles,
+            obstacle_count: count,
+            discs,
+            ..controller::Reference::default()
+        };
+        let (rows, n) = reference.obstacles_at([0.0, 0.0]);
+        assert_eq!(n, count);
+        assert_eq!(rows[0].normal, [0.0, 1.0]);
+        assert!((rows[0].margin([0.0, 0.0]) - 0.5).abs() < 1e-12, "0.5 m of clearance left");
+        assert_eq!(rows[1], obstacles[1], "a static row is kept as it came");
+    }
+}

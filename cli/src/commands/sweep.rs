@@ -20,6 +20,7 @@ pub mod variation;
 pub use journal::{Definition, RunLine, ShardFolder};
 pub use report::Quantiles;
 pub use shard::Shard;
+use variation::{MOVER_RADIUS, MOVER_SPEED};
 pub use variation::{Ranges, Variation};
 
 use super::compare::{DEFAULT_CONTROLLERS, parse_laws, progress_bar, shortened, with_law};
@@ -115,6 +116,10 @@ pub struct SweepArgs {
     /// Add measurement noise (1 mm on x, y; 1 mrad on the angles).
     #[arg(long)]
     pub noise: bool,
+    /// Add N seeded movers (people of radius 0.25 m walking at 0.3 to 0.5 m/s, reflected at
+    /// the map's walls) to each run of a scenario with a planner.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub movers: usize,
     /// Run only shard I of K: the run indices i with i mod K = I (merge with `sweep merge`).
     #[arg(long, value_name = "I/K", conflicts_with = "slurm")]
     pub shard: Option<Shard>,
@@ -440,6 +445,18 @@ pub fn distributions(
         .collect()
 }
 
+/// The sweep's movers in `sweep.md`'s words (nothing without movers).
+fn movers_text(movers: usize) -> String {
+    if movers == 0 {
+        return String::new();
+    }
+    format!(
+        "; {movers} movers of radius {MOVER_RADIUS} m at {} to {} m/s from random starts in \
+         random directions, reflected at the walls",
+        MOVER_SPEED[0], MOVER_SPEED[1]
+    )
+}
+
 /// `sweep.md`: the tilt bound's record, then each controller's distributions.
 pub fn markdown(result: &SweepResult) -> String {
     let r = &result.ranges;
@@ -460,7 +477,8 @@ pub fn markdown(result: &SweepResult) -> String {
         r.push_height[1],
         r.push_window[0],
         r.push_window[1],
-        r.noise.map_or(String::new(), |n| format!("; measurement noise std {n:?}")),
+        r.noise.map_or(String::new(), |n| format!("; measurement noise std {n:?}"))
+            + &movers_text(r.movers),
     );
     let _ = writeln!(
         out,
@@ -541,6 +559,7 @@ impl SweepArgs {
             push_force_max: self.max_push,
             param_spread: self.param_spread,
             noise: self.noise.then_some(NOISE_STD),
+            movers: self.movers,
             ..Ranges::default()
         };
         ranges.validate().map_err(|e| anyhow::anyhow!("sweep variation: {e}"))?;
@@ -573,6 +592,7 @@ impl SweepArgs {
         ];
         args.extend(self.duration.map(|d| format!("--duration={d}")));
         args.extend(self.noise.then(|| "--noise".to_owned()));
+        args.push(format!("--movers={}", self.movers));
         Ok(args)
     }
 }

@@ -6,6 +6,8 @@
 //! planner all use: the varied parameters change the robot *and* what the components know of
 //! it. What the components cannot know is the push (and the noise).
 
+use planner::MapBounds;
+use planner::movers::{Motion, MoverSpec};
 use plant::{NoiseConfig, Push};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -29,7 +31,19 @@ pub struct Ranges {
     /// Standard deviation of the measurement noise per output `[x, y, phi_x, phi_y, phi_z]`
     /// \[m, rad\]; none when absent.
     pub noise: Option<[f64; 5]>,
+    /// How many movers (`--movers N`) walk through the map, each a disc of [`MOVER_RADIUS`] at
+    /// a speed drawn from [`MOVER_SPEED`], from a random start in a random direction,
+    /// reflected at the walls.
+    #[serde(default)]
+    pub movers: usize,
 }
+
+/// Radius of a sweep's movers \[m\] (a person's).
+pub const MOVER_RADIUS: f64 = 0.25;
+/// Range of a sweep's movers' speeds \[m/s\] (walking people, issue 32).
+pub const MOVER_SPEED: [f64; 2] = [0.3, 0.5];
+/// Least distance of a mover's disc from the robot's start at `t = 0` \[m\].
+pub const MOVER_START_CLEARANCE: f64 = 1.0;
 
 impl Default for Ranges {
     /// Parameters within 20 %; a push of 20 to 40 N for 0.1 s at 0.3 to 0.7 m (the body's
@@ -42,6 +56,7 @@ impl Default for Ranges {
             push_window: [0.05, 0.7],
             push_duration: 0.1,
             noise: None,
+            movers: 0,
         }
     }
 }
@@ -61,7 +76,8 @@ impl std::fmt::Display for Ranges {
         match self.noise {
             Some(std_dev) => write!(f, "--noise (std dev {std_dev:?})"),
             None => write!(f, "no noise"),
-        }
+        }?;
+        write!(f, ", --movers {}", self.movers)
     }
 }
 
@@ -113,6 +129,44 @@ pub struct Variation {
     pub push: Push,
     /// Measurement noise, if the ranges ask for it (seeded from the seed too).
     pub noise: Option<NoiseConfig>,
+    /// The movers, drawn after everything else (so `--movers` leaves the rest of a seed's
+    /// variation as it was).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub movers: Vec<MoverDraw>,
+}
+
+/// One mover of a variation, its start in fractions of the range its centre may take in the
+/// map (the scenario's map is applied in [`Variation::apply`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MoverDraw {
+    /// Start as fractions `[0, 1]` of the centre's range along x and y.
+    pub at: [f64; 2],
+    /// Speed \[m/s\].
+    pub speed: f64,
+    /// Direction of motion \[rad\].
+    pub heading: f64,
+}
+
+impl MoverDraw {
+    /// The mover in the map `map` of a robot starting at `robot` with footprint `footprint`:
+    /// its start mirrored along an axis when its disc would begin within
+    /// [`MOVER_START_CLEARANCE`] of the robot's.
+    fn spec(&self, map: &MapBounds, robot: [f64; 2], footprint: f64) -> MoverSpec {
+        let r = MOVER_RADIUS;
+        let range = [(map.x_min + r, map.x_max - r), (map.y_min + r, map.y_max - r)];
+        let place = |at: [f64; 2]| [0, 1].map(|i| range[i].0 + at[i] * (range[i].1 - range[i].0));
+        let clear = |c: [f64; 2]| {
+            (c[0] - robot[0]).hypot(c[1] - robot[1]) - r - footprint >= MOVER_START_CLEARANCE
+        };
+        let [u, v] = self.at;
+        let start = [[u, v], [1.0 - u, v], [u, 1.0 - v], [1.0 - u, 1.0 - v]]
+            .map(place)
+            .into_iter()
+            .find(|c| clear(*c))
+            .unwrap_or_else(|| place([1.0 - u, 1.0 - v]));
+        let velocity = [self.speed * self.heading.cos(), self.speed * self.heading.sin()];
+        MoverSpec { radius: r, motion: Motion::Bouncing { start, velocity } }
+    }
 }
 
 impl Variation {
@@ -138,11 +192,19 @@ impl Variation {
             duration: ranges.push_duration,
         };
         let noise = ranges.noise.map(|std_dev| NoiseConfig { std_dev, seed: rng.random() });
-        Self { seed, scales, push, noise }
+        let movers = (0..ranges.movers)
+            .map(|_| MoverDraw {
+                at: [rng.random(), rng.random()],
+                speed: MOVER_SPEED[0] + (MOVER_SPEED[1] - MOVER_SPEED[0]) * rng.random::<f64>(),
+                heading: std::f64::consts::TAU * rng.random::<f64>(),
+            })
+            .collect();
+        Self { seed, scales, push, noise, movers }
     }
 
     /// `scenario` with this variation: scaled parameters, the push added to the scenario's own
-    /// pushes, the noise replacing the scenario's (if any is drawn).
+    /// pushes, the noise replacing the scenario's (if any is drawn), the movers added to the
+    /// planner's (a scenario without a planner has no map for them).
     pub fn apply(&self, scenario: &Scenario) -> Scenario {
         let mut s = scenario.clone();
         for (name, value) in s.params.mass_properties_mut() {
@@ -151,6 +213,10 @@ impl Variation {
         s.plant.pushes.push(self.push.clone());
         if let Some(noise) = &self.noise {
             s.plant.noise = Some(noise.clone());
+        }
+        if let Some(planner) = &mut s.planner {
+            let (map, start, footprint) = (planner.map, planner.start, planner.footprint_radius);
+            planner.movers.extend(self.movers.iter().map(|m| m.spec(&map, start, footprint)));
         }
         s
     }
@@ -180,7 +246,32 @@ mod tests {
             assert!((20.0..=40.0).contains(&force) && v.push.force[2] == 0.0);
             assert!((0.3..=0.7).contains(&v.push.height));
             assert!((1.0..=14.0).contains(&v.push.start));
-            assert!(v.noise.is_none());
+            assert!(v.noise.is_none() && v.movers.is_empty());
+        }
+    }
+
+    #[test]
+    fn movers_are_added_after_the_rest_and_start_clear_of_the_robot() {
+        let with = Ranges { movers: 3, ..Ranges::default() };
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/indoor_rrt_cone.toml");
+        let scenario = Scenario::load(std::path::Path::new(path)).unwrap();
+        for seed in 0..200 {
+            let (a, b) = (
+                Variation::draw(seed, 40.0, &with),
+                Variation::draw(seed, 40.0, &Ranges::default()),
+            );
+            assert_eq!(Variation { movers: Vec::new(), ..a.clone() }, b, "the rest is unchanged");
+            let varied = a.apply(&scenario);
+            let planner = varied.planner.as_ref().unwrap();
+            assert_eq!(planner.movers.len(), 3);
+            planner.validate().unwrap();
+            for m in &planner.movers {
+                let s = m.at(0.0, &planner.map);
+                let speed = s.velocity[0].hypot(s.velocity[1]);
+                assert!((0.3..=0.5).contains(&speed), "seed {seed}: {speed}");
+                let d = s.centre[0].hypot(s.centre[1]) - m.radius - planner.footprint_radius;
+                assert!(d >= MOVER_START_CLEARANCE, "seed {seed}: {d}");
+            }
         }
     }
 }
