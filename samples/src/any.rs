@@ -14,6 +14,9 @@ macro_rules! any_sample {
         /// boxed, so that a sample is no larger than the largest per-step one (the lockstep
         /// copies every sample it logs into the logger's queue).
         #[derive(Clone, Debug, PartialEq)]
+        // The per-step samples stay unboxed (above): the reference, with its obstacle rows and
+        // movers' discs, is the largest of them by design.
+        #[allow(clippy::large_enum_variant)]
         pub enum AnySample {
             $(#[doc = concat!("A [`", stringify!($ty), "`].")] $variant($store),)*
         }
