@@ -1,7 +1,7 @@
 //! The plant's scenario settings (the `[plant]` table of a scenario file).
 
 use crate::PlantError;
-use crate::fmu_config::{FmuConfig, deserialize_fmu};
+use crate::fmu_config::{FmuConfig, PLANT_INPUTS, PLANT_OUTPUTS, deserialize_fmu};
 use serde::{Deserialize, Serialize};
 
 /// The most RK4 steps per control period: 1000 take about 2 ms of a step, past which a finer
@@ -146,7 +146,7 @@ impl PlantConfig {
             }
         }
         if let Some(fmu) = &self.fmu {
-            fmu.validate().map_err(PlantError::Config)?;
+            fmu.validate("plant.fmu", &PLANT_INPUTS, &PLANT_OUTPUTS).map_err(PlantError::Config)?;
             // The FMU integrates itself: the built-in plant's integration and friction would
             // silently not apply to it.
             if self.substeps != 1 || self.friction != Friction::default() {

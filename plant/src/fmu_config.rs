@@ -57,39 +57,50 @@ impl FmuConfig {
             .map_or_else(|| signal.to_owned(), |(name, _)| name.clone())
     }
 
-    /// Checks that the map names plant signals, each once, and that the parameters are finite.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks the FMU of the scenario's `field` (`plant.fmu`, `controller.fmu`, ...): that the
+    /// map names signals of the component (`inputs`, `outputs`), each once, and that the
+    /// parameters are finite.
+    pub fn validate(&self, field: &str, inputs: &[&str], outputs: &[&str]) -> Result<(), String> {
         if self.path.as_os_str().is_empty() {
-            return Err("plant.fmu needs the path of the .fmu file".into());
+            return Err(format!("{field} needs the path of the .fmu file"));
         }
         let mut seen: Vec<&str> = Vec::new();
         for (name, signal) in &self.map {
-            if !PLANT_INPUTS.contains(&signal.as_str()) && !PLANT_OUTPUTS.contains(&signal.as_str())
-            {
+            if !inputs.contains(&signal.as_str()) && !outputs.contains(&signal.as_str()) {
                 return Err(format!(
-                    "plant.fmu.map.\"{name}\" = \"{signal}\" is not a plant signal (inputs {}; \
-                     outputs {})",
-                    PLANT_INPUTS.join(", "),
-                    PLANT_OUTPUTS.join(", ")
+                    "{field}.map.\"{name}\" = \"{signal}\" is not a signal of the component \
+                     (inputs {}; outputs {})",
+                    inputs.join(", "),
+                    outputs.join(", ")
                 ));
             }
             if seen.contains(&signal.as_str()) {
-                return Err(format!("plant.fmu.map names two FMU variables for `{signal}`"));
+                return Err(format!("{field}.map names two FMU variables for `{signal}`"));
             }
             seen.push(signal);
         }
         if let Some((name, value)) = self.parameters.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(format!("plant.fmu.parameters.{name} = {value} must be finite"));
+            return Err(format!("{field}.parameters.{name} = {value} must be finite"));
         }
         Ok(())
     }
 }
 
-/// `fmu = "path.fmu"` or a `[plant.fmu]` table.
-pub(crate) fn deserialize_fmu<'de, D: Deserializer<'de>>(
+/// `fmu = "path.fmu"` or a `[plant.fmu]` table (also `[controller] fmu`, `[[events]] fmu`).
+pub fn deserialize_fmu<'de, D: Deserializer<'de>>(
     deserializer: D,
 ) -> Result<Option<FmuConfig>, D::Error> {
-    deserializer.deserialize_any(FmuVisitor).map(Some)
+    FmuField::deserialize(deserializer).map(|f| Some(f.0))
+}
+
+/// An `fmu` value read as [`deserialize_fmu`] reads it: a path or a table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FmuField(pub FmuConfig);
+
+impl<'de> Deserialize<'de> for FmuField {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(FmuVisitor).map(FmuField)
+    }
 }
 
 struct FmuVisitor;
@@ -112,6 +123,7 @@ impl<'de> Visitor<'de> for FmuVisitor {
 
 #[cfg(test)]
 mod tests {
+    use super::{PLANT_INPUTS, PLANT_OUTPUTS};
     use crate::PlantConfig;
 
     fn parse(text: &str) -> Result<PlantConfig, String> {
@@ -137,7 +149,7 @@ mod tests {
         assert_eq!(table.variable_of("phi_x"), "body.roll");
         assert_eq!(table.variable_of("phi_y"), "phi_y");
         assert_eq!(table.parameters["m_a"], 5.0);
-        table.validate().unwrap();
+        table.validate("plant.fmu", &PLANT_INPUTS, &PLANT_OUTPUTS).unwrap();
     }
 
     #[test]
@@ -145,7 +157,8 @@ mod tests {
         let err = parse("[plant.fmu]\npath = \"q.fmu\"\nmapp = {}\n").unwrap_err();
         assert!(err.contains("unknown field `mapp`"), "{err}");
         let config = parse("[plant.fmu]\npath = \"q.fmu\"\nmap = { a = \"tilt\" }\n").unwrap();
-        let err = config.fmu.unwrap().validate().unwrap_err();
-        assert!(err.contains("\"tilt\" is not a plant signal"), "{err}");
+        let err =
+            config.fmu.unwrap().validate("plant.fmu", &PLANT_INPUTS, &PLANT_OUTPUTS).unwrap_err();
+        assert!(err.contains("plant.fmu.map.\"a\" = \"tilt\" is not a signal"), "{err}");
     }
 }

@@ -340,12 +340,15 @@ pub enum ControlKind {
     SwapTo = 3,
     /// List the run's processes: one `Info` event per process, then one whose text is `end`.
     List = 4,
+    /// Replace the active controller by a new process stepping the controller FMU of the
+    /// text (JSON: `{"path": "...", "map": {...}, "parameters": {...}}`).
+    SwapFmu = 5,
 }
 
 impl ControlKind {
     /// The kind whose number is `n`.
     pub fn from_u64(n: u64) -> Option<Self> {
-        [Self::Swap, Self::SwapExec, Self::SwapTo, Self::List].into_iter().find(|k| *k as u64 == n)
+        [Self::Swap, Self::SwapExec, Self::SwapTo, Self::List, Self::SwapFmu].into_iter().find(|k| *k as u64 == n)
     }
 }
 

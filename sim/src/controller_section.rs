@@ -1,14 +1,16 @@
-//! The scenario's `[controller]` table: the keys of [`ControllerConfig`] and `exec`, in one
-//! table.
+//! The scenario's `[controller]` table: the keys of [`ControllerConfig`], `exec` and `fmu`, in
+//! one table.
 //!
 //! `#[serde(flatten)]` would read the table into a buffer first, so that an unknown key passes
 //! (`deny_unknown_fields` has no effect under `flatten`) and an error inside a sub-table points
 //! at the table instead of at the mistake. Here the table is read key by key from the TOML
-//! deserializer itself: `exec` is taken aside, every other key goes to [`ControllerConfig`]'s
+//! deserializer itself: `exec` and `fmu` are taken aside, every other key goes to [`ControllerConfig`]'s
 //! own deserializer, so a typo is refused at its line and column, naming the keys there are.
 
 use crate::scenario::{ControllerSpec, ExecSpec};
 use controller::ControllerConfig;
+use plant::FmuConfig;
+use plant::fmu_config::FmuField;
 use serde::de::{self, DeserializeSeed, Deserializer, IntoDeserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -25,20 +27,26 @@ pub struct ControllerSection {
     /// `protocol`, Python package `ballbot`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exec: Option<Vec<String>>,
+    /// A controller FMU (`fmu = "path.fmu"` or a `[controller.fmu]` table, see
+    /// [`crate::fmu_controller`]), stepped in its own controller process.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<FmuConfig>,
 }
 
 impl ControllerSection {
     /// The run's first controller.
     pub fn first(&self) -> ControllerSpec {
-        match &self.exec {
-            Some(argv) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
-            None => ControllerSpec::Law(self.config.law),
+        match (&self.exec, &self.fmu) {
+            (Some(argv), _) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
+            (None, Some(fmu)) => ControllerSpec::Fmu(fmu.clone()),
+            (None, None) => ControllerSpec::Law(self.config.law),
         }
     }
 }
 
-/// The key of the table that is not [`ControllerConfig`]'s.
+/// The keys of the table that are not [`ControllerConfig`]'s.
 const EXEC: &str = "exec";
+const FMU: &str = "fmu";
 
 impl<'de> Deserialize<'de> for ControllerSection {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
@@ -46,7 +54,7 @@ impl<'de> Deserialize<'de> for ControllerSection {
     }
 }
 
-/// Reads the table: [`ControllerConfig`] from every key but `exec`.
+/// Reads the table: [`ControllerConfig`] from every key but `exec` and `fmu`.
 struct SectionVisitor;
 
 impl<'de> Visitor<'de> for SectionVisitor {
@@ -57,23 +65,31 @@ impl<'de> Visitor<'de> for SectionVisitor {
     }
 
     fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<ControllerSection, A::Error> {
-        let mut exec = None;
-        let config = ControllerConfig::deserialize(WithoutExec { map, exec: &mut exec })?;
-        Ok(ControllerSection { config, exec })
+        let mut own = Own::default();
+        let config = ControllerConfig::deserialize(WithoutExec { map, own: &mut own })?;
+        Ok(ControllerSection { config, exec: own.exec, fmu: own.fmu.map(|f| f.0) })
     }
 }
 
-/// The table as [`ControllerConfig`] sees it: a map without `exec`, which goes to `exec`.
+/// The values of `exec` and `fmu`.
+#[derive(Default)]
+struct Own {
+    exec: Option<Vec<String>>,
+    fmu: Option<FmuField>,
+}
+
+/// The table as [`ControllerConfig`] sees it: a map without `exec` and `fmu`, which go to
+/// [`Own`].
 struct WithoutExec<'a, A> {
     map: A,
-    exec: &'a mut Option<Vec<String>>,
+    own: &'a mut Own,
 }
 
 impl<'de, A: MapAccess<'de>> Deserializer<'de> for WithoutExec<'_, A> {
     type Error = A::Error;
 
     fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, A::Error> {
-        visitor.visit_map(Filtered { map: self.map, exec: self.exec, fields: &[] })
+        visitor.visit_map(Filtered { map: self.map, own: self.own, fields: &[] })
     }
 
     fn deserialize_struct<V: Visitor<'de>>(
@@ -82,7 +98,7 @@ impl<'de, A: MapAccess<'de>> Deserializer<'de> for WithoutExec<'_, A> {
         fields: &'static [&'static str],
         visitor: V,
     ) -> Result<V::Value, A::Error> {
-        visitor.visit_map(Filtered { map: self.map, exec: self.exec, fields })
+        visitor.visit_map(Filtered { map: self.map, own: self.own, fields })
     }
 
     serde::forward_to_deserialize_any! {
@@ -92,10 +108,10 @@ impl<'de, A: MapAccess<'de>> Deserializer<'de> for WithoutExec<'_, A> {
     }
 }
 
-/// The entries of the table, `exec` taken aside.
+/// The entries of the table, `exec` and `fmu` taken aside.
 struct Filtered<'a, A> {
     map: A,
-    exec: &'a mut Option<Vec<String>>,
+    own: &'a mut Own,
     /// [`ControllerConfig`]'s keys, for the message on an unknown one.
     fields: &'static [&'static str],
 }
@@ -113,7 +129,11 @@ impl<'de, A: MapAccess<'de>> MapAccess<'de> for Filtered<'_, A> {
                 None => return Ok(None),
                 Some(Key::Config(key)) => return Ok(Some(key)),
                 Some(Key::Exec(unused)) => {
-                    *self.exec = Some(self.map.next_value()?);
+                    self.own.exec = Some(self.map.next_value()?);
+                    seed = unused;
+                }
+                Some(Key::Fmu(unused)) => {
+                    self.own.fmu = Some(self.map.next_value()?);
                     seed = unused;
                 }
             }
@@ -125,10 +145,12 @@ impl<'de, A: MapAccess<'de>> MapAccess<'de> for Filtered<'_, A> {
     }
 }
 
-/// A key of the table: one of [`ControllerConfig`]'s, or `exec` (with the seed it did not use).
+/// A key of the table: one of [`ControllerConfig`]'s, or `exec` or `fmu` (with the seed it did
+/// not use).
 enum Key<K, V> {
     Config(V),
     Exec(K),
+    Fmu(K),
 }
 
 /// Reads a key inside the TOML deserializer's own key, so that an error about it carries the
@@ -157,9 +179,12 @@ impl<'de, K: DeserializeSeed<'de>> Visitor<'de> for KeySeed<K> {
         if key == EXEC {
             return Ok(Key::Exec(self.seed));
         }
+        if key == FMU {
+            return Ok(Key::Fmu(self.seed));
+        }
         if !self.fields.is_empty() && !self.fields.contains(&key) {
             let expected: Vec<String> =
-                self.fields.iter().chain([&EXEC]).map(|f| format!("`{f}`")).collect();
+                self.fields.iter().chain([&EXEC, &FMU]).map(|f| format!("`{f}`")).collect();
             return Err(E::custom(format!(
                 "unknown field `{key}`, expected one of {}",
                 expected.join(", ")
@@ -203,6 +228,21 @@ mod tests {
         let err = parse(text).unwrap_err();
         assert_eq!(&text[err.span().unwrap()], "thta_max");
         assert!(err.message().starts_with("unknown field `thta_max`, expected one of `law`"));
-        assert!(err.message().ends_with("`yaw`, `exec`"), "{}", err.message());
+        assert!(err.message().ends_with("`yaw`, `exec`, `fmu`"), "{}", err.message());
+    }
+
+    #[test]
+    fn fmu_is_a_path_or_a_table_beside_the_config_keys() {
+        let short = parse("[controller]\nfmu = \"c.fmu\"\nlaw = \"pd-eso\"\n").unwrap();
+        assert_eq!(short.fmu.unwrap().path.to_str(), Some("c.fmu"));
+        assert_eq!(short.config.law, Law::PdEso);
+        let table = parse(
+            "[controller]\ntheta_max = 0.2\n[controller.fmu]\npath = \"d.fmu\"\n\
+             [controller.fmu.map]\n\"u.roll\" = \"phi_x\"\n[controller.fmu.parameters]\nk = 2.0\n",
+        )
+        .unwrap();
+        let fmu = table.fmu.unwrap();
+        assert_eq!((fmu.variable_of("phi_x").as_str(), fmu.parameters["k"]), ("u.roll", 2.0));
+        assert_eq!(table.config.theta_max, 0.2);
     }
 }

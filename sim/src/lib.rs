@@ -14,6 +14,7 @@ pub mod arbiter;
 pub mod controller_section;
 pub mod decision;
 pub mod faults;
+pub mod fmu_controller;
 pub mod gate;
 pub mod lockstep;
 pub mod metrics;

@@ -7,10 +7,10 @@
 //! [params]        # Table 1 overrides (model::Params)
 //! [plant]         # plant::PlantConfig
 //! [estimator]     # estimator::EstimatorConfig
-//! [controller]    # controller::ControllerConfig, or exec = [...]: an external controller
+//! [controller]    # controller::ControllerConfig, or exec = [...] / fmu = "c.fmu": an external one
 //! [planner]       # planner::PlannerConfig; without it the reference holds the start pose
 //! [timing]        # deadlines and the policy on a miss
-//! [[events]]      # scheduled controller swaps (to a law, or to an exec controller)
+//! [[events]]      # scheduled controller swaps (to a law, an exec controller or an FMU)
 //! ```
 
 pub use crate::controller_section::ControllerSection;
@@ -19,6 +19,8 @@ use controller::safety::TiltFilter;
 use controller::{ControlError, Controller, ControllerConfig, Law};
 use estimator::{Estimator, EstimatorConfig};
 use model::Params;
+use plant::fmu_config::deserialize_fmu;
+pub use plant::FmuConfig;
 use plant::PlantConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -70,6 +72,8 @@ pub enum ControllerSpec {
     Law(Law),
     /// An external program.
     Exec(ExecSpec),
+    /// A controller FMU (`ballbot node controller --fmu ...`, see [`crate::fmu_controller`]).
+    Fmu(FmuConfig),
 }
 
 impl ControllerSpec {
@@ -78,6 +82,7 @@ impl ControllerSpec {
         match self {
             ControllerSpec::Law(law) => law.name().to_owned(),
             ControllerSpec::Exec(exec) => exec.argv.join(" "),
+            ControllerSpec::Fmu(fmu) => format!("fmu {}", fmu.path.display()),
         }
     }
 
@@ -85,7 +90,7 @@ impl ControllerSpec {
     pub fn law(&self) -> Option<Law> {
         match self {
             ControllerSpec::Law(law) => Some(*law),
-            ControllerSpec::Exec(_) => None,
+            ControllerSpec::Exec(_) | ControllerSpec::Fmu(_) => None,
         }
     }
 }
@@ -152,8 +157,8 @@ impl Default for TimingConfig {
     }
 }
 
-/// A controller swap at a scheduled time: to a built-in law (`controller`) or to an external
-/// controller (`exec`), exactly one of them.
+/// A controller swap at a scheduled time: to a built-in law (`controller`), an external
+/// controller (`exec`) or a controller FMU (`fmu`), exactly one of them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScheduledSwap {
@@ -165,15 +170,23 @@ pub struct ScheduledSwap {
     /// The command line of an external controller (as `[controller] exec`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exec: Option<Vec<String>>,
+    /// A controller FMU (as `[controller] fmu`: a path or a table).
+    #[serde(
+        default,
+        deserialize_with = "deserialize_fmu",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub fmu: Option<FmuConfig>,
 }
 
 impl ScheduledSwap {
-    /// The controller it swaps to (validated: exactly one of `controller` and `exec`).
+    /// The controller it swaps to (validated: exactly one of `controller`, `exec`, `fmu`).
     pub fn spec(&self) -> ControllerSpec {
-        match (&self.controller, &self.exec) {
-            (_, Some(argv)) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
-            (Some(law), None) => ControllerSpec::Law(*law),
-            (None, None) => ControllerSpec::Law(Law::default()),
+        match (&self.controller, &self.exec, &self.fmu) {
+            (_, Some(argv), _) => ControllerSpec::Exec(ExecSpec { argv: argv.clone(), cwd: None }),
+            (_, None, Some(fmu)) => ControllerSpec::Fmu(fmu.clone()),
+            (Some(law), None, None) => ControllerSpec::Law(*law),
+            (None, None, None) => ControllerSpec::Law(Law::default()),
         }
     }
 }
@@ -267,6 +280,12 @@ impl Scenario {
         self.controller.config.validate().map_err(|e| format!("controller: {e}"))?;
         self.safety.validate().map_err(|e| e.to_string())?;
         validate_exec("controller.exec", self.controller.exec.as_deref())?;
+        if let Some(fmu) = &self.controller.fmu {
+            if self.controller.exec.is_some() {
+                return Err("controller: set one of `exec` and `fmu`, not both".into());
+            }
+            crate::fmu_controller::validate("controller.fmu", fmu)?;
+        }
         if let Some(planner) = &self.planner {
             planner.validate().map_err(|e| format!("planner: {e}"))?;
         }
@@ -274,10 +293,16 @@ impl Scenario {
             if !(swap.at.is_finite() && swap.at >= 0.0 && swap.at < self.duration_s) {
                 return Err(format!("events[{i}].at = {} must lie in [0, duration_s)", swap.at));
             }
-            if swap.controller.is_some() == swap.exec.is_some() {
-                return Err(format!("events[{i}] needs exactly one of `controller` and `exec`"));
+            let set = [swap.controller.is_some(), swap.exec.is_some(), swap.fmu.is_some()];
+            if set.iter().filter(|&&s| s).count() != 1 {
+                return Err(format!(
+                    "events[{i}] needs exactly one of `controller`, `exec` and `fmu`"
+                ));
             }
             validate_exec(&format!("events[{i}].exec"), swap.exec.as_deref())?;
+            if let Some(fmu) = &swap.fmu {
+                crate::fmu_controller::validate(&format!("events[{i}].fmu"), fmu)?;
+            }
         }
         for (i, fault) in self.faults.iter().enumerate() {
             fault.validate(i)?;
@@ -295,7 +320,7 @@ impl Scenario {
         Estimator::new(&self.params, &self.estimator, period)
             .map_err(|e| format!("control_period_s = {period}: estimator: {e}"))?;
         let mut laws = Vec::new();
-        if self.controller.exec.is_none() {
+        if self.controller.first().law().is_some() {
             laws.push(("controller.law".to_owned(), self.controller.config.law));
         }
         for (i, swap) in self.events.iter().enumerate() {
@@ -322,7 +347,7 @@ impl Scenario {
         Ok(())
     }
 
-    /// The first external controller of the scenario (`[controller] exec` or an
+    /// The first external controller of the scenario (`[controller] exec` or `fmu`, or an
     /// `[[events]]` swap's), if it has one: such a run needs separate processes.
     pub fn external_controller(&self) -> Option<String> {
         std::iter::once(self.controller.first())

@@ -30,6 +30,7 @@
 //! idle commands, and an instance that replaces another takes over at its first active step
 //! from that step's estimate, reference and applied torque, as the in-process runner's swap does.
 
+use crate::fmi_import::controller::FmuController;
 use crate::fmi_import::plant::FmuPlantStage;
 use anyhow::{Context, Result, bail};
 use bus::samples::{
@@ -73,8 +74,12 @@ pub struct NodeArgs {
     #[arg(long)]
     pub instance: InstanceId,
     /// Controller law (controller role only; the scenario's when absent).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "fmu")]
     pub law: Option<String>,
+    /// A controller FMU's settings as JSON (`plant::FmuConfig`: `path`, `map`, `parameters`;
+    /// controller role only).
+    #[arg(long)]
+    pub fmu: Option<String>,
     /// Replay the catch-up history on stdin before joining (plant: ticks, estimator:
     /// measurements of every earlier step; see `catch_up`).
     #[arg(long, hide = true)]
@@ -306,6 +311,21 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             let bus = open()?;
             let mut node = PlannerNode { stage, active: None, faults };
             run_ahead(&bus, &mut node, PLANNER_LEAD, PLANNER_POLL)?
+        }
+        Role::Controller if args.fmu.is_some() => {
+            let text = args.fmu.as_deref().unwrap_or_default();
+            let config: plant::FmuConfig =
+                serde_json::from_str(text).with_context(|| format!("--fmu {text}"))?;
+            let mut controller = FmuController::new(&config)?;
+            let join = Join {
+                run: run_id.clone(),
+                instance: args.instance,
+                cpu: args.cpu,
+                describe: format!("fmu {}", config.path.display()),
+                protocol_version: PROTOCOL_VERSION,
+                spawned: true,
+            };
+            protocol::serve(&mut controller, &join)?
         }
         Role::Controller => {
             let law = match &args.law {

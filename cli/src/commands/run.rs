@@ -211,8 +211,9 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
     {
         return Err(RunError::ExternalController(command).into());
     }
-    // An FMU plant the lockstep cannot step is refused before any process starts.
+    // An FMU plant or controller the lockstep cannot step is refused before any process starts.
     crate::fmi_import::plant::check(&scenario)?;
+    crate::fmi_import::controller::check(&scenario)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let scenario_text = std::fs::read_to_string(&args.scenario)?;

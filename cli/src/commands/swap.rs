@@ -1,5 +1,5 @@
-//! `ballbot swap <run-id> --controller <law> | --exec <command> | --to <instance>`: asks a
-//! live run's supervisor, from another terminal, to hot-swap its controller, and waits until
+//! `ballbot swap <run-id> --controller <law> | --exec <command> | --fmu <file> | --to <instance>`:
+//! asks a live run's supervisor, from another terminal, to hot-swap its controller, and waits until
 //! the new one is active. `ballbot ps <run-id>` lists the run's processes.
 //!
 //! A request is a [`ControlRequest`] on the run's `control` topic; the supervisor answers with
@@ -9,13 +9,14 @@
 use anyhow::{Context, Result, bail};
 use bus::samples::{ControlKind, ControlRequest, Event, EventKind, Header, InstanceId};
 use bus::{Bus, Publisher, RunId, Subscriber, Wake, with_waiter};
-use sim::scenario::ExecSpec;
+use sim::scenario::{ExecSpec, FmuConfig};
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use supervisor::role::parse_law;
 
 /// Arguments of `ballbot swap`.
 #[derive(Debug, Clone, clap::Args)]
-#[command(group(clap::ArgGroup::new("to_what").required(true).args(["controller", "exec", "to"])))]
+#[command(group(clap::ArgGroup::new("to_what").required(true).args(["controller", "exec", "fmu", "to"])))]
 pub struct SwapArgs {
     /// The run's id (printed by `ballbot run` at start).
     pub run_id: String,
@@ -26,6 +27,10 @@ pub struct SwapArgs {
     /// supervisor in this directory.
     #[arg(long)]
     pub exec: Option<String>,
+    /// A controller FMU (FMI 3.0 Co-Simulation, see the README), stepped by a new controller
+    /// process; checked here before the request goes out.
+    #[arg(long)]
+    pub fmu: Option<PathBuf>,
     /// The instance id of an attached standby controller (see `ballbot ps`).
     #[arg(long)]
     pub to: Option<u64>,
@@ -122,14 +127,17 @@ impl Client {
 
 /// Runs `ballbot swap`; returns the text of the supervisor's `Swap` event.
 pub fn run(args: &SwapArgs) -> Result<String> {
-    let (kind, text) = match (&args.controller, &args.exec, args.to) {
-        (Some(law), _, _) => {
+    let (kind, text) = match (&args.controller, &args.exec, &args.fmu, args.to) {
+        (Some(law), ..) => {
             parse_law(law)?;
             (ControlKind::Swap, law.clone())
         }
-        (_, Some(command), _) => (ControlKind::SwapExec, exec_request(command)?),
-        (_, _, Some(instance)) => (ControlKind::SwapTo, instance.to_string()),
-        (None, None, None) => bail!("say what to swap to: --controller, --exec or --to"),
+        (_, Some(command), ..) => (ControlKind::SwapExec, exec_request(command)?),
+        (_, _, Some(fmu), _) => (ControlKind::SwapFmu, fmu_request(fmu)?),
+        (.., Some(instance)) => (ControlKind::SwapTo, instance.to_string()),
+        (None, None, None, None) => {
+            bail!("say what to swap to: --controller, --exec, --fmu or --to")
+        }
     };
     let client = Client::open(&args.run_id, "swap")?;
     client.request(kind, &text)?;
@@ -164,6 +172,15 @@ fn exec_request(command: &str) -> Result<String> {
     }
     let cwd = std::env::current_dir().context("reading the current directory")?;
     Ok(serde_json::to_string(&ExecSpec { argv, cwd: Some(cwd) })?)
+}
+
+/// The JSON of an FMU swap: the FMU's absolute path, once it has passed the checks a run's
+/// controller FMU passes.
+fn fmu_request(fmu: &Path) -> Result<String> {
+    let path = std::path::absolute(fmu).with_context(|| format!("--fmu {}", fmu.display()))?;
+    let config = FmuConfig { path, ..FmuConfig::default() };
+    crate::fmi_import::controller::check_one(&config)?;
+    Ok(serde_json::to_string(&config)?)
 }
 
 /// Runs `ballbot ps`: prints the run's processes as a table; returns its lines.

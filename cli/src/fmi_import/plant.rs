@@ -5,15 +5,13 @@
 //! state exactly as the built-in plant stage makes them (same sensor, same disturbance terms of
 //! the scenario's model), so the exported plant FMU gives the native plant's samples bit for bit.
 
-use super::archive::{Steppable, Unpacked, binary_entry};
+use super::archive::Steppable;
+use super::instance::Instance;
 use super::variables::{Use, find, resolve};
-use super::{crash, python};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use bus::samples::{InstanceId, Measurement, PlantTruth, Tick};
-use fmi_rs::fmi3::FMU3;
-use fmi_rs::fmi3::log::Logger;
-use fmi_rs::fmi3::types::{fmi3Status, fmi3ValueReference};
+use fmi_rs::fmi3::types::fmi3ValueReference;
 use model::eom::{Dynamics, State};
 use model::omega::omega;
 use nalgebra::{Matrix3, Vector3, Vector5};
@@ -21,8 +19,7 @@ use plant::fmu_config::{PLANT_INPUTS, PLANT_OUTPUTS};
 use plant::{FmuConfig, PlantConfig, PlantError, Sensor};
 use sim::Scenario;
 use sim::stages::{StageError, TrueState, header, truth};
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::Path;
 
 /// The value references of the plant's signals in an FMU.
 #[derive(Clone, Debug)]
@@ -99,21 +96,9 @@ pub fn check(scenario: &Scenario) -> Result<()> {
     Ok(())
 }
 
-/// Writes the FMU's log messages to stderr, naming the FMU.
-struct StderrLogger(PathBuf);
-
-impl Logger for StderrLogger {
-    fn log_call(&self, _status: fmi3Status, _message: &str) {}
-
-    fn log_message(&self, status: fmi3Status, category: &str, message: &str) {
-        eprintln!("FMU {} [{status:?}] {category}: {message}", self.0.display());
-    }
-}
-
 /// The plant stage around an FMU (see the module documentation).
 pub struct FmuPlantStage {
-    fmu: PathBuf,
-    instance: Arc<FMU3>,
+    instance: Instance,
     variables: PlantVariables,
     /// The scenario's model: `Omega` (Eq. 13) and the truth's disturbance terms.
     dynamics: Dynamics,
@@ -126,8 +111,6 @@ pub struct FmuPlantStage {
     state: State,
     tau: Vector3<f64>,
     push: Vector3<f64>,
-    /// Kept until the instance is gone (its binary and resources live there).
-    _unpacked: Unpacked,
 }
 
 impl FmuPlantStage {
@@ -138,29 +121,10 @@ impl FmuPlantStage {
         };
         let fmu = Steppable::check(&config.path)?;
         let variables = PlantVariables::resolve(&fmu, config, &scenario.plant)?;
-        let name = config.path.clone();
-        let unpacked = Unpacked::new(&name)?;
-        let binary = unpacked.dir().join(binary_entry(&fmu.model_identifier));
-        let library = python::load_binary(&binary, &name)?;
-        crash::watch(&name);
-        let resources = unpacked.dir().join("resources");
-        let instance = FMU3::instantiateCoSimulation(
-            Box::new(library),
-            resources.is_dir().then_some(resources.as_path()),
-            &fmu.model.modelName,
-            &fmu.model.instantiationToken,
-            false,
-            true,
-            false,
-            false,
-            Arc::new(StderrLogger(name.clone())),
-            false,
-            None,
-        )
-        .with_context(|| format!("the FMU {}: fmi3InstantiateCoSimulation", name.display()))?;
-        let stage = Self {
-            fmu: name,
-            instance,
+        let values: Vec<_> =
+            variables.parameters.iter().chain(&variables.start).copied().collect();
+        let mut stage = Self {
+            instance: Instance::new(&fmu, &values)?,
             dynamics: Dynamics::new(&scenario.params),
             omega: omega(&scenario.params),
             config: scenario.plant.clone(),
@@ -171,40 +135,14 @@ impl FmuPlantStage {
             tau: Vector3::zeros(),
             push: Vector3::zeros(),
             variables,
-            _unpacked: unpacked,
         };
-        stage.initialise()
-    }
-
-    fn status(&self, status: fmi3Status, call: &str) -> Result<(), String> {
-        match status {
-            fmi3Status::Ok | fmi3Status::Warning => Ok(()),
-            other => Err(format!("the FMU {} returned {other:?} from {call}", self.fmu.display())),
-        }
-    }
-
-    fn set(&self, values: &[(fmi3ValueReference, f64)], call: &str) -> Result<(), String> {
-        let (refs, values): (Vec<_>, Vec<_>) = values.iter().copied().unzip();
-        self.status(self.instance.setFloat64(&refs, &values), call)
-    }
-
-    fn initialise(mut self) -> Result<Self> {
-        let v = &self.variables;
-        let values: Vec<_> = v.parameters.iter().chain(&v.start).copied().collect();
-        self.set(&values, "fmi3SetFloat64 (parameters and start values)")
-            .map_err(anyhow::Error::msg)?;
-        let status = self.instance.enterInitializationMode(None, 0.0, None);
-        self.status(status, "fmi3EnterInitializationMode").map_err(anyhow::Error::msg)?;
-        let status = self.instance.exitInitializationMode();
-        self.status(status, "fmi3ExitInitializationMode").map_err(anyhow::Error::msg)?;
-        self.read_state().map_err(anyhow::Error::msg)?;
-        Ok(self)
+        stage.read_state().map_err(anyhow::Error::msg)?;
+        Ok(stage)
     }
 
     fn read_state(&mut self) -> Result<(), String> {
         let mut x = [0.0; 10];
-        let status = self.instance.getFloat64(&self.variables.state, &mut x);
-        self.status(status, "fmi3GetFloat64 (the state)")?;
+        self.instance.get(&self.variables.state, &mut x, "fmi3GetFloat64 (the state)")?;
         self.state =
             State { q: Vector5::from_fn(|i, _| x[i]), dq: Vector5::from_fn(|i, _| x[i + 5]) };
         Ok(())
@@ -215,10 +153,7 @@ impl FmuPlantStage {
             return Ok(self.dynamics.energy(&self.state));
         };
         let mut energy = [0.0];
-        self.status(
-            self.instance.getFloat64(&[reference], &mut energy),
-            "fmi3GetFloat64 (energy)",
-        )?;
+        self.instance.get(&[reference], &mut energy, "fmi3GetFloat64 (energy)")?;
         Ok(energy[0])
     }
 
@@ -236,31 +171,13 @@ impl FmuPlantStage {
             let force = self.config.push_force_at(t0);
             inputs.extend(push.iter().copied().zip(force.iter().copied()));
         }
-        self.set(&inputs, "fmi3SetFloat64 (inputs)").map_err(fail)?;
-        let (mut event, mut terminate, mut early, mut last) = (false, false, false, 0.0);
-        let status = crash::inside(k, || {
-            self.instance.doStep(
-                t0,
-                self.period,
-                true,
-                &mut event,
-                &mut terminate,
-                &mut early,
-                &mut last,
-            )
-        });
-        self.status(status, &format!("fmi3DoStep at step {k} (t = {t0} s)")).map_err(fail)?;
-        if terminate {
-            return Err(fail(format!(
-                "the FMU {} asked to terminate the simulation at step {k}",
-                self.fmu.display()
-            )));
-        }
+        self.instance.set(&inputs, "fmi3SetFloat64 (inputs)").map_err(fail)?;
+        self.instance.do_step(k, t0, self.period).map_err(fail)?;
         self.read_state().map_err(fail)?;
         if self.state.q.iter().chain(self.state.dq.iter()).any(|v| !v.is_finite()) {
             return Err(fail(format!(
                 "the FMU {}'s state is not finite at step {k}",
-                self.fmu.display()
+                self.fmu().display()
             )));
         }
         self.step += 1;
@@ -290,13 +207,6 @@ impl FmuPlantStage {
 
     /// The FMU file.
     pub fn fmu(&self) -> &Path {
-        &self.fmu
-    }
-}
-
-impl Drop for FmuPlantStage {
-    fn drop(&mut self) {
-        // The instance is freed with the last reference to it; terminate first, as FMI asks.
-        let _ = self.instance.terminate();
+        self.instance.fmu()
     }
 }

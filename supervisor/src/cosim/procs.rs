@@ -97,13 +97,13 @@ impl Procs {
         Self { launcher, procs: Vec::new(), restarts: Vec::new(), max_restarts }
     }
 
-    /// Starts `ballbot node <role>` as `instance`, with `law` for a controller and `catch_up`
-    /// written to its stdin (see `catch_up`).
+    /// Starts `ballbot node <role>` as `instance`, with the `controller` arguments (`--law ...`,
+    /// `--fmu ...`) and `catch_up` written to its stdin (see `catch_up`).
     pub fn spawn(
         &mut self,
         role: Role,
         instance: InstanceId,
-        law: Option<&str>,
+        controller: &[&str],
         catch_up: Option<History>,
     ) -> Result<()> {
         let l = &self.launcher;
@@ -117,9 +117,7 @@ impl Procs {
         if let Some(page) = bus::bells::created_page(&l.run) {
             command.env(bus::bells::PAGE_ENV, page);
         }
-        if let Some(law) = law {
-            command.args(["--law", law]);
-        }
+        command.args(controller);
         if let Some(history) = &catch_up {
             command.arg("--catch-up");
             if history.last_is_live {

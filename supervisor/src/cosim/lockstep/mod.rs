@@ -170,7 +170,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     /// Starts the four component processes of `scenario`.
     pub fn spawn_initial(procs: &mut Procs, scenario: &Scenario) -> Result<()> {
         for role in [Role::Plant, Role::Estimator, Role::Planner] {
-            procs.spawn(role, fixed_instance(role), None, None)?;
+            procs.spawn(role, fixed_instance(role), &[], None)?;
         }
         spawn_controller(procs, InstanceId::FIRST_CONTROLLER, &scenario.controller.first())
     }
@@ -464,12 +464,16 @@ fn missing(slots: &StepSlots) -> Vec<&'static str> {
     .collect()
 }
 
-/// Starts controller `id` as `spec` says: `ballbot node controller --law ...` or the external
-/// program.
+/// Starts controller `id` as `spec` says: `ballbot node controller --law ...`, the external
+/// program or `ballbot node controller --fmu <its settings as JSON>`.
 fn spawn_controller(procs: &mut Procs, id: InstanceId, spec: &ControllerSpec) -> Result<()> {
     match spec {
-        ControllerSpec::Law(law) => procs.spawn(Role::Controller, id, Some(law.name()), None),
+        ControllerSpec::Law(law) => procs.spawn(Role::Controller, id, &["--law", law.name()], None),
         ControllerSpec::Exec(exec) => procs.spawn_exec(id, exec),
+        ControllerSpec::Fmu(fmu) => {
+            let config = serde_json::to_string(fmu)?;
+            procs.spawn(Role::Controller, id, &["--fmu", &config], None)
+        }
     }
 }
 

@@ -224,13 +224,13 @@ impl<S: SampleSink> Supervisor<'_, S> {
                 // step is decided by the supervisor.
                 self.go_out = None;
                 let history = catch_up::History::replay(&history);
-                self.procs.spawn(role, InstanceId::PLANT, None, Some(history))
+                self.procs.spawn(role, InstanceId::PLANT, &[], Some(history))
             }
             Role::Estimator => {
                 let history = self.estimator_history()?;
-                self.procs.spawn(role, InstanceId::ESTIMATOR, None, Some(history))
+                self.procs.spawn(role, InstanceId::ESTIMATOR, &[], Some(history))
             }
-            Role::Planner => self.procs.spawn(role, InstanceId::PLANNER, None, None),
+            Role::Planner => self.procs.spawn(role, InstanceId::PLANNER, &[], None),
             Role::Controller => {
                 let pending = self.controllers.drop_pending(exit.instance);
                 let (spec, due, why) = match pending {

@@ -15,7 +15,7 @@ use bus::samples::{
 };
 use sim::InstanceId;
 use sim::lockstep::{SampleSink, event};
-use sim::scenario::{ControllerSpec, ExecSpec};
+use sim::scenario::{ControllerSpec, ExecSpec, FmuConfig};
 use std::time::Instant;
 
 impl<S: SampleSink> Supervisor<'_, S> {
@@ -144,6 +144,9 @@ impl<S: SampleSink> Supervisor<'_, S> {
             Some(ControlKind::SwapExec) => serde_json::from_str::<ExecSpec>(request.text())
                 .map(ControllerSpec::Exec)
                 .map_err(|e| anyhow!("malformed exec request: {e}")),
+            Some(ControlKind::SwapFmu) => serde_json::from_str::<FmuConfig>(request.text())
+                .map(ControllerSpec::Fmu)
+                .map_err(|e| anyhow!("malformed fmu request: {e}")),
             Some(ControlKind::SwapTo) => return self.swap_to_standby(request.text(), why),
             Some(ControlKind::List) | None => Err(anyhow!("unknown request kind {}", request.kind)),
         };
