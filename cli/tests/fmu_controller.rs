@@ -1,8 +1,8 @@
 //! Issue 28, "Show": a controller FMU built with pythonfmu3 (PD-ESO in Python,
 //! tests/fmu/pd_eso_fmu.py) in the lockstep follows the built-in `pd-eso` to 1e-9 on scenario 1,
 //! as the run's controller (`[controller.fmu]` with parameters) and swapped into a live run
-//! with `ballbot swap --fmu`; a controller FMU without the torque outputs is refused before
-//! start.
+//! with `ballbot swap --fmu`; a controller FMU whose variables do not fit (an output named
+//! after an input signal) is refused before start.
 
 mod cosim_common;
 
@@ -170,7 +170,7 @@ fn a_pythonfmu3_pd_eso_swapped_in_live_follows_the_built_in_law() {
     let swaps = log.events_of(EventKind::Swap);
     assert_eq!(swaps.len(), 1, "{swaps:?}");
     let k = swaps[0].0;
-    assert!(swaps[0].3.contains("PdEsoFmu.fmu"), "{swaps:?}");
+    assert!(swaps[0].3.contains("(fmu /"), "{swaps:?}");
     assert!(k > 0 && k < 6000, "swapped during the run: {swaps:?}");
 
     // The same swap, scripted at step k, to the built-in law in one process.
@@ -188,7 +188,7 @@ fn a_pythonfmu3_pd_eso_swapped_in_live_follows_the_built_in_law() {
 }
 
 #[test]
-fn a_controller_fmu_without_torque_outputs_is_refused_before_start() {
+fn a_controller_fmu_whose_variables_do_not_fit_is_refused_before_start() {
     let dir = TestDir::new("fmu-controller-refused");
     if !have_pythonfmu3() {
         return;
@@ -202,7 +202,7 @@ fn a_controller_fmu_without_torque_outputs_is_refused_before_start() {
     let refused = run_scenario(&scenario, &out, &[]);
     assert_eq!(refused.status.code(), Some(2), "{}", refused.stderr);
     assert!(
-        refused.stderr.contains("has no variable `tau_x` for `tau_x`"),
+        refused.stderr.contains("Gain.fmu's variable `y` (for `y`) is Output, not an input"),
         "{}",
         refused.stderr
     );

@@ -348,7 +348,9 @@ pub enum ControlKind {
 impl ControlKind {
     /// The kind whose number is `n`.
     pub fn from_u64(n: u64) -> Option<Self> {
-        [Self::Swap, Self::SwapExec, Self::SwapTo, Self::List, Self::SwapFmu].into_iter().find(|k| *k as u64 == n)
+        [Self::Swap, Self::SwapExec, Self::SwapTo, Self::List, Self::SwapFmu]
+            .into_iter()
+            .find(|k| *k as u64 == n)
     }
 }
 

@@ -19,9 +19,9 @@ use controller::safety::TiltFilter;
 use controller::{ControlError, Controller, ControllerConfig, Law};
 use estimator::{Estimator, EstimatorConfig};
 use model::Params;
-use plant::fmu_config::deserialize_fmu;
 pub use plant::FmuConfig;
 use plant::PlantConfig;
+use plant::fmu_config::deserialize_fmu;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

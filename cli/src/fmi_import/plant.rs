@@ -121,8 +121,7 @@ impl FmuPlantStage {
         };
         let fmu = Steppable::check(&config.path)?;
         let variables = PlantVariables::resolve(&fmu, config, &scenario.plant)?;
-        let values: Vec<_> =
-            variables.parameters.iter().chain(&variables.start).copied().collect();
+        let values: Vec<_> = variables.parameters.iter().chain(&variables.start).copied().collect();
         let mut stage = Self {
             instance: Instance::new(&fmu, &values)?,
             dynamics: Dynamics::new(&scenario.params),
