@@ -146,20 +146,8 @@ fn a_pythonfmu3_pd_eso_swapped_in_live_follows_the_built_in_law() {
     });
     let out = dir.join("out");
     let run_id = format!("fmu-swap-{}", std::process::id());
-    let mut live = Live::start(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "--duration",
-        "6",
-        "--realtime",
-        "2",
-        "--rerun",
-        "off",
-        "--out",
-        out.to_str().unwrap(),
-        "--run-id",
-        &run_id,
-    ]);
+    let mut live =
+        Live::run(&scenario, &out, &["--duration", "6", "--realtime", "2", "--run-id", &run_id]);
     live.wait_for("all components ready", Duration::from_secs(60));
     std::thread::sleep(Duration::from_millis(500));
     let swap = run(&["swap", &run_id, "--fmu", fmu.to_str().unwrap()]);
