@@ -1,7 +1,7 @@
 //! Issue 28, "Show": a controller FMU built with pythonfmu3 (PD-ESO in Python,
 //! tests/fmu/pd_eso_fmu.py) in the lockstep follows the built-in `pd-eso` to 1e-9 on scenario 1,
 //! as the run's controller (`[controller.fmu]` with parameters) and swapped into a live run
-//! with `ballbot swap --fmu`; a controller FMU whose variables do not fit (an output named
+//! with `ballbot swap --fmu` or by a scripted `[[events]] fmu`; a controller FMU whose variables do not fit (an output named
 //! after an input signal) is refused before start.
 
 mod cosim_common;
@@ -65,6 +65,14 @@ fn yaw_parameters() -> toml::Table {
     table
 }
 
+/// The `fmu` table of a scenario: the FMU at `path` with the yaw design as its parameters.
+fn designed_fmu(path: &Path) -> toml::Table {
+    let mut table = toml::Table::new();
+    table.insert("path".into(), path.to_str().unwrap().into());
+    table.insert("parameters".into(), yaw_parameters().into());
+    table
+}
+
 /// The largest difference of any value of `topic` between two logs (same steps and senders).
 fn difference(a: &Log, b: &Log, topic: &str) -> f64 {
     let (x, y) = (a.of(topic), b.of(topic));
@@ -101,10 +109,7 @@ fn a_pythonfmu3_pd_eso_as_the_runs_controller_follows_the_built_in_law() {
     let dir = TestDir::new("fmu-controller");
     let Some(fmu) = pd_eso_fmu(&dir) else { return };
     let scenario = scenario_variant(&dir, "fmu.toml", "rest_to_rest", |t| {
-        let mut table = toml::Table::new();
-        table.insert("path".into(), fmu.to_str().unwrap().into());
-        table.insert("parameters".into(), yaw_parameters().into());
-        set(t, "controller", "fmu", table);
+        set(t, "controller", "fmu", designed_fmu(&fmu));
         set(t, "timing", "step_deadline_ms", 1000.0);
     });
     let (own, builtin) = (dir.join("own"), dir.join("builtin"));
@@ -161,18 +166,47 @@ fn a_pythonfmu3_pd_eso_swapped_in_live_follows_the_built_in_law() {
     assert!(swaps[0].3.contains("(fmu /"), "{swaps:?}");
     assert!(k > 0 && k < 6000, "swapped during the run: {swaps:?}");
 
-    // The same swap, scripted at step k, to the built-in law in one process.
-    let inproc = scenario_variant(&dir, "scripted.toml", "rest_to_rest", |t| {
+    follows(&log, &swapped_to_pd_eso_at(&dir, k, 6), &format!("swap --fmu at step {k}"));
+}
+
+/// The log of scenario 1 run in one process for `duration` s with a scripted swap to the
+/// built-in `pd-eso` landing at step `k`.
+fn swapped_to_pd_eso_at(dir: &TestDir, k: u64, duration: u32) -> Log {
+    let inproc = scenario_variant(dir, "scripted.toml", "rest_to_rest", |t| {
         let mut swap = toml::Table::new();
         swap.insert("at".into(), (k as f64 * 1e-3).into());
         swap.insert("controller".into(), "pd-eso".into());
         t.insert("events".into(), toml::Value::Array(vec![toml::Value::Table(swap)]));
     });
     let builtin = dir.join("builtin");
-    run_scenario(&inproc, &builtin, &["--in-process", "--duration", "6"]).assert_ok("in process");
+    let extra = ["--in-process", "--duration", &duration.to_string()];
+    run_scenario(&inproc, &builtin, &extra).assert_ok("in process");
     let b = Log::read(&builtin.join("run.mcap"));
     assert_eq!(b.events_of(EventKind::Swap)[0].0, k, "the scripted swap lands at step {k}");
-    follows(&log, &b, &format!("swap --fmu at step {k}"));
+    b
+}
+
+#[test]
+fn a_scripted_swap_to_a_pythonfmu3_pd_eso_follows_the_built_in_law() {
+    let _turn = serial();
+    let dir = TestDir::new("fmu-controller-event");
+    let Some(fmu) = pd_eso_fmu(&dir) else { return };
+    let scenario = scenario_variant(&dir, "event.toml", "rest_to_rest", |t| {
+        let mut swap = toml::Table::new();
+        swap.insert("at".into(), 1.0.into());
+        swap.insert("fmu".into(), designed_fmu(&fmu).into());
+        t.insert("events".into(), toml::Value::Array(vec![toml::Value::Table(swap)]));
+        set(t, "timing", "step_deadline_ms", 1000.0);
+    });
+    let out = dir.join("out");
+    run_scenario(&scenario, &out, &["--duration", "3"]).assert_ok("[[events]] fmu");
+    let log = Log::read(&out.join("run.mcap"));
+    let swaps = log.events_of(EventKind::Swap);
+    assert_eq!(swaps.len(), 1, "{swaps:?}");
+    let k = swaps[0].0;
+    assert!(swaps[0].3.contains("(fmu /"), "{swaps:?}");
+    assert!((1000..3000).contains(&k), "the FMU takes over after its event at 1 s: {swaps:?}");
+    follows(&log, &swapped_to_pd_eso_at(&dir, k, 3), &format!("[[events]] fmu at step {k}"));
 }
 
 #[test]
