@@ -248,7 +248,8 @@ fn an_installed_ballbot_finds_the_fmu_binary_in_the_lib_beside_its_bin() {
     std::fs::create_dir_all(dir.join("lib")).unwrap();
     // `cargo build` leaves the cdylib beside `ballbot`, `cargo test` only in `deps/`.
     let beside = built.with_file_name(&library);
-    let source = if beside.is_file() { beside } else { built.with_file_name("deps").join(&library) };
+    let source =
+        if beside.is_file() { beside } else { built.with_file_name("deps").join(&library) };
     std::fs::copy(source, dir.join("lib").join(&library)).unwrap();
     let found = export();
     assert!(found.status.success(), "{}", String::from_utf8_lossy(&found.stderr));

@@ -259,11 +259,7 @@ fn dot(a: &[f64; MAX_DIM], b: &[f64; MAX_DIM]) -> f64 {
 
 /// Solves the leading `size x size` system `m y = rhs` by Gaussian elimination with partial
 /// pivoting; `None` if it is singular.
-fn solve_small(
-    mut m: [[f64; KKT]; KKT],
-    mut rhs: [f64; KKT],
-    size: usize,
-) -> Option<[f64; KKT]> {
+fn solve_small(mut m: [[f64; KKT]; KKT], mut rhs: [f64; KKT], size: usize) -> Option<[f64; KKT]> {
     let scale = (0..size)
         .flat_map(|i| (0..size).map(move |j| (i, j)))
         .map(|(i, j)| m[i][j].abs())

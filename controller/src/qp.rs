@@ -376,7 +376,8 @@ impl SafetyFilter {
         }
         let x = self.exact.solve()?;
         let violation = if self.relaxation.is_some() { x[3].max(0.0) } else { 0.0 };
-        let relaxed = if self.soft > 0 { x[3 + usize::from(self.relaxation.is_some())] } else { 0.0 };
+        let relaxed =
+            if self.soft > 0 { x[3 + usize::from(self.relaxation.is_some())] } else { 0.0 };
         let tau = [x[0], x[1], x[2]];
         if !(tau.iter().all(|v| v.is_finite()) && (violation + relaxed).is_finite()) {
             return None;
@@ -601,7 +602,10 @@ mod tests {
                 pinned += usize::from(!torque.within_limits(&[y[0] * 1.001, y[1] * 1.001, y[2]]));
             }
             assert!(feasible >= 100 && pinned >= 5, "{feasible} feasible, {pinned} at the limit");
-            assert!(infeasible >= 20 || relaxation.is_some() && infeasible == 0, "{infeasible} infeasible");
+            assert!(
+                infeasible >= 20 || relaxation.is_some() && infeasible == 0,
+                "{infeasible} infeasible"
+            );
         }
     }
 

@@ -77,8 +77,11 @@ fn a_thousand_steps_under_the_tilt_and_obstacle_filter_allocate_nothing() {
     let safety = SafetyConfig { filter: SafetyMode::TiltObstacles, ..SafetyConfig::default() };
     let mut filter = TiltFilter::of_run(&params, &config, &safety).unwrap().expect("a filter");
     let mut c = Controller::new(&params, &config, 1e-3).expect("controller");
-    let walls = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]
-        .map(|normal| HalfPlane { normal, offset: 0.1, speed: 0.0 });
+    let walls = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]].map(|normal| HalfPlane {
+        normal,
+        offset: 0.1,
+        speed: 0.0,
+    });
     // Leaning out of the cone and moving at a wall: tilt and obstacle rows bind.
     let est = Estimate {
         q: [0.0, 0.0, 0.08, 0.05, 0.0],
