@@ -220,10 +220,9 @@ impl Reference {
         for (index, o) in self.obstacles().iter().enumerate() {
             let disc = self.discs[index].unwrap_or_default();
             let values = [o.normal[0], o.normal[1], o.offset, o.speed];
-            let values =
+            let mut values =
                 values.into_iter().chain(disc.centre).chain([disc.radius]).chain(disc.velocity);
-            let values: Vec<f64> = values.collect();
-            if let Some(&value) = values.iter().find(|v| !v.is_finite()) {
+            if let Some(value) = values.find(|v| !v.is_finite()) {
                 return Err(ControlError::NonFinite { input: "reference.obstacles", index, value });
             }
         }

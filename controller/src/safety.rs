@@ -109,17 +109,20 @@ impl TiltFilter {
         self.obstacles.as_ref()
     }
 
-    /// The obstacle half-planes of `reference` at the estimate `est`: a mover's taken again at
-    /// the estimate's flat output ([`Reference::obstacles_at`]), the rest as they came.
-    pub fn obstacles_at(
-        &self,
+    /// [`TiltFilter::filter_command`] against the obstacles of `reference` at the estimate
+    /// `est`: a mover's half-plane taken again at the estimate's flat output
+    /// ([`Reference::obstacles_at`]), the rest as they came.
+    pub fn filter_reference_command(
+        &mut self,
         est: &Estimate,
         reference: &Reference,
-    ) -> ([HalfPlane; OBSTACLE_ROWS], usize) {
-        match &self.obstacles {
+        tau_v: &[f64; 3],
+    ) -> SafeCommand {
+        let (obstacles, count) = match &self.obstacles {
             Some(barrier) => reference.obstacles_at(barrier.flat_output(est)),
             None => (reference.obstacles, reference.obstacles().len()),
-        }
+        };
+        self.filter_command(est, &obstacles[..count], tau_v)
     }
 
     /// The run's `[safety]` filter applied to a controller's command `tau_v` at the estimate

@@ -83,9 +83,8 @@ impl Session {
         };
         if let Some(safety) = &mut self.safety {
             let estimate = estimate_of(&input.estimate);
-            let (obstacles, count) =
-                safety.obstacles_at(&estimate, &obstacles_of(&input.reference));
-            let safe = safety.filter_command(&estimate, &obstacles[..count], &output.tau_v);
+            let reference = obstacles_of(&input.reference);
+            let safe = safety.filter_reference_command(&estimate, &reference, &output.tau_v);
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
             command.active_rows = safe.rows.mask;

@@ -377,8 +377,7 @@ impl ControllerStage {
             ..Command::default()
         };
         if let Some(safety) = &mut self.safety {
-            let (obstacles, count) = safety.obstacles_at(&est, &reference);
-            let safe = safety.filter_command(&est, &obstacles[..count], &c.tau_v);
+            let safe = safety.filter_reference_command(&est, &reference, &c.tau_v);
             (command.tau_v, command.tau) = (safe.tau_v, safe.tau);
             command.flags |= safe.flags;
             command.active_rows = safe.rows.mask;
