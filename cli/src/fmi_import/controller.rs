@@ -21,8 +21,10 @@ use sim::stages::StageError;
 /// The value references of a controller FMU's signals.
 #[derive(Clone, Debug)]
 pub struct ControllerVariables {
-    /// `(index in CONTROLLER_INPUTS, reference)` of each input the FMU has.
-    inputs: Vec<(usize, fmi3ValueReference)>,
+    /// The index in CONTROLLER_INPUTS of each input the FMU has.
+    inputs: Vec<usize>,
+    /// The value reference of each of [`ControllerVariables::inputs`], in that order.
+    input_refs: Vec<fmi3ValueReference>,
     /// `tau_x`, `tau_y`, `tau_z`.
     tau_v: [fmi3ValueReference; 3],
     /// The parameters to set, with their values.
@@ -37,11 +39,12 @@ impl ControllerVariables {
         let (path, model) = (&fmu.fmu, &*fmu.model);
         let var =
             |signal: &str, usage| resolve(path, model, &config.variable_of(signal), signal, usage);
-        let mut inputs = Vec::new();
+        let (mut inputs, mut input_refs) = (Vec::new(), Vec::new());
         for (i, signal) in CONTROLLER_INPUTS.iter().enumerate() {
             let mapped = config.map.values().any(|s| s == signal);
             if mapped || find(model, &config.variable_of(signal)).is_some() {
-                inputs.push((i, var(signal, Use::Input)?));
+                input_refs.push(var(signal, Use::Input)?);
+                inputs.push(i);
             }
         }
         let tau_v = [
@@ -53,7 +56,7 @@ impl ControllerVariables {
         for (name, value) in &config.parameters {
             parameters.push((resolve(path, model, name, name, Use::Parameter)?, *value));
         }
-        Ok(Self { inputs, tau_v, parameters })
+        Ok(Self { inputs, input_refs, tau_v, parameters })
     }
 }
 
@@ -94,6 +97,8 @@ pub struct FmuController {
     variables: ControllerVariables,
     /// Steps it has commanded.
     steps: u64,
+    /// The step's input values, in the order of the variables' inputs.
+    inputs: Vec<f64>,
 }
 
 impl FmuController {
@@ -102,7 +107,8 @@ impl FmuController {
         let fmu = Steppable::check(&config.path)?;
         let variables = ControllerVariables::resolve(&fmu, config)?;
         let instance = Instance::new(&fmu, &variables.parameters)?;
-        Ok(Self { instance, variables, steps: 0 })
+        let inputs = vec![0.0; variables.inputs.len()];
+        Ok(Self { instance, variables, steps: 0, inputs })
     }
 }
 
@@ -112,8 +118,11 @@ impl protocol::Controller for FmuController {
     fn step(&mut self, input: &Input) -> Result<Output, StageError> {
         let fail = StageError::Fmu;
         let values = input_values(input);
-        let inputs: Vec<_> = self.variables.inputs.iter().map(|&(i, r)| (r, values[i])).collect();
-        self.instance.set(&inputs, "fmi3SetFloat64 (inputs)").map_err(fail)?;
+        for (value, &i) in self.inputs.iter_mut().zip(&self.variables.inputs) {
+            *value = values[i];
+        }
+        let refs = &self.variables.input_refs;
+        self.instance.set(refs, &self.inputs, "fmi3SetFloat64 (inputs)").map_err(fail)?;
         let period = input.limits.period;
         self.instance.do_step(input.step, self.steps as f64 * period, period).map_err(fail)?;
         self.steps += 1;

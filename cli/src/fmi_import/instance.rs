@@ -56,7 +56,8 @@ impl Instance {
         )
         .with_context(|| format!("the FMU {}: fmi3InstantiateCoSimulation", name.display()))?;
         let this = Self { fmu: name, instance, _unpacked: unpacked };
-        this.set(values, "fmi3SetFloat64 (parameters and start values)")
+        let (refs, values): (Vec<_>, Vec<_>) = values.iter().copied().unzip();
+        this.set(&refs, &values, "fmi3SetFloat64 (parameters and start values)")
             .map_err(anyhow::Error::msg)?;
         let status = this.instance.enterInitializationMode(None, 0.0, None);
         this.status(status, "fmi3EnterInitializationMode").map_err(anyhow::Error::msg)?;
@@ -78,9 +79,13 @@ impl Instance {
     }
 
     /// `fmi3SetFloat64` of `values`; `call` names them in the error.
-    pub fn set(&self, values: &[(fmi3ValueReference, f64)], call: &str) -> Result<(), String> {
-        let (refs, values): (Vec<_>, Vec<_>) = values.iter().copied().unzip();
-        self.status(self.instance.setFloat64(&refs, &values), call)
+    pub fn set(
+        &self,
+        refs: &[fmi3ValueReference],
+        values: &[f64],
+        call: &str,
+    ) -> Result<(), String> {
+        self.status(self.instance.setFloat64(refs, values), call)
     }
 
     /// `fmi3GetFloat64` of `refs` into `values`; `call` names them in the error.
@@ -100,7 +105,7 @@ impl Instance {
         let status = crash::inside(k, || {
             self.instance.doStep(t0, h, true, &mut event, &mut terminate, &mut early, &mut last)
         });
-        self.status(status, &format!("fmi3DoStep at step {k} (t = {t0} s)"))?;
+        self.status(status, "fmi3DoStep").map_err(|e| format!("{e} at step {k} (t = {t0} s)"))?;
         if terminate {
             return Err(format!(
                 "the FMU {} asked to terminate the simulation at step {k}",

@@ -164,13 +164,20 @@ impl FmuPlantStage {
         let fail = StageError::Fmu;
         let tau = self.omega * Vector3::from(*tau_v);
         let t0 = self.step as f64 * self.period;
-        let mut inputs: Vec<_> =
-            self.variables.tau.iter().copied().zip(tau.iter().copied()).collect();
-        if let Some(push) = self.variables.push {
-            let force = self.config.push_force_at(t0);
-            inputs.extend(push.iter().copied().zip(force.iter().copied()));
-        }
-        self.instance.set(&inputs, "fmi3SetFloat64 (inputs)").map_err(fail)?;
+        // The torques, then the push when the FMU takes one.
+        let (mut refs, mut values) = ([0; 6], [0.0; 6]);
+        refs[..3].copy_from_slice(&self.variables.tau);
+        values[..3].copy_from_slice(tau.as_slice());
+        let count = match self.variables.push {
+            Some(push) => {
+                refs[3..].copy_from_slice(&push);
+                values[3..].copy_from_slice(self.config.push_force_at(t0).as_slice());
+                6
+            }
+            None => 3,
+        };
+        let (refs, values) = (&refs[..count], &values[..count]);
+        self.instance.set(refs, values, "fmi3SetFloat64 (inputs)").map_err(fail)?;
         self.instance.do_step(k, t0, self.period).map_err(fail)?;
         self.read_state().map_err(fail)?;
         if self.state.q.iter().chain(self.state.dq.iter()).any(|v| !v.is_finite()) {
