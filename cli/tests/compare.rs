@@ -25,6 +25,7 @@ fn run_compare(out: &Path) -> report::folder::Report {
         out: Some(out.to_path_buf()),
         in_process: true,
         duration: Some(5.0),
+        ecbf_forms: Vec::new(),
     };
     compare::run(&args).expect("compare runs")
 }
@@ -181,7 +182,19 @@ fn bad_arguments_are_refused_with_the_reason() {
         out: Some(out.clone()),
         in_process: true,
         duration,
+        ecbf_forms: Vec::new(),
     };
+    let forms = |controllers: &[&str], forms: &[&str]| CompareArgs {
+        ecbf_forms: forms.iter().map(|s| s.to_string()).collect(),
+        ..args(controllers, Some(1.0))
+    };
+    let err = compare::run(&forms(&["hsmc-eso"], &["polygon", "cone"])).expect_err("unknown form");
+    let text = format!("{err:#}");
+    assert!(text.contains("`cone`") && text.contains("polygon, paper"), "{text}");
+    let err = compare::run(&forms(&["hsmc-eso"], &["paper", "paper"])).expect_err("twice");
+    assert!(format!("{err:#}").contains("twice"), "{err:#}");
+    let err = compare::run(&forms(&["pd-eso"], &["paper"])).expect_err("no barrier to vary");
+    assert!(format!("{err:#}").contains("none of the controllers"), "{err:#}");
     let err = compare::run(&args(&["hsmc-eso", "pid"], None)).expect_err("unknown law");
     assert!(format!("{err:#}").contains("pid"), "{err:#}");
     let err = compare::run(&args(&["pd-eso", "pd-eso"], None)).expect_err("twice");
@@ -189,4 +202,63 @@ fn bad_arguments_are_refused_with_the_reason() {
     let err = compare::run(&args(&["pd-eso"], Some(-1.0))).expect_err("negative duration");
     assert!(format!("{err:#}").contains("duration"), "{err:#}");
     assert!(!out.exists(), "nothing is written for bad arguments");
+}
+
+/// `--ecbf-forms polygon,paper` on scenario 1 (its first second: the paper's cone falls back
+/// at t = 0.28 s as the body crosses upright): HSMC-ESO runs under both forms, each its own
+/// row of the table, folder, `summary.json` and legend entry, and the QP-fallback counts read
+/// back from the summaries show the cone losing its authority and the polygon keeping it; the
+/// baseline, with no tilt barrier, runs once.
+#[test]
+fn compare_runs_hsmc_eso_under_both_tilt_barriers_side_by_side() {
+    let out = std::env::temp_dir().join(format!("ballbot-compare-forms-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let args = CompareArgs {
+        scenario: scenario_path("rest_to_rest.toml"),
+        controllers: vec!["hsmc-eso".into(), "pd-eso".into()],
+        out: Some(out.clone()),
+        in_process: true,
+        duration: Some(1.0),
+        ecbf_forms: vec!["polygon".into(), "paper".into()],
+    };
+    let report = compare::run(&args).expect("compare runs");
+    let runs = [
+        ("hsmc-eso-polygon", "HSMC-ESO (polygon)", Some("polygon")),
+        ("hsmc-eso-paper", "HSMC-ESO (paper cone)", Some("paper")),
+        ("pd-eso", "PD-ESO", None),
+    ];
+    assert_eq!(report.metrics.len(), runs.len());
+    let mut fallbacks = BTreeMap::new();
+    for (i, (dir, label, form)) in runs.iter().enumerate() {
+        let text = std::fs::read_to_string(out.join(dir).join("summary.json")).expect(dir);
+        let json: serde_json::Value = serde_json::from_str(&text).expect("summary.json parses");
+        assert_eq!(json["ecbf_form"].as_str(), *form, "{dir}");
+        assert_eq!(json["steps"].as_u64(), Some(1000), "{dir}");
+        let count = json["qp_fallbacks"].as_u64().unwrap_or_else(|| panic!("{dir}: count"));
+        assert_eq!(count as usize, report.metrics[i].qp_fallbacks, "{dir}");
+        fallbacks.insert(*dir, count);
+        assert!(out.join(dir).join("run.mcap").exists(), "{dir}/run.mcap");
+        let written = Scenario::load(&out.join(dir).join("scenario.toml")).expect(dir);
+        let ran = written.controller.config.ecbf.form.name();
+        assert_eq!(ran, form.unwrap_or("polygon"), "{dir} ran its form");
+        let row = format!("| {label} | ");
+        let md = &report.markdown;
+        let line = md.lines().find(|l| l.starts_with(&row) && l.matches('|').count() == 10);
+        let line = line.unwrap_or_else(|| panic!("table.md has no tilt row for {label}"));
+        assert!(line.trim_end().ends_with(&format!("| {count} |")), "{line}");
+    }
+    println!("QP fallbacks in the first second: {fallbacks:?}");
+    assert!(fallbacks["hsmc-eso-paper"] > 0, "the paper's cone falls back crossing upright");
+    assert_eq!(fallbacks["hsmc-eso-polygon"], 0, "the polygon's hard QP stays feasible");
+    let csv = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
+    for (_, label, _) in runs {
+        assert_eq!(csv.matches(&format!(",{label},")).count(), 5, "{label}: one row per output");
+    }
+    for stem in FIGURES.iter().filter(|s| **s != "reference_comparison" && **s != "disturbance") {
+        let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).expect(stem);
+        for (_, label, _) in runs {
+            assert!(svg.contains(label), "{stem}.svg has no legend entry {label}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
 }

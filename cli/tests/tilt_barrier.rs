@@ -22,8 +22,7 @@ fn run(file: &str, form: BarrierForm) -> (usize, f64, f64) {
     scenario.controller.config.ecbf.form = form;
     let mut trace = RunTrace::new();
     let summary = run_in_process(&scenario, &mut trace).expect("run");
-    let fallbacks =
-        trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0).count();
+    let fallbacks = trace.commands_flagged(command_flags::QP_FALLBACK);
     (fallbacks, summary.peak_torque_nm, summary.max_tilt_rad)
 }
 

@@ -212,6 +212,33 @@ pub enum BarrierForm {
     Paper,
 }
 
+impl BarrierForm {
+    /// Both forms, the default first.
+    pub const ALL: [BarrierForm; 2] = [BarrierForm::Polygon, BarrierForm::Paper];
+
+    /// The name scenario files and the command line use (`polygon`, `paper`); the same as its
+    /// serde name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BarrierForm::Polygon => "polygon",
+            BarrierForm::Paper => "paper",
+        }
+    }
+
+    /// What reports call it (`polygon`, `paper cone`).
+    pub fn label(self) -> &'static str {
+        match self {
+            BarrierForm::Polygon => "polygon",
+            BarrierForm::Paper => "paper cone",
+        }
+    }
+
+    /// The form whose [`BarrierForm::name`] is `name`.
+    pub fn from_name(name: &str) -> Option<BarrierForm> {
+        BarrierForm::ALL.into_iter().find(|form| form.name() == name)
+    }
+}
+
 /// HSMC gains (paper Section 3.2, Eq. 39-50), the same for both planes.
 ///
 /// Mapping of the paper's list `k1..k7 = 1, 5, 2, 3, -5, -1, 1` (Section 4, unlabelled): `k1`,

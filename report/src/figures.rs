@@ -2,12 +2,13 @@
 //! responses (6, 12, 16), velocities (7, 13, 18), control inputs (8, 14, 17), the optimal against
 //! a non-optimal reference (9) and the ESO's total-disturbance estimate against the truth (10).
 
-use super::folder::ControllerRun;
+use super::folder::{ControllerRun, Variant};
 use super::map::MapDrawing;
 use super::metrics::tilt;
 use super::plot::{Area, Figure, Level, Line, Mark, Panel, Rgb, thin_path, thin_series};
 use super::slow_reference::QuinticAlongPath;
 use controller::Law;
+use controller::config::BarrierForm;
 use planner::geometry::Point;
 use planner::{Plan, PlanMode, PlannerConfig};
 use samples::PlantTruth;
@@ -42,13 +43,22 @@ impl Context<'_> {
     }
 }
 
-/// The colour of a controller's lines.
-pub fn law_color(law: Law) -> Rgb {
-    match law {
-        Law::HsmcEso => Rgb(31, 119, 180),
-        Law::PdEso => Rgb(255, 127, 14),
-        Law::Lqr3d => Rgb(44, 160, 44),
+/// The colour of a run's lines: one per law, another for its run with the paper's cone when
+/// the report compares barrier forms.
+pub fn run_color(variant: Variant) -> Rgb {
+    match (variant.law, variant.barrier == Some(BarrierForm::Paper)) {
+        (Law::HsmcEso, false) => Rgb(31, 119, 180),
+        (Law::PdEso, false) => Rgb(255, 127, 14),
+        (Law::Lqr3d, false) => Rgb(44, 160, 44),
+        (Law::HsmcEso, true) => Rgb(148, 103, 189),
+        (Law::PdEso, true) => Rgb(140, 86, 75),
+        (Law::Lqr3d, true) => Rgb(227, 119, 194),
     }
+}
+
+/// A run's labelled line in its colour.
+fn run_line(run: &ControllerRun, points: Vec<(f64, f64)>) -> Line {
+    Line::solid(run.variant.label(), run_color(run.variant), points)
 }
 
 /// The paper's figure numbers of this scenario's trajectory, outputs, velocities and inputs.
@@ -92,9 +102,7 @@ fn truth_series(run: &ControllerRun, f: impl Fn(&PlantTruth) -> f64) -> Vec<(f64
 
 /// One line per run of a quantity of the truth.
 fn run_lines(runs: &[ControllerRun], f: impl Fn(&PlantTruth) -> f64) -> Vec<Line> {
-    runs.iter()
-        .map(|run| Line::solid(run.law.label(), law_color(run.law), truth_series(run, &f)))
-        .collect()
+    runs.iter().map(|run| run_line(run, truth_series(run, &f))).collect()
 }
 
 /// The reference's line of one quantity (the same for every run: taken from the first).
@@ -174,9 +182,7 @@ pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
     }
     for run in runs {
         let points: Vec<(f64, f64)> = run.trace.truth.iter().map(|t| (t.q[0], t.q[1])).collect();
-        let line =
-            Line::solid(run.law.label(), law_color(run.law), thin_path(&points, PATH_POINTS));
-        panel.lines.push(line);
+        panel.lines.push(run_line(run, thin_path(&points, PATH_POINTS)));
     }
     if let Some(run) = runs.first() {
         let points: Vec<(f64, f64)> =
@@ -306,11 +312,7 @@ pub fn inputs(ctx: &Context, runs: &[ControllerRun]) -> Figure {
         for run in runs {
             let points: Vec<(f64, f64)> =
                 run.trace.command.iter().map(|c| (c.header.sim_time, c.tau_v[i])).collect();
-            p.lines.push(Line::solid(
-                run.law.label(),
-                law_color(run.law),
-                thin_series(&points, SERIES_POINTS),
-            ));
+            p.lines.push(run_line(run, thin_series(&points, SERIES_POINTS)));
         }
         panels.push(p);
     }
@@ -415,7 +417,7 @@ pub fn reference_comparison(ctx: &Context) -> Option<Figure> {
 /// Figure 10: the ESO's total-disturbance estimates against the truth, for the HSMC-ESO run
 /// (else the first run); `None` without runs.
 pub fn disturbance(ctx: &Context, runs: &[ControllerRun]) -> Option<Figure> {
-    let run = runs.iter().find(|r| r.law == Law::HsmcEso).or(runs.first())?;
+    let run = runs.iter().find(|r| r.variant.law == Law::HsmcEso).or(runs.first())?;
     let names = [
         ("f_x (xz plane, ball)", "f_x [m/s^2]"),
         ("f_phi_y (xz plane, tilt)", "f_phi_y [rad/s^2]"),
@@ -440,7 +442,7 @@ pub fn disturbance(ctx: &Context, runs: &[ControllerRun]) -> Option<Figure> {
         .collect();
     let title = format!(
         "ESO total-disturbance estimate vs truth, {} run, scenario {} (cf. paper Fig. 10)",
-        run.law.label(),
+        run.variant.label(),
         ctx.scenario.name
     );
     Some(Figure { title, panels, columns: 2, panel_size: (720, 330) })

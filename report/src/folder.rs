@@ -1,5 +1,6 @@
-//! The report folder: `table.md`, `table.csv`, `<controller>/summary.json` and every figure as
-//! SVG and PNG.
+//! The report folder: `table.md`, `table.csv`, `<controller>/summary.json` (`<controller>` a
+//! law's name, with the barrier form's when forms are compared: `hsmc-eso-paper`) and every
+//! figure as SVG and PNG.
 
 use super::figures::{self, Context};
 use super::map::MapDrawing;
@@ -8,17 +9,55 @@ use super::plot::PlotError;
 use super::table::{self, Entry};
 use super::trace::RunTrace;
 use controller::Law;
+use controller::config::BarrierForm;
 use serde::Serialize;
 use sim::Scenario;
 use sim::metrics::Summary;
 use sim::reference::ReferenceSource;
 use std::path::{Path, PathBuf};
 
-/// One controller's run: its law, the runner's summary and the trace the report collected.
-#[derive(Clone, Debug)]
-pub struct ControllerRun {
+/// What a report's run is of: a controller law, and the tilt-barrier form it ran with when the
+/// report runs a law once per form (`ballbot compare --ecbf-forms`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Variant {
     /// The controller law.
     pub law: Law,
+    /// The tilt barrier's form of this run (`[controller.ecbf] form`); `None` when the report
+    /// runs each law once, with the scenario's form.
+    pub barrier: Option<BarrierForm>,
+}
+
+impl Variant {
+    /// The law run once, with the scenario's barrier form.
+    pub fn of(law: Law) -> Self {
+        Self { law, barrier: None }
+    }
+
+    /// The run's label in tables and legends: `HSMC-ESO`, or `HSMC-ESO (paper cone)` for a
+    /// run of one barrier form.
+    pub fn label(&self) -> String {
+        match self.barrier {
+            None => self.law.label().to_owned(),
+            Some(form) => format!("{} ({})", self.law.label(), form.label()),
+        }
+    }
+
+    /// The run's folder in the report: `hsmc-eso`, or `hsmc-eso-paper` for a run of one
+    /// barrier form.
+    pub fn name(&self) -> String {
+        match self.barrier {
+            None => self.law.name().to_owned(),
+            Some(form) => format!("{}-{}", self.law.name(), form.name()),
+        }
+    }
+}
+
+/// One controller's run: what it is of, the runner's summary and the trace the report
+/// collected.
+#[derive(Clone, Debug)]
+pub struct ControllerRun {
+    /// The law and barrier form.
+    pub variant: Variant,
     /// What the runner reported.
     pub summary: Summary,
     /// Every sample of the run.
@@ -34,6 +73,11 @@ pub struct ControllerSummary<'a> {
     pub run: &'a Summary,
     /// The controller's command-line name (`hsmc-eso`, ...).
     pub law: String,
+    /// The tilt barrier's form (`polygon`, `paper`) when the report compares forms.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ecbf_form: Option<&'static str>,
+    /// Commands whose hard QP was infeasible (flagged `QP_FALLBACK`).
+    pub qp_fallbacks: usize,
     /// The tilt bound \[rad\].
     pub tilt_bound_rad: f64,
     /// Simulated time inside the bound \[s\].
@@ -100,10 +144,11 @@ pub fn write_report(
         .iter()
         .map(|r| RunMetrics::of(&r.trace, scenario.control_period_s, source.goal(), theta_max))
         .collect();
-    let entries: Vec<Entry> = runs
+    let labels: Vec<String> = runs.iter().map(|r| r.variant.label()).collect();
+    let entries: Vec<Entry> = labels
         .iter()
         .zip(&metrics)
-        .map(|(r, m)| Entry { controller: r.law.label(), metrics: m })
+        .map(|(label, m)| Entry { controller: label, metrics: m })
         .collect();
     let mut files = Vec::new();
     let title = format!(
@@ -114,11 +159,13 @@ pub fn write_report(
     write(dir.join("table.md"), &markdown, &mut files)?;
     write(dir.join("table.csv"), &table::csv(&entries), &mut files)?;
     for (run, m) in runs.iter().zip(&metrics) {
-        let sub = dir.join(run.law.name());
+        let sub = dir.join(run.variant.name());
         mkdir(&sub)?;
         let summary = ControllerSummary {
             run: &run.summary,
-            law: run.law.name().to_owned(),
+            law: run.variant.law.name().to_owned(),
+            ecbf_form: run.variant.barrier.map(BarrierForm::name),
+            qp_fallbacks: m.qp_fallbacks,
             tilt_bound_rad: m.tilt_bound_rad,
             time_inside_bound_s: m.time_inside_bound_s,
             fraction_inside_bound: m.fraction_inside_bound,

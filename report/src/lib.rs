@@ -24,7 +24,7 @@ pub mod slow_reference;
 pub mod table;
 pub mod trace;
 
-pub use folder::{ControllerRun, write_report};
+pub use folder::{ControllerRun, Variant, write_report};
 pub use metrics::RunMetrics;
 pub use quantiles::Quantiles;
 pub use trace::{RunTrace, Tee};

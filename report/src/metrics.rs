@@ -3,6 +3,7 @@
 //! ([`sim::metrics::MetricsAccumulator`]), plus the tilt bound's record.
 
 use super::trace::RunTrace;
+use samples::command_flags;
 use serde::{Deserialize, Serialize};
 use sim::lockstep::GOAL_TOLERANCE;
 use sim::metrics::{Criteria, MetricsAccumulator};
@@ -29,6 +30,8 @@ pub struct RunMetrics {
     pub peak_torque_nm: f64,
     /// RMS wheel torque over all wheels and steps \[N m\].
     pub rms_torque_nm: f64,
+    /// Commands whose hard QP was infeasible (flagged `QP_FALLBACK`: the ECBF fell back).
+    pub qp_fallbacks: usize,
 }
 
 impl RunMetrics {
@@ -51,6 +54,7 @@ impl RunMetrics {
             time_to_goal_s: acc.time_to_goal(),
             peak_torque_nm: acc.peak_torque(),
             rms_torque_nm: acc.rms_torque(),
+            qp_fallbacks: trace.commands_flagged(command_flags::QP_FALLBACK),
         }
     }
 

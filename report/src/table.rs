@@ -1,5 +1,5 @@
 //! Table 2 of the paper (ISE, ITSE, IAE, ITAE per output and controller) as Markdown and CSV,
-//! and the tilt, arrival and torque figures beside it.
+//! and the tilt, arrival, torque and QP-fallback figures beside it.
 
 use super::metrics::RunMetrics;
 use sim::metrics::OUTPUTS;
@@ -69,15 +69,15 @@ pub fn markdown(title: &str, entries: &[Entry]) -> String {
     out.push_str("\n## Tilt, arrival and wheel torques\n\n");
     out.push_str(
         "| controller | max tilt [rad] | tilt bound [rad] | inside the bound [s] | inside [%] \
-         | time to goal [s] | peak torque [N m] | RMS torque [N m] |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         | time to goal [s] | peak torque [N m] | RMS torque [N m] | QP fallbacks |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
     );
     for e in entries {
         let m = e.metrics;
         let arrival = m.time_to_goal_s.map_or("not reached".to_string(), |t| format!("{t:.3}"));
         let _ = writeln!(
             out,
-            "| {} | {:.4} | {} | {:.3} | {:.1} | {arrival} | {:.3} | {:.3} |",
+            "| {} | {:.4} | {} | {:.3} | {:.1} | {arrival} | {:.3} | {:.3} | {} |",
             e.controller,
             m.max_tilt_rad,
             m.tilt_bound_rad,
@@ -85,6 +85,7 @@ pub fn markdown(title: &str, entries: &[Entry]) -> String {
             100.0 * m.fraction_inside_bound,
             m.peak_torque_nm,
             m.rms_torque_nm,
+            m.qp_fallbacks,
         );
     }
     out

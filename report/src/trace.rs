@@ -44,6 +44,11 @@ impl RunTrace {
         })
     }
 
+    /// How many commands carry any of the bits of `flag` (`bus::samples::command_flags`).
+    pub fn commands_flagged(&self, flag: u64) -> usize {
+        self.command.iter().filter(|c| c.flags & flag != 0).count()
+    }
+
     /// Simulated time of the last truth sample \[s\] (0 for an empty trace).
     pub fn end_time(&self) -> f64 {
         self.truth.last().map_or(0.0, |t| t.header.sim_time)

@@ -1,17 +1,20 @@
 //! `ballbot compare <scenario>`: runs the scenario once per controller (as separate processes
 //! by default, `--in-process` for speed) with a progress bar, then writes the report folder of
 //! [`report`]: Table 2 (Markdown, CSV), one `summary.json` per controller and the
-//! paper's figures (SVG, PNG).
+//! paper's figures (SVG, PNG). With `--ecbf-forms polygon,paper` every controller whose commands
+//! pass the tilt barrier (HSMC-ESO's own ECBF, or any law under `[safety] filter`) runs once per
+//! barrier form, each a controller of its own in the table, the folders and the figures.
 
 use crate::commands::run::{RunSinks, scene_of, viewable_recorder};
 use anyhow::{Context, Result, bail};
 use bus::Sample;
 use bus::samples::Tick;
 use controller::Law;
+use controller::config::{BarrierForm, SafetyMode};
 use indicatif::{ProgressBar, ProgressStyle};
 use recording::RecorderConfig;
 use report::folder::Report;
-use report::{ControllerRun, RunTrace, Tee, write_report};
+use report::{ControllerRun, RunTrace, Tee, Variant, write_report};
 use sim::Scenario;
 use sim::lockstep::{Discard, SampleSink, run_in_process_with};
 use sim::metrics::Summary;
@@ -41,6 +44,11 @@ pub struct CompareArgs {
     /// Simulated duration in seconds instead of the scenario's.
     #[arg(long, value_parser = super::flags::positive)]
     pub duration: Option<f64>,
+    /// Tilt-barrier forms, comma-separated (`polygon`, `paper`): every controller with a tilt
+    /// barrier runs once per form, labelled e.g. `HSMC-ESO (paper cone)`. Absent: once each,
+    /// with the scenario's `[controller.ecbf] form`.
+    #[arg(long, value_delimiter = ',')]
+    pub ecbf_forms: Vec<String>,
 }
 
 /// How each run is hosted.
@@ -104,6 +112,60 @@ pub fn parse_laws(names: &[String]) -> Result<Vec<Law>> {
     Ok(laws)
 }
 
+/// Parses `--ecbf-forms` (no duplicates; empty when the option is absent).
+pub fn parse_forms(names: &[String]) -> Result<Vec<BarrierForm>> {
+    let mut forms = Vec::new();
+    for name in names.iter().map(|n| n.trim()).filter(|n| !n.is_empty()) {
+        let Some(form) = BarrierForm::from_name(name) else {
+            let known: Vec<&str> = BarrierForm::ALL.iter().map(|f| f.name()).collect();
+            bail!("--ecbf-forms: unknown tilt-barrier form `{name}` (known: {})", known.join(", "));
+        };
+        if forms.contains(&form) {
+            bail!("tilt-barrier form `{name}` is listed twice in --ecbf-forms");
+        }
+        forms.push(form);
+    }
+    Ok(forms)
+}
+
+/// Whether the commands of `scenario`'s controller pass the tilt barrier: its own ECBF
+/// (HSMC-ESO's by default) or the safety filter of `[safety]`.
+pub fn has_tilt_barrier(scenario: &Scenario) -> bool {
+    scenario.controller.config.ecbf_enabled() || scenario.safety.filter != SafetyMode::Off
+}
+
+/// The runs of a comparison of `laws` on `base`: each law once, or, with `forms`, once per
+/// form for each law with a tilt barrier ([`has_tilt_barrier`]); refused when `forms` are given
+/// and no law has a barrier to run them in.
+pub fn variants(base: &Scenario, laws: &[Law], forms: &[BarrierForm]) -> Result<Vec<Variant>> {
+    let mut out = Vec::new();
+    for &law in laws {
+        if forms.is_empty() || !has_tilt_barrier(&with_law(base, law)) {
+            out.push(Variant::of(law));
+        } else {
+            out.extend(forms.iter().map(|&form| Variant { law, barrier: Some(form) }));
+        }
+    }
+    if !forms.is_empty() && out.iter().all(|v| v.barrier.is_none()) {
+        bail!(
+            "--ecbf-forms: none of the controllers runs a tilt barrier (HSMC-ESO's ECBF is on \
+             by default; another law's with `[controller.ecbf] enabled = true` or `[safety] \
+             filter`)"
+        );
+    }
+    Ok(out)
+}
+
+/// The scenario run as `variant`: with its law ([`with_law`]) and its barrier form, if it has
+/// one.
+pub fn with_variant(scenario: &Scenario, variant: Variant) -> Scenario {
+    let mut s = with_law(scenario, variant.law);
+    if let Some(form) = variant.barrier {
+        s.controller.config.ecbf.form = form;
+    }
+    s
+}
+
 /// The scenario with its duration replaced (validated), if one is given.
 pub fn shortened(scenario: &Scenario, duration: Option<f64>, path: &Path) -> Result<Scenario> {
     let mut s = scenario.clone();
@@ -159,7 +221,7 @@ impl Attachment for RunSinks {
 }
 
 /// Runs `ballbot compare` and prints the table; each controller's run is recorded to
-/// `<out>/<law>/run.mcap`, with Foxglove's channels and the scene as `ballbot run` records them.
+/// `<out>/<law>/run.mcap` (`<out>/<law>-<form>/run.mcap` with `--ecbf-forms`), with Foxglove's channels and the scene as `ballbot run` records them.
 pub fn run(args: &CompareArgs) -> Result<Report> {
     run_with(args, |dir, scenario, source| {
         let config =
@@ -177,26 +239,27 @@ pub fn run_with<X: Attachment>(
 ) -> Result<Report> {
     let loaded = Scenario::load(&args.scenario)?;
     let base = shortened(&loaded, args.duration, &args.scenario)?;
-    let laws = parse_laws(&args.controllers)?;
+    let variants =
+        variants(&base, &parse_laws(&args.controllers)?, &parse_forms(&args.ecbf_forms)?)?;
     let hosting = if args.in_process { Hosting::InProcess } else { Hosting::MultiProcess };
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("reports").join(&base.name));
     let source = ReferenceSource::plan(&base)
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("planning {}", args.scenario.display()))?;
     let mut runs = Vec::new();
-    for law in laws {
-        let scenario = with_law(&base, law);
-        let dir = out.join(law.name());
+    for variant in variants {
+        let (scenario, label) = (with_variant(&base, variant), variant.label());
+        let dir = out.join(variant.name());
         let path = write_scenario(&dir, &scenario)?;
-        let bar = progress_bar(scenario.steps() + 1, law.label(), "steps");
+        let bar = progress_bar(scenario.steps() + 1, &label, "steps");
         let extra = attach(&dir, &scenario, &source)?;
         let mut sink = Tee::new(Tee::new(RunTrace::new(), StepProgress(bar.clone())), extra);
         let summary = host(hosting, &path, &scenario, &source, &mut sink)
-            .with_context(|| format!("{} run of {}", law.label(), args.scenario.display()))?;
+            .with_context(|| format!("{label} run of {}", args.scenario.display()))?;
         bar.finish();
         let Tee { first: Tee { first: trace, .. }, second: extra } = sink;
-        extra.finish().with_context(|| format!("finishing the {} run", law.label()))?;
-        runs.push(ControllerRun { law, summary, trace });
+        extra.finish().with_context(|| format!("finishing the {label} run"))?;
+        runs.push(ControllerRun { variant, summary, trace });
     }
     let report = write_report(&out, &base, &source, &runs)?;
     println!("{}", report.markdown);

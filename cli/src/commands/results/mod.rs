@@ -13,16 +13,16 @@
 mod differ;
 mod inline;
 
-use crate::commands::compare::with_law;
+use crate::commands::compare::{with_law, with_variant};
 use crate::commands::sweep::{Definition, Ranges, sweep};
 use anyhow::{Context, Result, bail};
 use bus::samples::command_flags;
 use controller::Law;
 use controller::config::BarrierForm;
 use indicatif::ProgressBar;
-use report::RunTrace;
 use report::metrics::tilt;
 use report::table::significant;
+use report::{RunTrace, Variant};
 use sim::Scenario;
 use sim::lockstep::{Discard, run_in_process};
 use sim::metrics::{OUTPUTS, Summary};
@@ -242,14 +242,11 @@ struct BarrierRun {
 
 impl BarrierRun {
     fn of(scenario: &Scenario, form: BarrierForm) -> Result<Self> {
-        let mut run = with_law(scenario, Law::HsmcEso);
-        run.controller.config.ecbf.form = form;
+        let run = with_variant(scenario, Variant { law: Law::HsmcEso, barrier: Some(form) });
         let mut trace = RunTrace::new();
         let summary = run_in_process(&run, &mut trace)?;
-        let fallbacks =
-            trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0).count();
         Ok(Self {
-            fallbacks,
+            fallbacks: trace.commands_flagged(command_flags::QP_FALLBACK),
             peak_torque: summary.peak_torque_nm,
             max_tilt: summary.max_tilt_rad,
             arrival: summary.time_to_goal_s,
