@@ -9,9 +9,9 @@
 mod cosim_common;
 
 use bus::samples::{EventKind, command_flags};
+use cli::obstacle_push::{self, Approach, Pushed};
 use controller::Law;
 use controller::config::SafetyMode;
-use plant::Push;
 use report::RunTrace;
 use sim::Scenario;
 use sim::lockstep::run_in_process;
@@ -60,78 +60,76 @@ fn the_planners_reference_keeps_its_own_obstacle_barrier() {
     assert!(least >= 0.06 - 0.546 * 0.06 - 1e-6, "h = {least}");
 }
 
-/// The step and the direction (a unit vector in the ground plane) of the closest approach of
-/// a run: towards the nearest obstacle from the ball there.
-fn closest_approach(scenario: &Scenario, trace: &RunTrace) -> (f64, [f64; 2], f64) {
-    let config = scenario.planner.as_ref().unwrap();
-    let polygons = config.polygons().unwrap();
-    let mut best = (f64::INFINITY, 0.0, [0.0; 2]);
-    for truth in &trace.truth {
-        let ball = [truth.q[0], truth.q[1]];
-        for polygon in &polygons {
-            let b = polygon.closest_point(ball);
-            let d = (b[0] - ball[0]).hypot(b[1] - ball[1]);
-            if d < best.0 {
-                best = (d, truth.header.sim_time, [(b[0] - ball[0]) / d, (b[1] - ball[1]) / d]);
-            }
-        }
-    }
-    (best.1, best.2, best.0 - config.footprint_radius)
-}
-
 /// Scenario 3 with `law` and `filter`, pushed for 0.1 s with `force` \[N\] towards the nearest
-/// obstacle, the push ending at the closest approach of the run without the obstacle barrier:
-/// its summary and trace.
-fn pushed(law: Law, filter: SafetyMode, force: f64) -> (Summary, RunTrace) {
-    let (_, unpushed) = run(&scenario_3(law, SafetyMode::Tilt));
-    let (t, towards, clearance) = closest_approach(&scenario_3(law, SafetyMode::Tilt), &unpushed);
-    println!("closest approach at t = {t:.3} s, clearance {clearance:.4} m, towards {towards:?}");
-    let mut scenario = scenario_3(law, filter);
-    scenario.plant.pushes = vec![Push {
-        force: [force * towards[0], force * towards[1], 0.0],
-        height: 0.5,
-        start: t - 0.1,
-        duration: 0.1,
-    }];
-    let (summary, trace) = run(&scenario);
+/// obstacle, the push ending at the closest approach of the run without the obstacle barrier
+/// (`cli::obstacle_push`, which `ballbot results` runs for the README's figures).
+fn pushed(law: Law, filter: SafetyMode, force: f64) -> Pushed {
+    let (approach, _) = Approach::of_run(&scenario_3(law, SafetyMode::Tilt)).expect("run");
     println!(
-        "{force} N, {}: min clearance {:.4} m, {} commands relaxed the obstacle rows ({} events), \
-         {} QP fallbacks",
-        filter.name(),
-        summary.min_clearance_m.unwrap(),
-        count(&trace, command_flags::OBSTACLE_RELAXED),
-        trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).count(),
-        count(&trace, command_flags::QP_FALLBACK)
+        "closest approach at t = {:.3} s, clearance {:.4} m, towards {:?}",
+        approach.time_s, approach.nearest.clearance_m, approach.nearest.towards
     );
-    (summary, trace)
+    let pushed = Pushed::run(&scenario_3(law, filter), &approach, force).expect("pushed run");
+    let trace = &pushed.trace;
+    println!(
+        "{force} N, {}: {:.3} m/s towards the obstacle {:.4} m away at the push's end; min \
+         clearance {:.4} m, {} commands relaxed the obstacle rows ({} events), {} QP fallbacks",
+        filter.name(),
+        pushed.speed_m_s,
+        pushed.clearance_m,
+        pushed.summary.min_clearance_m.unwrap(),
+        count(trace, command_flags::OBSTACLE_RELAXED),
+        trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).count(),
+        count(trace, command_flags::QP_FALLBACK)
+    );
+    pushed
 }
 
 #[test]
 fn a_10_n_push_towards_the_nearest_obstacle_keeps_the_footprint_clear_with_the_barrier() {
-    let clearance = |filter| pushed(Law::HsmcEso, filter, 10.0).0.min_clearance_m.unwrap();
+    let clearance = |filter| pushed(Law::HsmcEso, filter, 10.0).summary.min_clearance_m.unwrap();
     let (without, with) = (clearance(SafetyMode::Tilt), clearance(SafetyMode::TiltObstacles));
     assert!(with >= 0.0, "the barrier keeps the footprint clear: {with} m");
     assert!(with > without + 0.01, "and keeps more than without it: {with} against {without} m");
 }
 
-/// A 40 N push for 0.1 s gives the robot about 1 m/s towards the obstacle 0.05 m away: no
-/// braking within the tilt bound stops that in time (`g_eff theta_max` = 0.74 m/s^2 needs
-/// 0.7 m), so the filter relaxes the obstacle rows, flags the commands and logs the event.
+/// A 40 N push for 0.1 s leaves the robot at about 1 m/s towards the obstacle, 0.02 m away at
+/// the push's end: no braking within the tilt bound stops that in time (`g_eff theta_max` =
+/// 0.76 m/s^2 needs 0.7 m), so the filter relaxes the obstacle rows, flags the commands and logs
+/// the event.
 #[test]
 fn a_40_n_push_is_more_than_the_barrier_can_hold_and_it_says_so() {
-    let (without, _) = pushed(Law::HsmcEso, SafetyMode::Tilt, 40.0);
-    let (with, trace) = pushed(Law::HsmcEso, SafetyMode::TiltObstacles, 40.0);
-    let relaxed = count(&trace, command_flags::OBSTACLE_RELAXED);
+    let without = pushed(Law::HsmcEso, SafetyMode::Tilt, 40.0).summary;
+    let with = pushed(Law::HsmcEso, SafetyMode::TiltObstacles, 40.0);
+    let trace = &with.trace;
+    let relaxed = count(trace, command_flags::OBSTACLE_RELAXED);
     let events: Vec<_> =
         trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).collect();
     println!(
         "min clearance {:?} without, {:?} with",
-        without.min_clearance_m, with.min_clearance_m
+        without.min_clearance_m, with.summary.min_clearance_m
     );
     assert!(relaxed > 0 && !events.is_empty(), "{relaxed} relaxed, {} events", events.len());
     assert!(events.len() <= relaxed, "one event per stretch of relaxed commands");
     assert!(events[0].text().contains("relaxed the obstacle barrier"), "{}", events[0].text());
-    assert_eq!(count(&trace, command_flags::QP_FALLBACK), 0, "the tilt rows stay hard");
+    assert_eq!(count(trace, command_flags::QP_FALLBACK), 0, "the tilt rows stay hard");
+    // The physics of why: at the push's end the robot is faster towards the obstacle than any
+    // deceleration within the tilt bound can stop in the clearance left.
+    let scenario = scenario_3(Law::HsmcEso, SafetyMode::TiltObstacles);
+    let theta_max = scenario.controller.config.theta_max;
+    let a_max = obstacle_push::braking_deceleration(&scenario.params, theta_max);
+    let needed = obstacle_push::braking_distance(&scenario.params, theta_max, with.speed_m_s);
+    println!(
+        "at the push's end {:.3} m/s, {:.4} m left; braking at {a_max:.3} m/s^2 needs {needed:.3} m",
+        with.speed_m_s, with.clearance_m
+    );
+    assert!((a_max - 7.58 * theta_max).abs() < 0.01 * theta_max, "g_eff = 7.58 m/s^2: {a_max}");
+    assert!(with.speed_m_s > 0.0, "the push drives the robot towards the obstacle");
+    assert!(
+        needed > with.clearance_m,
+        "no filter within the tilt bound could hold it: {needed} m to stop, {} m left",
+        with.clearance_m
+    );
 }
 
 #[test]

@@ -3,7 +3,8 @@
 //! code as it is, so a change that moves a number (a gain, the planner, a law) fails here,
 //! naming the line. The figures behind claims are asserted too: the tracking tube
 //! (`[planner] tracking_margin`) keeps every run of the seeded, noisy sweep of scenario 3 clear
-//! of the obstacles, and without it some law clips one.
+//! of the obstacles, and without it some law clips one; and the pushes towards the nearest
+//! obstacle show what the in-loop barrier holds and where braking within the tilt bound ends.
 
 mod cosim_common;
 
@@ -28,4 +29,14 @@ fn the_published_results_are_what_the_code_produces() {
     assert_eq!(count("tube_runs"), 3 * count("clearance_seeds"), "every law ran every seed");
     assert_eq!(count("tube_clear"), count("tube_runs"), "with the tube every run is clear");
     assert!(count("bare_clipping") > 0, "without the tube some law clips an obstacle");
+    // The pushes towards the nearest obstacle (README, "Obstacles in the loop"): the barrier
+    // holds 10 N and keeps more than without it; 40 N leaves the robot faster than braking
+    // within the tilt bound can stop in the clearance left, and the filter says it gave.
+    let metres = |name: &str| -> f64 {
+        figures[name].as_str().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{name}"))
+    };
+    assert!(metres("push10_with") >= 0.0, "10 N: the footprint stays clear");
+    assert!(metres("push10_with") > metres("push10_without") + 0.01, "10 N: the barrier helps");
+    assert!(metres("braking_distance") > metres("push40_gap"), "40 N cannot be braked in time");
+    assert!(metres("push40_with") < 0.0 && count("push40_relaxed") > 0, "40 N: it gives, flagged");
 }

@@ -4,7 +4,8 @@
 //! bound, who arrives first, on scenarios 1 and 3), the disturbance peaks and the sweep's
 //! record. It writes `docs/results.md` and the README's section between the markers
 //! [`BEGIN`] and [`END`], and every figure of the prose under "Where we differ from the paper"
-//! between its inline markers ([`differ`], [`inline`]); with `--check` it writes nothing and
+//! and of the pushes under "Obstacles in the loop" between its inline markers ([`differ`],
+//! [`push`], [`inline`]); with `--check` it writes nothing and
 //! fails, naming the first line that differs, when either file is not what the code produces.
 //!
 //! Every run is in process (bit-identical to the multi-process runs, see
@@ -12,6 +13,7 @@
 
 mod differ;
 mod inline;
+mod push;
 
 use crate::commands::compare::{with_law, with_variant};
 use crate::commands::sweep::{Definition, Ranges, sweep};
@@ -316,11 +318,12 @@ impl Results {
         let scenario1 = load(dir, "rest_to_rest.toml")?;
         let defaults_scenario3 = load_as_is(dir, "indoor_rrt_cone.toml")?;
         let defaults = Comparison::of(&defaults_scenario3)?;
-        let figures = differ::figures(
+        let mut figures = differ::figures(
             &scenario1,
             &load_as_is(dir, "rest_to_rest_cone.toml")?,
             &defaults_scenario3,
         )?;
+        figures.extend(push::figures(&defaults_scenario3)?);
         let barrier = [
             BarrierRun::of(&scenario1, BarrierForm::Paper)?,
             BarrierRun::of(&scenario1, BarrierForm::Polygon)?,
