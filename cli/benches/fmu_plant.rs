@@ -2,7 +2,8 @@
 //! loaded by `fmi-rs` in the plant process) against the native plant process, scenario 1
 //! (1 kHz, 25 000 steps, multi-process, no MCAP so that only the plant differs), alternating
 //! the two (in reverse order every other repetition) so that they share the machine's load.
-//! Prints the median of each and the median of the run-by-run ratios.
+//! Prints the median of each and the median of the run-by-run ratios, and writes them to
+//! `docs/bench/fmu_plant.json` (`native_us`, `fmu_us`, `ratio`, `runs`).
 //!
 //! `cargo bench -p cli --bench fmu_plant [-- REPETITIONS]` (default 9; needs the FMU's binary
 //! beside `ballbot`, which `cargo build --release` puts there). The wall time is the summary's
@@ -10,6 +11,7 @@
 
 mod common;
 
+use common::record::{Record, command_line};
 use common::{median, root, us_per_step};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -59,5 +61,12 @@ fn main() {
         println!("  {name:<22} {:7.1} us/step  [{}]", median(t.clone()), all.join(", "));
     }
     let ratios = times[1].iter().zip(&times[0]).map(|(f, n)| f / n).collect();
-    println!("  FMU / native: {:.3}x (median of the run-by-run ratios)", median(ratios));
+    let ratio = median(ratios);
+    println!("  FMU / native: {ratio:.3}x (median of the run-by-run ratios)");
+    let mut record = Record::new("fmu_plant");
+    record.figure("runs", repetitions.to_string());
+    record.figure("native_us", format!("{:.1}", median(times[0].clone())));
+    record.figure("fmu_us", format!("{:.1}", median(times[1].clone())));
+    record.figure("ratio", format!("{ratio:.2}"));
+    record.write(&command_line("cli", "fmu_plant"));
 }

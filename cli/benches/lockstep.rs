@@ -14,22 +14,30 @@
 //! `cargo bench -p cli --bench lockstep [-- REPETITIONS]` (default 15, about a minute). The
 //! wall time is the summary's `wall_time_s`: the lockstep from the first tick to the last step,
 //! without process start-up and planning; the start-up to the first step (`startup_s` and its
-//! parts) is printed per configuration too.
+//! parts) is printed per configuration too. Every printed median is also written to
+//! `docs/bench/lockstep.json`, named by the configuration's key (`mp_mcap_us`, `ip_us`,
+//! `mp_mcap_x` real time, `mp_mcap_startup_ms`, `mp_mcap_spawn_s_ms`, ...), with the costs
+//! (`mcap_mp_pct`, `zstd_ip_pct`, ...), `mp_over_ip` and the floors (`ring_bus_us`,
+//! `floor_bus_ratio`, `ring_yield_us`, `floor_yield_ratio`).
 
 use std::path::Path;
 
-/// One configuration: its name and extra `ballbot run` arguments.
-const CONFIGS: [(&str, &[&str]); 6] = [
-    ("multi-process, MCAP", &[]),
-    ("multi-process, no MCAP", &["--no-mcap"]),
-    ("in-process, MCAP", &["--in-process"]),
-    ("in-process, no MCAP", &["--in-process", "--no-mcap"]),
-    ("multi-process, MCAP zstd", &["--mcap-zstd"]),
-    ("in-process, MCAP zstd", &["--in-process", "--mcap-zstd"]),
+/// One configuration: its name, extra `ballbot run` arguments and its key in the figures file.
+const CONFIGS: [(&str, &[&str], &str); 6] = [
+    ("multi-process, MCAP", &[], "mp_mcap"),
+    ("multi-process, no MCAP", &["--no-mcap"], "mp"),
+    ("in-process, MCAP", &["--in-process"], "ip_mcap"),
+    ("in-process, no MCAP", &["--in-process", "--no-mcap"], "ip"),
+    ("multi-process, MCAP zstd", &["--mcap-zstd"], "mp_zstd"),
+    ("in-process, MCAP zstd", &["--in-process", "--mcap-zstd"], "ip_zstd"),
 ];
+
+/// The floors' keys in the figures file, in the order of [`FLOORS`].
+const FLOOR_KEYS: [&str; 2] = ["bus", "yield"];
 
 mod common;
 
+use common::record::{Record, command_line};
 use common::ring;
 use common::{RunFigures, STARTUP_PARTS, median, run_figures};
 use supervisor::affinity::{CpuMask, Pinned};
@@ -91,10 +99,16 @@ fn main() {
     }
     let _ = std::fs::remove_dir_all(&out);
     let medians: Vec<f64> = times.iter().map(|t| median(t.clone())).collect();
+    let mut record = Record::new("lockstep");
+    record.figure("runs", repetitions.to_string());
     println!("scenario 1 (rest_to_rest), 25001 steps of 1 ms, {repetitions} runs each, medians:");
     println!("  (waits: times the lockstep found the MCAP writer's queue full, all runs)");
-    for (((name, _), (m, t)), w) in CONFIGS.iter().zip(medians.iter().zip(&times)).zip(&waits) {
+    for (((name, _, key), (m, t)), w) in CONFIGS.iter().zip(medians.iter().zip(&times)).zip(&waits)
+    {
         let all: Vec<String> = t.iter().map(|x| format!("{x:.1}")).collect();
+        record.figure(format!("{key}_us"), format!("{m:.1}"));
+        record.figure(format!("{key}_x"), format!("{:.1}", 1e3 / m));
+        record.figure(format!("{key}_waits"), w.to_string());
         println!(
             "  {name:<24} {m:7.1} us/step  {:6.1}x real time  {w:5} waits   [{}]",
             1e3 / m,
@@ -102,8 +116,12 @@ fn main() {
         );
     }
     println!("  start-up to the first step (summary.json's startup_s and its parts), medians:");
-    for ((name, _), parts) in CONFIGS.iter().zip(&startups) {
+    for ((name, _, key), parts) in CONFIGS.iter().zip(&startups) {
         let [total, each @ ..] = [0, 1, 2, 3, 4, 5].map(|j| median(parts[j].clone()));
+        record.figure(format!("{key}_startup_ms"), format!("{total:.1}"));
+        for (part, ms) in STARTUP_PARTS.iter().zip(each) {
+            record.figure(format!("{key}_{part}_ms"), format!("{ms:.1}"));
+        }
         let each: Vec<String> =
             STARTUP_PARTS.iter().zip(each).map(|(p, ms)| format!("{p} {ms:.1}")).collect();
         println!("  {name:<24} {total:7.1} ms  ({} ms)", each.join(", "));
@@ -116,26 +134,32 @@ fn main() {
         let percent = |r: f64| (r - 1.0) * 100.0;
         (percent(median(ratios)), percent(medians[with] / medians[without]))
     };
-    for (what, with_mp, with_ip) in [("MCAP", 0, 2), ("MCAP with zstd", 4, 5)] {
+    for (what, key, with_mp, with_ip) in [("MCAP", "mcap", 0, 2), ("MCAP with zstd", "zstd", 4, 5)]
+    {
         let ((mp, mp_medians), (ip, ip_medians)) = (cost(with_mp, 1), cost(with_ip, 3));
+        record.figure(format!("{key}_mp_pct"), format!("{mp:+.1}"));
+        record.figure(format!("{key}_ip_pct"), format!("{ip:+.1}"));
         println!(
             "  {what} costs {mp:+.1} % multi-process, {ip:+.1} % in-process (medians of the \
              run-by-run ratios; of the medians {mp_medians:+.1} % and {ip_medians:+.1} %)"
         );
     }
     println!("  multi-process / in-process (no MCAP): {:.1}x", medians[1] / medians[3]);
+    record.figure("mp_over_ip", format!("{:.1}", medians[1] / medians[3]));
     // The multi-process step (no MCAP) against ring of 3 + in-process step (no MCAP), both of
     // the same repetition.
-    for (kind, ring) in FLOORS.iter().zip(&rings) {
+    for ((kind, key), ring) in FLOORS.iter().zip(FLOOR_KEYS).zip(&rings) {
         let floors: Vec<f64> = ring.iter().zip(&times[3]).map(|(r, ip)| r + ip).collect();
         let ratios = times[1].iter().zip(&floors).map(|(mp, f)| mp / f).collect();
         let all: Vec<String> = ring.iter().map(|x| format!("{x:.1}")).collect();
+        let (round, ratio) = (median(ring.clone()), median(ratios));
         println!(
-            "  ring of 3 ({kind}) {:.1} us/round [{}]: multi-process step {:.2}x (ring of 3 + \
-             in-process step), median of the run-by-run ratios",
-            median(ring.clone()),
+            "  ring of 3 ({kind}) {round:.1} us/round [{}]: multi-process step {ratio:.2}x (ring \
+             of 3 + in-process step), median of the run-by-run ratios",
             all.join(", "),
-            median(ratios)
         );
+        record.figure(format!("ring_{key}_us"), format!("{round:.1}"));
+        record.figure(format!("floor_{key}_ratio"), format!("{ratio:.2}"));
     }
+    record.write(&command_line("cli", "lockstep"));
 }

@@ -8,7 +8,10 @@
 //! `python3` as found on `PATH` (here a pyenv shim, which costs its own start-up).
 //!
 //! `cargo bench -p cli --bench own_controller [-- REPETITIONS]` (default 5; needs
-//! `pip install ./python` and `cargo build --release -p lqr-example`). Prints medians.
+//! `pip install ./python` and `cargo build --release -p lqr-example`). Prints medians and writes
+//! them to `docs/bench/own_controller.json`: `builtin_pd_us`, `python_pd_us`, `python_ratio`,
+//! `builtin_lqr_us`, `rust_lqr_us`, `rust_ratio`, `swap_python_ms`, `swap_path_python_ms`,
+//! `swap_rust_ms`, `runs`.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -16,6 +19,7 @@ use std::process::{Command, Stdio};
 
 mod common;
 
+use common::record::{Record, command_line};
 use common::{median, root, us_per_step};
 
 fn ballbot() -> Command {
@@ -110,20 +114,29 @@ fn main() {
         let all: Vec<String> = t.iter().map(|x| format!("{x:.1}")).collect();
         println!("  {name:<20} {m:7.1} us/step   [{}]", all.join(", "));
     }
-    println!("  Python / built-in: {:.2}x", medians[1] / medians[0]);
-    println!("  Rust example / built-in: {:.2}x", medians[3] / medians[2]);
+    let mut record = Record::new("own_controller");
+    record.figure("runs", repetitions.to_string());
+    for (name, m) in
+        ["builtin_pd_us", "python_pd_us", "builtin_lqr_us", "rust_lqr_us"].iter().zip(&medians)
+    {
+        record.figure(*name, format!("{m:.1}"));
+    }
+    let (python_ratio, rust_ratio) = (medians[1] / medians[0], medians[3] / medians[2]);
+    println!("  Python / built-in: {python_ratio:.2}x");
+    println!("  Rust example / built-in: {rust_ratio:.2}x");
+    record.figure("python_ratio", format!("{python_ratio:.2}"));
+    record.figure("rust_ratio", format!("{rust_ratio:.2}"));
     for (name, tag, command) in [
-        ("Python", "py", python.join(" ")),
-        ("Python via the python3 on PATH", "path", format!("python3 {}", python[1])),
-        ("Rust", "rs", lqr.clone()),
+        ("Python", "python", python.join(" ")),
+        ("Python via the python3 on PATH", "path_python", format!("python3 {}", python[1])),
+        ("Rust", "rust", lqr.clone()),
     ] {
         let t = swap_times(&dir, tag, &command, repetitions);
         let all: Vec<String> = t.iter().map(|x| format!("{x:.1}")).collect();
-        println!(
-            "swap --exec request to active, {name}: median {:.1} ms   [{}]",
-            median(t.clone()),
-            all.join(", ")
-        );
+        let ms = median(t.clone());
+        println!("swap --exec request to active, {name}: median {ms:.1} ms   [{}]", all.join(", "));
+        record.figure(format!("swap_{tag}_ms"), format!("{ms:.1}"));
     }
     let _ = std::fs::remove_dir_all(&dir);
+    record.write(&command_line("cli", "own_controller"));
 }

@@ -5,11 +5,14 @@
 //! communication: a shard needs nothing from another until the merge).
 //!
 //! `cargo bench -p cli --bench sweep [-- SEEDS [REPETITIONS]]` (default 4 seeds, 3
-//! repetitions; medians printed).
+//! repetitions; medians printed, and written to `docs/bench/sweep.json`: `one_runs_s`,
+//! `one_run_s`, `all_runs_s`, `cores`, `linear_pct`, `study_1_h`, `study_8_min`,
+//! `study_64_min`, `seeds`, `runs`).
 
 mod common;
 
 use cli::commands::sweep::{Definition, NOISE_STD, Ranges, sweep};
+use common::record::{Record, command_line};
 use common::{median, root};
 use indicatif::ProgressBar;
 use sim::Scenario;
@@ -53,13 +56,28 @@ fn main() {
         all / cores as f64,
         100.0 * all / (one * cores as f64)
     );
+    let mut record = Record::new("sweep");
+    record.figure("seeds", seeds.to_string());
+    record.figure("runs", repetitions.to_string());
+    record.figure("one_runs_s", format!("{one:.2}"));
+    record.figure("one_run_s", format!("{:.2}", 1.0 / one));
+    record.figure("all_runs_s", format!("{all:.2}"));
+    record.figure("cores", cores.to_string());
+    record.figure("linear_pct", format!("{:.0}", 100.0 * all / (one * cores as f64)));
     let study = 10_000.0 * 3.0;
-    for n in [1.0, 8.0, 64.0] {
-        let seconds = study / (one * n);
+    for n in [1, 8, 64] {
+        let seconds = study / (one * n as f64);
         println!(
             "  10 000 seeds x 3 controllers on {n:>2} cores: {:6.2} h ({:.0} min)",
             seconds / 3600.0,
             seconds / 60.0
         );
+        if n == 1 {
+            record.figure("study_1_h", format!("{:.1}", seconds / 3600.0));
+        } else {
+            let digits = if seconds < 600.0 { 1 } else { 0 };
+            record.figure(format!("study_{n}_min"), format!("{:.*}", digits, seconds / 60.0));
+        }
     }
+    record.write(&command_line("cli", "sweep"));
 }

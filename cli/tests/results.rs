@@ -3,7 +3,9 @@
 //! code as it is, so a change that moves a number (a gain, the planner, a law) fails here,
 //! naming the line. The figures behind claims are asserted too: the tracking tube
 //! (`[planner] tracking_margin`) keeps every run of the seeded, noisy sweep of scenario 3 clear
-//! of the obstacles, and without it some law clips one.
+//! of the obstacles, and without it some law clips one. The benchmarks' figures the README
+//! quotes (`<!--b:BENCH.NAME-->`) are held to the committed files under `docs/bench/`: a README
+//! whose figure moved fails the check at once, naming the figure and its line.
 
 mod cosim_common;
 
@@ -28,4 +30,54 @@ fn the_published_results_are_what_the_code_produces() {
     assert_eq!(count("tube_runs"), 3 * count("clearance_seeds"), "every law ran every seed");
     assert_eq!(count("tube_clear"), count("tube_runs"), "with the tube every run is clear");
     assert!(count("bare_clipping") > 0, "without the tube some law clips an obstacle");
+}
+
+/// The README with the text of its first benchmark figure replaced by `text`, in `dir`, and
+/// that marker's line and name.
+fn readme_with_first_bench_figure(
+    dir: &TestDir,
+    text: &str,
+) -> (std::path::PathBuf, usize, String) {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = readme.find("<!--b:").expect("the README quotes a benchmark figure");
+    let name_end = start + readme[start..].find("-->").unwrap();
+    let name = readme[start + "<!--b:".len()..name_end].to_owned();
+    let value_start = name_end + "-->".len();
+    let value_end = value_start + readme[value_start..].find("<!--/b-->").unwrap();
+    assert_ne!(&readme[value_start..value_end], text);
+    let line = 1 + readme[..start].matches('\n').count();
+    let path = dir.join("README.md");
+    let changed = format!("{}{text}{}", &readme[..value_start], &readme[value_end..]);
+    std::fs::write(&path, changed).unwrap();
+    (path, line, name)
+}
+
+/// `ballbot results --check` of the README at `readme`, writing nothing (the check fails
+/// before the results page is reached).
+fn check_readme(readme: &std::path::Path, dir: &TestDir) -> Finished {
+    let out = dir.join("results.md");
+    let (readme, out) = (readme.to_str().unwrap(), out.to_str().unwrap());
+    run(&["results", "--check", "--readme", readme, "--out", out])
+}
+
+#[test]
+fn a_readme_whose_benchmark_figure_moved_fails_the_check_naming_it_and_its_line() {
+    let dir = TestDir::new("results-bench");
+    let (readme, line, name) = readme_with_first_bench_figure(&dir, "999.9");
+    let checked = check_readme(&readme, &dir);
+    assert!(!checked.status.success(), "a moved figure must fail the check");
+    let wanted = format!("line {line}: the figure `b:{name}` reads `999.9`");
+    assert!(checked.stderr.contains(&wanted), "{wanted:?} not in:\n{}", checked.stderr);
+    assert!(checked.wall.as_secs() < 20, "the benchmark figures are checked before any run");
+
+    let renamed = std::fs::read_to_string(&readme).unwrap().replacen(
+        &format!("<!--b:{name}-->"),
+        "<!--b:lockstep.no_such_figure-->",
+        1,
+    );
+    std::fs::write(&readme, renamed).unwrap();
+    let checked = check_readme(&readme, &dir);
+    assert!(!checked.status.success());
+    let wanted = format!("line {line}: no figure is named `lockstep.no_such_figure`");
+    assert!(checked.stderr.contains(&wanted), "{wanted:?} not in:\n{}", checked.stderr);
 }

@@ -4,7 +4,9 @@
 //! First prints median and p99 of individually timed steps (criterion reports means and
 //! medians but no tail), then runs the criterion benchmarks.
 //! The run's `[safety]` filter with the obstacle rows is timed alone (`filter, ...`).
-//! Run: `cargo bench -p controller --bench step`.
+//! Run: `cargo bench -p controller --bench step`. The individually timed medians and p99s
+//! (microseconds) and the closed loop's step go to `docs/bench/step.json` before criterion
+//! starts, named by the case (`hsmc_eso_qp_active_median_us`, `..._p99_us`, `closed_loop_us`).
 
 use controller::config::{BarrierForm, SafetyConfig, SafetyMode};
 use controller::io::HalfPlane;
@@ -16,6 +18,11 @@ use model::Params;
 use plant::{NoiseConfig, Plant, PlantConfig};
 use std::hint::black_box;
 use std::time::Instant;
+
+#[path = "../../cli/benches/common/record.rs"]
+mod record;
+
+use record::{Record, command_line};
 
 const PERIOD: f64 = 1e-3;
 
@@ -66,7 +73,7 @@ fn cases() -> Vec<(&'static str, Controller, Estimate)> {
 /// The run's `[safety] filter = "tilt+obstacles"` on a command, with four obstacle rows: at
 /// rest away from them (no solve), moving at a wall 0.1 m ahead (the obstacle rows bind), and
 /// that while leaning out of the cone (tilt and obstacle rows bind).
-fn obstacle_filter_cases() {
+fn obstacle_filter_cases(record: &mut Record) {
     let safety = SafetyConfig { filter: SafetyMode::TiltObstacles, ..SafetyConfig::default() };
     let config = ControllerConfig::default();
     let filter = TiltFilter::of_run(&Params::default(), &config, &safety).unwrap().unwrap();
@@ -94,13 +101,15 @@ fn obstacle_filter_cases() {
         if solves {
             assert!(out.rows.mask >> 32 != 0, "{name}: an obstacle row binds: {:?}", out.rows);
         }
-        percentiles(name, || {
+        percentiles(record, name, || {
             black_box(filter.filter_command(black_box(&est), walls, &nominal));
         });
     }
 }
 
-fn percentiles(name: &str, mut f: impl FnMut()) {
+/// Times `f` 100 000 times, prints the median and p99 and records them as
+/// `<name>_median_us` and `<name>_p99_us` (the name's words joined by `_`).
+fn percentiles(record: &mut Record, name: &str, mut f: impl FnMut()) {
     let n = 100_000;
     for _ in 0..1000 {
         f();
@@ -113,7 +122,13 @@ fn percentiles(name: &str, mut f: impl FnMut()) {
         })
         .collect();
     ns.sort_unstable();
-    println!("{name:<28} median {:>7} ns   p99 {:>7} ns", ns[n / 2], ns[n * 99 / 100]);
+    let (median, p99) = (ns[n / 2], ns[n * 99 / 100]);
+    println!("{name:<28} median {median:>7} ns   p99 {p99:>7} ns");
+    let key: Vec<&str> =
+        name.split(|c: char| !c.is_ascii_alphanumeric()).filter(|w| !w.is_empty()).collect();
+    let key = key.join("_").to_lowercase();
+    record.figure(format!("{key}_median_us"), format!("{:.2}", median as f64 / 1e3));
+    record.figure(format!("{key}_p99_us"), format!("{:.2}", p99 as f64 / 1e3));
 }
 
 fn closed_loop() -> (Plant, Estimator, Controller) {
@@ -141,18 +156,19 @@ fn loop_step(plant: &mut Plant, est: &mut Estimator, ctl: &mut Controller, appli
 }
 
 fn main() {
+    let mut record = Record::new("step");
     let reference = Reference::default();
     for (name, mut c, e) in cases() {
         let cmd = c.step(&e, &reference).expect("command");
         let active = cmd.flags & flags::QP_ACTIVE != 0;
         assert_eq!(active, name.contains("QP active"), "{name}: flags {}", cmd.flags);
-        percentiles(name, || {
+        percentiles(&mut record, name, || {
             black_box(c.step(black_box(&e), &reference).expect("command"));
         });
     }
-    obstacle_filter_cases();
+    obstacle_filter_cases(&mut record);
     let mut est = Estimator::new(&Params::default(), &EstimatorConfig::default(), PERIOD).unwrap();
-    percentiles("estimator", || {
+    percentiles(&mut record, "estimator", || {
         black_box(est.step(black_box(&[0.01, 0.02, 0.03, 0.04, 0.05]), &[0.1, 0.2, 0.0]).unwrap());
     });
     let (mut plant, mut est, mut ctl) = closed_loop();
@@ -163,6 +179,8 @@ fn main() {
         loop_step(&mut plant, &mut est, &mut ctl, &mut applied);
     }
     let wall = t.elapsed().as_secs_f64();
+    record.figure("closed_loop_us", format!("{:.2}", wall / steps as f64 * 1e6));
+    record.write(&command_line("controller", "step"));
     println!(
         "closed loop at 1 kHz (plant 1 RK4 substep, noise + estimator + hsmc-eso/ECBF): \
          {:.2} us/step, real-time factor {:.0}",

@@ -1,9 +1,14 @@
-//! Cost of one RK4 step of the 3D model and of one evaluation of M, N, J.
+//! Cost of one RK4 step of the 3D model and of one evaluation of M, N, J. Criterion's medians
+//! go to `docs/bench/rk4.json` (`rk4_step_us`, `eom_terms_ns`).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+#[path = "../../cli/benches/common/record.rs"]
+mod record;
+
+use criterion::{Criterion, criterion_group};
 use model::Params;
 use model::eom::{Dynamics, State};
 use nalgebra::{Vector3, Vector5};
+use record::{Record, command_line, criterion_median_ns};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
@@ -22,4 +27,15 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    let mut record = Record::new("rk4");
+    if let Some(ns) = criterion_median_ns("rk4_step_3d") {
+        record.figure("rk4_step_us", format!("{:.2}", ns / 1e3));
+    }
+    if let Some(ns) = criterion_median_ns("eom_terms_M_N_J") {
+        record.figure("eom_terms_ns", format!("{ns:.0}"));
+    }
+    record.write(&command_line("plant", "rk4"));
+}

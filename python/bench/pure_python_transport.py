@@ -7,7 +7,8 @@ have to be reimplemented with ctypes), the join handshake or the trust check.
 
     python3 python/bench/pure_python_transport.py [STEPS]
 
-Prints the median of 5 repetitions in microseconds per step.
+Prints the median of 5 repetitions in microseconds per step, and writes it to
+`docs/bench/pure_python_transport.json` (`us_per_step`, `steps`, `runs`; see `record.py`).
 """
 
 import ctypes
@@ -17,6 +18,7 @@ import time
 
 import iceoryx2 as iox2
 import numpy as np
+from record import write_record
 
 F64 = ctypes.c_double
 
@@ -53,7 +55,8 @@ def main():
     run = f"bench-py-{time.time_ns()}"
     pairs = {k.__name__: ports(node, f"{run}/{k.__name__}", k) for k in (Tick, Estimate, Reference, Command)}
     times = []
-    for _ in range(5):
+    repetitions = 5
+    for _ in range(repetitions):
         spent = 0.0
         for k in range(steps):
             for kind in (Tick, Reference, Estimate):  # the other processes' side, not timed
@@ -73,6 +76,12 @@ def main():
     print(f"pure Python on iceoryx2: {statistics.median(times):.1f} us per step for the "
           f"controller's side (3 receives, 3 array copies, 1 send) "
           f"[{', '.join(f'{t:.1f}' for t in times)}]")
+    command = "python3 python/bench/pure_python_transport.py" + "".join(f" {a}" for a in sys.argv[1:])
+    write_record("pure_python_transport", command, {
+        "us_per_step": f"{statistics.median(times):.1f}",
+        "steps": str(steps),
+        "runs": str(repetitions),
+    })
 
 
 if __name__ == "__main__":

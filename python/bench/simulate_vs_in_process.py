@@ -5,7 +5,9 @@ Python steps alone (the example's `step` called on the same run's inputs).
 
     python3 python/bench/simulate_vs_in_process.py [BALLBOT_BIN]
 
-Prints the medians of 5 repetitions in seconds and the ratio.
+Prints the medians of 5 repetitions in seconds and the ratio, and writes them to
+`docs/bench/simulate_vs_in_process.json` (`simulate_s`, `steps_s`, `in_process_s`, `ratio`,
+`ratio_without_steps`, `runs`; see `record.py`).
 """
 
 import json
@@ -21,6 +23,7 @@ sys.path.insert(0, str(ROOT / "examples" / "python"))
 
 import ballbot  # noqa: E402
 from pd_eso import PdEso  # noqa: E402
+from record import write_record  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "rest_to_rest.toml"
 
@@ -54,13 +57,22 @@ def in_process(binary: str) -> float:
 
 def main() -> None:
     binary = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "ballbot")
-    runs = [simulate() for _ in range(5)]
+    repetitions = 5
+    runs = [simulate() for _ in range(repetitions)]
     total = statistics.median(r[0] for r in runs)
     steps = statistics.median(r[1] for r in runs)
-    built_in = statistics.median(in_process(binary) for _ in range(5))
+    built_in = statistics.median(in_process(binary) for _ in range(repetitions))
     print(f"simulate, Python PD-ESO:            {total:.3f} s (lockstep wall time; its steps alone {steps:.3f} s)")
     print(f"ballbot run --in-process, built-in: {built_in:.3f} s (lockstep wall time)")
     print(f"ratio {total / built_in:.2f}x; without the Python steps {(total - steps) / built_in:.2f}x")
+    write_record("simulate_vs_in_process", "python3 python/bench/simulate_vs_in_process.py", {
+        "runs": str(repetitions),
+        "simulate_s": f"{total:.3f}",
+        "steps_s": f"{steps:.3f}",
+        "in_process_s": f"{built_in:.3f}",
+        "ratio": f"{total / built_in:.1f}",
+        "ratio_without_steps": f"{(total - steps) / built_in:.1f}",
+    })
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+pub mod record;
 pub mod ring;
 
 use std::path::Path;

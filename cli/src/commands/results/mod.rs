@@ -4,12 +4,16 @@
 //! bound, who arrives first, on scenarios 1 and 3), the disturbance peaks and the sweep's
 //! record. It writes `docs/results.md` and the README's section between the markers
 //! [`BEGIN`] and [`END`], and every figure of the prose under "Where we differ from the paper"
-//! between its inline markers ([`differ`], [`inline`]); with `--check` it writes nothing and
-//! fails, naming the first line that differs, when either file is not what the code produces.
+//! between its inline markers ([`differ`], [`inline`]), and every benchmark figure the README
+//! quotes from the benchmarks' own files under `docs/bench/` ([`bench`]); with `--check` it
+//! writes nothing and fails, naming the first figure or line that differs, when either file is
+//! not what the code and the benchmark files give. The benchmark figures are checked first, so
+//! a moved one fails at once.
 //!
 //! Every run is in process (bit-identical to the multi-process runs, see
 //! `cli/tests/cosim_determinism.rs`), so the output is the same on every machine.
 
+mod bench;
 mod differ;
 mod inline;
 
@@ -49,6 +53,9 @@ pub struct ResultsArgs {
     /// The folder of the scenario files.
     #[arg(long, default_value = "scenarios")]
     pub scenarios: PathBuf,
+    /// The folder of the benchmarks' figures files (`<bench>.json`, written by the benchmarks).
+    #[arg(long, default_value = "docs/bench")]
+    pub bench: PathBuf,
     /// Also write the prose's figures as one JSON object, name to text (what the tests
     /// assert on besides the check).
     #[arg(long)]
@@ -452,14 +459,33 @@ fn first_difference(ours: &str, theirs: &str) -> String {
     unreachable!()
 }
 
+/// `text` with the figures of `kind` filled in; with `check`, an error naming the first figure
+/// whose text is not its value.
+fn fill_checked<N: AsRef<str>>(
+    text: &str,
+    figures: &[(N, String)],
+    kind: &inline::Kind,
+    check: bool,
+    readme: &Path,
+) -> Result<String> {
+    let filled = inline::fill(text, figures, kind)
+        .with_context(|| format!("the figures in {}", readme.display()))?;
+    if let (true, Some(moved)) = (check, filled.moved.first()) {
+        bail!("{}, {moved}", readme.display());
+    }
+    Ok(filled.text)
+}
+
 /// Runs `ballbot results`.
 pub fn run(args: &ResultsArgs) -> Result<()> {
-    let results = Results::compute(&args.scenarios)?;
     let readme_now = std::fs::read_to_string(&args.readme)
         .with_context(|| format!("reading {}", args.readme.display()))?;
-    let readme =
-        inline::fill(&with_section(&readme_now, &results.readme_section())?, &results.figures)
-            .with_context(|| format!("the figures in {}", args.readme.display()))?;
+    let benched = bench::figures(&args.bench)?;
+    let readme_now = fill_checked(&readme_now, &benched, &inline::BENCH, args.check, &args.readme)?;
+    let results = Results::compute(&args.scenarios)?;
+    let readme_now =
+        fill_checked(&readme_now, &results.figures, &inline::RESULT, args.check, &args.readme)?;
+    let readme = with_section(&readme_now, &results.readme_section())?;
     if let Some(path) = &args.figures {
         let figures: serde_json::Map<String, serde_json::Value> =
             results.figures.iter().map(|(n, v)| ((*n).to_owned(), v.clone().into())).collect();
