@@ -56,7 +56,7 @@ pub fn command_line(krate: &str, bench: &str) -> String {
 
 /// The workspace root (every crate is one folder below it).
 fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("a crate folder").to_path_buf()
 }
 
 /// The trimmed stdout of `program args` in the workspace, or `unknown`.
