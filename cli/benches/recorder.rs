@@ -8,10 +8,14 @@
 //! work done beside the lockstep of a run, less noisy than the wall time. The recorder's
 //! default is marked.
 //!
-//! `cargo bench -p cli --bench recorder [-- REPETITIONS]` (default 3; medians).
+//! `cargo bench -p cli --bench recorder [-- REPETITIONS]` (default 3; medians, also written to
+//! `docs/bench/recorder.json`: per configuration `<key>_us` per step, `<key>_cpu_us` the
+//! writer's CPU per step, `<key>_finish_ms` and `<key>_mb` the file, keys such as
+//! `none_256kib` (the default) and `zstd1_1mib`).
 
 mod common;
 
+use common::record::{Record, command_line};
 use common::{median, root};
 use recording::{ChunkCompression, Recorder, RecorderConfig, Sample};
 use sim::Scenario;
@@ -42,17 +46,17 @@ fn main() {
         samples.0.len() as f64 / steps
     );
     let configs = [
-        ("zstd 1, 1 MiB chunks", ChunkCompression::Zstd(1), 1 << 20),
-        ("zstd 1, 256 KiB chunks", ChunkCompression::Zstd(1), 1 << 18),
-        ("zstd 1, 64 KiB chunks", ChunkCompression::Zstd(1), 1 << 16),
-        ("zstd 3, 256 KiB chunks", ChunkCompression::Zstd(3), 1 << 18),
-        ("none, 1 MiB chunks", ChunkCompression::None, 1 << 20),
-        ("none, 256 KiB chunks", ChunkCompression::None, 1 << 18),
+        ("zstd 1, 1 MiB chunks", ChunkCompression::Zstd(1), 1 << 20, "zstd1_1mib"),
+        ("zstd 1, 256 KiB chunks", ChunkCompression::Zstd(1), 1 << 18, "zstd1_256kib"),
+        ("zstd 1, 64 KiB chunks", ChunkCompression::Zstd(1), 1 << 16, "zstd1_64kib"),
+        ("zstd 3, 256 KiB chunks", ChunkCompression::Zstd(3), 1 << 18, "zstd3_256kib"),
+        ("none, 1 MiB chunks", ChunkCompression::None, 1 << 20, "none_1mib"),
+        ("none, 256 KiB chunks", ChunkCompression::None, 1 << 18, "none_256kib"),
     ];
     // The configurations take turns, so that they share the machine's changing load.
     let mut results = vec![(Vec::new(), Vec::new(), Vec::new(), 0); configs.len()];
     for _ in 0..repetitions {
-        for (i, &(_, compression, chunk_size)) in configs.iter().enumerate() {
+        for (i, &(_, compression, chunk_size, _)) in configs.iter().enumerate() {
             let (logging, finishing, cpu, bytes) = &mut results[i];
             let config = RecorderConfig { compression, chunk_size, ..RecorderConfig::default() };
             let mut recorder =
@@ -70,19 +74,25 @@ fn main() {
         }
     }
     let default = RecorderConfig::default();
-    for ((name, compression, chunk_size), (logging, finishing, cpu, bytes)) in
+    let mut record = Record::new("recorder");
+    record.figure("runs", repetitions.to_string());
+    for ((name, compression, chunk_size, key), (logging, finishing, cpu, bytes)) in
         configs.iter().zip(results)
     {
+        let (logging, cpu, finishing) = (median(logging), median(cpu), median(finishing));
+        record.figure(format!("{key}_us"), format!("{logging:.2}"));
+        record.figure(format!("{key}_cpu_us"), format!("{cpu:.2}"));
+        record.figure(format!("{key}_finish_ms"), format!("{finishing:.1}"));
+        record.figure(format!("{key}_mb"), format!("{:.1}", bytes as f64 / 1e6));
         let chosen = (*compression == default.compression && *chunk_size == default.chunk_size)
             .then_some("  (the recorder's default)")
             .unwrap_or_default();
         println!(
-            "  {name:<24} {:5.2} us per step (writer CPU {:5.2}), finish {:5.1} ms, {:5.1} MB{chosen}",
-            median(logging),
-            median(cpu),
-            median(finishing),
+            "  {name:<24} {logging:5.2} us per step (writer CPU {cpu:5.2}), finish {finishing:5.1} ms, \
+             {:5.1} MB{chosen}",
             bytes as f64 / 1e6
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+    record.write(&command_line("cli", "recorder"));
 }
