@@ -3,11 +3,15 @@
 //! ([`crate::obstacle_push`]) with 10 N and 40 N for 0.1 s, without the obstacle barrier
 //! (`[safety] filter = "tilt"`) and with it (`"tilt+obstacles"`): the least clearances, what the
 //! 40 N push leaves at its end (speed towards the obstacle, clearance) and the distance braking
-//! within the tilt bound needs from that speed. Five in-process runs of scenario 3.
+//! within the tilt bound needs from that speed; and the unpushed rows above them: HSMC-ESO's
+//! least clearance and arrival under both filters, the baselines' least clearances under
+//! `"tilt+obstacles"`. Eight in-process runs of scenario 3.
 
 use super::differ::Figure;
 use crate::commands::compare::with_law;
 use crate::obstacle_push::{Approach, Pushed, braking_deceleration, braking_distance};
+use sim::lockstep::{Discard, run_in_process};
+use sim::metrics::Summary;
 use anyhow::{Result, anyhow};
 use bus::samples::{EventKind, command_flags};
 use controller::Law;
@@ -32,17 +36,30 @@ pub fn figures(cone3: &Scenario) -> Result<Vec<Figure>> {
         s.safety.filter = filter;
         s
     };
-    let (approach, _) = Approach::of_run(&filtered(SafetyMode::Tilt))?;
-    let mut out = vec![("push_approach", metres(approach.nearest.clearance_m))];
-    let least = |p: &Pushed| {
-        p.summary.min_clearance_m.map(metres).ok_or_else(|| anyhow!("scenario 3 has no obstacles"))
+    let least = |summary: &Summary| {
+        summary.min_clearance_m.map(metres).ok_or_else(|| anyhow!("scenario 3 has no obstacles"))
     };
+    let arrival = |summary: &Summary| {
+        summary.time_to_goal_s.map_or_else(|| "no arrival".to_owned(), |t| format!("{t:.1}"))
+    };
+    let (approach, bare) = Approach::of_run(&filtered(SafetyMode::Tilt))?;
+    let mut out = vec![
+        ("push_approach", metres(approach.nearest.clearance_m)),
+        ("tilt_arrival", arrival(&bare)),
+    ];
+    let guarded = run_in_process(&filtered(SafetyMode::TiltObstacles), &mut Discard)?;
+    out.extend([("guarded_clearance", least(&guarded)?), ("guarded_arrival", arrival(&guarded))]);
+    for (law, name) in [(Law::PdEso, "pd_guarded"), (Law::Lqr3d, "lqr_guarded")] {
+        let mut baseline = with_law(cone3, law);
+        baseline.safety.filter = SafetyMode::TiltObstacles;
+        out.push((name, least(&run_in_process(&baseline, &mut Discard)?)?));
+    }
     let mut strongest = None;
     for (force, without_name, with_name) in PUSHES {
         let without = Pushed::run(&filtered(SafetyMode::Tilt), &approach, force)?;
         let with = Pushed::run(&filtered(SafetyMode::TiltObstacles), &approach, force)?;
-        out.push((without_name, least(&without)?));
-        out.push((with_name, least(&with)?));
+        out.push((without_name, least(&without.summary)?));
+        out.push((with_name, least(&with.summary)?));
         strongest = Some(with);
     }
     let pushed = strongest.ok_or_else(|| anyhow!("no push"))?;
