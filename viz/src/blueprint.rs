@@ -1,7 +1,8 @@
 //! Writes the viewer layout of [`crate::layout`] as Rerun blueprint entities (the archetypes
 //! the viewer reads: viewport, containers, views and their properties), with fixed ids, so
-//! that a tab can be made the active one, every plot gets its legend corner and the map its
-//! top-down eye: three settings the SDK's `rerun::blueprint` builder keeps to itself in 0.36.3.
+//! that a tab can be made the active one, every plot gets its legend corner and its time axis
+//! (with the legend's band, [`crate::legend`]) and the map its top-down eye: settings the SDK's
+//! `rerun::blueprint` builder keeps to itself in 0.36.3.
 
 use rerun::blueprint::components::{
     ActiveTab, BackgroundKind, ContainerKind, Corner2D, Eye3DKind, IncludedContent, PanelState,
@@ -11,14 +12,16 @@ use rerun::components::{Name, Position3D, Vector3D};
 use rerun::datatypes::{Float32, Utf8, Vec3D};
 use rerun::external::re_log_types::BlueprintActivationCommand;
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    Background, ContainerBlueprint, EyeControls3D, PanelBlueprint, PlotLegend, TimePanelBlueprint,
-    ViewBlueprint, ViewContents, ViewportBlueprint,
+    Background, ContainerBlueprint, EyeControls3D, PanelBlueprint, PlotLegend, TimeAxis,
+    TimePanelBlueprint, ViewBlueprint, ViewContents, ViewportBlueprint,
 };
+use rerun::external::re_sdk_types::datatypes::{TimeInt, TimeRange, TimeRangeBoundary};
 use rerun::external::uuid::Uuid;
 use rerun::{RecordingStream, RecordingStreamBuilder, RecordingStreamResult};
 
 use super::VizError;
 use super::layout::{Panel, TABS, query};
+use super::legend;
 use super::mode::APP_ID;
 use super::sink::{EVENTS, WORLD, rerun};
 
@@ -38,6 +41,9 @@ pub struct Layout {
     pub active_tab: usize,
     /// The map's frame.
     pub map: MapFrame,
+    /// The run's simulated duration \[s\], if known: each plot's time axis then runs from its
+    /// legend band before `t = 0` to it ([`legend::time_axis`]).
+    pub duration_s: Option<f64>,
 }
 
 /// Timeline the time panel shows (the simulated time of [`crate::sink`]).
@@ -74,8 +80,9 @@ impl Layout {
         for tab in &TABS {
             let mut rows = Vec::new();
             for row in tab.rows {
-                let views: Vec<String> =
-                    row.iter().map(|p| self.log_view(bp, &mut ids, p)).collect::<Result<_, _>>()?;
+                let views: Vec<String> = (row.iter())
+                    .map(|p| self.log_view(bp, &mut ids, p, row.len()))
+                    .collect::<Result<_, _>>()?;
                 rows.push(match views {
                     mut one if one.len() == 1 => one.remove(0),
                     views => {
@@ -107,12 +114,14 @@ impl Layout {
         )
     }
 
-    /// Logs one view with its contents and properties; returns its blueprint path.
+    /// Logs one view (one of `views_in_row` side by side) with its contents and properties;
+    /// returns its blueprint path.
     fn log_view(
         &self,
         bp: &RecordingStream,
         ids: &mut Ids,
         panel: &Panel,
+        views_in_row: usize,
     ) -> RecordingStreamResult<String> {
         let path = ids.view();
         let (class, name, origin, contents) = match panel {
@@ -136,11 +145,15 @@ impl Layout {
                 .with_space_origin(origin),
         )?;
         match panel {
-            Panel::Plot(..) => {
+            Panel::Plot(_, entries) => {
                 bp.log(
                     format!("{path}/PlotLegend"),
                     &PlotLegend::new().with_corner(Corner2D::LeftTop),
                 )?;
+                if let Some(duration) = self.duration_s {
+                    let range = legend::time_axis(entries, views_in_row, duration);
+                    bp.log(format!("{path}/TimeAxis"), &time_axis(range))?;
+                }
             }
             Panel::Map => {
                 bp.log(format!("{path}/EyeControls3D"), &self.top_down_eye())?;
@@ -162,6 +175,12 @@ impl Layout {
             .with_look_target(Position3D::new(x, y, 0.0))
             .with_eye_up(Vector3D(Vec3D([0.0, 1.0, 0.0])))
     }
+}
+
+/// A plot's time axis over `[start, end]` \[s\] of [`TIMELINE`].
+fn time_axis([start, end]: [f64; 2]) -> TimeAxis {
+    let at = |t: f64| TimeRangeBoundary::Absolute(TimeInt((t * 1e9).round() as i64));
+    TimeAxis::new().with_view_range(TimeRange { start: at(start), end: at(end) })
 }
 
 /// A plain dark background for the 3D views (the default gradient hides the thin RRT* edges

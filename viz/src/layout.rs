@@ -1,7 +1,7 @@
 //! The viewer layout sent with every stream (live and `ballbot replay`): one tab per concern
-//! //! ([`TABS`]), each with a few wide views, each plot with few series (reference against truth,
-//! estimate against truth), so that its legend (top left, [`crate::blueprint`]) is a short box
-//! clear of most of the curves at 1600 x 1000.
+//! ([`TABS`]), each with a few wide views, each plot with few series (reference against truth,
+//! estimate against truth); its legend (top left, [`crate::blueprint`]) sits in a band of the
+//! time axis before `t = 0` ([`crate::legend`]), clear of the curves at 1600 x 1000.
 
 /// One view of a tab.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -13,9 +13,11 @@
 pub mod blueprint;
 pub mod foxglove;
 pub mod layout;
+pub mod legend;
 pub mod mode;
 pub mod scene;
 pub mod screenshot;
+pub mod series;
 pub mod sink;
 
 pub use blueprint::{Layout, MapFrame};

@@ -20,6 +20,10 @@ pub struct Scene {
     pub params: Params,
     /// Tilt bound `theta_max` of the safety filter \[rad\], drawn as a constant series.
     pub tilt_bound_rad: Option<f64>,
+    /// The run's simulated duration \[s\]: the end of the plots' time axes
+    /// ([`crate::legend::time_axis`]; none: the viewer fits the axes to the data).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
     /// Obstacles as closed polygons on the floor, vertices `[x, y]` \[m\].
     pub obstacles: Vec<Vec<[f64; 2]>>,
     /// Edges of the RRT* tree, `[from, to]` \[m\].
@@ -59,6 +63,7 @@ impl Scene {
         Self {
             params,
             tilt_bound_rad: None,
+            duration_s: None,
             obstacles: Vec::new(),
             tree_edges: Vec::new(),
             waypoints: Vec::new(),
@@ -79,6 +84,11 @@ impl Scene {
             && !(b.is_finite() && b > 0.0)
         {
             return bad(format!("tilt_bound_rad = {b} must be positive"));
+        }
+        if let Some(d) = self.duration_s
+            && !(d.is_finite() && d > 0.0)
+        {
+            return bad(format!("duration_s = {d} must be positive"));
         }
         for (i, polygon) in self.obstacles.iter().enumerate() {
             if polygon.len() < 3 {

@@ -26,6 +26,7 @@ use super::VizError;
 use super::blueprint::Layout;
 use super::layout::TABS;
 use super::scene::{MOVER_PERIOD, Scene, body_rotation, quaternion_from_z, rotate, wheels};
+use super::series;
 use recording::{Message, Sample, Topic};
 
 /// Root of the 3D scene.
@@ -148,7 +149,12 @@ impl VizSink {
             )));
         }
         rec.set_log_time_enabled(false);
-        Layout { active_tab: config.first_tab, map: scene.map_frame() }.send(&rec)?;
+        Layout {
+            active_tab: config.first_tab,
+            map: scene.map_frame(),
+            duration_s: scene.duration_s,
+        }
+        .send(&rec)?;
         let path = |entity, color| Path {
             entity,
             color,
@@ -299,9 +305,14 @@ impl VizSink {
         }
     }
 
-    /// Logs `values` to `plots/<group>/<source>`, naming the series on first use.
-    fn scalars(&mut self, path: &str, names: &[&str], values: &[f64]) -> Result<(), VizError> {
+    /// Logs `values` to `plots/<group>/<source>`, naming the series on first use (their
+    /// [`series::names`]).
+    fn scalars(&mut self, path: &str, values: &[f64]) -> Result<(), VizError> {
         if !self.declared.contains(path) {
+            let names =
+                series::names(path).filter(|names| names.len() == values.len()).ok_or_else(
+                    || VizError::Message(format!("{path}: no {} series names", values.len())),
+                )?;
             self.rec
                 .log_static(path, &rerun::SeriesLines::new().with_names(names.iter().copied()))
                 .map_err(rerun)?;
@@ -314,21 +325,16 @@ impl VizSink {
         let q = msg.f64s::<5>("q")?;
         if plot {
             let dq = msg.f64s::<5>("dq")?;
-            self.scalars("plots/position/truth", &["x true", "y true"], &q[..2])?;
-            self.scalars("plots/tilt/truth", &["phi_x true", "phi_y true"], &q[2..4])?;
-            self.scalars("plots/yaw/truth", &["phi_z true"], &q[4..])?;
-            self.scalars("plots/velocity/truth", &["dx true", "dy true"], &dq[..2])?;
+            self.scalars("plots/position/truth", &q[..2])?;
+            self.scalars("plots/tilt/truth", &q[2..4])?;
+            self.scalars("plots/yaw/truth", &q[4..])?;
+            self.scalars("plots/velocity/truth", &dq[..2])?;
             let d = msg.f64s::<4>("disturbance")?;
-            let names = ["f_x true", "f_phi_y true", "f_y true", "f_phi_x true"];
-            self.scalars("plots/disturbance/truth", &names, &d)?;
-            self.scalars("plots/energy/total", &["energy [J]"], &[msg.f64("energy")?])?;
-            self.scalars(
-                "plots/torque/push",
-                &["push x [N]", "push y [N]", "push z [N]"],
-                &msg.f64s::<3>("push")?,
-            )?;
+            self.scalars("plots/disturbance/truth", &d)?;
+            self.scalars("plots/energy/total", &[msg.f64("energy")?])?;
+            self.scalars("plots/torque/push", &msg.f64s::<3>("push")?)?;
             if let Some(b) = self.scene.tilt_bound_rad {
-                self.scalars("plots/tilt/bound", &["+theta_max", "-theta_max"], &[b, -b])?;
+                self.scalars("plots/tilt/bound", &[b, -b])?;
             }
         }
         if !self.scene.movers.is_empty() && self.movers.admit(t) {
@@ -362,12 +368,11 @@ impl VizSink {
         let q = msg.f64s::<5>("q")?;
         if plot {
             let dq = msg.f64s::<5>("dq")?;
-            self.scalars("plots/position/reference", &["x ref", "y ref"], &q[..2])?;
-            self.scalars("plots/tilt/reference", &["phi_x ref", "phi_y ref"], &q[2..4])?;
-            self.scalars("plots/yaw/reference", &["phi_z ref"], &q[4..])?;
-            self.scalars("plots/velocity/reference", &["dx ref", "dy ref"], &dq[..2])?;
-            let names = ["tau_x ff", "tau_y ff", "tau_z ff"];
-            self.scalars("plots/torque/feedforward", &names, &msg.f64s::<3>("tau_ff")?)?;
+            self.scalars("plots/position/reference", &q[..2])?;
+            self.scalars("plots/tilt/reference", &q[2..4])?;
+            self.scalars("plots/yaw/reference", &q[4..])?;
+            self.scalars("plots/velocity/reference", &dq[..2])?;
+            self.scalars("plots/torque/feedforward", &msg.f64s::<3>("tau_ff")?)?;
         }
         if self.reference_point.admit(t) {
             self.rec
@@ -385,29 +390,25 @@ impl VizSink {
     fn estimate(&mut self, msg: &Message) -> Result<(), VizError> {
         let q = msg.f64s::<5>("q")?;
         let dq = msg.f64s::<5>("dq")?;
-        self.scalars("plots/position/estimate", &["x est", "y est"], &q[..2])?;
-        self.scalars("plots/tilt/estimate", &["phi_x est", "phi_y est"], &q[2..4])?;
-        self.scalars("plots/yaw/estimate", &["phi_z est"], &q[4..])?;
-        self.scalars("plots/velocity/estimate", &["dx est", "dy est"], &dq[..2])?;
-        let names = ["f_x est", "f_phi_y est", "f_y est", "f_phi_x est"];
-        self.scalars("plots/disturbance/estimate", &names, &msg.f64s::<4>("disturbance")?)
+        self.scalars("plots/position/estimate", &q[..2])?;
+        self.scalars("plots/tilt/estimate", &q[2..4])?;
+        self.scalars("plots/yaw/estimate", &q[4..])?;
+        self.scalars("plots/velocity/estimate", &dq[..2])?;
+        self.scalars("plots/disturbance/estimate", &msg.f64s::<4>("disturbance")?)
     }
 
     fn measurement(&mut self, msg: &Message) -> Result<(), VizError> {
         let y = msg.f64s::<5>("y")?;
-        self.scalars("plots/position/measured", &["x meas", "y meas"], &y[..2])?;
-        self.scalars("plots/tilt/measured", &["phi_x meas", "phi_y meas"], &y[2..4])?;
-        self.scalars("plots/yaw/measured", &["phi_z meas"], &y[4..])
+        self.scalars("plots/position/measured", &y[..2])?;
+        self.scalars("plots/tilt/measured", &y[2..4])?;
+        self.scalars("plots/yaw/measured", &y[4..])
     }
 
     fn command(&mut self, msg: &Message) -> Result<(), VizError> {
-        let names = ["wheel 1 [N m]", "wheel 2 [N m]", "wheel 3 [N m]"];
-        self.scalars("plots/torque/wheels", &names, &msg.f64s::<3>("tau")?)?;
-        let names = ["tau_x cmd", "tau_y cmd", "tau_z cmd"];
-        self.scalars("plots/torque/command", &names, &msg.f64s::<3>("tau_v")?)?;
-        let names = ["tau_x nominal", "tau_y nominal", "tau_z nominal"];
-        self.scalars("plots/torque/nominal", &names, &msg.f64s::<3>("nominal_tau_v")?)?;
-        self.scalars("plots/safety/barrier", &["barrier h"], &[msg.f64("barrier")?])?;
+        self.scalars("plots/torque/wheels", &msg.f64s::<3>("tau")?)?;
+        self.scalars("plots/torque/command", &msg.f64s::<3>("tau_v")?)?;
+        self.scalars("plots/torque/nominal", &msg.f64s::<3>("nominal_tau_v")?)?;
+        self.scalars("plots/safety/barrier", &[msg.f64("barrier")?])?;
         let flags = msg.u64("flags")?;
         let bit = |b: u64| if flags & b != 0 { 1.0 } else { 0.0 };
         let values = [
@@ -417,9 +418,7 @@ impl VizSink {
             bit(command_flags::SAFETY_FILTERED),
             bit(command_flags::OBSTACLE_RELAXED),
         ];
-        let names =
-            ["QP active", "QP fallback", "saturated", "safety filtered", "obstacle relaxed"];
-        self.scalars("plots/safety/flags", &names, &values)?;
+        self.scalars("plots/safety/flags", &values)?;
         self.obstacle_rows(msg)
     }
 
@@ -427,30 +426,24 @@ impl VizSink {
     /// row's margin `h` (the first is the nearest obstacle's) and multiplier, and how many
     /// tilt and obstacle rows bound the command.
     fn obstacle_rows(&mut self, msg: &Message) -> Result<(), VizError> {
-        let names = ["h nearest [m]", "h 2nd [m]", "h 3rd [m]", "h 4th [m]"];
-        self.scalars("plots/safety/obstacle_margin", &names, &msg.f64s::<4>("obstacle_margin")?)?;
-        let names = ["z nearest", "z 2nd", "z 3rd", "z 4th"];
+        self.scalars("plots/safety/obstacle_margin", &msg.f64s::<4>("obstacle_margin")?)?;
         let z = msg.f64s::<4>("obstacle_multiplier")?;
-        self.scalars("plots/safety/obstacle_multiplier", &names, &z)?;
+        self.scalars("plots/safety/obstacle_multiplier", &z)?;
         let mask = msg.u64("active_rows")?;
         let tilt = f64::from((mask & 0xffff_ffff).count_ones());
         let obstacle = f64::from((mask >> 32).count_ones());
-        let names = ["active tilt rows", "active obstacle rows"];
-        self.scalars("plots/safety/active_rows", &names, &[tilt, obstacle])
+        self.scalars("plots/safety/active_rows", &[tilt, obstacle])
     }
 
     fn tick(&mut self, msg: &Message) -> Result<(), VizError> {
-        let names = ["tau_x applied", "tau_y applied", "tau_z applied"];
-        self.scalars("plots/torque/applied", &names, &msg.f64s::<3>("tau_v")?)
+        self.scalars("plots/torque/applied", &msg.f64s::<3>("tau_v")?)
     }
 
     fn timing(&mut self, msg: &Message) -> Result<(), VizError> {
         let stages = msg.u64s::<4>("stage_ns")?;
         let ms = |ns: u64| ns as f64 * 1e-6;
         let values = [stages.map(ms).as_slice(), &[ms(msg.u64("step_ns")?)]].concat();
-        let names =
-            ["measurement [ms]", "estimate [ms]", "reference [ms]", "command [ms]", "step [ms]"];
-        self.scalars("plots/timing/wall", &names, &values)
+        self.scalars("plots/timing/wall", &values)
     }
 
     fn event(&mut self, msg: &Message) -> Result<(), VizError> {
@@ -462,7 +455,7 @@ impl VizSink {
         if kind == EventKind::DeadlineMiss as u64 {
             self.deadline_misses += 1;
             let count = [self.deadline_misses as f64];
-            self.scalars("plots/deadline_misses/count", &["deadline misses"], &count)?;
+            self.scalars("plots/deadline_misses/count", &count)?;
         }
         Ok(())
     }

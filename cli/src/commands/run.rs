@@ -200,6 +200,7 @@ pub fn load_scenario(path: &Path, duration: Option<f64>, law: Option<&str>) -> R
 pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> {
     let mut scene = Scene::new(scenario.params);
     scene.tilt_bound_rad = Some(scenario.controller.config.theta_max);
+    scene.duration_s = Some(scenario.duration_s);
     if let Some(config) = &scenario.planner {
         scene.obstacles = config.polygons()?.iter().map(|p| p.vertices().to_vec()).collect();
         let samples = (scenario.duration_s / MOVER_PERIOD).floor() as usize + 1;
