@@ -3,6 +3,10 @@
 //! must be 1600 x 1000, show its own tab (no two alike), and hold drawn content: many colours
 //! and coloured pixels (curves, legends, the scene), which an empty tab does not have (the
 //! timing tab of an in-process run, which logs no stage times and no events, is the control).
+//! And the legends are clear of the curves: below each legend box, down to the end of its plot,
+//! no curve is drawn (the curves start right of the legend, after the time axis' band before
+//! `t = 0`). By this measure, the screenshots of scenario 3 taken before that band (commit
+//! 36a46f6's `docs/screenshots`) have 17 to 1800 curve pixels below 13 of their 15 legends.
 
 mod cosim_common;
 
@@ -23,6 +27,58 @@ const SPREAD: u8 = 60;
 
 /// Rows of the tab bar and the time bar, left out of the measure (the same in every tab).
 const CHROME_ROWS: [usize; 2] = [80, 40];
+
+/// The fill of a plot's legend box and the grey of a view's title bar in Rerun 0.36.3's dark
+/// theme (a plot's area is black).
+const LEGEND_FILL: [u8; 3] = [33, 33, 33];
+const TITLE_BAR: [u8; 3] = [13, 13, 13];
+
+/// A legend box is at least this wide and tall \[px\] (one entry and its frame: 60 x 45); its
+/// rows of plain fill (between the entries) are at most this far apart.
+const MIN_LEGEND: [usize; 2] = [50, 30];
+const MAX_ENTRY_ROWS: usize = 16;
+
+/// The legend boxes `[left, right, top, bottom]` \[px\] of a picture: rectangles of
+/// [`LEGEND_FILL`] whose plain rows (full width) recur every entry.
+fn legend_boxes(rgb: &[u8], [w, h]: [u32; 2]) -> Vec<[usize; 4]> {
+    let (w, h) = (w as usize, h as usize);
+    let fill = |x: usize, y: usize| rgb[(y * w + x) * 3..][..3] == LEGEND_FILL;
+    let mut boxes: Vec<[usize; 4]> = Vec::new();
+    for y in CHROME_ROWS[0]..h - CHROME_ROWS[1] {
+        let mut x = 0;
+        while x < w {
+            let start = x;
+            while x < w && fill(x, y) {
+                x += 1;
+            }
+            if x - start >= MIN_LEGEND[0] {
+                let (left, right) = (start, x - 1);
+                let open = boxes.iter_mut().find(|b| {
+                    b[0].abs_diff(left) <= 1
+                        && b[1].abs_diff(right) <= 1
+                        && y - b[3] <= MAX_ENTRY_ROWS
+                });
+                match open {
+                    Some(b) => b[3] = y,
+                    None => boxes.push([left, right, y, y]),
+                }
+            }
+            x += 1;
+        }
+    }
+    boxes.retain(|b| b[3] - b[2] >= MIN_LEGEND[1]);
+    boxes
+}
+
+/// Coloured (curve) pixels under the legend box `[left, right, top, bottom]`: in its columns,
+/// from below it down to the next title bar (the end of its view) or the time panel.
+fn curve_pixels_below(rgb: &[u8], [w, h]: [u32; 2], [left, right, _, bottom]: [usize; 4]) -> usize {
+    let (w, h) = (w as usize, h as usize);
+    let px = |x: usize, y: usize| &rgb[(y * w + x) * 3..][..3];
+    let coloured = |p: &[u8]| p.iter().max().unwrap() - p.iter().min().unwrap() > SPREAD;
+    let rows = (bottom + 4..h - CHROME_ROWS[1]).take_while(|&y| px(left, y) != TITLE_BAR);
+    rows.map(|y| (left..=(right + 2).min(w - 1)).filter(|&x| coloured(px(x, y))).count()).sum()
+}
 
 /// The share of coloured pixels and the number of distinct colours of the views' area.
 fn content(rgb: &[u8], [w, h]: [u32; 2]) -> (f64, usize) {
@@ -61,6 +117,14 @@ fn every_tab_is_shot_headless_with_its_own_content() {
         let (coloured, colours) = content(&rgb, size);
         eprintln!("{}: {:.3} % coloured, {colours} colours", TABS[tab].name, 100.0 * coloured);
         assert!(coloured > MIN_COLOURED && colours > MIN_COLOURS, "{} is blank", png.display());
+        let boxes = legend_boxes(&rgb, size);
+        for legend in &boxes {
+            let under = curve_pixels_below(&rgb, size, *legend);
+            assert_eq!(under, 0, "{}: curves under the legend at {legend:?}", png.display());
+        }
+        // Every tab but the scene (whose one plot's legend has a single entry) shows legends.
+        assert!(TABS[tab].name == "scene" || !boxes.is_empty(), "no legend in {}", png.display());
+        eprintln!("{}: {} legends clear of the curves", TABS[tab].name, boxes.len());
         pictures.push(rgb);
     }
     for a in 0..pictures.len() {
