@@ -6,7 +6,7 @@
 //! And the legends are clear of the curves: below each legend box, down to the end of its plot,
 //! no curve is drawn (the curves start right of the legend, after the time axis' band before
 //! `t = 0`). By this measure, the screenshots of scenario 3 taken before that band (commit
-//! 36a46f6's `docs/screenshots`) have 17 to 1800 curve pixels below 13 of their 15 legends.
+//! 36a46f6's `docs/screenshots`) have 17 to 1800 curve pixels below 17 of their 19 legends.
 
 mod cosim_common;
 
