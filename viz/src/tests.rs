@@ -137,6 +137,8 @@ fn every_plotted_series_is_in_a_tab_and_every_view_shows_one() {
     // Its view properties: a legend corner per plot, the map's top-down eye, the active tab.
     let plots = plots().count();
     assert!(printed.matches("PlotLegend:corner").count() >= plots, "a legend corner per plot");
+    // And a time axis per plot, from its legend's band before t = 0 to the run's end.
+    assert!(printed.matches("TimeAxis:view_range").count() >= plots, "a time axis per plot");
     assert!(printed.contains("EyeControls3D:look_target"), "the map's eye");
     assert!(printed.contains("ActiveTab"), "the tab shown first");
     let names: Vec<_> = layout::TABS.iter().map(|t| t.name).collect();
@@ -192,9 +194,15 @@ fn scene_validates_and_survives_the_metadata_round_trip() {
     let mut bad = scene.clone();
     bad.waypoints.push([f64::NAN, 0.0]);
     assert!(bad.validate().is_err());
-    let mut bad = scene;
+    let mut bad = scene.clone();
     bad.tilt_bound_rad = Some(-0.1);
     assert!(bad.validate().is_err());
+    let mut with_duration = scene;
+    with_duration.duration_s = Some(40.0);
+    let round_trip = Scene::from_metadata(&with_duration.to_metadata().unwrap()).unwrap();
+    assert_eq!(round_trip, with_duration);
+    with_duration.duration_s = Some(0.0);
+    assert!(with_duration.validate().unwrap_err().to_string().contains("duration_s = 0"));
 }
 
 fn scene() -> Scene {
@@ -203,6 +211,7 @@ fn scene() -> Scene {
     scene.obstacles = vec![vec![[1.0, 1.0], [2.0, 1.0], [2.0, 2.0], [1.0, 2.0]]];
     scene.tree_edges = vec![[[0.0, 0.0], [0.5, 0.2]], [[0.5, 0.2], [1.0, 0.4]]];
     scene.waypoints = vec![[0.0, 0.0], [1.0, 0.4]];
+    scene.duration_s = Some(0.2);
     scene
 }
 
