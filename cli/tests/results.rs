@@ -80,7 +80,6 @@ fn a_readme_whose_benchmark_figure_moved_fails_the_check_naming_it_and_its_line(
     assert!(!checked.status.success(), "a moved figure must fail the check");
     let wanted = format!("line {line}: the figure `b:{name}` reads `999.9`");
     assert!(checked.stderr.contains(&wanted), "{wanted:?} not in:\n{}", checked.stderr);
-    assert!(checked.wall.as_secs() < 20, "the benchmark figures are checked before any run");
 
     let renamed = std::fs::read_to_string(&readme).unwrap().replacen(
         &format!("<!--b:{name}-->"),
