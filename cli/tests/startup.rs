@@ -47,3 +47,27 @@ fn summary_json_reports_the_start_up_and_its_parts_in_both_modes() {
     assert!(single["spawn_s"].as_f64().unwrap() > 0.0, "building the components: {single:?}");
     assert_eq!(single["joins_s"].as_f64(), Some(0.0), "nothing joins in process: {single:?}");
 }
+
+/// The planner process takes the supervisor's plan from stdin instead of planning again
+/// (`sim::plan_handover`), and refuses one planned from another scenario's inputs, saying so,
+/// before it joins any run.
+#[test]
+fn a_planner_process_refuses_a_plan_handed_over_from_another_scenario() {
+    let planned = sim::Scenario::load(&scenario("rest_to_rest")).expect("scenario 1");
+    let source = sim::reference::ReferenceSource::plan(&planned).expect("plan");
+    let bytes = sim::plan_handover::encode(&source, &planned).expect("a planned reference");
+    let mut planner = ballbot();
+    planner.args(["node", "planner", "--run-id", "handover-refused", "--plan-on-stdin"]);
+    planner.args(["--instance", &sim::InstanceId::PLANNER.to_string(), "--scenario"]);
+    let mut child = planner
+        .arg(scenario("obstacle"))
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("ballbot node planner");
+    std::io::Write::write_all(&mut child.stdin.take().expect("stdin"), &bytes).expect("write");
+    let done = child.wait_with_output().expect("planner exits");
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert!(!done.status.success(), "a stale plan is refused: {stderr}");
+    assert!(stderr.contains("planned from other inputs than this scenario's"), "{stderr}");
+}

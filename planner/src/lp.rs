@@ -116,7 +116,7 @@ impl Axes {
 }
 
 /// The flat variables of one axis: knot states `[p, p', p'', p''']` (`N + 1`) and snaps (`N`).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AxisSolution {
     /// Knot states in physical units.
     pub knots: Vec<[f64; 4]>,

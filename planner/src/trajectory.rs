@@ -10,11 +10,11 @@ use crate::flat_chain::{PlaneConsts, Quantity, evaluate};
 use crate::geometry::Point;
 use crate::lp::AxisSolution;
 use model::flat::FlatState;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 
 /// One grid of the trajectory: both axes' flat variables on `segments` steps of `step_s`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Piece {
     /// Time at which the piece starts \[s\].
     pub start_s: f64,

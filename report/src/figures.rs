@@ -35,10 +35,7 @@ pub struct Context<'a> {
 impl Context<'_> {
     /// The plan of the reference, if it was planned.
     pub fn plan(&self) -> Option<&Plan> {
-        match self.source {
-            ReferenceSource::Planned(plan) => Some(plan),
-            ReferenceSource::Hold(_) => None,
-        }
+        self.source.planned()
     }
 }
 

@@ -126,10 +126,7 @@ pub fn write_report(
         let json = serde_json::to_string_pretty(&summary)? + "\n";
         write(sub.join("summary.json"), &json, &mut files)?;
     }
-    let plan = match source {
-        ReferenceSource::Planned(plan) => Some(plan.as_ref()),
-        ReferenceSource::Hold(_) => None,
-    };
+    let plan = source.planned();
     let map = match &scenario.planner {
         Some(config) => MapDrawing::new(config, plan)?,
         None => MapDrawing::default(),

@@ -9,7 +9,8 @@
 //! - [`lockstep`]: the in-process runner of the lockstep schedule;
 //! - [`metrics`]: ISE, ITSE, IAE, ITAE and the run summary;
 //! - [`startup`]: where the time to a run's first step goes;
-//! - [`obstacles`]: the nearest obstacles as half-planes on the reference's flat output.
+//! - [`obstacles`]: the nearest obstacles as half-planes on the reference's flat output;
+//! - [`plan_handover`]: the supervisor's plan handed to the planner process.
 
 pub mod arbiter;
 pub mod controller_section;
@@ -20,6 +21,7 @@ pub mod gate;
 pub mod lockstep;
 pub mod metrics;
 pub mod obstacles;
+pub mod plan_handover;
 pub mod reference;
 pub mod scenario;
 pub mod stages;

@@ -3,6 +3,7 @@
 use crate::scenario::Scenario;
 use crate::stages::StageError;
 use controller::Reference;
+use planner::{Plan, Trajectory, TrajectorySample};
 
 /// The reference of a run.
 #[derive(Clone, Debug)]
@@ -10,7 +11,10 @@ pub enum ReferenceSource {
     /// No planner: hold the initial pose (balancing in place).
     Hold([f64; 5]),
     /// A planned trajectory (it holds the goal after its end).
-    Planned(Box<planner::Plan>),
+    Planned(Box<Plan>),
+    /// A trajectory another process of the run planned and handed over
+    /// ([`crate::plan_handover`]): the planner process's copy of the supervisor's plan.
+    HandedOver(Box<Trajectory>),
 }
 
 impl ReferenceSource {
@@ -29,31 +33,53 @@ impl ReferenceSource {
         }
     }
 
+    /// The plan with its details (tree, waypoints, certificate), if it was planned here.
+    pub fn planned(&self) -> Option<&Plan> {
+        match self {
+            Self::Planned(plan) => Some(plan),
+            Self::Hold(_) | Self::HandedOver(_) => None,
+        }
+    }
+
+    /// The planned trajectory, if there is one.
+    pub fn trajectory(&self) -> Option<&Trajectory> {
+        match self {
+            Self::Hold(_) => None,
+            Self::Planned(plan) => Some(&plan.trajectory),
+            Self::HandedOver(trajectory) => Some(trajectory),
+        }
+    }
+
     /// The reference at time `t`, in the model's coordinates (the controllers' reference).
     pub fn at(&self, t: f64) -> Reference {
         match self {
             Self::Hold(q) => Reference::rest_at(*q),
-            Self::Planned(plan) => {
-                let s = plan.trajectory.sample(t);
-                Reference {
-                    q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
-                    dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
-                    ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
-                    tau_ff: [s.tau_x, s.tau_y, 0.0],
-                    ..Reference::default()
-                }
-            }
+            Self::Planned(plan) => reference_of(&plan.trajectory.sample(t)),
+            Self::HandedOver(trajectory) => reference_of(&trajectory.sample(t)),
         }
     }
 
     /// The final position the reference comes to rest at, `[x, y]`.
     pub fn goal(&self) -> [f64; 2] {
+        let end_of = |trajectory: &Trajectory| {
+            let end = trajectory.sample(f64::INFINITY);
+            [end.x, end.y]
+        };
         match self {
             Self::Hold(q) => [q[0], q[1]],
-            Self::Planned(plan) => {
-                let end = plan.trajectory.sample(f64::INFINITY);
-                [end.x, end.y]
-            }
+            Self::Planned(plan) => end_of(&plan.trajectory),
+            Self::HandedOver(trajectory) => end_of(trajectory),
         }
+    }
+}
+
+/// The controllers' reference of a sample of the planned trajectory.
+fn reference_of(s: &TrajectorySample) -> Reference {
+    Reference {
+        q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
+        dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
+        ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
+        tau_ff: [s.tau_x, s.tau_y, 0.0],
+        ..Reference::default()
     }
 }

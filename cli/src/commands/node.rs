@@ -42,6 +42,7 @@ use sim::Scenario;
 use sim::arbiter::Arbiter;
 use sim::faults::{self, FaultRole, InjectedFault};
 use sim::gate::CommandCheck;
+use sim::plan_handover;
 use sim::stages::{ControllerStage, EstimatorStage, PlannerStage, PlantStage, StageError};
 use std::io::Read;
 use std::path::PathBuf;
@@ -88,6 +89,10 @@ pub struct NodeArgs {
     /// never published (see `catch_up::History`).
     #[arg(long, hide = true, requires = "catch_up")]
     pub last_is_live: bool,
+    /// Read the supervisor's planned reference from stdin instead of planning it again
+    /// (planner role only; see `sim::plan_handover`).
+    #[arg(long, hide = true, conflicts_with = "catch_up")]
+    pub plan_on_stdin: bool,
     /// Pin the process to this CPU once it joins the lockstep (see `crate::affinity`).
     #[arg(long, hide = true)]
     pub cpu: Option<usize>,
@@ -234,11 +239,25 @@ impl Controller for BuiltIn {
     }
 }
 
+/// Reads all of stdin (`what` it holds, for the error).
+fn read_stdin(what: &str) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    std::io::stdin().read_to_end(&mut bytes).with_context(|| format!("reading {what}"))?;
+    Ok(bytes)
+}
+
 /// Reads the catch-up history from stdin.
 fn read_history<T: Replayable>() -> Result<Vec<T>> {
-    let mut bytes = Vec::new();
-    std::io::stdin().read_to_end(&mut bytes).context("reading the catch-up history")?;
-    Ok(catch_up::decode(&bytes)?)
+    Ok(catch_up::decode(&read_stdin("the catch-up history")?)?)
+}
+
+/// The planner's stage: the supervisor's plan from stdin, or planned here.
+fn planner_stage(scenario: &Scenario, plan_on_stdin: bool) -> Result<PlannerStage> {
+    if !plan_on_stdin {
+        return Ok(PlannerStage::new(scenario)?);
+    }
+    let bytes = read_stdin("the planned reference")?;
+    Ok(PlannerStage::with_source(plan_handover::decode(&bytes, scenario)?, scenario))
 }
 
 /// Runs one component process until the supervisor stops it (or disappears).
@@ -257,6 +276,9 @@ pub fn run(args: &NodeArgs) -> Result<()> {
     }
     if args.last_is_live && args.role != Role::Estimator {
         bail!("--last-is-live is for the estimator only");
+    }
+    if args.plan_on_stdin && args.role != Role::Planner {
+        bail!("--plan-on-stdin is for the planner only");
     }
     // Everything slow (planning, replaying) happens before the node joins the bus, so that its
     // ready event means "ready for the next step"; it then runs on the lockstep's CPU.
@@ -306,7 +328,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             run_node_with(&bus, &mut EstimatorNode { stage, faults }, buffers)?
         }
         Role::Planner => {
-            let stage = PlannerStage::new(&scenario)?;
+            let stage = planner_stage(&scenario, args.plan_on_stdin)?;
             // Off the lockstep, so not on its core.
             let bus = open()?;
             let mut node = PlannerNode { stage, active: None, faults };

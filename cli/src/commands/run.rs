@@ -212,7 +212,7 @@ pub fn scene_of(scenario: &Scenario, source: &ReferenceSource) -> Result<Scene> 
             })
             .collect();
     }
-    if let ReferenceSource::Planned(plan) = source {
+    if let Some(plan) = source.planned() {
         if let Some(tree) = &plan.tree {
             scene.tree_edges = tree
                 .parents

@@ -151,8 +151,8 @@ fn refuse_live_run(run: &RunId) -> Result<()> {
 
 /// Runs a scenario as separate processes, sending every sample to `sink`. `scenario` is the
 /// loaded file with the command line's overrides (the controller law is passed to the processes;
-/// the duration matters only here); `source` is its planned reference (the planner process
-/// plans it again: the supervisor needs it for the goal and as the standby reference).
+/// the duration matters only here); `source` is its planned reference (the supervisor's goal
+/// and standby reference, handed to the planner process: `sim::plan_handover`).
 pub fn run_multi_process<S: SampleSink>(
     scenario_path: &Path,
     scenario: &Scenario,
@@ -178,6 +178,7 @@ pub fn run_multi_process<S: SampleSink>(
         scenario: scenario_path.to_path_buf(),
         run,
         chain_cpu: pinned.as_ref().map(|p| (chain_cpu(p, options), p.original())),
+        plan: sim::plan_handover::encode(&source, scenario),
     };
     let mut procs = Procs::new(launcher, scenario.timing.max_restarts);
     Supervisor::<S>::spawn_initial(&mut procs, scenario)?;

@@ -81,6 +81,9 @@ pub struct Launcher {
     /// has joined (see [`crate::affinity`]; not the supervisor's), and the mask it starts with
     /// (the supervisor's before pinning).
     pub chain_cpu: Option<(usize, CpuMask)>,
+    /// The supervisor's planned reference, handed to every planner process it starts on its
+    /// stdin (`sim::plan_handover`), so that none plans it again; `None`: nothing to plan.
+    pub plan: Option<Vec<u8>>,
 }
 
 /// Every process of a run that has not been seen to exit; killed when dropped.
@@ -98,7 +101,8 @@ impl Procs {
     }
 
     /// Starts `ballbot node <role>` as `instance`, with the `controller` arguments (`--law ...`,
-    /// `--fmu ...`) and `catch_up` written to its stdin (see `catch_up`).
+    /// `--fmu ...`) and `catch_up` written to its stdin (see `catch_up`); a planner gets the
+    /// launcher's plan there.
     pub fn spawn(
         &mut self,
         role: Role,
@@ -118,19 +122,27 @@ impl Procs {
             command.env(bus::bells::PAGE_ENV, page);
         }
         command.args(controller);
-        if let Some(history) = &catch_up {
-            command.arg("--catch-up");
-            if history.last_is_live {
-                command.arg("--last-is-live");
+        let stdin = match (catch_up, &l.plan) {
+            (Some(history), _) => {
+                command.arg("--catch-up");
+                if history.last_is_live {
+                    command.arg("--last-is-live");
+                }
+                Some(history.bytes)
             }
-        }
+            (None, Some(plan)) if role == Role::Planner => {
+                command.arg("--plan-on-stdin");
+                Some(plan.clone())
+            }
+            (None, _) => None,
+        };
         if let Some((cpu, mask)) = &l.chain_cpu {
             command.args(["--cpu", &cpu.to_string()]);
             mask.apply_to_child(&mut command);
         }
-        command.stdin(if catch_up.is_some() { Stdio::piped() } else { Stdio::null() });
+        command.stdin(if stdin.is_some() { Stdio::piped() } else { Stdio::null() });
         let what = format!("the {} process ({})", role.name(), l.exe.display());
-        self.start(role, instance, command, &what, catch_up.map(|h| h.bytes))
+        self.start(role, instance, command, &what, stdin)
     }
 
     /// Starts an external controller as `instance`; it finds its run, instance id, CPU and
@@ -176,18 +188,18 @@ impl Procs {
         self.procs.push(Proc { role, instance, handle, ready: false, started, descendants });
     }
 
-    /// Starts `command` and writes `catch_up` to its stdin.
+    /// Starts `command` and writes `stdin` to its stdin.
     fn start(
         &mut self,
         role: Role,
         instance: InstanceId,
         mut command: std::process::Command,
         what: &str,
-        catch_up: Option<Vec<u8>>,
+        stdin: Option<Vec<u8>>,
     ) -> Result<()> {
         let mut child = command.spawn().with_context(|| format!("starting {what}"))?;
-        if let (Some(bytes), Some(mut stdin)) = (catch_up, child.stdin.take()) {
-            // A thread, so that a large history never blocks the supervisor; a child that dies
+        if let (Some(bytes), Some(mut stdin)) = (stdin, child.stdin.take()) {
+            // A thread, so that a large input never blocks the supervisor; a child that dies
             // before reading it is noticed as an exit.
             std::thread::spawn(move || {
                 let _ = stdin.write_all(&bytes);
