@@ -845,7 +845,11 @@ mod tests {
     /// A live node of `run`, so that a clean-up (of another test run) leaves its pages alone.
     fn hold(run: &RunId) -> iceoryx2::node::Node<ipc::Service> {
         let name = NodeName::new(&run.scoped("holder")).unwrap();
-        NodeBuilder::new().name(&name).create::<ipc::Service>().unwrap()
+        NodeBuilder::new()
+            .config(crate::iceoryx2_config())
+            .name(&name)
+            .create::<ipc::Service>()
+            .unwrap()
     }
 
     /// Writes the page file `name` with `bytes` bytes and mode 0600, owned by `uid`.

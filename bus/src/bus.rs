@@ -64,6 +64,7 @@ impl Bus {
         let node_name = run.scoped(role);
         let name = NodeName::new(&node_name).map_err(ipc("name a node", &node_name))?;
         let node = NodeBuilder::new()
+            .config(crate::iceoryx2_config())
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()

@@ -62,7 +62,7 @@ pub struct SkippedPage {
 pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
     crate::bus::quiet_iceoryx2();
     let mut report = CleanupReport::default();
-    let config = Config::global_config();
+    let config = crate::iceoryx2_config();
 
     let mut dead = Vec::new();
     Node::<ipc::Service>::list(config, |state| {
@@ -90,8 +90,10 @@ pub fn cleanup_stale_nodes() -> Result<CleanupReport, BusError> {
         .filter(|(name, _)| run_prefix_of(name.as_str()).is_some_and(|p| !live.contains(p)))
         .collect();
     if !orphans.is_empty() {
-        let node =
-            NodeBuilder::new().create::<ipc::Service>().map_err(ipc("create node", "cleanup"))?;
+        let node = NodeBuilder::new()
+            .config(config)
+            .create::<ipc::Service>()
+            .map_err(ipc("create node", "cleanup"))?;
         for (name, pattern) in orphans {
             // SAFETY: no live process of this service's run exists and no live node is
             // registered at the service, so no one uses it.

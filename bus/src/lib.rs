@@ -39,6 +39,7 @@ pub mod affinity;
 pub mod bells;
 pub mod bus;
 pub mod cleanup;
+pub mod config;
 pub mod error;
 pub mod members;
 pub mod node;
@@ -57,6 +58,7 @@ pub use any::AnySample;
 pub use bells::Doorbells;
 pub use bus::{Bus, SUPERVISOR_PID_ENV, SUPERVISOR_ROLE};
 pub use cleanup::{CleanupReport, SkippedPage, cleanup_stale_nodes};
+pub use config::{ICEORYX2_ROOT, iceoryx2_config};
 pub use error::BusError;
 pub use members::{Member, members, supervisor_of};
 pub use node::{

@@ -26,7 +26,7 @@ pub struct Member {
 fn each_node(run: &RunId, mut f: impl FnMut(&str, bool, &UniqueNodeId)) -> Result<(), BusError> {
     crate::bus::quiet_iceoryx2();
     let prefix = run.scoped("");
-    Node::<ipc::Service>::list(Config::global_config(), |state| {
+    Node::<ipc::Service>::list(crate::iceoryx2_config(), |state| {
         let (view, alive, id) = match &state {
             NodeState::Alive(view) => (view.details(), true, view.id()),
             NodeState::Dead(view) => (view.details(), false, view.id()),

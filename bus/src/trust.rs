@@ -124,7 +124,7 @@ impl Trust {
 pub(crate) fn node_of(id: &iceoryx2::identifiers::UniqueNodeId) -> (u32, String) {
     let pid = id.pid::<ipc::Service>().map_or(0, |p| p.value() as u32);
     let mut name = String::new();
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(crate::iceoryx2_config(), |state| {
         let view = match &state {
             NodeState::Alive(view) => view.details().as_ref().map(|d| (view.id(), d)),
             NodeState::Dead(view) => view.details().as_ref().map(|d| (view.id(), d)),

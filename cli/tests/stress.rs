@@ -31,11 +31,16 @@ fn entries(dir: &Path) -> BTreeSet<String> {
     found
 }
 
-/// What the runs may leave behind: `/dev/shm` and iceoryx2's directory.
+/// What the runs may leave behind: `/dev/shm`, iceoryx2's directory (`bus::ICEORYX2_ROOT`)
+/// included.
 fn shared_state() -> BTreeSet<String> {
-    let mut all = entries(Path::new("/dev/shm"));
-    all.extend(entries(Path::new("/tmp/iceoryx2")));
-    all
+    assert!(Path::new(bus::ICEORYX2_ROOT).starts_with("/dev/shm"));
+    entries(Path::new("/dev/shm"))
+}
+
+/// A folder of iceoryx2's directory (`services`, `nodes`).
+fn iceoryx2_dir(name: &str) -> std::path::PathBuf {
+    Path::new(bus::ICEORYX2_ROOT).join(name)
 }
 
 /// Adds the names by which live runs whose id starts with `tag` appear in `/dev/shm` and
@@ -49,7 +54,7 @@ fn note_names(tag: &str, names: &mut BTreeSet<String>) {
         std::fs::read(file)
             .is_ok_and(|b| String::from_utf8_lossy(&b).contains(&format!("ballbot/{tag}")))
     };
-    let services = std::fs::read_dir("/tmp/iceoryx2/services").into_iter().flatten().flatten();
+    let services = std::fs::read_dir(iceoryx2_dir("services")).into_iter().flatten().flatten();
     for service in services.map(|e| e.path()).filter(|p| named(p)) {
         let Ok(text) = std::fs::read_to_string(&service) else { continue };
         let Ok(config) = text.parse::<toml::Table>() else { continue };
@@ -60,7 +65,7 @@ fn note_names(tag: &str, names: &mut BTreeSet<String>) {
                 .insert((u128::from(unique as u64) << 64 | u128::from(payload as u64)).to_string());
         }
     }
-    let nodes = std::fs::read_dir("/tmp/iceoryx2/nodes").into_iter().flatten().flatten();
+    let nodes = std::fs::read_dir(iceoryx2_dir("nodes")).into_iter().flatten().flatten();
     for node in nodes.map(|e| e.path()).filter(|p| p.is_dir()) {
         let files: Vec<_> =
             std::fs::read_dir(&node).into_iter().flatten().flatten().map(|e| e.path()).collect();
@@ -82,7 +87,7 @@ fn note_names(tag: &str, names: &mut BTreeSet<String>) {
 /// notes them (the run ids from their services' names, `ballbot/<run id>/...`).
 fn other_runs_names(ours: &str) -> BTreeSet<String> {
     let mut ids = BTreeSet::new();
-    let services = std::fs::read_dir("/tmp/iceoryx2/services").into_iter().flatten().flatten();
+    let services = std::fs::read_dir(iceoryx2_dir("services")).into_iter().flatten().flatten();
     for service in services {
         let text = String::from_utf8_lossy(&std::fs::read(service.path()).unwrap_or_default())
             .into_owned();
@@ -188,7 +193,7 @@ fn two_hundred_runs_with_random_kills_leave_nothing_behind() {
     eprintln!(
         "{RUNS} runs: {calm} left alone, {components} with a component killed, {supervisors} \
          with the supervisor killed; {} names of theirs noted, {} entries of theirs left in \
-         /dev/shm and /tmp/iceoryx2 ({} entries there before, {} after, other runs' included)",
+         /dev/shm ({} entries there before, {} after, other runs' included)",
         names.len(),
         left.len(),
         before.len(),
