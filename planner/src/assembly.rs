@@ -30,7 +30,7 @@ impl Rows {
     /// Appends the row `coeffs . x (op) rhs` divided by its largest coefficient, so that every
     /// row has entries of order one whatever the step (derivative rows carry `1 / h^j`);
     /// zero coefficients are dropped.
-    fn push(&mut self, coeffs: impl IntoIterator<Item = (usize, f64)>, rhs: f64) {
+    pub(crate) fn push(&mut self, coeffs: impl IntoIterator<Item = (usize, f64)>, rhs: f64) {
         let r = self.rhs.len();
         let first = self.vals.len();
         for (c, v) in coeffs.into_iter().filter(|(_, v)| *v != 0.0) {
@@ -52,6 +52,23 @@ impl Rows {
         }
         out
     }
+}
+
+/// The constraints `A x + s = b` of a program over `n` columns: the equality rows first (`s` in
+/// the zero cone), then the inequality rows (`s >= 0`). Returns `A`, `b` and the number of
+/// equality rows.
+pub(crate) fn stack(eq: Rows, ineq: Rows, n: usize) -> (CscMatrix<f64>, Vec<f64>, usize) {
+    let m_eq = eq.rhs.len();
+    let m = m_eq + ineq.rhs.len();
+    let mut row_of = eq.rows;
+    row_of.extend(ineq.rows.iter().map(|r| r + m_eq));
+    let mut col_of = eq.cols;
+    col_of.extend(ineq.cols);
+    let mut vals = eq.vals;
+    vals.extend(ineq.vals);
+    let mut rhs = eq.rhs;
+    rhs.extend(ineq.rhs);
+    (csc_from_row_major(m, n, &row_of, &col_of, &vals), rhs, m_eq)
 }
 
 /// The `m x n` matrix of triplets listed in increasing row order (as [`Rows`] emits them) in

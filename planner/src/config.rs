@@ -252,6 +252,15 @@ pub struct PlannerConfig {
     pub movers: Vec<MoverSpec>,
     /// RRT* settings (used in [`PlanMode::Rrt`]).
     pub rrt: RrtConfig,
+    /// Replan online around the movers ([`crate::replan`]): a receding-horizon program every
+    /// `1 / replan_rate_hz` s of simulated time, tracking the static plan's route. Off by
+    /// default, so a scenario's reference is the certified static plan unless asked.
+    pub replan: bool,
+    /// The receding horizon \[s\] (`replan`).
+    pub replan_horizon_s: f64,
+    /// Cycles per second of simulated time \[Hz\] (`replan`); a cycle must be a whole number of
+    /// control periods.
+    pub replan_rate_hz: f64,
 }
 
 impl Default for PlannerConfig {
@@ -274,6 +283,9 @@ impl Default for PlannerConfig {
             obstacles: Vec::new(),
             movers: Vec::new(),
             rrt: RrtConfig::default(),
+            replan: false,
+            replan_horizon_s: 2.5,
+            replan_rate_hz: 10.0,
         }
     }
 }
@@ -455,6 +467,15 @@ impl PlannerConfig {
             && !(g.is_finite() && g > 0.0)
         {
             return Err(ConfigError::Invalid { field: "rrt.gamma", value: g, rule: "must be > 0" });
+        }
+        let replan = [
+            ("replan_horizon_s", self.replan_horizon_s, (0.5..=10.0), "must lie in [0.5, 10] s"),
+            ("replan_rate_hz", self.replan_rate_hz, (1.0..=100.0), "must lie in [1, 100] Hz"),
+        ];
+        for (field, value, range, rule) in replan {
+            if !range.contains(&value) {
+                return Err(ConfigError::Invalid { field, value, rule });
+            }
         }
         if self.rrt.max_iterations == 0 {
             return Err(ConfigError::Invalid {

@@ -157,7 +157,8 @@ pub fn evaluate(z: &[f64; 4], u: f64, tau: f64) -> [f64; 5] {
     out
 }
 
-fn factorial(n: usize) -> f64 {
+/// `n!` as a float.
+pub(crate) fn factorial(n: usize) -> f64 {
     (1..=n).map(|i| i as f64).product()
 }
 

@@ -17,6 +17,7 @@ pub mod movers;
 pub mod plan;
 pub mod plot;
 pub mod point_grid;
+pub mod replan;
 pub mod rrt;
 pub mod search;
 pub mod sides;

@@ -31,7 +31,7 @@
 //! normalised and the columns scaled from `assembly`, and on these programs its rescaling
 //! changed no status and no iteration count while costing about 8 % of each solve.
 
-use crate::assembly::{Layout, csc_from_row_major, extract, objective_slope, rows, snap_energy};
+use crate::assembly::{Layout, extract, objective_slope, rows, snap_energy, stack};
 use crate::flat_chain::{PlaneConsts, Quantity};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -330,17 +330,8 @@ impl Problem {
         let lay = self.layout(axes, mode, map_rows);
         let h = horizon / self.segments as f64;
         let (eq, ineq) = rows(self, &lay, h, map_rows);
-        let m_eq = eq.rhs.len();
-        let m = m_eq + ineq.rhs.len();
-        let mut row_of = eq.rows;
-        row_of.extend(ineq.rows.iter().map(|r| r + m_eq));
-        let mut col_of = eq.cols;
-        col_of.extend(ineq.cols);
-        let mut vals = eq.vals;
-        vals.extend(ineq.vals);
-        let mut rhs = eq.rhs;
-        rhs.extend(ineq.rhs);
-        let a_mat = csc_from_row_major(m, lay.n_var, &row_of, &col_of, &vals);
+        let (a_mat, rhs, m_eq) = stack(eq, ineq, lay.n_var);
+        let m = rhs.len();
         let p_mat = if mode == Mode::Smooth {
             snap_energy(self, &lay, h)
         } else {

@@ -178,8 +178,14 @@ impl Trajectory {
         } else {
             self.flat_at(t)
         };
+        Self::sample_flat(&self.planes, t, flat)
+    }
+
+    /// The reference at time `t` of robot planes `planes` whose flat derivatives
+    /// `[p, .., p'''']` per axis are `flat`, through the flat maps (Eq. 90-92).
+    pub fn sample_flat(planes: &[PlaneConsts; 2], t: f64, flat: [[f64; 5]; 2]) -> TrajectorySample {
         let [x, y] = std::array::from_fn(|a| {
-            let k = &self.planes[a];
+            let k = &planes[a];
             let s1 = k.maps.s1;
             k.maps.state(flat[a].map(|v| v * s1))
         });
