@@ -183,3 +183,46 @@ fn a_sweep_adds_seeded_movers_that_the_clearance_counts() {
     println!("--movers 2 over 10 seeds: {closer} runs come closer, {touched} touch (min {b:?})");
     assert!(closer >= 4, "two people in the room come closer than the furniture in most runs");
 }
+
+/// `indoor_movers.toml` with `[planner] replan = true`, written into `dir`.
+fn replanning_scenario(dir: &TestDir) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(scenario("indoor_movers")).unwrap();
+    let path = dir.join("indoor_movers_replan.toml");
+    std::fs::write(&path, text.replacen("[planner]\n", "[planner]\nreplan = true\n", 1)).unwrap();
+    path
+}
+
+#[test]
+fn replanning_keeps_the_robot_off_the_people_it_arrives_and_runs_alike_in_and_out_of_process() {
+    let _turn = serial();
+    let dir = TestDir::new("movers-replan");
+    let path = replanning_scenario(&dir);
+    let scenario = Scenario::load(&path).expect("scenario");
+    assert!(scenario.planner.as_ref().is_some_and(|p| p.replan));
+    let (outcome, trace) = run_traced(&scenario);
+    let clearance = outcome.min_clearance_m.expect("a run with movers has a clearance");
+    let from_movers = mover_clearance(&scenario, &trace);
+    let fallback = trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0);
+    println!(
+        "replanning: min_clearance_m {clearance:.4} (movers {from_movers:.4}), arrival {:?} s",
+        outcome.time_to_goal_s
+    );
+    assert!(clearance >= 0.0 && from_movers >= 0.0, "{clearance} {from_movers}");
+    assert!(outcome.time_to_goal_s.is_some_and(|t| t < scenario.duration_s), "{outcome:?}");
+    assert_eq!((fallback.count(), outcome.faults), (0, 0));
+    // The replanned reference is not the static plan's.
+    let static_plan = sim::reference::ReferenceSource::plan(&scenario).unwrap();
+    let differs = trace.reference.iter().any(|r| {
+        let s = static_plan.at(r.header.sim_time);
+        (s.q[0] - r.q[0]).abs() > 0.05 || (s.q[1] - r.q[1]).abs() > 0.05
+    });
+    assert!(differs, "the reference goes around the people");
+
+    let (multi, single) = (dir.join("multi"), dir.join("in-process"));
+    run_scenario(&path, &multi, &[]).assert_ok("ballbot run");
+    let (scenario_arg, single_arg) = (path.to_str().unwrap(), single.to_str().unwrap());
+    run(&["run", scenario_arg, "--out", single_arg, "--in-process"]).assert_ok("--in-process");
+    let (a, b) = (Log::read(&multi.join("run.mcap")), Log::read(&single.join("run.mcap")));
+    assert_same_samples(&a, &b, "indoor_movers replanned, processes against in process");
+    assert_eq!(summary(&multi)["min_clearance_m"], summary(&single)["min_clearance_m"]);
+}

@@ -40,7 +40,7 @@ fn count(trace: &RunTrace, flag: u64) -> usize {
 #[test]
 fn the_planners_reference_keeps_its_own_obstacle_barrier() {
     let scenario = scenario_3(Law::HsmcEso, SafetyMode::TiltObstacles);
-    let planner = sim::stages::PlannerStage::new(&scenario).expect("plan");
+    let mut planner = sim::stages::PlannerStage::new(&scenario).expect("plan");
     let config = scenario.planner.as_ref().unwrap();
     let nearest =
         sim::obstacles::NearestObstacles::new(&scenario.params, config.polygons().unwrap(), 0.2);

@@ -201,7 +201,7 @@ pub fn run_hosting<S: SampleSink>(
     let at = |step| move |source| RunError::Stage { step, source };
     let mut plant = PlantStage::new(scenario).map_err(at(0))?;
     let mut estimator = EstimatorStage::new(scenario).map_err(at(0))?;
-    let planner = PlannerStage::with_source(source, scenario);
+    let mut planner = PlannerStage::with_source(source, scenario);
     let mut gate = Gate::new(scenario).map_err(at(0))?;
     let mut controllers_started = 0;
     // The law that restarts a failed controller: none for a hosted one.

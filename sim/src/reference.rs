@@ -33,16 +33,7 @@ impl ReferenceSource {
     pub fn at(&self, t: f64) -> Reference {
         match self {
             Self::Hold(q) => Reference::rest_at(*q),
-            Self::Planned(plan) => {
-                let s = plan.trajectory.sample(t);
-                Reference {
-                    q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
-                    dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
-                    ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
-                    tau_ff: [s.tau_x, s.tau_y, 0.0],
-                    ..Reference::default()
-                }
-            }
+            Self::Planned(plan) => of_sample(&plan.trajectory.sample(t)),
         }
     }
 
@@ -55,5 +46,16 @@ impl ReferenceSource {
                 [end.x, end.y]
             }
         }
+    }
+}
+
+/// The controllers' reference of a planned sample (yaw held at zero).
+pub fn of_sample(s: &planner::TrajectorySample) -> Reference {
+    Reference {
+        q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
+        dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],
+        ddq: [s.ax, s.ay, s.ddphi_x, s.ddphi_y, 0.0],
+        tau_ff: [s.tau_x, s.tau_y, 0.0],
+        ..Reference::default()
     }
 }

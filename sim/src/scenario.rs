@@ -288,6 +288,14 @@ impl Scenario {
         }
         if let Some(planner) = &self.planner {
             planner.validate().map_err(|e| format!("planner: {e}"))?;
+            let cycle = self.control_period_s * planner.replan_rate_hz;
+            if planner.replan && ((1.0 / cycle).round() - 1.0 / cycle).abs() > 1e-9 / cycle {
+                return Err(format!(
+                    "planner.replan_rate_hz = {} Hz is not a whole number of control periods \
+                     of {} s",
+                    planner.replan_rate_hz, self.control_period_s
+                ));
+            }
         }
         for (i, swap) in self.events.iter().enumerate() {
             if !(swap.at.is_finite() && swap.at >= 0.0 && swap.at < self.duration_s) {

@@ -178,6 +178,8 @@ impl EstimatorStage {
 #[derive(Clone, Debug)]
 pub struct PlannerStage {
     source: ReferenceSource,
+    /// The online replanner (`[planner] replan = true`), which replaces the static plan.
+    replanner: Option<planner::replan::Replanner>,
     obstacles: Option<NearestObstacles>,
     period: f64,
 }
@@ -199,7 +201,14 @@ impl PlannerStage {
                     .with_movers(p.movers.clone(), p.map)
             })
         });
-        Self { source, obstacles, period: scenario.control_period_s }
+        let replanner = match (&scenario.planner, &source) {
+            (Some(p), ReferenceSource::Planned(plan)) if p.replan => {
+                // A validated scenario's cycle is a whole number of control periods.
+                planner::replan::Replanner::new(p, &plan.trajectory, scenario.control_period_s).ok()
+            }
+            _ => None,
+        };
+        Self { source, replanner, obstacles, period: scenario.control_period_s }
     }
 
     /// The reference source (for viewers: obstacles, tree, waypoints).
@@ -208,13 +217,22 @@ impl PlannerStage {
     }
 
     /// The reference of the tick's step.
-    pub fn on_tick(&self, tick: &Tick) -> Reference {
+    pub fn on_tick(&mut self, tick: &Tick) -> Reference {
         self.at_step(tick.header.step)
     }
 
-    /// The reference of step `k` (it depends on nothing but `k`).
-    pub fn at_step(&self, k: u64) -> Reference {
-        let r = self.source.at(k as f64 * self.period);
+    /// The replanner's counts so far, if the run replans.
+    pub fn replan_counts(&self) -> Option<planner::replan::ReplanCounts> {
+        self.replanner.as_ref().map(planner::replan::Replanner::counts)
+    }
+
+    /// The reference of step `k` (it depends on nothing but `k`: the replanner's cycles run on
+    /// simulated time only).
+    pub fn at_step(&mut self, k: u64) -> Reference {
+        let r = match &mut self.replanner {
+            Some(replanner) => crate::reference::of_sample(&replanner.at_step(k, self.period)),
+            None => self.source.at(k as f64 * self.period),
+        };
         let mut reference = Reference {
             header: header(k, self.period, InstanceId::PLANNER),
             q: r.q,

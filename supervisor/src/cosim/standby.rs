@@ -65,7 +65,7 @@ impl Standby {
     }
 
     /// The reference of step `k`, sent as the supervisor.
-    pub fn reference(&self, k: u64) -> Reference {
+    pub fn reference(&mut self, k: u64) -> Reference {
         let r = self.planner.at_step(k);
         Reference { header: from_supervisor(r.header), ..r }
     }
