@@ -54,8 +54,8 @@ impl ReferenceSource {
     pub fn at(&self, t: f64) -> Reference {
         match self {
             Self::Hold(q) => Reference::rest_at(*q),
-            Self::Planned(plan) => reference_of(&plan.trajectory.sample(t)),
-            Self::HandedOver(trajectory) => reference_of(&trajectory.sample(t)),
+            Self::Planned(plan) => of_sample(&plan.trajectory.sample(t)),
+            Self::HandedOver(trajectory) => of_sample(&trajectory.sample(t)),
         }
     }
 
@@ -73,8 +73,8 @@ impl ReferenceSource {
     }
 }
 
-/// The controllers' reference of a sample of the planned trajectory.
-fn reference_of(s: &TrajectorySample) -> Reference {
+/// The controllers' reference of a planned sample (yaw held at zero).
+pub fn of_sample(s: &TrajectorySample) -> Reference {
     Reference {
         q: [s.x, s.y, s.phi_x, s.phi_y, 0.0],
         dq: [s.vx, s.vy, s.dphi_x, s.dphi_y, 0.0],

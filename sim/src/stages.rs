@@ -178,6 +178,8 @@ impl EstimatorStage {
 #[derive(Clone, Debug)]
 pub struct PlannerStage {
     source: ReferenceSource,
+    /// The online replanner (`[planner] replan = true`), which replaces the static plan.
+    replanner: Option<planner::replan::Replanner>,
     obstacles: Option<NearestObstacles>,
     period: f64,
 }
@@ -185,12 +187,14 @@ pub struct PlannerStage {
 impl PlannerStage {
     /// Plans the scenario's reference.
     pub fn new(scenario: &Scenario) -> Result<Self, StageError> {
-        Ok(Self::with_source(ReferenceSource::plan(scenario)?, scenario))
+        Self::with_source(ReferenceSource::plan(scenario)?, scenario)
     }
 
     /// A planner stage publishing an already planned reference of `scenario`, with the
-    /// nearest of the scenario's obstacles and movers as half-planes ([`crate::obstacles`]).
-    pub fn with_source(source: ReferenceSource, scenario: &Scenario) -> Self {
+    /// nearest of the scenario's obstacles and movers as half-planes ([`crate::obstacles`]),
+    /// replanned online around that plan when the scenario asks for it (`[planner] replan`;
+    /// the planner process's handed-over plan replans exactly as the supervisor's own).
+    pub fn with_source(source: ReferenceSource, scenario: &Scenario) -> Result<Self, StageError> {
         let obstacles = scenario.planner.as_ref().and_then(|p| {
             // A validated scenario's obstacles are valid polygons.
             let polygons = p.polygons().unwrap_or_default();
@@ -199,7 +203,14 @@ impl PlannerStage {
                     .with_movers(p.movers.clone(), p.map)
             })
         });
-        Self { source, obstacles, period: scenario.control_period_s }
+        let replanner = match (&scenario.planner, source.trajectory()) {
+            (Some(p), Some(route)) if p.replan => Some(
+                planner::replan::Replanner::new(p, route, scenario.control_period_s)
+                    .map_err(|e| StageError::Planner(e.to_string()))?,
+            ),
+            _ => None,
+        };
+        Ok(Self { source, replanner, obstacles, period: scenario.control_period_s })
     }
 
     /// The reference source (for viewers: obstacles, tree, waypoints).
@@ -208,13 +219,22 @@ impl PlannerStage {
     }
 
     /// The reference of the tick's step.
-    pub fn on_tick(&self, tick: &Tick) -> Reference {
+    pub fn on_tick(&mut self, tick: &Tick) -> Reference {
         self.at_step(tick.header.step)
     }
 
-    /// The reference of step `k` (it depends on nothing but `k`).
-    pub fn at_step(&self, k: u64) -> Reference {
-        let r = self.source.at(k as f64 * self.period);
+    /// The replanner's counts so far, if the run replans.
+    pub fn replan_counts(&self) -> Option<planner::replan::ReplanCounts> {
+        self.replanner.as_ref().map(planner::replan::Replanner::counts)
+    }
+
+    /// The reference of step `k` (it depends on nothing but `k`: the replanner's cycles run on
+    /// simulated time only).
+    pub fn at_step(&mut self, k: u64) -> Reference {
+        let r = match &mut self.replanner {
+            Some(replanner) => crate::reference::of_sample(&replanner.at_step(k, self.period)),
+            None => self.source.at(k as f64 * self.period),
+        };
         let mut reference = Reference {
             header: header(k, self.period, InstanceId::PLANNER),
             q: r.q,

@@ -257,7 +257,7 @@ fn planner_stage(scenario: &Scenario, plan_on_stdin: bool) -> Result<PlannerStag
         return Ok(PlannerStage::new(scenario)?);
     }
     let bytes = read_stdin("the planned reference")?;
-    Ok(PlannerStage::with_source(plan_handover::decode(&bytes, scenario)?, scenario))
+    Ok(PlannerStage::with_source(plan_handover::decode(&bytes, scenario)?, scenario)?)
 }
 
 /// Runs one component process until the supervisor stops it (or disappears).
