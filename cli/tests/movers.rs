@@ -31,26 +31,12 @@ fn run_traced(scenario: &Scenario) -> (Summary, RunTrace) {
     (summary, trace)
 }
 
-/// The least clearance of the ball's footprint from the movers' discs alone over the run \[m\].
-fn mover_clearance(scenario: &Scenario, trace: &RunTrace) -> f64 {
-    let config = scenario.planner.as_ref().unwrap();
-    let mut least = f64::INFINITY;
-    for truth in &trace.truth {
-        for m in &config.movers {
-            let c = m.at(truth.header.sim_time, &config.map).centre;
-            let d = (truth.q[0] - c[0]).hypot(truth.q[1] - c[1]) - m.radius;
-            least = least.min(d - config.footprint_radius);
-        }
-    }
-    least
-}
-
 #[test]
 fn the_obstacle_barrier_keeps_the_robot_off_the_people_and_it_still_arrives() {
     let scenario = movers_scenario(SafetyMode::TiltObstacles);
     let (summary, trace) = run_traced(&scenario);
     let clearance = summary.min_clearance_m.expect("a run with movers has a clearance");
-    let from_movers = mover_clearance(&scenario, &trace);
+    let from_movers = trace.mover_clearance(&scenario);
     let relaxed =
         trace.command.iter().filter(|c| c.flags & command_flags::OBSTACLE_RELAXED != 0).count();
     let fallback = trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0);
@@ -67,7 +53,7 @@ fn the_obstacle_barrier_keeps_the_robot_off_the_people_and_it_still_arrives() {
     // The same run with the tilt filter only: nothing keeps the robot off the people.
     let tilt = movers_scenario(SafetyMode::Tilt);
     let (unguarded, trace) = run_traced(&tilt);
-    let unguarded_movers = mover_clearance(&tilt, &trace);
+    let unguarded_movers = trace.mover_clearance(&tilt);
     println!(
         "tilt only: min_clearance_m {:.4} (movers {unguarded_movers:.4}), arrival {:?} s",
         unguarded.min_clearance_m.unwrap(),
@@ -201,7 +187,7 @@ fn replanning_keeps_the_robot_off_the_people_it_arrives_and_runs_alike_in_and_ou
     assert!(scenario.planner.as_ref().is_some_and(|p| p.replan));
     let (outcome, trace) = run_traced(&scenario);
     let clearance = outcome.min_clearance_m.expect("a run with movers has a clearance");
-    let from_movers = mover_clearance(&scenario, &trace);
+    let from_movers = trace.mover_clearance(&scenario);
     let fallback = trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0);
     println!(
         "replanning: min_clearance_m {clearance:.4} (movers {from_movers:.4}), arrival {:?} s",

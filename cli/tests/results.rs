@@ -42,6 +42,13 @@ fn the_published_results_are_what_the_code_produces() {
     assert!(metres("push10_with") > metres("push10_without") + 0.01, "10 N: the barrier helps");
     assert!(metres("braking_distance") > metres("push40_gap"), "40 N cannot be braked in time");
     assert!(metres("push40_with") < 0.0 && count("push40_relaxed") > 0, "40 N: it gives, flagged");
+    // The movers (README, "People walking through the room"): the barrier keeps the robot off
+    // the two people of indoor_movers.toml, replanning keeps every seeded run of the sweep clear
+    // where the static plan touches a person in some.
+    assert!(metres("movers_tilt_people") < 0.0, "without the barrier the robot walks into them");
+    assert!(metres("movers_guarded") >= 0.0 && metres("movers_replan") >= 0.0, "kept clear");
+    assert_eq!(count("sweep_replan_clear"), count("sweep_movers_seeds"), "replanning: all clear");
+    assert!(count("sweep_static_touch") > 0, "the static plan touches a person in some run");
 }
 
 /// The README with the text of its first benchmark figure replaced by `text`, in `dir`, and

@@ -49,6 +49,22 @@ impl RunTrace {
         self.command.iter().filter(|c| c.flags & flag != 0).count()
     }
 
+    /// The least clearance of the ball's footprint from the movers' discs alone over the run
+    /// (ball centre to disc, footprint subtracted; `min_clearance_m` also counts the furniture)
+    /// \[m\]: infinite without movers.
+    pub fn mover_clearance(&self, scenario: &sim::Scenario) -> f64 {
+        let Some(config) = &scenario.planner else { return f64::INFINITY };
+        let mut least = f64::INFINITY;
+        for truth in &self.truth {
+            for m in &config.movers {
+                let c = m.at(truth.header.sim_time, &config.map).centre;
+                let d = (truth.q[0] - c[0]).hypot(truth.q[1] - c[1]) - m.radius;
+                least = least.min(d - config.footprint_radius);
+            }
+        }
+        least
+    }
+
     /// Simulated time of the last truth sample \[s\] (0 for an empty trace).
     pub fn end_time(&self) -> f64 {
         self.truth.last().map_or(0.0, |t| t.header.sim_time)

@@ -5,7 +5,7 @@
 //! record. It writes `docs/results.md` and the README's section between the markers
 //! [`BEGIN`] and [`END`], and every figure of the prose under "Where we differ from the paper"
 //! and of the pushes under "Obstacles in the loop" between its inline markers ([`differ`],
-//! [`push`], [`inline`]), and every benchmark figure the README quotes from the benchmarks'
+//! [`push`], [`inline`]) and of the movers' paragraphs ([`movers`]), and every benchmark figure the README quotes from the benchmarks'
 //! own files under `docs/bench/` ([`bench`]); with `--check` it writes nothing and fails,
 //! naming the first figure or line that differs, when either file is not what the code and the
 //! benchmark files give. The benchmark figures are checked first, so a moved one fails at once.
@@ -16,6 +16,7 @@
 mod bench;
 mod differ;
 mod inline;
+mod movers;
 mod push;
 
 use crate::commands::compare::{with_law, with_variant};
@@ -330,6 +331,8 @@ impl Results {
             &defaults_scenario3,
         )?;
         figures.extend(push::figures(&defaults_scenario3)?);
+        figures
+            .extend(movers::figures(&load_as_is(dir, "indoor_movers.toml")?, &defaults_scenario3)?);
         let barrier = [
             BarrierRun::of(&scenario1, BarrierForm::Paper)?,
             BarrierRun::of(&scenario1, BarrierForm::Polygon)?,

@@ -10,13 +10,13 @@
 use super::differ::Figure;
 use crate::commands::compare::with_law;
 use crate::obstacle_push::{Approach, Pushed, braking_deceleration, braking_distance};
-use sim::lockstep::{Discard, run_in_process};
-use sim::metrics::Summary;
 use anyhow::{Result, anyhow};
 use bus::samples::{EventKind, command_flags};
 use controller::Law;
 use controller::config::SafetyMode;
 use sim::Scenario;
+use sim::lockstep::{Discard, run_in_process};
+use sim::metrics::Summary;
 
 /// The pushes' forces \[N\] (one the barrier holds, one beyond any filter within the tilt
 /// bound) and the names of their least clearances without and with the obstacle barrier.
