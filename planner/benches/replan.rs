@@ -35,8 +35,7 @@ fn quantile_ms(times: &[Duration], q: f64) -> f64 {
 }
 
 fn main() {
-    let repeats: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
+    let repeats: usize = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
     let config = scenario();
     let route = planner::plan(&config, &model::Params::default(), PERIOD).expect("plans");
     let mut cycles = Vec::new();
