@@ -37,9 +37,8 @@ fn the_obstacle_barrier_keeps_the_robot_off_the_people_and_it_still_arrives() {
     let (summary, trace) = run_traced(&scenario);
     let clearance = summary.min_clearance_m.expect("a run with movers has a clearance");
     let from_movers = trace.mover_clearance(&scenario);
-    let relaxed =
-        trace.command.iter().filter(|c| c.flags & command_flags::OBSTACLE_RELAXED != 0).count();
-    let fallback = trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0);
+    let relaxed = trace.commands_flagged(command_flags::OBSTACLE_RELAXED);
+    let fallback = trace.commands_flagged(command_flags::QP_FALLBACK);
     println!(
         "tilt+obstacles: min_clearance_m {clearance:.4} (movers {from_movers:.4}), arrival {:?} s, \
          {relaxed} relaxed steps",
@@ -48,7 +47,7 @@ fn the_obstacle_barrier_keeps_the_robot_off_the_people_and_it_still_arrives() {
     assert!(clearance >= 0.0 && from_movers >= 0.0, "{clearance} {from_movers}");
     assert!(clearance <= from_movers, "min_clearance_m counts the movers");
     assert!(summary.time_to_goal_s.is_some_and(|t| t < scenario.duration_s), "{summary:?}");
-    assert_eq!((relaxed, fallback.count(), summary.faults), (0, 0, 0));
+    assert_eq!((relaxed, fallback, summary.faults), (0, 0, 0));
 
     // The same run with the tilt filter only: nothing keeps the robot off the people.
     let tilt = movers_scenario(SafetyMode::Tilt);
@@ -188,14 +187,14 @@ fn replanning_keeps_the_robot_off_the_people_it_arrives_and_runs_alike_in_and_ou
     let (outcome, trace) = run_traced(&scenario);
     let clearance = outcome.min_clearance_m.expect("a run with movers has a clearance");
     let from_movers = trace.mover_clearance(&scenario);
-    let fallback = trace.command.iter().filter(|c| c.flags & command_flags::QP_FALLBACK != 0);
+    let fallback = trace.commands_flagged(command_flags::QP_FALLBACK);
     println!(
         "replanning: min_clearance_m {clearance:.4} (movers {from_movers:.4}), arrival {:?} s",
         outcome.time_to_goal_s
     );
     assert!(clearance >= 0.0 && from_movers >= 0.0, "{clearance} {from_movers}");
     assert!(outcome.time_to_goal_s.is_some_and(|t| t < scenario.duration_s), "{outcome:?}");
-    assert_eq!((fallback.count(), outcome.faults), (0, 0));
+    assert_eq!((fallback, outcome.faults), (0, 0));
     // The replanned reference is not the static plan's.
     let static_plan = sim::reference::ReferenceSource::plan(&scenario).unwrap();
     let differs = trace.reference.iter().any(|r| {

@@ -32,10 +32,6 @@ fn run(scenario: &Scenario) -> (Summary, RunTrace) {
     (summary, trace)
 }
 
-fn count(trace: &RunTrace, flag: u64) -> usize {
-    trace.command.iter().filter(|c| c.flags & flag != 0).count()
-}
-
 /// `h = d - n . p_F` of the reference's own flat output against each half-plane it carries.
 #[test]
 fn the_planners_reference_keeps_its_own_obstacle_barrier() {
@@ -78,9 +74,9 @@ fn pushed(law: Law, filter: SafetyMode, force: f64) -> Pushed {
         pushed.speed_m_s,
         pushed.clearance_m,
         pushed.summary.min_clearance_m.unwrap(),
-        count(trace, command_flags::OBSTACLE_RELAXED),
+        trace.commands_flagged(command_flags::OBSTACLE_RELAXED),
         trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).count(),
-        count(trace, command_flags::QP_FALLBACK)
+        trace.commands_flagged(command_flags::QP_FALLBACK)
     );
     pushed
 }
@@ -102,7 +98,7 @@ fn a_40_n_push_is_more_than_the_barrier_can_hold_and_it_says_so() {
     let without = pushed(Law::HsmcEso, SafetyMode::Tilt, 40.0).summary;
     let with = pushed(Law::HsmcEso, SafetyMode::TiltObstacles, 40.0);
     let trace = &with.trace;
-    let relaxed = count(trace, command_flags::OBSTACLE_RELAXED);
+    let relaxed = trace.commands_flagged(command_flags::OBSTACLE_RELAXED);
     let events: Vec<_> =
         trace.events.iter().filter(|e| e.kind == EventKind::ObstacleRelaxed as u64).collect();
     println!(
@@ -112,7 +108,7 @@ fn a_40_n_push_is_more_than_the_barrier_can_hold_and_it_says_so() {
     assert!(relaxed > 0 && !events.is_empty(), "{relaxed} relaxed, {} events", events.len());
     assert!(events.len() <= relaxed, "one event per stretch of relaxed commands");
     assert!(events[0].text().contains("relaxed the obstacle barrier"), "{}", events[0].text());
-    assert_eq!(count(trace, command_flags::QP_FALLBACK), 0, "the tilt rows stay hard");
+    assert_eq!(trace.commands_flagged(command_flags::QP_FALLBACK), 0, "the tilt rows stay hard");
     // The physics of why: at the push's end the robot is faster towards the obstacle than any
     // deceleration within the tilt bound can stop in the clearance left.
     let scenario = scenario_3(Law::HsmcEso, SafetyMode::TiltObstacles);
@@ -141,8 +137,8 @@ fn the_baselines_keep_the_footprint_clear_under_the_obstacle_barrier() {
             "{}: min clearance {least:.4} m, arrival {:?} s, {} filtered, {} relaxed",
             law.label(),
             summary.time_to_goal_s,
-            count(&trace, command_flags::SAFETY_FILTERED),
-            count(&trace, command_flags::OBSTACLE_RELAXED)
+            trace.commands_flagged(command_flags::SAFETY_FILTERED),
+            trace.commands_flagged(command_flags::OBSTACLE_RELAXED)
         );
         assert!(least >= 0.0, "{}: {least}", law.label());
         assert!(summary.time_to_goal_s.is_some(), "{} arrives", law.label());
@@ -156,7 +152,7 @@ fn hsmc_eso_never_falls_back_with_the_obstacle_rows() {
         let mut scenario = Scenario::load(&path).expect("scenario");
         scenario.safety.filter = SafetyMode::TiltObstacles;
         let (summary, trace) = run(&scenario);
-        let fallbacks = count(&trace, command_flags::QP_FALLBACK);
+        let fallbacks = trace.commands_flagged(command_flags::QP_FALLBACK);
         println!("{file}: {fallbacks} QP fallbacks, min clearance {:?}", summary.min_clearance_m);
         assert_eq!(fallbacks, 0, "{file}");
     }

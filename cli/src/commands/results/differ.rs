@@ -24,6 +24,23 @@ use sim::lockstep::{Discard, run_in_process};
 /// One published figure: its name in the README's markers and its text.
 pub type Figure = (&'static str, String);
 
+/// A clearance in metres as the README prints it: millimetre resolution, finer when it rounds
+/// to zero (a run that only grazes).
+pub fn metres(v: f64) -> String {
+    if v.abs() < 0.0005 { format!("{v:.5}") } else { format!("{v:.3}") }
+}
+
+/// A run's arrival as the README prints it: seconds to 0.1 s, or `no arrival`.
+pub fn arrival_text(summary: &sim::metrics::Summary) -> String {
+    summary.time_to_goal_s.map_or_else(|| "no arrival".to_owned(), |t| format!("{t:.1}"))
+}
+
+/// `definition` swept in process on every core, with no progress bar.
+pub fn sweep_on_all_cores(definition: &Definition) -> Result<SweepResult> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    sweep(definition, threads, &ProgressBar::hidden())
+}
+
 /// Seeds of the clearance sweeps (with and without the tracking tube).
 const CLEARANCE_SEEDS: u64 = 50;
 
@@ -167,8 +184,7 @@ fn clearance(cone3: &Scenario) -> Result<Vec<Figure>> {
             first_seed: 1,
             seeds: CLEARANCE_SEEDS,
         };
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        sweep(&definition, threads, &ProgressBar::hidden())
+        sweep_on_all_cores(&definition)
     };
     let least = |result: &SweepResult| -> Vec<(String, f64)> {
         result

@@ -20,12 +20,11 @@ mod movers;
 mod push;
 
 use crate::commands::compare::{with_law, with_variant};
-use crate::commands::sweep::{Definition, Ranges, sweep};
+use crate::commands::sweep::{Definition, Ranges};
 use anyhow::{Context, Result, bail};
 use bus::samples::command_flags;
 use controller::Law;
 use controller::config::BarrierForm;
-use indicatif::ProgressBar;
 use report::metrics::tilt;
 use report::table::significant;
 use report::{RunTrace, Variant};
@@ -310,8 +309,7 @@ impl Results {
             first_seed: 1,
             seeds: SWEEP_SEEDS,
         };
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let result = sweep(&definition, threads, &ProgressBar::hidden())?;
+        let result = differ::sweep_on_all_cores(&definition)?;
         let sweep = result
             .distributions
             .iter()

@@ -5,14 +5,13 @@
 //! beside the same seeds without movers. Three in-process runs and three sweeps of
 //! [`SEEDS`] seeds.
 
-use super::differ::Figure;
+use super::differ::{Figure, arrival_text, metres, sweep_on_all_cores};
 use crate::commands::compare::with_law;
-use crate::commands::sweep::{Definition, Ranges, SweepResult, sweep};
+use crate::commands::sweep::{Definition, Ranges};
 use anyhow::{Result, anyhow};
 use bus::samples::command_flags;
 use controller::Law;
 use controller::config::SafetyMode;
-use indicatif::ProgressBar;
 use report::RunTrace;
 use sim::Scenario;
 use sim::lockstep::run_in_process;
@@ -22,11 +21,6 @@ pub const SEEDS: u64 = 10;
 
 /// Movers each sweep run adds.
 const SWEEP_MOVERS: usize = 2;
-
-/// A clearance as the README prints it \[m\].
-fn metres(v: f64) -> String {
-    format!("{v:.3}")
-}
 
 /// `scenario` with HSMC-ESO, the obstacle filter on and replanning as `replan` says.
 fn guarded(scenario: &Scenario, filter: SafetyMode, replan: bool) -> Scenario {
@@ -48,12 +42,10 @@ fn run(names: RunNames, scenario: &Scenario) -> Result<Vec<Figure>> {
     let summary = run_in_process(scenario, &mut trace)?;
     let least =
         summary.min_clearance_m.ok_or_else(|| anyhow!("{} has no movers", scenario.name))?;
-    let arrival =
-        summary.time_to_goal_s.map_or_else(|| "no arrival".to_owned(), |t| format!("{t:.1}"));
     let values = [
         metres(least),
         metres(trace.mover_clearance(scenario)),
-        arrival,
+        arrival_text(&summary),
         trace.commands_flagged(command_flags::OBSTACLE_RELAXED).to_string(),
         trace.commands_flagged(command_flags::QP_FALLBACK).to_string(),
     ];
@@ -70,9 +62,7 @@ fn swept(scenario: &Scenario, movers: usize) -> Result<Vec<(f64, bool)>> {
         first_seed: 1,
         seeds: SEEDS,
     };
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let result: SweepResult = sweep(&definition, threads, &ProgressBar::hidden())?;
-    result
+    sweep_on_all_cores(&definition)?
         .runs
         .iter()
         .map(|r| {

@@ -7,7 +7,7 @@
 //! least clearance and arrival under both filters, the baselines' least clearances under
 //! `"tilt+obstacles"`. Eight in-process runs of scenario 3.
 
-use super::differ::Figure;
+use super::differ::{Figure, arrival_text, metres};
 use crate::commands::compare::with_law;
 use crate::obstacle_push::{Approach, Pushed, braking_deceleration, braking_distance};
 use anyhow::{Result, anyhow};
@@ -23,12 +23,6 @@ use sim::metrics::Summary;
 const PUSHES: [(f64, &str, &str); 2] =
     [(10.0, "push10_without", "push10_with"), (40.0, "push40_without", "push40_with")];
 
-/// A clearance in metres as the README prints it: millimetre resolution, finer when it rounds
-/// to zero (a push that only grazes).
-fn metres(v: f64) -> String {
-    if v.abs() < 0.0005 { format!("{v:.5}") } else { format!("{v:.3}") }
-}
-
 /// Every figure of the push rows, for `cone3`, scenario 3 with our defaults.
 pub fn figures(cone3: &Scenario) -> Result<Vec<Figure>> {
     let filtered = |filter| {
@@ -39,16 +33,16 @@ pub fn figures(cone3: &Scenario) -> Result<Vec<Figure>> {
     let least = |summary: &Summary| {
         summary.min_clearance_m.map(metres).ok_or_else(|| anyhow!("scenario 3 has no obstacles"))
     };
-    let arrival = |summary: &Summary| {
-        summary.time_to_goal_s.map_or_else(|| "no arrival".to_owned(), |t| format!("{t:.1}"))
-    };
     let (approach, bare) = Approach::of_run(&filtered(SafetyMode::Tilt))?;
     let mut out = vec![
         ("push_approach", metres(approach.nearest.clearance_m)),
-        ("tilt_arrival", arrival(&bare)),
+        ("tilt_arrival", arrival_text(&bare)),
     ];
     let guarded = run_in_process(&filtered(SafetyMode::TiltObstacles), &mut Discard)?;
-    out.extend([("guarded_clearance", least(&guarded)?), ("guarded_arrival", arrival(&guarded))]);
+    out.extend([
+        ("guarded_clearance", least(&guarded)?),
+        ("guarded_arrival", arrival_text(&guarded)),
+    ]);
     for (law, name) in [(Law::PdEso, "pd_guarded"), (Law::Lqr3d, "lqr_guarded")] {
         let mut baseline = with_law(cone3, law);
         baseline.safety.filter = SafetyMode::TiltObstacles;
