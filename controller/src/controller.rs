@@ -71,6 +71,14 @@ impl Controller {
         &self.config
     }
 
+    /// Whether a step changes what later steps command: the LQG yaw's integral (HSMC-ESO and
+    /// PD-ESO). LQR-3D has no state, and the ECBF-QP filter's answer depends on that step's
+    /// data alone ([`crate::qp`]), so an LQR-3D controller's command of a step is the same
+    /// whichever steps it took before.
+    pub fn carries_state(&self) -> bool {
+        self.yaw.is_some()
+    }
+
     /// The LQG yaw law, if this law uses it (not LQR-3D).
     pub fn yaw(&self) -> Option<&LqgYaw> {
         self.yaw.as_ref()

@@ -11,11 +11,11 @@ mod sensor;
 pub use config::{Friction, NoiseConfig, PlantConfig, Push};
 pub use disturbance::generalized_disturbance;
 pub use fmu_config::FmuConfig;
-pub use integrator::rk4_step;
+pub use integrator::{rk4_step, rk4_step_from};
 pub use sensor::Sensor;
 
 use model::Params;
-use model::eom::{Dynamics, State};
+use model::eom::{Dynamics, State, Terms};
 use model::omega::omega;
 use nalgebra::{Matrix3, Vector3, Vector5};
 
@@ -40,6 +40,9 @@ pub struct Plant {
     omega: Matrix3<f64>,
     config: PlantConfig,
     state: State,
+    /// `M`, `N` and `J` at `state`: the truth's accelerations and the next step's first RK4
+    /// stage both need them.
+    terms: Terms,
     step: u64,
     period: f64,
     sensor: Sensor,
@@ -58,8 +61,10 @@ impl Plant {
         config.validate(control_period)?;
         let state =
             State { q: Vector5::from(config.initial_q), dq: Vector5::from(config.initial_dq) };
+        let dynamics = Dynamics::new(params);
         Ok(Self {
-            dynamics: Dynamics::new(params),
+            terms: dynamics.terms(&state),
+            dynamics,
             omega: omega(params),
             sensor: Sensor::new(config.noise.clone(), config.quantization),
             config,
@@ -74,6 +79,11 @@ impl Plant {
     /// The true state.
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// `M`, `N` and `J` at the true state (Eq. 9).
+    pub fn terms(&self) -> &Terms {
+        &self.terms
     }
 
     /// Number of control periods integrated so far.
@@ -145,17 +155,18 @@ impl Plant {
         }
         let h = self.period / f64::from(self.config.substeps);
         let t0 = self.time();
-        let mut state = self.state;
+        let (mut state, mut terms) = (self.state, self.terms);
         for i in 0..self.config.substeps {
             let t = t0 + f64::from(i) * h;
-            state = rk4_step(&self.dynamics, &state, tau, h, |s, stage_t| {
+            state = rk4_step_from(&self.dynamics, &state, &terms, tau, h, |s, stage_t| {
                 generalized_disturbance(&self.dynamics, &self.config, s, t + stage_t)
             });
+            terms = self.dynamics.terms(&state);
         }
         if state.q.iter().chain(state.dq.iter()).any(|v| !v.is_finite()) {
             return Err(PlantError::Diverged(self.step, t0));
         }
-        self.state = state;
+        (self.state, self.terms) = (state, terms);
         self.step += 1;
         self.last_tau = *tau;
         self.last_push = self.config.push_force_at(self.time());

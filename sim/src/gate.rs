@@ -145,9 +145,12 @@ impl Gate {
         self.last = tau_v;
     }
 
-    /// Decides the actuation of a step. The fallback controller runs every step (so its
-    /// internal states stay warm and a takeover is smooth); its output is used only when the
-    /// active command is refused and the policy says so. `Err` means the policy is abort.
+    /// Decides the actuation of a step. Under the fallback policy the fallback controller
+    /// steps whenever its command is needed (the active command is refused), and every step
+    /// if it carries a state from step to step ([`ControllerStage::carries_state`], so that
+    /// its states stay warm and a takeover is smooth); a law without one answers a step from
+    /// that step's inputs alone, and its command is the same whether it stepped before or
+    /// not. `Err` means the policy is abort.
     pub fn approve(
         &mut self,
         active: InstanceId,
@@ -155,9 +158,12 @@ impl Gate {
         estimate: &Estimate,
         reference: &Reference,
     ) -> Result<Approved, (Refusal, Option<StageError>)> {
-        let fallback = self.fallback.on_inputs(estimate, reference);
         let approved = match self.check.check(estimate.header.step, active, command) {
             Ok(()) => {
+                if self.policy == MissPolicy::Fallback && self.fallback.carries_state() {
+                    // Kept warm: neither its command nor a failure of its step is used.
+                    let _ = self.fallback.on_inputs(estimate, reference);
+                }
                 let c = command.expect("checked");
                 Approved { tau_v: c.tau_v, source: active, refusal: None }
             }
@@ -168,7 +174,7 @@ impl Gate {
                     source: InstanceId::SUPERVISOR,
                     refusal: Some(refusal),
                 },
-                MissPolicy::Fallback => match fallback {
+                MissPolicy::Fallback => match self.fallback.on_inputs(estimate, reference) {
                     Ok(c) => Approved {
                         tau_v: c.tau_v,
                         source: InstanceId::SUPERVISOR,

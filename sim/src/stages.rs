@@ -14,7 +14,7 @@ use controller::io::{Disc, HalfPlane};
 use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Law};
 use estimator::Estimator;
-use model::eom::{Dynamics, State};
+use model::eom::{Dynamics, State, Terms};
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{Vector3, Vector5};
 use plant::{Plant, PlantConfig};
@@ -95,7 +95,8 @@ impl PlantStage {
     fn truth(&self, h: Header, applied: &[f64; 3]) -> PlantTruth {
         let p = &self.plant;
         let (tau, push) = (p.last_wheel_torques(), p.last_push());
-        let sampled = TrueState { state: p.state(), tau: &tau, push: &push, energy: p.energy() };
+        let energy = p.energy();
+        let sampled = TrueState { state: p.state(), terms: p.terms(), tau: &tau, push: &push, energy };
         truth(h, p.dynamics(), p.config(), &sampled, p.time(), applied)
     }
 }
@@ -106,6 +107,8 @@ impl PlantStage {
 pub struct TrueState<'a> {
     /// `[q, q']` at the step's end.
     pub state: &'a State,
+    /// `M`, `N` and `J` at `state` ([`Dynamics::terms`]).
+    pub terms: &'a Terms,
     /// Wheel torques applied over the step \[N m\].
     pub tau: &'a Vector3<f64>,
     /// Push force (world axes) at the step's end \[N\].
@@ -127,7 +130,7 @@ pub fn truth(
 ) -> PlantTruth {
     let state = sampled.state;
     let f_ext = plant::generalized_disturbance(dynamics, config, state, t);
-    let qdd: Vector5<f64> = dynamics.acceleration(state, sampled.tau, &f_ext);
+    let qdd: Vector5<f64> = sampled.terms.acceleration(sampled.tau, &f_ext);
     // Total disturbance of each plane as the ESO defines it: q'' - g u, with g = M^-1 J of
     // the plane at the true tilt.
     let plane_f = |plane, ip: usize, it: usize, u: f64| {
@@ -366,6 +369,12 @@ impl ControllerStage {
     /// This instance's id.
     pub fn instance(&self) -> InstanceId {
         self.instance
+    }
+
+    /// Whether a step changes what later steps command ([`Controller::carries_state`]; the
+    /// run's `[safety]` filter answers each step from that step's inputs alone).
+    pub fn carries_state(&self) -> bool {
+        self.controller.carries_state()
     }
 
     /// Initialises internal states (integrators) from the current estimate, so that taking over

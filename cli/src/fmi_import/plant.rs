@@ -206,7 +206,9 @@ impl FmuPlantStage {
         let measurement =
             Measurement { header: h, y: self.sensor.read(&self.state.q), applied_tau_v: applied };
         let energy = self.energy().map_err(StageError::Fmu)?;
-        let sampled = TrueState { state: &self.state, tau: &self.tau, push: &self.push, energy };
+        let terms = self.dynamics.terms(&self.state);
+        let (state, tau, push) = (&self.state, &self.tau, &self.push);
+        let sampled = TrueState { state, terms: &terms, tau, push, energy };
         let t = self.step as f64 * self.period;
         Ok((measurement, truth(h, &self.dynamics, &self.config, &sampled, t, &applied)))
     }

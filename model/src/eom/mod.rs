@@ -100,6 +100,16 @@ pub struct Terms {
     pub j: Matrix3x5<f64>,
 }
 
+impl Terms {
+    /// Generalised accelerations `q'' = M^-1 (J^T tau + f_ext - N)` (Eq. 9) at the state these
+    /// terms were evaluated at, for wheel torques `tau` and extra generalised forces `f_ext`:
+    /// [`Dynamics::acceleration`] without evaluating `M`, `N` and `J` again.
+    pub fn acceleration(&self, tau: &Vector3<f64>, f_ext: &Vector5<f64>) -> Vector5<f64> {
+        let rhs = self.j.transpose() * tau + f_ext - self.n;
+        solve_spd(&self.m, &rhs)
+    }
+}
+
 /// Solves `M x = b` for the symmetric positive definite 5 x 5 mass matrix by an unrolled
 /// Cholesky factorisation (a fixed-size loop the compiler flattens; this is the integrator's
 /// inner loop).
@@ -185,9 +195,7 @@ impl Dynamics {
         tau: &Vector3<f64>,
         f_ext: &Vector5<f64>,
     ) -> Vector5<f64> {
-        let t = self.terms(state);
-        let rhs = t.j.transpose() * tau + f_ext - t.n;
-        solve_spd(&t.m, &rhs)
+        self.terms(state).acceleration(tau, f_ext)
     }
 
     /// Body velocity Jacobians at `q`, for applying pushes and body friction.
