@@ -302,14 +302,21 @@ impl Recorder {
 
     /// Queues one sample. If it completes a batch and the queue was full, waits for room,
     /// logs a [`EventKind::LogBackpressure`] event and returns it (`Ok(None)` otherwise).
-    #[inline]
+    #[inline(always)]
     pub fn log(&mut self, sample: impl Into<Sample>) -> Result<Option<Event>, RecorderError> {
         if self.batch.is_empty() {
             self.batch_opened = Instant::now();
         }
-        // Converted straight into the batch (a sample is a few hundred bytes: no copy on the
-        // way), and taken out again if its time cannot be logged.
+        // Converted straight into the batch where the caller builds it (a sample is a few
+        // hundred bytes: no copy on the way), and taken out again if its time cannot be logged.
         self.batch.push(sample.into());
+        self.queued()
+    }
+
+    /// What [`Recorder::log`] does once the sample is in the batch (out of line: only the
+    /// push is built into the caller).
+    #[inline(never)]
+    fn queued(&mut self) -> Result<Option<Event>, RecorderError> {
         let queued = self.batch.last().expect("just queued");
         if let Err(source) = codec::check_sim_time(queued.header()) {
             self.batch.pop();

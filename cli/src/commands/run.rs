@@ -152,14 +152,15 @@ impl SampleSink for RunSinks {
         if self.error.is_some() {
             return;
         }
-        let sample = sample.to_any();
+        // Converted for each sink apart: the recorder's conversion is built straight into its
+        // batch, not copied there from one shared here.
         if let Some(viz) = &mut self.viz
-            && let Err(e) = viz.consume_sample(&sample)
+            && let Err(e) = viz.consume_sample(&sample.to_any())
         {
             self.error = Some(e.into());
         }
         if let Some(rec) = &mut self.recorder {
-            match rec.log(sample) {
+            match rec.log(sample.to_any()) {
                 Ok(Some(backpressure)) => {
                     if let Some(viz) = &mut self.viz {
                         let _ = viz.consume_sample(&backpressure.into());
