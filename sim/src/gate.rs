@@ -188,3 +188,60 @@ impl Gate {
         Ok(approved)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lockstep::tick;
+    use crate::stages::{EstimatorStage, PlannerStage, PlantStage};
+    use controller::Law;
+    use std::path::Path;
+
+    /// The gate's fallback commands, at the steps whose command is missing, exactly what the
+    /// same law stepped on every step commands: for LQR-3D, which steps only then, and for
+    /// HSMC-ESO, which carries its yaw integral and steps every step.
+    fn takes_over_as_if_warm(law: Law) {
+        let text = include_str!("../../scenarios/rest_to_rest.toml");
+        let mut scenario = Scenario::parse(text, Path::new("rest_to_rest.toml")).expect("scenario");
+        scenario.timing.fallback_law = law;
+        let (period, active) = (scenario.control_period_s, InstanceId::FIRST_CONTROLLER);
+        let mut plant = PlantStage::new(&scenario).expect("plant");
+        let mut estimator = EstimatorStage::new(&scenario).expect("estimator");
+        let mut planner = PlannerStage::new(&scenario).expect("planner");
+        let mut controller = ControllerStage::new(&scenario, Law::HsmcEso, active).expect("law");
+        let mut warm = ControllerStage::new(&scenario, law, InstanceId::SUPERVISOR).expect("law");
+        let mut gate = Gate::new(&scenario).expect("gate");
+        let mut approved =
+            Approved { tau_v: [0.0; 3], source: InstanceId::SUPERVISOR, refusal: None };
+        let mut fallbacks = 0;
+        for k in 0..600 {
+            let t = tick(k, period, &approved, active);
+            let (measurement, _) = plant.on_tick(&t).expect("plant step");
+            let estimate = estimator.on_measurement(&measurement).expect("estimate");
+            let reference = planner.on_tick(&t);
+            let command = controller.on_inputs(&estimate, &reference).expect("command");
+            let expected = warm.on_inputs(&estimate, &reference).expect("fallback");
+            let missing = k % 97 == 96;
+            let offered = (!missing).then_some(&command);
+            approved = gate.approve(active, offered, &estimate, &reference).expect("approved");
+            if missing {
+                assert_eq!(approved.source, InstanceId::SUPERVISOR);
+                assert_eq!(approved.tau_v, expected.tau_v, "step {k}: the fallback's torque");
+                fallbacks += 1;
+            } else {
+                assert_eq!(approved.tau_v, command.tau_v, "step {k}: the command passes");
+            }
+        }
+        assert_eq!(fallbacks, 6);
+    }
+
+    #[test]
+    fn a_stateless_fallback_stepped_only_when_needed_commands_as_if_warm() {
+        takes_over_as_if_warm(Law::Lqr3d);
+    }
+
+    #[test]
+    fn a_fallback_with_a_yaw_integral_stays_warm() {
+        takes_over_as_if_warm(Law::HsmcEso);
+    }
+}

@@ -96,7 +96,8 @@ impl PlantStage {
         let p = &self.plant;
         let (tau, push) = (p.last_wheel_torques(), p.last_push());
         let energy = p.energy();
-        let sampled = TrueState { state: p.state(), terms: p.terms(), tau: &tau, push: &push, energy };
+        let sampled =
+            TrueState { state: p.state(), terms: p.terms(), tau: &tau, push: &push, energy };
         truth(h, p.dynamics(), p.config(), &sampled, p.time(), applied)
     }
 }
