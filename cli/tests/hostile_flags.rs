@@ -1,5 +1,6 @@
 //! Issue 27: no flag or value panics or hangs `ballbot`. A factor or duration out of range is
-//! refused by the command line naming the flag, a run paced to a standstill ends on SIGINT or
+//! refused by the command line naming the flag (so is a `sweep --movers` count that is not `N`
+//! or `MIN-MAX`), a run paced to a standstill ends on SIGINT or
 //! SIGTERM within a second, a closed stdout ends the command quietly, and a live run's id
 //! cannot be taken by a second run.
 
@@ -40,6 +41,27 @@ fn a_zero_duration_is_blamed_on_the_flag_not_the_scenario_file() {
         assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
         assert!(done.stderr.contains(expected), "{expected}: {}", done.stderr);
         assert!(!done.stderr.contains("rest_to_rest.toml"), "not the file: {}", done.stderr);
+    }
+}
+
+#[test]
+fn a_mover_count_that_is_not_n_or_min_max_is_refused_naming_the_flag() {
+    let dir = TestDir::new("flags-movers");
+    let path = scenario("indoor_rrt_cone");
+    for (movers, expected) in [
+        ("3-1", "`3-1`: the range's first count 3 is larger than its last 1"),
+        ("x", "`x` is not a mover count: expected N or MIN-MAX (e.g. 2 or 1-3)"),
+        ("1-", "`1-` is not a mover count"),
+    ] {
+        let out = dir.join(movers);
+        let (path_arg, out_arg) = (path.to_str().unwrap(), out.to_str().unwrap());
+        let done = run(&["sweep", path_arg, "--seeds", "1", "--movers", movers, "--out", out_arg]);
+        assert_eq!(done.status.code(), Some(2), "--movers {movers}: {}", done.stderr);
+        let flag = format!("invalid value '{movers}' for '--movers <N|MIN-MAX>'");
+        assert!(done.stderr.contains(&flag), "--movers {movers}: {}", done.stderr);
+        assert!(done.stderr.contains(expected), "{expected}: {}", done.stderr);
+        assert!(!done.stderr.contains("panicked"), "{}", done.stderr);
+        assert!(!out.exists(), "--movers {movers}: nothing written");
     }
 }
 

@@ -5,6 +5,9 @@
 //! (`[planner] tracking_margin`) keeps every run of the seeded, noisy sweep of scenario 3 clear
 //! of the obstacles, and without it some law clips one; and the pushes towards the nearest
 //! obstacle show what the in-loop barrier holds and where braking within the tilt bound ends.
+//! The movers sweeps (50 seeds of scenario 3 with 1 to 3 movers, every law, replanned and
+//! static) are read from `docs/sweeps/`, their first seeds re-run bit for bit, their claims
+//! asserted, and the figure of their paths decoded and looked at.
 //! The benchmarks' figures the README quotes (`<!--b:BENCH.NAME-->`) are held to the committed
 //! files under `docs/bench/`: a README whose figure moved fails the check at once, naming the
 //! figure and its line.
@@ -17,7 +20,9 @@ use cosim_common::*;
 fn the_published_results_are_what_the_code_produces() {
     let dir = TestDir::new("results");
     let figures = dir.join("figures.json");
-    let checked = run(&["results", "--check", "--figures", figures.to_str().unwrap()]);
+    let plots = dir.join("plots");
+    let (figures_arg, plots_arg) = (figures.to_str().unwrap(), plots.to_str().unwrap());
+    let checked = run(&["results", "--check", "--figures", figures_arg, "--plots", plots_arg]);
     assert!(
         checked.status.success(),
         "the README or docs/results.md no longer match the code; regenerate with \
@@ -43,12 +48,47 @@ fn the_published_results_are_what_the_code_produces() {
     assert!(metres("braking_distance") > metres("push40_gap"), "40 N cannot be braked in time");
     assert!(metres("push40_with") < 0.0 && count("push40_relaxed") > 0, "40 N: it gives, flagged");
     // The movers (README, "People walking through the room"): the barrier keeps the robot off
-    // the two people of indoor_movers.toml, replanning keeps every seeded run of the sweep clear
-    // where the static plan touches a person in some.
+    // the two people of indoor_movers.toml.
     assert!(metres("movers_tilt_people") < 0.0, "without the barrier the robot walks into them");
     assert!(metres("movers_guarded") >= 0.0 && metres("movers_replan") >= 0.0, "kept clear");
-    assert_eq!(count("sweep_replan_clear"), count("sweep_movers_seeds"), "replanning: all clear");
-    assert!(count("sweep_static_touch") > 0, "the static plan touches a person in some run");
+    // The movers sweeps (README, "The movers sweeps"; their first seeds re-run bit for bit by
+    // the check above): no run of either has a QP fallback step, and replanning leaves every
+    // law fewer runs that collide with a mover and a larger least clearance than the static
+    // plan. (Not yet: `min_clearance_m >= 0` in every replanned run, 95 % arriving.)
+    let seeds = count("sweep_movers_seeds");
+    assert_eq!((seeds, figures["sweep_movers"].as_str()), (50, Some("1-3")));
+    for law in ["hsmc", "pd", "lqr"] {
+        let replanned = |what: &str| count(&format!("sweep_replan_{law}_{what}"));
+        let fixed = |what: &str| count(&format!("sweep_static_{law}_{what}"));
+        assert_eq!(replanned("clear") + replanned("touch"), seeds, "{law}");
+        assert_eq!(fixed("clear") + fixed("touch"), seeds, "{law}");
+        assert_eq!((replanned("fallback_runs"), fixed("fallback_runs")), (0, 0), "{law}");
+        assert!(replanned("touch") < fixed("touch"), "{law}: replanning collides less");
+        assert!(fixed("touch") > 0, "{law}: the static plan collides with a mover in some run");
+        let least = |v: &str| metres(&format!("sweep_{v}_{law}_least"));
+        assert!(least("replan") > least("static"), "{law}: replanning keeps more clearance");
+    }
+    the_movers_figure_shows_the_paths_and_the_movers(&plots.join("movers_paths.png"));
+}
+
+/// The figure of the movers sweeps' re-run seeds: one floor panel per seed, as large as
+/// `report` lays it out, with each law's colour and the movers' on enough pixels to be lines.
+fn the_movers_figure_shows_the_paths_and_the_movers(png: &std::path::Path) {
+    use report::figures::{map_panel_size, run_color};
+    use report::movers_figure::MOVER_COLOR;
+    let (rgb, [w, h]) = viz::screenshot::read_rgb(png).expect("the movers figure decodes");
+    let scenario = sim::Scenario::load(&scenario("indoor_rrt_cone")).unwrap();
+    let map = report::map::MapDrawing::new(scenario.planner.as_ref().unwrap(), None).unwrap();
+    let (pw, ph) = map_panel_size(&map);
+    assert_eq!((w, h), (pw, 3 * ph + 2 * 30 + 10), "three panels under a two-line title");
+    let pixels =
+        |c: report::plot::Rgb| rgb.chunks_exact(3).filter(|p| *p == [c.0, c.1, c.2]).count();
+    for law in controller::Law::ALL {
+        let n = pixels(run_color(report::Variant::of(law)));
+        assert!(n > 3000, "{}: {n} pixels of its colour", law.label());
+    }
+    let movers = pixels(MOVER_COLOR);
+    assert!(movers > 1000, "the movers' tracks: {movers} pixels");
 }
 
 /// The README with the text of its first benchmark figure replaced by `text`, in `dir`, and

@@ -23,7 +23,7 @@ fn args(out: PathBuf, first_seed: u64, seeds: u64, threads: usize) -> SweepArgs 
         max_push: 40.0,
         param_spread: 0.2,
         noise: true,
-        movers: 0,
+        movers: sweep::MoverCount::fixed(0),
         shard: None,
         resume: false,
         slurm: None,

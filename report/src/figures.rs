@@ -126,11 +126,11 @@ fn bound_pair(value: f64, label: &str) -> [Level; 2] {
     ]
 }
 
-/// Figures 5, 11, 15: the ball's path of each controller on the map, with the reference.
-pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
-    let map = ctx.map;
+/// A floor panel titled `title` with `map`'s room and its obstacles, as written (grey) and
+/// inflated by the footprint radius (red), in metres with equal aspect.
+pub fn map_panel(map: &MapDrawing, title: &str) -> Panel {
     let mut panel = Panel {
-        title: "ball position on the floor".into(),
+        title: title.into(),
         x_label: "x [m]".into(),
         y_label: "y [m]".into(),
         equal_aspect: true,
@@ -158,6 +158,25 @@ pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
             panel.areas.push(Area { points: to_tuples(poly), fill, opacity, outline });
         }
     }
+    panel
+}
+
+/// The figure size of a floor panel of `map`: 1000 px wide, as tall as the room's aspect.
+pub fn map_panel_size(map: &MapDrawing) -> (u32, u32) {
+    match map.bounds {
+        Some(b) => {
+            let aspect = (b.y_max - b.y_min + 0.4) / (b.x_max - b.x_min + 0.4);
+            (1000, (900.0 * aspect + 120.0).clamp(400.0, 1400.0) as u32)
+        }
+        None => (1000, 900),
+    }
+}
+
+/// Figures 5, 11, 15: the ball's path of each controller on the map, with the reference.
+pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
+    let map = ctx.map;
+    let mut panel = map_panel(map, "ball position on the floor");
+    let to_tuples = |pts: &[[f64; 2]]| pts.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
     for edge in &map.tree_edges {
         let line =
             Line { label: None, width: 1, ..Line::solid("", Rgb(205, 215, 228), to_tuples(edge)) };
@@ -200,13 +219,7 @@ pub fn trajectory(ctx: &Context, runs: &[ControllerRun]) -> Figure {
             text: " goal".into(),
         });
     }
-    let size = match map.bounds {
-        Some(b) => {
-            let aspect = (b.y_max - b.y_min + 0.4) / (b.x_max - b.x_min + 0.4);
-            (1000, (900.0 * aspect + 120.0).clamp(400.0, 1400.0) as u32)
-        }
-        None => (1000, 900),
-    };
+    let size = map_panel_size(map);
     let number = paper_numbers(ctx.scenario).map(|n| n[0]);
     let mut title = titled(number, "Trajectory on the map", ctx.scenario);
     if !map.obstacles.is_empty() {

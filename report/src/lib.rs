@@ -11,6 +11,7 @@
 //! - [`slow_reference`]: the non-optimal comparison reference of Figure 9;
 //! - [`plot`]: figures of stacked panels drawn with plotters into SVG and PNG;
 //! - [`figures`]: the paper's Figures 5 to 18 from the traces;
+//! - [`movers_figure`]: the paths and movers of a movers sweep's seeds;
 //! - [`folder`]: writes the whole report folder;
 //! - [`quantiles`]: a metric's distribution over a sweep's runs.
 
@@ -18,6 +19,7 @@ pub mod figures;
 pub mod folder;
 pub mod map;
 pub mod metrics;
+pub mod movers_figure;
 pub mod plot;
 pub mod quantiles;
 pub mod slow_reference;

@@ -21,19 +21,21 @@ pub use journal::{Definition, RunLine, ShardFolder};
 pub use report::Quantiles;
 pub use shard::Shard;
 use variation::{MOVER_RADIUS, MOVER_SPEED};
-pub use variation::{Ranges, Variation};
+pub use variation::{MoverCount, Ranges, Variation};
 
 use super::compare::{DEFAULT_CONTROLLERS, parse_laws, progress_bar, shortened, with_law};
 use anyhow::{Context, Result, bail};
+use bus::samples::{Command, Sample, command_flags};
 use controller::Law;
 use indicatif::ProgressBar;
 use journal::{Journal, Manifest};
 use report::table::significant;
 use serde::{Deserialize, Serialize};
 use sim::Scenario;
-use sim::lockstep::{Discard, run_in_process_with};
+use sim::lockstep::{Discard, SampleSink, run_in_process_with};
 use sim::metrics::{Criteria, OUTPUTS, Summary};
 use sim::reference::ReferenceSource;
+use std::any::Any;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -117,9 +119,10 @@ pub struct SweepArgs {
     #[arg(long)]
     pub noise: bool,
     /// Add N seeded movers (people of radius 0.25 m walking at 0.3 to 0.5 m/s, reflected at
-    /// the map's walls) to each run of a scenario with a planner.
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    pub movers: usize,
+    /// the map's walls) to each run of a scenario with a planner; MIN-MAX (e.g. 1-3): each
+    /// seed draws its count from the range.
+    #[arg(long, value_name = "N|MIN-MAX", default_value = "0")]
+    pub movers: MoverCount,
     /// Run only shard I of K: the run indices i with i mod K = I (merge with `sweep merge`).
     #[arg(long, value_name = "I/K", conflicts_with = "slurm")]
     pub shard: Option<Shard>,
@@ -144,6 +147,9 @@ pub struct RunResult {
     pub rms_torque_nm: f64,
     /// Refused commands and fallbacks.
     pub faults: u64,
+    /// Commands whose safety filter fell back (flagged `QP_FALLBACK`: the hard QP infeasible).
+    #[serde(default)]
+    pub qp_fallbacks: u64,
     /// Least clearance from an obstacle \[m\] (absent without obstacles).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_clearance_m: Option<f64>,
@@ -166,6 +172,7 @@ impl From<&Summary> for RunResult {
             peak_torque_nm: s.peak_torque_nm,
             rms_torque_nm: s.rms_torque_nm,
             faults: s.faults,
+            qp_fallbacks: 0,
             min_clearance_m: s.min_clearance_m,
             metrics: s.metrics.clone(),
         }
@@ -300,14 +307,45 @@ fn prepare(definition: &Definition, index: u64) -> Prepared {
     Prepared { index, variation, scenario, source }
 }
 
-/// One run: a prepared index under a law. Metrics that are not finite (a run that diverged
-/// without an error) make it a failed run: they have no place in the statistics, nor in JSON.
-fn run_job(prepared: &Prepared, law: Law) -> RunLine {
+/// A sink that counts the commands flagged `QP_FALLBACK` and hands every sample on to `inner`.
+struct FallbackCount<'a, S> {
+    inner: &'a mut S,
+    count: u64,
+}
+
+impl<S: SampleSink> SampleSink for FallbackCount<'_, S> {
+    fn record<T: Sample>(&mut self, sample: &T) {
+        if let Some(c) = (sample as &dyn Any).downcast_ref::<Command>() {
+            self.count += u64::from(c.flags & command_flags::QP_FALLBACK != 0);
+        }
+        self.inner.record(sample);
+    }
+}
+
+/// One run of `definition`'s run index `index` under `law`, every sample to `sink` (what the
+/// sweep records of it, with the samples the sweep drops): the line a sweep writes for it.
+pub fn rerun<S: SampleSink>(
+    definition: &Definition,
+    index: u64,
+    law: Law,
+    sink: &mut S,
+) -> RunLine {
+    run_job(&prepare(definition, index), law, sink)
+}
+
+/// One run: a prepared index under a law, its samples to `sink`. Metrics that are not finite
+/// (a run that diverged without an error) make it a failed run: they have no place in the
+/// statistics, nor in JSON.
+fn run_job<S: SampleSink>(prepared: &Prepared, law: Law, sink: &mut S) -> RunLine {
+    let mut counted = FallbackCount { inner: sink, count: 0 };
     let outcome = prepared.source.clone().and_then(|source| {
-        run_in_process_with(&with_law(&prepared.scenario, law), source, &mut Discard)
+        run_in_process_with(&with_law(&prepared.scenario, law), source, &mut counted)
             .map_err(|e| e.to_string())
     });
-    let (result, error) = match outcome.map(|summary| RunResult::from(&summary)) {
+    let fallbacks = counted.count;
+    let counted =
+        |summary: Summary| RunResult { qp_fallbacks: fallbacks, ..RunResult::from(&summary) };
+    let (result, error) = match outcome.map(counted) {
         Ok(result) if result.is_finite() => (Some(result), None),
         Ok(_) => (None, Some("a metric is not finite (the run diverged)".to_owned())),
         Err(e) => (None, Some(e)),
@@ -349,7 +387,7 @@ pub fn run_indices(
         if stop.load(Ordering::Relaxed) {
             return;
         }
-        if let Err(e) = finished(run_job(p, law)) {
+        if let Err(e) = finished(run_job(p, law, &mut Discard)) {
             stop.store(true, Ordering::Relaxed);
             failure.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e);
         }
@@ -446,8 +484,8 @@ pub fn distributions(
 }
 
 /// The sweep's movers in `sweep.md`'s words (nothing without movers).
-fn movers_text(movers: usize) -> String {
-    if movers == 0 {
+fn movers_text(movers: MoverCount) -> String {
+    if movers.is_none() {
         return String::new();
     }
     format!(
@@ -660,7 +698,7 @@ pub fn run(args: &SweepArgs) -> Result<Option<SweepResult>> {
 }
 
 /// Writes `sweep.md` and `sweep.json` into `out`; returns the Markdown.
-fn write_result(out: &Path, result: &SweepResult) -> Result<String> {
+pub fn write_result(out: &Path, result: &SweepResult) -> Result<String> {
     let text = markdown(result);
     let write = |name: &str, body: String| {
         let path = out.join(name);

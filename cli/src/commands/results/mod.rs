@@ -6,7 +6,9 @@
 //! [`BEGIN`] and [`END`], and every figure of the prose under "Where we differ from the paper"
 //! and of the pushes under "Obstacles in the loop" between its inline markers ([`differ`],
 //! [`push`], [`inline`]) and of the movers' paragraphs ([`movers`]), and every benchmark figure the README quotes from the benchmarks'
-//! own files under `docs/bench/` ([`bench`]); with `--check` it writes nothing and fails,
+//! own files under `docs/bench/` ([`bench`]), the movers sweeps' from their committed files under
+//! `docs/sweeps/` (written by `--sweeps`, their first seeds re-run and checked bit for bit) with
+//! the figure of their paths (`docs/figures/movers_paths.png`); with `--check` it writes nothing and fails,
 //! naming the first figure or line that differs, when either file is not what the code and the
 //! benchmark files give. The benchmark figures are checked first, so a moved one fails at once.
 //!
@@ -61,6 +63,17 @@ pub struct ResultsArgs {
     /// assert on besides the check).
     #[arg(long)]
     pub figures: Option<PathBuf>,
+    /// The folder of the committed movers sweeps (`movers-replanned/`, `movers-static/`).
+    #[arg(long, default_value = "docs/sweeps")]
+    pub sweeps_dir: PathBuf,
+    /// Run the committed movers sweeps in full and write them into --sweeps-dir (minutes)
+    /// instead of reading them and re-running their first seeds.
+    #[arg(long, conflicts_with = "check")]
+    pub sweeps: bool,
+    /// Where the figure of the movers' paths goes (`movers_paths.png` and `.svg`):
+    /// `docs/figures` when absent, nowhere with --check unless given.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
 }
 
 /// Table 2 of the paper (scenario 3): ISE and IAE per output and controller, in the order of
@@ -220,6 +233,8 @@ struct Results {
     sweep: Vec<(String, usize, usize, f64, f64)>,
     /// The figures of "Where we differ from the paper".
     figures: Vec<differ::Figure>,
+    /// The paths and movers of the re-run seeds of the movers sweeps.
+    movers_plot: report::plot::Figure,
 }
 
 /// A scenario file as the paper's reproduction runs it: with the paper's barrier (Eq. 58) and
@@ -286,7 +301,7 @@ fn window_peak(scenario: &Scenario, from: f64) -> Result<f64> {
 }
 
 impl Results {
-    fn compute(dir: &Path) -> Result<Self> {
+    fn compute(dir: &Path, sweeps: &movers::SweepFiles) -> Result<Self> {
         let paper_config = load(dir, "indoor_rrt.toml")?;
         let pushed = load(dir, "push_disturbance.toml")?;
         let Some(push) = pushed.plant.pushes.first() else {
@@ -329,8 +344,9 @@ impl Results {
             &defaults_scenario3,
         )?;
         figures.extend(push::figures(&defaults_scenario3)?);
-        figures
-            .extend(movers::figures(&load_as_is(dir, "indoor_movers.toml")?, &defaults_scenario3)?);
+        let movers =
+            movers::figures(&load_as_is(dir, "indoor_movers.toml")?, &defaults_scenario3, sweeps)?;
+        figures.extend(movers.figures);
         let barrier = [
             BarrierRun::of(&scenario1, BarrierForm::Paper)?,
             BarrierRun::of(&scenario1, BarrierForm::Polygon)?,
@@ -349,6 +365,7 @@ impl Results {
             push_force,
             sweep,
             figures,
+            movers_plot: movers.plot,
         })
     }
 
@@ -482,7 +499,8 @@ pub fn run(args: &ResultsArgs) -> Result<()> {
         .with_context(|| format!("reading {}", args.readme.display()))?;
     let benched = bench::figures(&args.bench)?;
     let readme_now = fill_checked(&readme_now, &benched, &inline::BENCH, args.check, &args.readme)?;
-    let results = Results::compute(&args.scenarios)?;
+    let sweeps = movers::SweepFiles { dir: &args.sweeps_dir, rewrite: args.sweeps };
+    let results = Results::compute(&args.scenarios, &sweeps)?;
     let readme_now =
         fill_checked(&readme_now, &results.figures, &inline::RESULT, args.check, &args.readme)?;
     let readme = with_section(&readme_now, &results.readme_section())?;
@@ -491,6 +509,11 @@ pub fn run(args: &ResultsArgs) -> Result<()> {
             results.figures.iter().map(|(n, v)| ((*n).to_owned(), v.clone().into())).collect();
         std::fs::write(path, serde_json::to_string_pretty(&figures)?)
             .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let plots = args.plots.clone().or_else(|| (!args.check).then(|| PathBuf::from("docs/figures")));
+    if let Some(dir) = plots {
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        results.movers_plot.write(&dir, movers::PLOT_STEM)?;
     }
     let page = results.page();
     for (path, text) in [(&args.readme, &readme), (&args.out, &page)] {

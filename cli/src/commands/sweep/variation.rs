@@ -31,11 +31,93 @@ pub struct Ranges {
     /// Standard deviation of the measurement noise per output `[x, y, phi_x, phi_y, phi_z]`
     /// \[m, rad\]; none when absent.
     pub noise: Option<[f64; 5]>,
-    /// How many movers (`--movers N`) walk through the map, each a disc of [`MOVER_RADIUS`] at
-    /// a speed drawn from [`MOVER_SPEED`], from a random start in a random direction,
-    /// reflected at the walls.
+    /// How many movers (`--movers N` or `MIN-MAX`) walk through the map, each a disc of
+    /// [`MOVER_RADIUS`] at a speed drawn from [`MOVER_SPEED`], from a random start in a random
+    /// direction, reflected at the walls.
     #[serde(default)]
-    pub movers: usize,
+    pub movers: MoverCount,
+}
+
+/// How many movers a sweep's seed adds: `N`, or a range `MIN-MAX` from which each seed draws
+/// its count. Written as `N` or `"MIN-MAX"` in `sweep.json`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "MoverCountText", into = "MoverCountText")]
+pub struct MoverCount {
+    /// The least count.
+    pub min: usize,
+    /// The largest count (`min` for a fixed count).
+    pub max: usize,
+}
+
+/// [`MoverCount`] as `sweep.json` holds it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+enum MoverCountText {
+    Fixed(usize),
+    Range(String),
+}
+
+impl MoverCount {
+    /// Exactly `n` movers.
+    pub const fn fixed(n: usize) -> Self {
+        Self { min: n, max: n }
+    }
+
+    /// Whether no seed adds a mover.
+    pub fn is_none(&self) -> bool {
+        self.max == 0
+    }
+}
+
+impl std::fmt::Display for MoverCount {
+    /// `N` or `MIN-MAX`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.min == self.max {
+            write!(f, "{}", self.min)
+        } else {
+            write!(f, "{}-{}", self.min, self.max)
+        }
+    }
+}
+
+impl std::str::FromStr for MoverCount {
+    type Err = String;
+
+    /// `N` or `MIN-MAX` with `MIN <= MAX`, both whole numbers.
+    fn from_str(text: &str) -> Result<Self, String> {
+        let number = |part: &str| {
+            part.trim().parse::<usize>().map_err(|_| {
+                format!("`{text}` is not a mover count: expected N or MIN-MAX (e.g. 2 or 1-3)")
+            })
+        };
+        let count = match text.split_once('-') {
+            Some((min, max)) => Self { min: number(min)?, max: number(max)? },
+            None => Self::fixed(number(text)?),
+        };
+        if count.min > count.max {
+            return Err(format!(
+                "`{text}`: the range's first count {} is larger than its last {}",
+                count.min, count.max
+            ));
+        }
+        Ok(count)
+    }
+}
+
+impl TryFrom<MoverCountText> for MoverCount {
+    type Error = String;
+    fn try_from(text: MoverCountText) -> Result<Self, String> {
+        match text {
+            MoverCountText::Fixed(n) => Ok(Self::fixed(n)),
+            MoverCountText::Range(range) => range.parse(),
+        }
+    }
+}
+
+impl From<MoverCount> for MoverCountText {
+    fn from(count: MoverCount) -> Self {
+        if count.min == count.max { Self::Fixed(count.min) } else { Self::Range(count.to_string()) }
+    }
 }
 
 /// Radius of a sweep's movers \[m\] (a person's).
@@ -56,7 +138,7 @@ impl Default for Ranges {
             push_window: [0.05, 0.7],
             push_duration: 0.1,
             noise: None,
-            movers: 0,
+            movers: MoverCount::default(),
         }
     }
 }
@@ -192,7 +274,11 @@ impl Variation {
             duration: ranges.push_duration,
         };
         let noise = ranges.noise.map(|std_dev| NoiseConfig { std_dev, seed: rng.random() });
-        let movers = (0..ranges.movers)
+        let count = match ranges.movers {
+            MoverCount { min, max } if min == max => min,
+            MoverCount { min, max } => rng.random_range(min..=max),
+        };
+        let movers = (0..count)
             .map(|_| MoverDraw {
                 at: [rng.random(), rng.random()],
                 speed: MOVER_SPEED[0] + (MOVER_SPEED[1] - MOVER_SPEED[0]) * rng.random::<f64>(),
@@ -252,7 +338,7 @@ mod tests {
 
     #[test]
     fn movers_are_added_after_the_rest_and_start_clear_of_the_robot() {
-        let with = Ranges { movers: 3, ..Ranges::default() };
+        let with = Ranges { movers: MoverCount::fixed(3), ..Ranges::default() };
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/indoor_rrt_cone.toml");
         let scenario = Scenario::load(std::path::Path::new(path)).unwrap();
         for seed in 0..200 {
@@ -272,6 +358,29 @@ mod tests {
                 let d = s.centre[0].hypot(s.centre[1]) - m.radius - planner.footprint_radius;
                 assert!(d >= MOVER_START_CLEARANCE, "seed {seed}: {d}");
             }
+        }
+    }
+
+    #[test]
+    fn a_range_of_movers_draws_each_count_from_the_seed_alone() {
+        let ranged = Ranges { movers: "1-3".parse().unwrap(), ..Ranges::default() };
+        let counts: Vec<usize> =
+            (0..60).map(|seed| Variation::draw(seed, 40.0, &ranged).movers.len()).collect();
+        assert!(counts.iter().all(|n| (1..=3).contains(n)), "{counts:?}");
+        for n in 1..=3 {
+            assert!(counts.contains(&n), "{n} movers in some seed: {counts:?}");
+        }
+        let again: Vec<usize> =
+            (0..60).map(|seed| Variation::draw(seed, 40.0, &ranged).movers.len()).collect();
+        assert_eq!(counts, again);
+        let fixed = Ranges { movers: "2".parse().unwrap(), ..Ranges::default() };
+        assert!((0..60).all(|seed| Variation::draw(seed, 40.0, &fixed).movers.len() == 2));
+        let json = serde_json::to_string(&ranged.movers).unwrap();
+        assert_eq!(json, "\"1-3\"");
+        assert_eq!(serde_json::from_str::<MoverCount>(&json).unwrap(), ranged.movers);
+        assert_eq!(serde_json::from_str::<MoverCount>("2").unwrap(), MoverCount::fixed(2));
+        for bad in ["3-1", "x", "1-", "-2", "1-2-3", ""] {
+            assert!(bad.parse::<MoverCount>().is_err(), "{bad:?}");
         }
     }
 }
