@@ -40,6 +40,9 @@ enum Command {
     /// Run one component process of a run (started by `ballbot run`).
     #[command(hide = true)]
     Node(commands::node::NodeArgs),
+    /// Carry a remote controller's steps (started by `ballbot run --listen`).
+    #[command(hide = true)]
+    RemoteProxy(commands::remote::RemoteProxyArgs),
 }
 
 /// `ballbot` without a subcommand is `ballbot run` with its defaults.
@@ -76,6 +79,7 @@ fn main() -> ExitCode {
         Command::Model(args) => commands::model::run(args),
         Command::Fmu(args) => commands::fmu::run(args),
         Command::Node(args) => commands::node::run(args),
+        Command::RemoteProxy(args) => commands::remote::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,7 +5,9 @@
 //! ([`RUN_ENV`], [`INSTANCE_ENV`], [`CPU_ENV`]; `Bus::open` reads the run's doorbell page from
 //! [`bus::bells::PAGE_ENV`]). One the user starts by hand attaches with `--run <run-id>` and
 //! takes the instance id [`InstanceId::attached`]`(pid)`; it waits as a standby until
-//! `ballbot swap <run-id> --to <instance>` makes it active.
+//! `ballbot swap <run-id> --to <instance>` makes it active. One on another host joins with
+//! `--connect <locator>` (and `--key <hex>` or `BALLBOT_RUN_KEY`) the run that
+//! `ballbot run --listen <locator>` started ([`Join::connect`], crate `link`).
 
 use std::time::{Duration, Instant};
 
@@ -44,6 +46,9 @@ pub struct Join {
     /// Whether the supervisor started this process (then it is the process's parent); an
     /// attached one finds the supervisor in the run's node list.
     pub spawned: bool,
+    /// A run on another host, joined over the network (`--connect`): then `run` and
+    /// `instance` are this host's placeholders, the run's end names the controller.
+    pub remote: Option<link::Remote>,
 }
 
 /// Why a controller could not join.
@@ -89,28 +94,48 @@ pub enum JoinError {
     /// The bus failed.
     #[error(transparent)]
     Bus(#[from] BusError),
+    /// `--connect` without a usable run key.
+    #[error("--connect: {0}")]
+    Key(#[from] link::KeyError),
 }
 
+/// The placeholder run id of a controller joined over the network (the run's own id is the
+/// supervisor host's).
+const REMOTE_RUN: &str = "remote";
+
 impl Join {
-    /// From the command line (`--run <run-id>` attaches) or else the supervisor's environment.
+    /// From the command line (`--run <run-id>` attaches, `--connect <locator>` with
+    /// `--key <hex>` joins a run on another host) or else the supervisor's environment.
     /// `args` are the process's arguments after the program name; others are left alone.
     pub fn from_args_or_env(
         args: impl IntoIterator<Item = String>,
         describe: &str,
     ) -> Result<Self, JoinError> {
         let mut args = args.into_iter();
-        let mut run = None;
+        let (mut run, mut connect, mut key) = (None, None, None);
         while let Some(arg) = args.next() {
-            if let Some(value) = arg.strip_prefix("--run=") {
-                run = Some(value.to_owned());
-            } else if arg == "--run" {
-                run = args.next();
+            for (name, value) in [("--run", &mut run), ("--connect", &mut connect), ("--key", &mut key)] {
+                if let Some(given) = arg.strip_prefix(name).and_then(|a| a.strip_prefix('=')) {
+                    *value = Some(given.to_owned());
+                } else if arg == name {
+                    *value = args.next();
+                }
             }
         }
-        match run {
-            Some(run) => Self::attach(&run, describe),
-            None => Self::from_env(describe),
+        match (run, connect) {
+            (_, Some(locator)) => Self::connect(&locator, key.as_deref(), describe),
+            (Some(run), None) => Self::attach(&run, describe),
+            (None, None) => Self::from_env(describe),
         }
+    }
+
+    /// Joins the run listening at `locator` on another host, with run key `key` (hex; else
+    /// `BALLBOT_RUN_KEY`).
+    pub fn connect(locator: &str, key: Option<&str>, describe: &str) -> Result<Self, JoinError> {
+        Ok(Self {
+            remote: Some(link::Remote::new(locator, key)?),
+            ..Self::attach(REMOTE_RUN, describe)?
+        })
     }
 
     /// Attaches to run `run` as standby instance [`InstanceId::attached`]`(pid)`.
@@ -122,6 +147,7 @@ impl Join {
             describe: describe.to_owned(),
             protocol_version: PROTOCOL_VERSION,
             spawned: false,
+            remote: None,
         })
     }
 
@@ -147,6 +173,7 @@ impl Join {
             describe: describe.to_owned(),
             protocol_version: PROTOCOL_VERSION,
             spawned: true,
+            remote: None,
         })
     }
 
@@ -241,5 +268,17 @@ mod tests {
             Join::from_args_or_env(["--run".to_owned(), "no/slash".to_owned()], "x"),
             Err(JoinError::Malformed { name: "--run", .. })
         ));
+    }
+
+    #[test]
+    fn connect_argument_joins_over_the_network_with_the_key() {
+        let key = link::RunKey::generate().unwrap().hex();
+        let args = ["--connect", "tcp/10.0.0.1:7447", "--gain", "3", "--key"].map(String::from);
+        let join = Join::from_args_or_env(args.into_iter().chain([key.clone()]), "mine").unwrap();
+        let remote = join.remote.expect("a remote join");
+        assert_eq!(remote.locator, "tcp/10.0.0.1:7447");
+        assert_eq!(remote.key.hex(), key);
+        let bad = ["--connect=tcp/10.0.0.1:7447".to_owned(), "--key=12".to_owned()];
+        assert!(matches!(Join::from_args_or_env(bad, "x"), Err(JoinError::Key(_))));
     }
 }

@@ -33,14 +33,15 @@
 //! # }
 //! ```
 
-pub mod io;
 pub mod join;
 pub mod safety;
 pub mod serve;
 pub mod session;
 
 pub use bus::samples::{InstanceId, PROTOCOL_VERSION};
-pub use io::{Input, Limits, Output};
+pub use link::{Input, Limits, Output};
+/// What a controller receives and answers (crate `link`, which carries them across hosts).
+pub use link::io;
 pub use join::{CPU_ENV, INSTANCE_ENV, Join, JoinError, RUN_ENV, SUPERVISOR_ENV};
 pub use serve::{Controller, ServeError, serve};
 pub use session::Session;

@@ -42,6 +42,9 @@ pub enum ServeError<E: std::error::Error + 'static> {
     /// The run's `[safety]` filter could not be built from the admission.
     #[error("the run's safety filter: {0}")]
     Safety(#[from] controller::ControlError),
+    /// The link to a run on another host failed, or that run refused this controller.
+    #[error("{0}")]
+    Link(String),
     /// The controller's `step` failed.
     #[error("controller failed at step {step}: {source}")]
     Step {
@@ -54,11 +57,15 @@ pub enum ServeError<E: std::error::Error + 'static> {
 
 /// Joins `join`'s run, is admitted, and serves `controller` until the supervisor stops it (or
 /// is gone). A failed step is reported to the supervisor as a `ComponentFault` event with the
-/// error's text before this returns the error.
+/// error's text before this returns the error. A remote join (`--connect`) serves it across
+/// the network instead ([`link::Remote::serve`]), until the run is over for it.
 pub fn serve<C: Controller>(
     controller: &mut C,
     join: &Join,
 ) -> Result<NodeExit, ServeError<C::Error>> {
+    if let Some(remote) = &join.remote {
+        return serve_remote(controller, join, remote);
+    }
     let trust = Trust::new(&join.run, join.supervisor_pid()?);
     let bus = Bus::open(&join.run, CONTROLLER_ROLE, join.instance)?.trusting(trust);
     let admission = join.handshake(&bus)?;
@@ -88,6 +95,22 @@ pub fn serve<C: Controller>(
         Err(NodeError::Component { step, source: NodeFailure::Controller(source) }) => {
             Err(ServeError::Step { step, source })
         }
+    }
+}
+
+/// Serves `controller` to the run at `remote`'s locator.
+fn serve_remote<C: Controller>(
+    controller: &mut C,
+    join: &Join,
+    remote: &link::Remote,
+) -> Result<NodeExit, ServeError<C::Error>> {
+    let joined = |run: &str| {
+        eprintln!("{}: joined run {run} at {}", join.describe, remote.locator);
+    };
+    match remote.serve(&join.describe, join.protocol_version, joined, |input| controller.step(input)) {
+        Ok(()) => Ok(NodeExit::Stopped),
+        Err(link::RemoteError::Step { step, source }) => Err(ServeError::Step { step, source }),
+        Err(e) => Err(ServeError::Link(e.to_string())),
     }
 }
 

@@ -165,12 +165,17 @@ def run(
     controller: "Controller | Callable[[Input], Output | Sequence[float]]",
     *,
     run: str | None = None,
+    connect: str | None = None,
+    key: str | None = None,
     protocol_version: int = PROTOCOL_VERSION,
     describe: str | None = None,
 ) -> None:
     """Serves ``controller`` (an object with ``step(inp)``, or a function ``f(inp)``) in a run.
 
-    It joins the run given by ``run``, else by ``--run <run-id>`` on the command line (attach:
+    ``connect="tcp/ADDR:PORT"`` joins a run on another host started with ``ballbot run S
+    --listen tcp/ADDR:PORT``, with the run ``key`` it printed (else ``BALLBOT_RUN_KEY``).
+    Otherwise it joins the run given by ``run``, else by ``--run <run-id>`` (or ``--connect``)
+    on the command line (attach:
     a standby until ``ballbot swap <run-id> --to <instance>``), else by the environment the
     supervisor set when it started this process; says it speaks ``protocol_version``; and
     serves every step until the supervisor stops it (then it returns None). ``describe`` is
@@ -180,4 +185,11 @@ def run(
     # A step that hangs never returns to Python's own signal handling; faulthandler writes the
     # stack from the signal handler itself.
     faulthandler.register(signal.SIGUSR2, all_threads=False)
-    _serve(_as_controller(controller), run=run, protocol_version=protocol_version, describe=describe)
+    _serve(
+        _as_controller(controller),
+        run=run,
+        connect=connect,
+        key=key,
+        protocol_version=protocol_version,
+        describe=describe,
+    )

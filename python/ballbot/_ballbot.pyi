@@ -91,6 +91,8 @@ def run(
     controller: Any,
     *,
     run: str | None = None,
+    connect: str | None = None,
+    key: str | None = None,
     protocol_version: int = ...,
     describe: str | None = None,
 ) -> None: ...

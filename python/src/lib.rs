@@ -122,7 +122,10 @@ fn what_is(answer: &Bound<'_, PyAny>) -> PyResult<String> {
 ///
 /// `controller` is any object with a `step(inp)` method that takes a `ballbot.Input` and
 /// returns a `ballbot.Output` or 3 floats (`tau_v`). The run is `run` if given (attach as a
-/// standby), else `--run <run-id>` in `sys.argv`, else the supervisor's environment.
+/// standby), else the run on another host listening at `connect` (a zenoh locator such as
+/// `tcp/10.0.0.1:7447`, printed by `ballbot run --listen`) with run key `key` (hex; else
+/// `BALLBOT_RUN_KEY`), else `--run <run-id>` or `--connect <locator>` in `sys.argv`, else the
+/// supervisor's environment.
 /// `protocol_version` is the version announced when joining; `describe` (for `ballbot ps`)
 /// defaults to the command line. Returns None when the supervisor stops this controller, is
 /// gone, or the process gets SIGINT/SIGTERM. Raises `JoinError` if it cannot join, the
@@ -131,14 +134,17 @@ fn what_is(answer: &Bound<'_, PyAny>) -> PyResult<String> {
 #[pyfunction]
 #[pyo3(
     signature = (
-        controller, *, run = None, protocol_version = protocol::PROTOCOL_VERSION, describe = None
+        controller, *, run = None, connect = None, key = None,
+        protocol_version = protocol::PROTOCOL_VERSION, describe = None
     ),
-    text_signature = "(controller, *, run=None, protocol_version=PROTOCOL_VERSION, describe=None)"
+    text_signature = "(controller, *, run=None, connect=None, key=None, protocol_version=PROTOCOL_VERSION, describe=None)"
 )]
 fn run(
     py: Python<'_>,
     controller: &Bound<'_, PyAny>,
     run: Option<&str>,
+    connect: Option<&str>,
+    key: Option<&str>,
     protocol_version: u64,
     describe: Option<String>,
 ) -> PyResult<()> {
@@ -146,9 +152,10 @@ fn run(
     let argv: Vec<String> =
         py.import(intern!(py, "sys"))?.getattr(intern!(py, "argv"))?.extract()?;
     let describe = describe.unwrap_or_else(|| format!("python: {}", argv.join(" ")));
-    let join = match run {
-        Some(run) => Join::attach(run, &describe),
-        None => Join::from_args_or_env(argv.into_iter().skip(1), &describe),
+    let join = match (run, connect) {
+        (_, Some(locator)) => Join::connect(locator, key, &describe),
+        (Some(run), None) => Join::attach(run, &describe),
+        (None, None) => Join::from_args_or_env(argv.into_iter().skip(1), &describe),
     };
     let mut join = join.map_err(|e| JoinError::new_err(e.to_string()))?;
     join.protocol_version = protocol_version;
@@ -160,6 +167,7 @@ fn run(
         Err(ServeError::Join(e)) => Err(JoinError::new_err(e.to_string())),
         Err(ServeError::Bus(e)) => Err(BusError::new_err(e.to_string())),
         Err(ServeError::Safety(e)) => Err(BusError::new_err(e.to_string())),
+        Err(ServeError::Link(e)) => Err(JoinError::new_err(e)),
         Err(ServeError::Step { step, source }) => {
             source.add_note(py, format!("ballbot: the controller failed at step {step}"))?;
             Err(source)

@@ -6,6 +6,7 @@ pub mod fmu;
 pub mod model;
 pub mod node;
 pub mod plan;
+pub mod remote;
 pub mod replay;
 pub mod results;
 pub mod run;

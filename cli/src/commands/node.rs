@@ -346,6 +346,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 describe: format!("fmu {}", config.path.display()),
                 protocol_version: PROTOCOL_VERSION,
                 spawned: true,
+                remote: None,
             };
             protocol::serve(&mut controller, &join)?
         }
@@ -363,6 +364,7 @@ pub fn run(args: &NodeArgs) -> Result<()> {
                 describe: law.name().to_owned(),
                 protocol_version: PROTOCOL_VERSION,
                 spawned: true,
+                remote: None,
             };
             std::thread::sleep(faults::start_delay(&scenario.faults));
             protocol::serve(&mut BuiltIn { stage, injected: faults.injected }, &join)?

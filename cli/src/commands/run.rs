@@ -74,6 +74,11 @@ pub struct RunArgs {
     /// Use this run id (for `ballbot swap`) instead of a generated one.
     #[arg(long)]
     pub run_id: Option<String>,
+    /// Accept the run's controller from another host at this zenoh locator (e.g.
+    /// tcp/10.0.0.1:7447): it joins with `--connect <locator>` and the run key printed here
+    /// (`BALLBOT_RUN_KEY` if set, else a fresh random one).
+    #[arg(long, value_name = "LOCATOR", conflicts_with = "in_process")]
+    pub listen: Option<String>,
 }
 
 /// Every sample of a run goes to the MCAP recorder and the Rerun sink.
@@ -237,9 +242,27 @@ pub fn viewable_recorder(path: &Path, config: RecorderConfig, scene: &Scene) -> 
     Ok(recorder)
 }
 
+/// Makes the run's first controller the remote one that joins at `locator`: its proxy
+/// (`ballbot remote-proxy`) with the run key in its environment; prints the key.
+fn listen_for_remote(scenario: &mut Scenario, locator: &str) -> Result<()> {
+    let key = super::remote::run_key()?;
+    // SAFETY: `ballbot run` has started no thread yet (the scenario is loaded, nothing else),
+    // so nothing reads the environment while it changes; the processes it starts inherit it.
+    unsafe { std::env::set_var(link::KEY_ENV, key.hex()) };
+    let me = std::env::current_exe().context("finding the ballbot executable")?;
+    let proxy = [me.display().to_string(), "remote-proxy".into(), "--listen".into(), locator.into()];
+    scenario.controller.exec = Some(proxy.to_vec());
+    scenario.controller.fmu = None;
+    println!("listening for the remote controller at {locator}; run key {}", key.hex());
+    Ok(())
+}
+
 /// Runs `ballbot run`.
 pub fn run(args: &RunArgs) -> Result<Summary> {
-    let scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
+    let mut scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
+    if let Some(locator) = &args.listen {
+        listen_for_remote(&mut scenario, locator)?;
+    }
     if args.in_process
         && let Some(command) = scenario.external_controller()
     {

@@ -7,7 +7,7 @@
 //! torques `tau_v = [tau_x, tau_y, tau_z]` \[N m\] act about the world axes; the wheel torques
 //! are `tau = Omega tau_v` (Eq. 13).
 
-use bus::samples::{Admission, Estimate, Reference};
+use samples::{Admission, Estimate, Reference};
 use model::Params;
 
 /// What every step of a run shares, from the supervisor's [`Admission`].
@@ -34,7 +34,7 @@ impl Limits {
             theta_max: admission.theta_max,
             tau_max: admission.tau_max,
             omega: admission.omega,
-            params: crate::safety::params_of(admission),
+            params: Params::from_array(admission.params),
         }
     }
 

@@ -1,0 +1,204 @@
+//! A controller on another host: two "hosts" on one machine (a network namespace joined to
+//! this one by a veth pair; the controller's side also in its own mount namespace with private
+//! tmpfs over `/dev/shm` and iceoryx2's folder, so nothing can pass through shared memory),
+//! zenoh over TCP between them. The run with the controller across the link is bit-identical
+//! to the run with the same controller on the supervisor's host; a wrong run key is refused
+//! with a message on both sides.
+
+mod cosim_common;
+
+use cosim_common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::Duration;
+
+/// The supervisor's address on its side of the veth pair, and the controller host's.
+const SUPERVISOR_ADDR: &str = "10.77.0.1";
+const CONTROLLER_ADDR: &str = "10.77.0.2";
+
+/// Runs `ip args...`; panics with its output unless it succeeds.
+fn ip(args: &[&str]) {
+    let out = Command::new("ip").args(args).output().expect("run ip");
+    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+}
+
+/// The controller's host: a network namespace joined to this one by a veth pair. Removed
+/// (namespace, veth and every process in it) when dropped.
+struct OtherHost {
+    netns: String,
+    /// The veth end on the supervisor's side (`ip link set ... down` cuts the link).
+    veth: String,
+}
+
+impl OtherHost {
+    /// Creates it, or panics saying what is missing (these tests need `ip` and root; CI has
+    /// both, so they never skip).
+    fn create(tag: &str) -> Self {
+        assert!(
+            have("ip", &["-V"]) && have("unshare", &["--version"]),
+            "these tests need `ip` (iproute2) and `unshare` (util-linux)"
+        );
+        // SAFETY: geteuid has no preconditions.
+        assert_eq!(unsafe { libc::geteuid() }, 0, "these tests need root (network namespaces)");
+        let netns = format!("bbz-{tag}-{}", std::process::id());
+        let veth = format!("bbz{}{tag}", std::process::id() % 100_000);
+        let peer = format!("{veth}p");
+        let _ = Command::new("ip").args(["netns", "del", &netns]).output();
+        ip(&["netns", "add", &netns]);
+        let host = Self { netns, veth };
+        ip(&["link", "add", &host.veth, "type", "veth", "peer", "name", &peer]);
+        ip(&["link", "set", &peer, "netns", &host.netns]);
+        ip(&["addr", "add", &format!("{SUPERVISOR_ADDR}/24"), "dev", &host.veth]);
+        ip(&["link", "set", &host.veth, "up"]);
+        let inside = |args: &[&str]| {
+            let mut all = vec!["netns", "exec", &host.netns, "ip"];
+            all.extend(args);
+            ip(&all);
+        };
+        inside(&["addr", "add", &format!("{CONTROLLER_ADDR}/24"), "dev", &peer]);
+        inside(&["link", "set", &peer, "up"]);
+        inside(&["link", "set", "lo", "up"]);
+        host
+    }
+
+    /// `program args...` on this host, with private `/dev/shm` and iceoryx2 folders, its
+    /// stderr piped.
+    fn start(&self, program: &Path, args: &[&str]) -> Child {
+        let private = "mount -t tmpfs tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 \
+                       && mount -t tmpfs tmpfs /tmp/iceoryx2 && exec \"$0\" \"$@\"";
+        Command::new("ip")
+            .args(["netns", "exec", &self.netns, "unshare", "-m", "--propagation", "private"])
+            .args(["sh", "-c", private, program.to_str().unwrap()])
+            .args(args)
+            .env_remove(link::KEY_ENV)
+            .current_dir(root())
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start a process on the other host")
+    }
+
+    /// The pids of the processes left in the namespace.
+    fn processes(&self) -> String {
+        let out = Command::new("ip").args(["netns", "pids", &self.netns]).output().unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+}
+
+impl Drop for OtherHost {
+    fn drop(&mut self) {
+        for pid in self.processes().split_whitespace() {
+            signal(pid.parse().unwrap_or(0), "KILL");
+        }
+        let _ = Command::new("ip").args(["netns", "del", &self.netns]).output();
+        let _ = Command::new("ip").args(["link", "del", &self.veth]).output();
+    }
+}
+
+/// The Rust example controller, built as a user would (release, as these tests).
+fn rust_example() -> PathBuf {
+    let ballbot = Path::new(env!("CARGO_BIN_EXE_ballbot"));
+    let status = Command::new(env!("CARGO"))
+        .args(["build", "--quiet", "--release", "-p", "lqr-example"])
+        .current_dir(root())
+        .status()
+        .expect("run cargo");
+    assert!(status.success(), "cargo build -p lqr-example failed");
+    ballbot.with_file_name("lqr-example")
+}
+
+/// A fixed run key for a test (the supervisor reads it from `BALLBOT_RUN_KEY`).
+fn key(byte: u8) -> String {
+    format!("{byte:02x}").repeat(32)
+}
+
+/// A locator on the supervisor's side, its port unique to this test process and `tag`.
+fn locator(tag: u16) -> String {
+    format!("tcp/{SUPERVISOR_ADDR}:{}", 20_000 + (std::process::id() % 20_000) as u16 + tag)
+}
+
+/// `ballbot run scenario --listen locator` with run key `key`, in the background.
+fn listening_run(scenario: &Path, out: &Path, locator: &str, key: &str) -> Live {
+    let (scenario, out) = (scenario.to_str().unwrap(), out.to_str().unwrap());
+    let args = ["run", scenario, "--out", out, "--rerun", "off", "--listen", locator];
+    let mut live = Live::start_with_env(&args, &[(link::KEY_ENV, key)]);
+    live.wait_for("waits for a remote controller", Duration::from_secs(60));
+    live
+}
+
+/// Waits for `child` to end within `timeout`; its output.
+fn finished(child: Child, timeout: Duration) -> Output {
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(timeout) {
+        Ok(out) => out.expect("wait for the remote controller"),
+        Err(_) => {
+            signal(pid, "KILL");
+            panic!("the remote controller did not end within {timeout:?}")
+        }
+    }
+}
+
+/// Scenario 1, five seconds.
+fn short_scenario(dir: &TestDir) -> PathBuf {
+    scenario_variant(dir, "short.toml", "rest_to_rest", |t| {
+        t.insert("duration_s".into(), 5.0.into());
+    })
+}
+
+#[test]
+fn a_rust_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
+    let _turn = serial();
+    let exe = rust_example();
+    let dir = TestDir::new("remote-rust");
+    let short = short_scenario(&dir);
+    let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
+        t.insert("duration_s".into(), 5.0.into());
+        set(t, "controller", "exec", toml::Value::Array(vec![exe.to_str().unwrap().into()]));
+    });
+    run_scenario(&local, &dir.join("local"), &[]).assert_ok("the local run");
+
+    let host = OtherHost::create("rs");
+    let (at, run_key) = (locator(0), key(0x5a));
+    let live = listening_run(&short, &dir.join("remote"), &at, &run_key);
+    let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
+    let (status, stderr) = live.finish(Duration::from_secs(120));
+    assert!(status.success(), "the run with the remote controller failed:\n{stderr}");
+    let remote = finished(remote, Duration::from_secs(30));
+    let remote_err = String::from_utf8_lossy(&remote.stderr);
+    assert!(remote.status.success(), "the remote controller failed:\n{remote_err}");
+    assert!(remote_err.contains("joined run"), "{remote_err}");
+    assert!(stderr.contains("remote controller \"lqr-example (Rust)\" joined"), "{stderr}");
+
+    let (a, b) = (Log::read(&dir.join("remote/run.mcap")), Log::read(&dir.join("local/run.mcap")));
+    assert_eq!(a.of("/truth").len(), 5_001, "the whole run");
+    assert!(a.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
+    assert_same_physics(&a, &b, "remote vs local lqr-example");
+    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
+}
+
+#[test]
+fn a_wrong_run_key_is_refused_on_both_sides() {
+    let _turn = serial();
+    let exe = rust_example();
+    let dir = TestDir::new("remote-wrong-key");
+    let short = short_scenario(&dir);
+    let host = OtherHost::create("key");
+    let at = locator(1);
+    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11));
+    let wrong = finished(host.start(&exe, &["--connect", &at, "--key", &key(0x22)]), Duration::from_secs(40));
+    let wrong_err = String::from_utf8_lossy(&wrong.stderr);
+    assert!(!wrong.status.success(), "a wrong key was admitted:\n{wrong_err}");
+    assert!(wrong_err.contains("the run key was refused"), "remote side: {wrong_err}");
+    // The run still takes the controller with the right key, and completes.
+    let right = host.start(&exe, &["--connect", &at, "--key", &key(0x11)]);
+    let (status, stderr) = live.finish(Duration::from_secs(120));
+    assert!(status.success(), "the run failed:\n{stderr}");
+    assert!(stderr.contains("refused a remote controller"), "supervisor side: {stderr}");
+    assert!(stderr.contains("the run key was refused"), "supervisor side: {stderr}");
+    assert!(finished(right, Duration::from_secs(30)).status.success());
+}
