@@ -2,7 +2,8 @@
 //! this one by a veth pair; the controller's side also in its own mount namespace with private
 //! tmpfs over `/dev/shm` and iceoryx2's folder, so nothing can pass through shared memory),
 //! zenoh over TCP between them. The run with the controller across the link is bit-identical
-//! to the run with the same controller on the supervisor's host; a wrong run key is refused
+//! to the run with the same controller (Rust, or Python through `ballbot.run(connect=...)`) on
+//! the supervisor's host; a wrong run key is refused
 //! with a message on both sides.
 
 mod cosim_common;
@@ -19,7 +20,12 @@ const CONTROLLER_ADDR: &str = "10.77.0.2";
 /// Runs `ip args...`; panics with its output unless it succeeds.
 fn ip(args: &[&str]) {
     let out = Command::new("ip").args(args).output().expect("run ip");
-    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "ip {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// The controller's host: a network namespace joined to this one by a veth pair. Removed
@@ -182,6 +188,43 @@ fn a_rust_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
 }
 
 #[test]
+fn a_python_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
+    let _turn = serial();
+    let python = Path::new("/usr/bin/env");
+    let ok = Command::new("python3").args(["-c", "import ballbot"]).status();
+    assert!(
+        ok.is_ok_and(|s| s.success()),
+        "this test needs the ballbot package: pip install ./python"
+    );
+    let dir = TestDir::new("remote-python");
+    let short = short_scenario(&dir);
+    let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
+        t.insert("duration_s".into(), 5.0.into());
+        let exec = vec!["python3".into(), "examples/python/pd_eso.py".into()];
+        set(t, "controller", "exec", toml::Value::Array(exec));
+    });
+    run_scenario(&local, &dir.join("local"), &[]).assert_ok("the local run");
+
+    let host = OtherHost::create("py");
+    let (at, run_key) = (locator(2), key(0x3c));
+    let live = listening_run(&short, &dir.join("remote"), &at, &run_key);
+    let script = ["python3", "cli/tests/python/remote_pd_eso.py", &at, &run_key];
+    let remote = host.start(python, &script);
+    let (status, stderr) = live.finish(Duration::from_secs(120));
+    assert!(status.success(), "the run with the remote controller failed:\n{stderr}");
+    let remote = finished(remote, Duration::from_secs(30));
+    let remote_err = String::from_utf8_lossy(&remote.stderr);
+    assert!(remote.status.success(), "the remote controller failed:\n{remote_err}");
+    assert!(stderr.contains("remote controller") && stderr.contains("joined"), "{stderr}");
+
+    let (a, b) = (Log::read(&dir.join("remote/run.mcap")), Log::read(&dir.join("local/run.mcap")));
+    assert_eq!(a.of("/truth").len(), 5_001, "the whole run");
+    assert!(a.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
+    assert_same_physics(&a, &b, "remote vs local Python PD-ESO");
+    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
+}
+
+#[test]
 fn a_wrong_run_key_is_refused_on_both_sides() {
     let _turn = serial();
     let exe = rust_example();
@@ -190,7 +233,10 @@ fn a_wrong_run_key_is_refused_on_both_sides() {
     let host = OtherHost::create("key");
     let at = locator(1);
     let live = listening_run(&short, &dir.join("run"), &at, &key(0x11));
-    let wrong = finished(host.start(&exe, &["--connect", &at, "--key", &key(0x22)]), Duration::from_secs(40));
+    let wrong = finished(
+        host.start(&exe, &["--connect", &at, "--key", &key(0x22)]),
+        Duration::from_secs(40),
+    );
     let wrong_err = String::from_utf8_lossy(&wrong.stderr);
     assert!(!wrong.status.success(), "a wrong key was admitted:\n{wrong_err}");
     assert!(wrong_err.contains("the run key was refused"), "remote side: {wrong_err}");

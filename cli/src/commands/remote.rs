@@ -40,8 +40,9 @@ pub fn run_key() -> Result<RunKey> {
 pub fn run(args: &RemoteProxyArgs) -> Result<()> {
     let key = RunKey::from_env()?
         .with_context(|| format!("remote-proxy needs the run key in {}", link::KEY_ENV))?;
-    let run = std::env::var(RUN_ENV)
-        .with_context(|| format!("remote-proxy is started by `ballbot run --listen` ({RUN_ENV} unset)"))?;
+    let run = std::env::var(RUN_ENV).with_context(|| {
+        format!("remote-proxy is started by `ballbot run --listen` ({RUN_ENV} unset)")
+    })?;
     let listener = Listener::open(&args.listen, key, &run, PROTOCOL_VERSION)?;
     eprintln!("ballbot: run {run} waits for a remote controller at {}", args.listen);
     let peer = listener.accept(ACCEPT_TIMEOUT, |refusal| {

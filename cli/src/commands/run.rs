@@ -251,7 +251,8 @@ fn listen_for_remote(scenario: &mut Scenario, locator: &str) -> Result<()> {
     // so nothing reads the environment while it changes; the processes it starts inherit it.
     unsafe { std::env::set_var(link::KEY_ENV, key.hex()) };
     let me = std::env::current_exe().context("finding the ballbot executable")?;
-    let proxy = [me.display().to_string(), "remote-proxy".into(), "--listen".into(), locator.into()];
+    let proxy =
+        [me.display().to_string(), "remote-proxy".into(), "--listen".into(), locator.into()];
     scenario.controller.exec = Some(proxy.to_vec());
     scenario.controller.fmu = None;
     println!("listening for the remote controller at {locator}; run key {}", key.hex());
