@@ -71,7 +71,9 @@ fn round_trips(locator: &str) -> Vec<f64> {
                 "echo",
                 protocol::PROTOCOL_VERSION,
                 |_| {},
-                |input: &Input| Ok::<_, std::convert::Infallible>(Output::torques(input.applied_tau_v)),
+                |input: &Input| {
+                    Ok::<_, std::convert::Infallible>(Output::torques(input.applied_tau_v))
+                },
             )
             .expect("serve");
     });

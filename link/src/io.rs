@@ -7,8 +7,8 @@
 //! torques `tau_v = [tau_x, tau_y, tau_z]` \[N m\] act about the world axes; the wheel torques
 //! are `tau = Omega tau_v` (Eq. 13).
 
-use samples::{Admission, Estimate, Reference};
 use model::Params;
+use samples::{Admission, Estimate, Reference};
 
 /// What every step of a run shares, from the supervisor's [`Admission`].
 #[derive(Clone, Copy, Debug, PartialEq)]

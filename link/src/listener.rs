@@ -131,20 +131,26 @@ impl Listener {
                 return Err(refusal("the run key was refused: the hello does not carry this run's key (give the key `ballbot run --listen` printed, with --key or BALLBOT_RUN_KEY)".into()));
             }
         };
-        let hello = Hello::decode(&frame.payload).ok_or_else(|| refusal("a malformed hello".into()))?;
+        let hello =
+            Hello::decode(&frame.payload).ok_or_else(|| refusal("a malformed hello".into()))?;
         if hello.protocol_version != self.protocol_version {
             return Err(refusal(format!(
                 "the remote speaks protocol version {}, this run {}",
                 hello.protocol_version, self.protocol_version
             )));
         }
-        Peer::open(self, frame.session, hello.describe).map(Some).map_err(|e| refusal(e.to_string()))
+        Peer::open(self, frame.session, hello.describe)
+            .map(Some)
+            .map_err(|e| refusal(e.to_string()))
     }
 }
 
 /// The session id of a hello, read without checking its tag (to address a refusal).
 fn claimed_session(bytes: &[u8]) -> Result<SessionId, WireError> {
-    bytes.get(1..=wire::SESSION_BYTES).and_then(|s| s.try_into().ok()).ok_or(WireError::Malformed("short"))
+    bytes
+        .get(1..=wire::SESSION_BYTES)
+        .and_then(|s| s.try_into().ok())
+        .ok_or(WireError::Malformed("short"))
 }
 
 /// The description of a hello, read without checking its tag.
@@ -212,7 +218,8 @@ impl Peer {
             up,
             _alive: alive,
         };
-        let welcome = Frame { kind: Kind::Welcome, session, step: 0, payload: peer.run.clone().into_bytes() };
+        let welcome =
+            Frame { kind: Kind::Welcome, session, step: 0, payload: peer.run.clone().into_bytes() };
         peer.send(welcome.seal(&peer.key, NO_RUN))?;
         Ok(peer)
     }
@@ -225,7 +232,12 @@ impl Peer {
     /// The remote's output of `input`'s step, waiting up to `patience`; replies of other
     /// steps and messages without the key are dropped.
     pub fn step(&mut self, input: &Input, patience: Duration) -> Result<Output, LinkError> {
-        let frame = Frame { kind: Kind::Input, session: self.session, step: input.step, payload: wire::encode_input(input) };
+        let frame = Frame {
+            kind: Kind::Input,
+            session: self.session,
+            step: input.step,
+            payload: wire::encode_input(input),
+        };
         self.send(frame.seal(&self.key, &self.run))?;
         let end = Instant::now() + patience;
         loop {
@@ -237,7 +249,9 @@ impl Peer {
             let Ok(frame) = Frame::open(&reply.payload().to_bytes(), &self.key, &self.run) else {
                 continue;
             };
-            if frame.kind == Kind::Output && frame.session == self.session && frame.step == input.step
+            if frame.kind == Kind::Output
+                && frame.session == self.session
+                && frame.step == input.step
                 && let Ok(output) = wire::decode_output(&frame.payload)
             {
                 return Ok(output);

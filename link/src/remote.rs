@@ -48,7 +48,9 @@ pub enum RemoteError<E: std::error::Error + 'static> {
         reason: String,
     },
     /// No run answered.
-    #[error("no run answered at {locator} within {waited:?} (is `ballbot run --listen {locator}` running, and the address reachable?)")]
+    #[error(
+        "no run answered at {locator} within {waited:?} (is `ballbot run --listen {locator}` running, and the address reachable?)"
+    )]
     NoAnswer {
         /// The locator.
         locator: String,
@@ -187,19 +189,21 @@ impl<'r> Joining<'r> {
             {
                 return Ok(Ended::Lost);
             }
-            let Some(message) = self.down.recv_timeout(HELLO_EVERY).map_err(zenoh_error("receiving"))?
+            let Some(message) =
+                self.down.recv_timeout(HELLO_EVERY).map_err(zenoh_error("receiving"))?
             else {
                 continue;
             };
-            let Ok(frame) = Frame::open(&message.payload().to_bytes(), &self.remote.key, run) else {
+            let Ok(frame) = Frame::open(&message.payload().to_bytes(), &self.remote.key, run)
+            else {
                 continue;
             };
             match frame.kind {
                 Kind::Bye => return Ok(Ended::Bye),
                 Kind::Input if last.is_none_or(|l| frame.step > l) => {
                     let Ok(input) = wire::decode_input(&frame.payload) else { continue };
-                    let output =
-                        step(&input).map_err(|source| RemoteError::Step { step: frame.step, source })?;
+                    let output = step(&input)
+                        .map_err(|source| RemoteError::Step { step: frame.step, source })?;
                     last = Some(frame.step);
                     let reply = Frame {
                         kind: Kind::Output,
@@ -207,7 +211,10 @@ impl<'r> Joining<'r> {
                         step: frame.step,
                         payload: wire::encode_output(&output),
                     };
-                    self.up.put(reply.seal(&self.remote.key, run)).wait().map_err(zenoh_error("answering"))?;
+                    self.up
+                        .put(reply.seal(&self.remote.key, run))
+                        .wait()
+                        .map_err(zenoh_error("answering"))?;
                 }
                 _ => {}
             }

@@ -65,7 +65,10 @@ pub(crate) fn open(locator: &str, side: Side) -> Result<zenoh::Session, Transpor
         ("scouting/multicast/enabled", "false"),
         ("scouting/gossip/enabled", "false"),
         ("transport/link/tx/lease", &LEASE.as_millis().to_string()),
-        (if matches!(side, Side::Listen) { "listen/endpoints" } else { "connect/endpoints" }, &endpoints),
+        (
+            if matches!(side, Side::Listen) { "listen/endpoints" } else { "connect/endpoints" },
+            &endpoints,
+        ),
         (if matches!(side, Side::Listen) { "connect/endpoints" } else { "listen/endpoints" }, "[]"),
     ];
     for (key, value) in settings {

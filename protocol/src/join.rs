@@ -114,7 +114,9 @@ impl Join {
         let mut args = args.into_iter();
         let (mut run, mut connect, mut key) = (None, None, None);
         while let Some(arg) = args.next() {
-            for (name, value) in [("--run", &mut run), ("--connect", &mut connect), ("--key", &mut key)] {
+            for (name, value) in
+                [("--run", &mut run), ("--connect", &mut connect), ("--key", &mut key)]
+            {
                 if let Some(given) = arg.strip_prefix(name).and_then(|a| a.strip_prefix('=')) {
                     *value = Some(given.to_owned());
                 } else if arg == name {

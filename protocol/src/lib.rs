@@ -39,9 +39,9 @@ pub mod serve;
 pub mod session;
 
 pub use bus::samples::{InstanceId, PROTOCOL_VERSION};
-pub use link::{Input, Limits, Output};
+pub use join::{CPU_ENV, INSTANCE_ENV, Join, JoinError, RUN_ENV, SUPERVISOR_ENV};
 /// What a controller receives and answers (crate `link`, which carries them across hosts).
 pub use link::io;
-pub use join::{CPU_ENV, INSTANCE_ENV, Join, JoinError, RUN_ENV, SUPERVISOR_ENV};
+pub use link::{Input, Limits, Output};
 pub use serve::{Controller, ServeError, serve};
 pub use session::Session;

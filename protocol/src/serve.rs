@@ -107,7 +107,9 @@ fn serve_remote<C: Controller>(
     let joined = |run: &str| {
         eprintln!("{}: joined run {run} at {}", join.describe, remote.locator);
     };
-    match remote.serve(&join.describe, join.protocol_version, joined, |input| controller.step(input)) {
+    match remote
+        .serve(&join.describe, join.protocol_version, joined, |input| controller.step(input))
+    {
         Ok(()) => Ok(NodeExit::Stopped),
         Err(link::RemoteError::Step { step, source }) => Err(ServeError::Step { step, source }),
         Err(e) => Err(ServeError::Link(e.to_string())),
