@@ -156,72 +156,73 @@ fn short_scenario(dir: &TestDir) -> PathBuf {
     })
 }
 
-#[test]
-fn a_rust_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
-    let _turn = serial();
-    let exe = rust_example();
-    let dir = TestDir::new("remote-rust");
+/// Runs scenario 1 (five seconds) with `exec` as its local controller, then again with
+/// `remote` (program and arguments, given the locator and the run key) on the other host
+/// joined over the link at `locator(port)`; asserts that both ends succeed, that the remote run
+/// is the whole run with no step fallen back and its physical channels bit-identical to the
+/// local run's, and that nothing is left on the other host. The supervisor's and the remote's
+/// stderr, for the caller's own checks.
+fn assert_remote_repeats_local(
+    tag: &str,
+    port: u16,
+    exec: &[&str],
+    remote: impl Fn(&str, &str) -> Vec<String>,
+) -> (String, String) {
+    let dir = TestDir::new(&format!("remote-{tag}"));
     let short = short_scenario(&dir);
     let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
         t.insert("duration_s".into(), 5.0.into());
-        set(t, "controller", "exec", toml::Value::Array(vec![exe.to_str().unwrap().into()]));
-    });
-    run_scenario(&local, &dir.join("local"), &[]).assert_ok("the local run");
-
-    let host = OtherHost::create("rs");
-    let (at, run_key) = (locator(0), key(0x5a));
-    let live = listening_run(&short, &dir.join("remote"), &at, &run_key);
-    let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
-    let (status, stderr) = live.finish(Duration::from_secs(120));
-    assert!(status.success(), "the run with the remote controller failed:\n{stderr}");
-    let remote = finished(remote, Duration::from_secs(30));
-    let remote_err = String::from_utf8_lossy(&remote.stderr);
-    assert!(remote.status.success(), "the remote controller failed:\n{remote_err}");
-    assert!(remote_err.contains("joined run"), "{remote_err}");
-    assert!(stderr.contains("remote controller \"lqr-example (Rust)\" joined"), "{stderr}");
-
-    let (a, b) = (Log::read(&dir.join("remote/run.mcap")), Log::read(&dir.join("local/run.mcap")));
-    assert_eq!(a.of("/truth").len(), 5_001, "the whole run");
-    assert!(a.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
-    assert_same_physics(&a, &b, "remote vs local lqr-example");
-    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
-}
-
-#[test]
-fn a_python_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
-    let _turn = serial();
-    let python = Path::new("/usr/bin/env");
-    let ok = Command::new("python3").args(["-c", "import ballbot"]).status();
-    assert!(
-        ok.is_ok_and(|s| s.success()),
-        "this test needs the ballbot package: pip install ./python"
-    );
-    let dir = TestDir::new("remote-python");
-    let short = short_scenario(&dir);
-    let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
-        t.insert("duration_s".into(), 5.0.into());
-        let exec = vec!["python3".into(), "examples/python/pd_eso.py".into()];
+        let exec = exec.iter().map(|a| toml::Value::from(*a)).collect();
         set(t, "controller", "exec", toml::Value::Array(exec));
     });
     run_scenario(&local, &dir.join("local"), &[]).assert_ok("the local run");
 
-    let host = OtherHost::create("py");
-    let (at, run_key) = (locator(2), key(0x3c));
+    let host = OtherHost::create(tag);
+    let (at, run_key) = (locator(port), key(0x5a));
     let live = listening_run(&short, &dir.join("remote"), &at, &run_key);
-    let script = ["python3", "cli/tests/python/remote_pd_eso.py", &at, &run_key];
-    let remote = host.start(python, &script);
+    let command = remote(&at, &run_key);
+    let args: Vec<&str> = command[1..].iter().map(String::as_str).collect();
+    let started = host.start(Path::new(&command[0]), &args);
     let (status, stderr) = live.finish(Duration::from_secs(120));
     assert!(status.success(), "the run with the remote controller failed:\n{stderr}");
-    let remote = finished(remote, Duration::from_secs(30));
-    let remote_err = String::from_utf8_lossy(&remote.stderr);
-    assert!(remote.status.success(), "the remote controller failed:\n{remote_err}");
+    let done = finished(started, Duration::from_secs(30));
+    let remote_err = String::from_utf8_lossy(&done.stderr).into_owned();
+    assert!(done.status.success(), "the remote controller failed:\n{remote_err}");
     assert!(stderr.contains("remote controller") && stderr.contains("joined"), "{stderr}");
 
     let (a, b) = (Log::read(&dir.join("remote/run.mcap")), Log::read(&dir.join("local/run.mcap")));
     assert_eq!(a.of("/truth").len(), 5_001, "the whole run");
     assert!(a.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
-    assert_same_physics(&a, &b, "remote vs local Python PD-ESO");
+    assert_same_physics(&a, &b, &format!("remote vs local {}", exec.join(" ")));
     assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
+    (stderr, remote_err)
+}
+
+#[test]
+fn a_rust_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
+    let _turn = serial();
+    let exe = rust_example();
+    let exe = exe.to_str().unwrap();
+    let (stderr, remote_err) = assert_remote_repeats_local("rs", 0, &[exe], |at, key| {
+        [exe, "--connect", at, "--key", key].map(String::from).to_vec()
+    });
+    assert!(remote_err.contains("joined run"), "{remote_err}");
+    assert!(stderr.contains("remote controller \"lqr-example (Rust)\" joined"), "{stderr}");
+}
+
+#[test]
+fn a_python_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
+    let _turn = serial();
+    let ok = Command::new("python3").args(["-c", "import ballbot"]).status();
+    assert!(
+        ok.is_ok_and(|s| s.success()),
+        "this test needs the ballbot package: pip install ./python"
+    );
+    // `connect=` and `key=` given to `ballbot.run` in code, not on the command line.
+    let script = "cli/tests/python/remote_pd_eso.py";
+    assert_remote_repeats_local("py", 2, &["python3", "examples/python/pd_eso.py"], |at, key| {
+        ["/usr/bin/env", "python3", script, at, key].map(String::from).to_vec()
+    });
 }
 
 #[test]
