@@ -40,8 +40,9 @@ pub fn check_sim_time(header: &Header) -> Result<(), TimeError> {
 /// with the type given by [`MessageLayout::of`]. Every field is written, zeros included.
 ///
 /// The writer thread encodes every logged sample, so the common fields take a short path:
-/// a key below 128 is one byte (every field number here is below 16), and a float array is
-/// its length and its bytes, reserved once.
+/// a key or a varint below 128 is one byte (every field number here is below 16, and so are
+/// most integers), and a float array is its length and its bytes, written in one pass over
+/// room made once.
 pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
     let mut tag = 0u32;
     sample.visit(&mut |_, value| {
@@ -49,7 +50,7 @@ pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
         match value {
             Value::U64(v) => {
                 put_key(tag, WireType::Varint, buf);
-                encoding::encode_varint(v, buf);
+                put_varint(v, buf);
             }
             Value::F64(v) => {
                 put_key(tag, WireType::SixtyFourBit, buf);
@@ -57,16 +58,17 @@ pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
             }
             Value::F64s(v) => {
                 put_key(tag, WireType::LengthDelimited, buf);
-                encoding::encode_varint(8 * v.len() as u64, buf);
-                buf.reserve(8 * v.len());
-                for x in v {
-                    buf.extend_from_slice(&x.to_le_bytes());
+                put_varint(8 * v.len() as u64, buf);
+                let start = buf.len();
+                buf.resize(start + 8 * v.len(), 0);
+                for (bytes, x) in buf[start..].chunks_exact_mut(8).zip(v) {
+                    bytes.copy_from_slice(&x.to_le_bytes());
                 }
             }
             Value::U64s(v) => encoding::uint64::encode_packed(tag, v, buf),
             Value::Text(v) => {
                 put_key(tag, WireType::LengthDelimited, buf);
-                encoding::encode_varint(v.len() as u64, buf);
+                put_varint(v.len() as u64, buf);
                 buf.put_slice(v.as_bytes());
             }
         }
@@ -76,11 +78,17 @@ pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
 /// Appends the key of field `tag` with `wire_type` (as [`encoding::encode_key`] does).
 #[inline]
 fn put_key(tag: u32, wire_type: WireType, buf: &mut Vec<u8>) {
-    let key = (tag << 3) | wire_type as u32;
-    if key < 0x80 {
-        buf.push(key as u8);
+    put_varint(u64::from((tag << 3) | wire_type as u32), buf);
+}
+
+/// Appends `value` as a varint (as [`encoding::encode_varint`] does), one byte without a call
+/// when it is below 128.
+#[inline]
+fn put_varint(value: u64, buf: &mut Vec<u8>) {
+    if value < 0x80 {
+        buf.push(value as u8);
     } else {
-        encoding::encode_key(tag, wire_type, buf);
+        encoding::encode_varint(value, buf);
     }
 }
 

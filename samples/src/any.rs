@@ -50,7 +50,7 @@ macro_rules! any_sample {
             }
 
             /// Calls `f` with each field's name and value (see [`Record::visit`]).
-            pub fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+            pub fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F) {
                 match self { $(AnySample::$variant(s) => s.visit(f),)* }
             }
 

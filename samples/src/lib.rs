@@ -571,11 +571,13 @@ pub trait Record: Copy + Default + 'static {
     const TYPE_NAME: &'static str;
     /// The header of this sample.
     fn header(&self) -> &Header;
-    /// Calls `f` with each field's name and value.
-    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>));
+    /// Calls `f` with each field's name and value. Generic over `f` (a `dyn FnMut` too), so
+    /// that a visitor that is a closure is built into every field's call: the MCAP writer
+    /// encodes every logged sample this way.
+    fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F);
 }
 
-fn visit_header(h: &Header, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+fn visit_header<F: FnMut(&'static str, Value<'_>) + ?Sized>(h: &Header, f: &mut F) {
     f("step", Value::U64(h.step));
     f("sim_time", Value::F64(h.sim_time));
     f("sender", Value::U64(h.sender.0));
@@ -588,7 +590,7 @@ macro_rules! record {
             fn header(&self) -> &Header {
                 &self.header
             }
-            fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+            fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F) {
                 visit_header(&self.header, f);
                 $( f(stringify!($field), record!(@value $kind, self.$field)); )*
             }
@@ -626,7 +628,7 @@ impl Record for Event {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+    fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F) {
         visit_header(&self.header, f);
         f("kind", Value::U64(self.kind));
         f("subject", Value::U64(self.subject.0));
@@ -639,7 +641,7 @@ impl Record for JoinRequest {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+    fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F) {
         visit_header(&self.header, f);
         f("protocol_version", Value::U64(self.protocol_version));
         f("pid", Value::U64(self.pid));
@@ -652,7 +654,7 @@ impl Record for Admission {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+    fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F) {
         visit_header(&self.header, f);
         f("instance", Value::U64(self.instance.0));
         f("admitted", Value::U64(self.admitted));
@@ -683,7 +685,7 @@ impl Record for ControlRequest {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn visit(&self, f: &mut dyn FnMut(&'static str, Value<'_>)) {
+    fn visit<F: FnMut(&'static str, Value<'_>) + ?Sized>(&self, f: &mut F) {
         visit_header(&self.header, f);
         f("kind", Value::U64(self.kind));
         f("text", Value::Text(self.text()));
