@@ -14,7 +14,7 @@ pub(super) fn created() -> std::sync::MutexGuard<'static, Vec<(RunId, String)>> 
 }
 
 /// The file name of the page this process created for `run` (as its supervisor) and has not
-/// removed, the newest if several: what the supervisor passes in [`PAGE_ENV`] to the
+/// removed, the newest if several: what the supervisor passes in [`PAGE_ENV`](super::PAGE_ENV) to the
 /// processes it starts.
 pub fn created_page(run: &RunId) -> Option<String> {
     created().iter().rev().find(|(r, _)| r == run).map(|(_, name)| name.clone())

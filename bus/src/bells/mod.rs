@@ -45,13 +45,13 @@
 //!   [`PAGE_ENV`] names (the supervisor sets it, from [`created_page`], for the processes it
 //!   starts) if it is that page, else the newest page of the run that passes the checks below
 //!   and was created by that pid. A page someone else created for the run, by opening a bus as
-//!   `supervisor`, is refused with [`BusError::BadPage`]; if no page is left, it fails with
-//!   the error of the first one refused (by name), or with [`BusError::NoPage`] if there is
+//!   `supervisor`, is refused with [`BusError::BadPage`](crate::BusError::BadPage); if no page is left, it fails with
+//!   the error of the first one refused (by name), or with [`BusError::NoPage`](crate::BusError::NoPage) if there is
 //!   none.
 //! - **Checks**: a page is opened without following a symbolic link (`O_NOFOLLOW`) and
 //!   checked on the open file (`fstat`) before it is mapped: a regular file with one link,
 //!   owned by this process's user, writable by no other user, of exactly [`PAGE_BYTES`]. Any
-//!   other is refused with [`BusError::BadPage`] naming the file and what is wrong. So no one
+//!   other is refused with [`BusError::BadPage`](crate::BusError::BadPage) naming the file and what is wrong. So no one
 //!   else can clear its topic masks or truncate it under the mapping (a SIGBUS in every
 //!   process of the run).
 //! - **Removal**: the supervisor's bus removes the page when it is dropped;
