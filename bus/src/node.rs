@@ -268,21 +268,30 @@ pub fn run_ahead<L: Lookahead>(
     })?
 }
 
-/// Checks, at most every [`LIVENESS_PERIOD`], that the run's supervisor process is alive
-/// ([`Bus::supervisor_alive`]: a node of another process named after its role does not count). A failed
-/// check (node files changing under a concurrent cleanup) is retried; only
+/// Checks, at most every [`LIVENESS_PERIOD`], that the run's supervisor process is alive: that
+/// its process has not ended ([`crate::process::has_ended`], a read of `/proc/<pid>/stat`), and,
+/// at most every [`NODE_CHECK_PERIOD`], that it still has its supervisor node
+/// ([`Bus::supervisor_alive`]: a node of another process named after its role does not count).
+/// A failed node check (node files changing under a concurrent cleanup) is retried; only
 /// [`WATCH_RETRIES`] failures in a row are an error.
 struct SupervisorWatch {
     checked: Instant,
+    node_checked: Instant,
     failures: u32,
 }
+
+/// How often [`SupervisorWatch`] looks for the supervisor's node: iceoryx2 lists every node of
+/// the machine for it, reading and parsing each one's files (4.5 million instructions per look
+/// in `valgrind --tool=callgrind`, on the chain's core, where every node of the run looked 10
+/// times a second). Between these looks, only the supervisor's process is checked.
+const NODE_CHECK_PERIOD: Duration = Duration::from_secs(1);
 
 /// Consecutive failed liveness checks after which the node gives up with the error.
 const WATCH_RETRIES: u32 = 10;
 
 impl SupervisorWatch {
     fn new() -> Self {
-        Self { checked: Instant::now(), failures: 0 }
+        Self { checked: Instant::now(), node_checked: Instant::now(), failures: 0 }
     }
 
     fn supervisor_gone(&mut self, bus: &Bus) -> Result<bool, BusError> {
@@ -290,6 +299,13 @@ impl SupervisorWatch {
             return Ok(false);
         }
         self.checked = Instant::now();
+        if crate::process::has_ended(bus.supervisor()) {
+            return Ok(true);
+        }
+        if self.node_checked.elapsed() < NODE_CHECK_PERIOD {
+            return Ok(false);
+        }
+        self.node_checked = self.checked;
         match bus.supervisor_alive() {
             Ok(alive) => {
                 self.failures = 0;
