@@ -161,21 +161,6 @@ fn an_exec_controller_in_process_is_refused_before_anything_starts() {
     assert!(!out.join("run.mcap").exists(), "nothing was started or written");
 }
 
-/// `ballbot ps <run>` as `(role, instance, state, controller)` rows.
-fn ps(run_id: &str) -> Vec<(String, u64, String, String)> {
-    let listed = run(&["ps", run_id]);
-    listed.assert_ok("ballbot ps");
-    listed
-        .stdout
-        .lines()
-        .skip(1)
-        .map(|line| {
-            let f: Vec<&str> = line.split('\t').collect();
-            (f[0].to_owned(), f[1].parse().unwrap(), f[3].to_owned(), f[4].to_owned())
-        })
-        .collect()
-}
-
 #[test]
 fn live_swaps_to_a_python_controller_by_exec_and_by_attach() {
     let _turn = serial();

@@ -3,15 +3,17 @@
 //! tmpfs over `/dev/shm` and iceoryx2's folder, so nothing can pass through shared memory),
 //! zenoh over TCP between them. The run with the controller across the link is bit-identical
 //! to the run with the same controller (Rust, or Python through `ballbot.run(connect=...)`) on
-//! the supervisor's host; a wrong run key is refused
-//! with a message on both sides.
+//! the supervisor's host; without `[controller] remote = true` a remote is a standby that
+//! `ballbot ps` lists and `ballbot swap --to` makes active; a link cut mid-run falls back and
+//! the remote rejoins and takes over again; a wrong run key is refused with a message on both
+//! sides and an event in the run's log.
 
 mod cosim_common;
 
 use cosim_common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The supervisor's address on its side of the veth pair, and the controller host's.
 const SUPERVISOR_ADDR: &str = "10.77.0.1";
@@ -124,10 +126,11 @@ fn locator(tag: u16) -> String {
     format!("tcp/{SUPERVISOR_ADDR}:{}", 20_000 + (std::process::id() % 20_000) as u16 + tag)
 }
 
-/// `ballbot run scenario --listen locator` with run key `key`, in the background.
-fn listening_run(scenario: &Path, out: &Path, locator: &str, key: &str) -> Live {
+/// `ballbot run scenario --listen locator extra...` with run key `key`, in the background.
+fn listening_run(scenario: &Path, out: &Path, locator: &str, key: &str, extra: &[&str]) -> Live {
     let (scenario, out) = (scenario.to_str().unwrap(), out.to_str().unwrap());
-    let args = ["run", scenario, "--out", out, "--rerun", "off", "--listen", locator];
+    let mut args = vec!["run", scenario, "--out", out, "--rerun", "off", "--listen", locator];
+    args.extend(extra);
     let mut live = Live::start_with_env(&args, &[(link::KEY_ENV, key)]);
     live.wait_for("waits for a remote controller", Duration::from_secs(60));
     live
@@ -149,11 +152,59 @@ fn finished(child: Child, timeout: Duration) -> Output {
     }
 }
 
-/// Scenario 1, five seconds.
-fn short_scenario(dir: &TestDir) -> PathBuf {
-    scenario_variant(dir, "short.toml", "rest_to_rest", |t| {
-        t.insert("duration_s".into(), 5.0.into());
+/// Scenario 1, `seconds` long, as `name`; its first controller the first remote one that joins
+/// when `remote` (`[controller] remote = true`), else the scenario's own.
+fn short_scenario(dir: &TestDir, name: &str, seconds: f64, remote: bool) -> PathBuf {
+    scenario_variant(dir, name, "rest_to_rest", |t| {
+        t.insert("duration_s".into(), seconds.into());
+        if remote {
+            set(t, "controller", "remote", true);
+        }
     })
+}
+
+/// Waits up to `timeout` until `ballbot ps` lists a standby controller of run `run_id` that is
+/// a remote one and not one of `seen`; its row.
+fn remote_standby(run_id: &str, seen: &[u64], timeout: Duration) -> (String, u64, String, String) {
+    let end = Instant::now() + timeout;
+    loop {
+        let rows = ps(run_id);
+        let found = rows.iter().find(|r| r.3.contains("remote: ") && !seen.contains(&r.1));
+        if let Some(row) = found.filter(|r| r.2 == "standby") {
+            return row.clone();
+        }
+        assert!(Instant::now() < end, "no new remote standby within {timeout:?}: {rows:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The instance active at each stretch of the run (from `/tick`'s `active_controller`), after
+/// checking that every step's command is the active instance's.
+fn active_stretches(log: &Log) -> Vec<u64> {
+    let mut actives: Vec<u64> = Vec::new();
+    for (t, c) in log.of("/tick").iter().zip(log.of("/command")) {
+        let now = t.u64("active_controller").unwrap();
+        let sender = c.u64("sender").unwrap();
+        assert!(sender == now || sender == 0, "step {:?}: command of {sender}, {now} active", t.step());
+        if actives.last() != Some(&now) {
+            actives.push(now);
+        }
+    }
+    actives
+}
+
+/// The pids of this host's `ballbot remote-proxy` processes listening at `locator`.
+fn proxies_at(locator: &str) -> Vec<u32> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        if cmdline.contains("remote-proxy") && cmdline.contains(locator) {
+            found.push(pid);
+        }
+    }
+    found
 }
 
 /// Runs scenario 1 (five seconds) with `exec` as its local controller, then again with
@@ -169,7 +220,7 @@ fn assert_remote_repeats_local(
     remote: impl Fn(&str, &str) -> Vec<String>,
 ) -> (String, String) {
     let dir = TestDir::new(&format!("remote-{tag}"));
-    let short = short_scenario(&dir);
+    let short = short_scenario(&dir, "short.toml", 5.0, true);
     let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
         t.insert("duration_s".into(), 5.0.into());
         let exec = exec.iter().map(|a| toml::Value::from(*a)).collect();
@@ -179,7 +230,7 @@ fn assert_remote_repeats_local(
 
     let host = OtherHost::create(tag);
     let (at, run_key) = (locator(port), key(0x5a));
-    let live = listening_run(&short, &dir.join("remote"), &at, &run_key);
+    let live = listening_run(&short, &dir.join("remote"), &at, &run_key, &[]);
     let command = remote(&at, &run_key);
     let args: Vec<&str> = command[1..].iter().map(String::as_str).collect();
     let started = host.start(Path::new(&command[0]), &args);
@@ -226,14 +277,14 @@ fn a_python_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
 }
 
 #[test]
-fn a_wrong_run_key_is_refused_on_both_sides() {
+fn a_wrong_run_key_is_refused_on_both_sides_and_in_the_log() {
     let _turn = serial();
     let exe = rust_example();
     let dir = TestDir::new("remote-wrong-key");
-    let short = short_scenario(&dir);
+    let short = short_scenario(&dir, "short.toml", 5.0, true);
     let host = OtherHost::create("key");
     let at = locator(1);
-    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11));
+    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11), &[]);
     let wrong = finished(
         host.start(&exe, &["--connect", &at, "--key", &key(0x22)]),
         Duration::from_secs(40),
@@ -245,7 +296,109 @@ fn a_wrong_run_key_is_refused_on_both_sides() {
     let right = host.start(&exe, &["--connect", &at, "--key", &key(0x11)]);
     let (status, stderr) = live.finish(Duration::from_secs(120));
     assert!(status.success(), "the run failed:\n{stderr}");
-    assert!(stderr.contains("refused a remote controller"), "supervisor side: {stderr}");
-    assert!(stderr.contains("the run key was refused"), "supervisor side: {stderr}");
+    let refused = stderr.lines().find(|l| l.contains("refused a remote controller"));
+    let refused = refused.unwrap_or_else(|| panic!("supervisor side: {stderr}"));
+    assert!(refused.contains("the run key was refused"), "supervisor side: {refused}");
     assert!(finished(right, Duration::from_secs(30)).status.success());
+    // The run's log names the refused remote by its session, as stderr does.
+    let session = refused.split("(session ").nth(1).and_then(|r| r.split(',').next()).unwrap();
+    assert_eq!(session.len(), 2 * link::wire::SESSION_BYTES, "{refused}");
+    let log = Log::read(&dir.join("run/run.mcap"));
+    let events = log.events_of(bus::samples::EventKind::Info);
+    let logged = events.iter().find(|e| e.3.contains(&format!("refused remote session {session}")));
+    let logged = logged.unwrap_or_else(|| panic!("no refusal of {session} in the log: {events:?}"));
+    assert!(logged.3.contains("the run key was refused"), "{logged:?}");
+    assert_eq!(log.of("/truth").len(), 5_001, "the refusal did not cost the run a step");
+}
+
+#[test]
+fn listen_in_process_and_remote_without_listen_are_refused() {
+    let dir = TestDir::new("remote-refused-flags");
+    let out = dir.join("out");
+    let listen = ["--in-process", "--listen", "tcp/127.0.0.1:7447"];
+    let refused = run_scenario(&scenario("rest_to_rest"), &out, &listen);
+    assert!(!refused.status.success(), "--listen with --in-process ran");
+    assert!(refused.stderr.contains("--listen"), "{}", refused.stderr);
+    let remote = short_scenario(&dir, "remote.toml", 1.0, true);
+    let refused = run_scenario(&remote, &out, &[]);
+    assert!(!refused.status.success(), "remote = true without --listen ran");
+    assert!(
+        refused.stderr.contains("[controller] remote = true needs `ballbot run --listen"),
+        "{}",
+        refused.stderr
+    );
+    assert!(!out.join("run.mcap").exists(), "nothing was started or written");
+}
+
+#[test]
+fn without_remote_true_a_remote_is_a_standby_that_ps_lists_and_swap_to_makes_active() {
+    let _turn = serial();
+    let exe = rust_example();
+    let dir = TestDir::new("remote-standby");
+    let scenario = short_scenario(&dir, "standby.toml", 6.0, false);
+    let host = OtherHost::create("sb");
+    let (at, run_key, run_id) = (locator(4), key(0x33), format!("remote-sb-{}", std::process::id()));
+    let extra = ["--realtime", "2", "--run-id", &run_id];
+    let live = listening_run(&scenario, &dir.join("run"), &at, &run_key, &extra);
+    let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
+    let standby = remote_standby(&run_id, &[], Duration::from_secs(20));
+    assert_eq!(standby.3, format!("attached: remote: lqr-example (Rust) via {at}"), "{standby:?}");
+    let rows = ps(&run_id);
+    let first = rows.iter().find(|r| r.0 == "controller" && r.2 == "active");
+    assert_eq!(first.map(|r| r.1), Some(100), "the scenario's own controller is active: {rows:?}");
+    run(&["swap", &run_id, "--to", &standby.1.to_string()]).assert_ok("ballbot swap --to");
+    let rows = ps(&run_id);
+    assert!(rows.iter().any(|r| r.1 == standby.1 && r.2 == "active"), "{rows:?}");
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    assert!(status.success(), "{stderr}");
+    let done = finished(remote, Duration::from_secs(30));
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+
+    let log = Log::read(&dir.join("run/run.mcap"));
+    assert_eq!(log.of("/truth").len(), 6_001, "the whole run");
+    assert!(log.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
+    assert_eq!(active_stretches(&log), vec![100, standby.1], "local, then the remote");
+    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
+    assert_eq!(proxies_at(&at), Vec::<u32>::new(), "no proxy left on the supervisor's host");
+}
+
+#[test]
+fn after_a_link_cut_the_run_falls_back_and_the_rejoined_remote_takes_over_after_swap_to() {
+    let _turn = serial();
+    let exe = rust_example();
+    let dir = TestDir::new("remote-cut");
+    let scenario = short_scenario(&dir, "cut.toml", 10.0, false);
+    let host = OtherHost::create("cut");
+    let (at, run_key, run_id) = (locator(3), key(0x44), format!("remote-cut-{}", std::process::id()));
+    let extra = ["--realtime", "1", "--run-id", &run_id];
+    let live = listening_run(&scenario, &dir.join("run"), &at, &run_key, &extra);
+    let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
+    let first = remote_standby(&run_id, &[], Duration::from_secs(20)).1;
+    run(&["swap", &run_id, "--to", &first.to_string()]).assert_ok("ballbot swap --to");
+    std::thread::sleep(Duration::from_millis(500));
+    ip(&["link", "set", &host.veth, "down"]);
+    std::thread::sleep(Duration::from_secs(1));
+    ip(&["link", "set", &host.veth, "up"]);
+    let again = remote_standby(&run_id, &[first], Duration::from_secs(20)).1;
+    run(&["swap", &run_id, "--to", &again.to_string()]).assert_ok("ballbot swap --to again");
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    assert!(status.success(), "the cut ended the run:\n{stderr}");
+    let done = finished(remote, Duration::from_secs(30));
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+
+    let log = Log::read(&dir.join("run/run.mcap"));
+    assert_eq!(log.of("/truth").len(), 10_001, "the whole run");
+    let fallbacks = log.events_of(bus::samples::EventKind::Fallback);
+    assert!(!fallbacks.is_empty(), "the cut's steps fell back");
+    let faults = log.events_of(bus::samples::EventKind::ComponentFault);
+    assert!(faults.iter().any(|e| e.2 == first), "the cut remote's fault: {faults:?}");
+    let actives = active_stretches(&log);
+    assert_eq!(actives.first(), Some(&100), "{actives:?}");
+    assert_eq!(actives[1], first, "{actives:?}");
+    assert_eq!(actives.last(), Some(&again), "the rejoined remote commands the end: {actives:?}");
+    let last = log.of("/command").last().unwrap().u64("sender").unwrap();
+    assert_eq!(last, again, "the last command is the rejoined remote's");
+    assert!(log.steps("/command").len() >= 9_000, "the remote and the local controller command");
+    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
+    assert_eq!(proxies_at(&at), Vec::<u32>::new(), "no proxy left on the supervisor's host");
 }

@@ -1,11 +1,11 @@
-//! The scenario's `[controller]` table: the keys of [`ControllerConfig`], `exec` and `fmu`, in
-//! one table.
+//! The scenario's `[controller]` table: the keys of [`ControllerConfig`], `exec`, `fmu` and
+//! `remote`, in one table.
 //!
 //! `#[serde(flatten)]` would read the table into a buffer first, so that an unknown key passes
 //! (`deny_unknown_fields` has no effect under `flatten`) and an error inside a sub-table points
 //! at the table instead of at the mistake. Here the table is read key by key from the TOML
-//! deserializer itself: `exec` and `fmu` are taken aside, every other key goes to [`ControllerConfig`]'s
-//! own deserializer, so a typo is refused at its line and column, naming the keys there are.
+//! deserializer itself: `exec`, `fmu` and `remote` are taken aside, every other key goes to
+//! [`ControllerConfig`]'s own deserializer, so a typo is refused at its line and column, naming the keys there are.
 
 use crate::scenario::{ControllerSpec, ExecSpec};
 use controller::ControllerConfig;
@@ -31,6 +31,10 @@ pub struct ControllerSection {
     /// [`crate::fmu_controller`]), stepped in its own controller process.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fmu: Option<FmuConfig>,
+    /// `remote = true`: the run's first controller is the first remote one that joins
+    /// `ballbot run --listen <locator>` (the run waits for it up to the start-up deadline).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub remote: bool,
 }
 
 impl ControllerSection {
@@ -47,6 +51,7 @@ impl ControllerSection {
 /// The keys of the table that are not [`ControllerConfig`]'s.
 const EXEC: &str = "exec";
 const FMU: &str = "fmu";
+const REMOTE: &str = "remote";
 
 impl<'de> Deserialize<'de> for ControllerSection {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
@@ -54,7 +59,7 @@ impl<'de> Deserialize<'de> for ControllerSection {
     }
 }
 
-/// Reads the table: [`ControllerConfig`] from every key but `exec` and `fmu`.
+/// Reads the table: [`ControllerConfig`] from every key but `exec`, `fmu` and `remote`.
 struct SectionVisitor;
 
 impl<'de> Visitor<'de> for SectionVisitor {
@@ -67,18 +72,20 @@ impl<'de> Visitor<'de> for SectionVisitor {
     fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<ControllerSection, A::Error> {
         let mut own = Own::default();
         let config = ControllerConfig::deserialize(WithoutExec { map, own: &mut own })?;
-        Ok(ControllerSection { config, exec: own.exec, fmu: own.fmu.map(|f| f.0) })
+        let fmu = own.fmu.map(|f| f.0);
+        Ok(ControllerSection { config, exec: own.exec, fmu, remote: own.remote.unwrap_or(false) })
     }
 }
 
-/// The values of `exec` and `fmu`.
+/// The values of `exec`, `fmu` and `remote`.
 #[derive(Default)]
 struct Own {
     exec: Option<Vec<String>>,
     fmu: Option<FmuField>,
+    remote: Option<bool>,
 }
 
-/// The table as [`ControllerConfig`] sees it: a map without `exec` and `fmu`, which go to
+/// The table as [`ControllerConfig`] sees it: a map without `exec`, `fmu` and `remote`, which go to
 /// [`Own`].
 struct WithoutExec<'a, A> {
     map: A,
@@ -108,7 +115,7 @@ impl<'de, A: MapAccess<'de>> Deserializer<'de> for WithoutExec<'_, A> {
     }
 }
 
-/// The entries of the table, `exec` and `fmu` taken aside.
+/// The entries of the table, `exec`, `fmu` and `remote` taken aside.
 struct Filtered<'a, A> {
     map: A,
     own: &'a mut Own,
@@ -136,6 +143,10 @@ impl<'de, A: MapAccess<'de>> MapAccess<'de> for Filtered<'_, A> {
                     self.own.fmu = Some(self.map.next_value()?);
                     seed = unused;
                 }
+                Some(Key::Remote(unused)) => {
+                    self.own.remote = Some(self.map.next_value()?);
+                    seed = unused;
+                }
             }
         }
     }
@@ -145,12 +156,13 @@ impl<'de, A: MapAccess<'de>> MapAccess<'de> for Filtered<'_, A> {
     }
 }
 
-/// A key of the table: one of [`ControllerConfig`]'s, or `exec` or `fmu` (with the seed it did
-/// not use).
+/// A key of the table: one of [`ControllerConfig`]'s, or `exec`, `fmu` or `remote` (with the
+/// seed it did not use).
 enum Key<K, V> {
     Config(V),
     Exec(K),
     Fmu(K),
+    Remote(K),
 }
 
 /// Reads a key inside the TOML deserializer's own key, so that an error about it carries the
@@ -182,9 +194,12 @@ impl<'de, K: DeserializeSeed<'de>> Visitor<'de> for KeySeed<K> {
         if key == FMU {
             return Ok(Key::Fmu(self.seed));
         }
+        if key == REMOTE {
+            return Ok(Key::Remote(self.seed));
+        }
         if !self.fields.is_empty() && !self.fields.contains(&key) {
             let expected: Vec<String> =
-                self.fields.iter().chain([&EXEC, &FMU]).map(|f| format!("`{f}`")).collect();
+                self.fields.iter().chain([&EXEC, &FMU, &REMOTE]).map(|f| format!("`{f}`")).collect();
             return Err(E::custom(format!(
                 "unknown field `{key}`, expected one of {}",
                 expected.join(", ")
@@ -219,7 +234,16 @@ mod tests {
         assert_eq!(section.config.theta_max, 0.2);
         assert_eq!(section.config.pd.kp1, 2.0);
         let plain = parse("[controller]\nlaw = \"lqr-3d\"\n").unwrap();
-        assert_eq!((plain.exec, plain.config.law), (None, Law::Lqr3d));
+        assert_eq!((plain.exec, plain.config.law, plain.remote), (None, Law::Lqr3d, false));
+    }
+
+    #[test]
+    fn remote_is_read_beside_the_config_keys() {
+        let section = parse("[controller]\nremote = true\nlaw = \"pd-eso\"\n").unwrap();
+        assert!(section.remote);
+        assert_eq!(section.config.law, Law::PdEso);
+        let err = parse("[controller]\nremote = 1\n").unwrap_err();
+        assert!(err.message().contains("expected a boolean"), "{}", err.message());
     }
 
     #[test]
@@ -228,7 +252,7 @@ mod tests {
         let err = parse(text).unwrap_err();
         assert_eq!(&text[err.span().unwrap()], "thta_max");
         assert!(err.message().starts_with("unknown field `thta_max`, expected one of `law`"));
-        assert!(err.message().ends_with("`yaw`, `exec`, `fmu`"), "{}", err.message());
+        assert!(err.message().ends_with("`yaw`, `exec`, `fmu`, `remote`"), "{}", err.message());
     }
 
     #[test]

@@ -286,6 +286,12 @@ impl Scenario {
             }
             crate::fmu_controller::validate("controller.fmu", fmu)?;
         }
+        if self.controller.remote && (self.controller.exec.is_some() || self.controller.fmu.is_some())
+        {
+            return Err("controller: `remote = true` makes the remote controller the first one; \
+                        set it or `exec`/`fmu`, not both"
+                .into());
+        }
         if let Some(planner) = &self.planner {
             planner.validate().map_err(|e| format!("planner: {e}"))?;
             let cycle = self.control_period_s * planner.replan_rate_hz;

@@ -74,9 +74,10 @@ pub struct RunArgs {
     /// Use this run id (for `ballbot swap`) instead of a generated one.
     #[arg(long)]
     pub run_id: Option<String>,
-    /// Accept the run's controller from another host at this zenoh locator (e.g.
-    /// tcp/10.0.0.1:7447): it joins with `--connect <locator>` and the run key printed here
-    /// (`BALLBOT_RUN_KEY` if set, else a fresh random one).
+    /// Accept controllers from other hosts at this zenoh locator (e.g. tcp/10.0.0.1:7447): they
+    /// join with `--connect <locator>` and the run key printed here (`BALLBOT_RUN_KEY` if set,
+    /// else a fresh random one), as standbys (`ballbot swap <run-id> --to <instance>`), or, with
+    /// `[controller] remote = true`, the first one as the run's controller.
     #[arg(long, value_name = "LOCATOR", conflicts_with = "in_process")]
     pub listen: Option<String>,
 }
@@ -243,27 +244,41 @@ pub fn viewable_recorder(path: &Path, config: RecorderConfig, scene: &Scene) -> 
     Ok(recorder)
 }
 
-/// Makes the run's first controller the remote one that joins at `locator`: its proxy
-/// (`ballbot remote-proxy`) with the run key in its environment; prints the key.
+/// Prints the run key of `ballbot run --listen <locator>` and hands it to the processes the run
+/// starts; with `[controller] remote = true` makes the run's first controller the remote one
+/// that joins at `locator` (its proxy, `ballbot remote-proxy`).
 fn listen_for_remote(scenario: &mut Scenario, locator: &str) -> Result<()> {
     let key = super::remote::run_key()?;
     // SAFETY: `ballbot run` has started no thread yet (the scenario is loaded, nothing else),
     // so nothing reads the environment while it changes; the processes it starts inherit it.
     unsafe { std::env::set_var(link::KEY_ENV, key.hex()) };
-    let me = std::env::current_exe().context("finding the ballbot executable")?;
-    let proxy =
-        [me.display().to_string(), "remote-proxy".into(), "--listen".into(), locator.into()];
-    scenario.controller.exec = Some(proxy.to_vec());
-    scenario.controller.fmu = None;
-    println!("listening for the remote controller at {locator}; run key {}", key.hex());
+    if scenario.controller.remote {
+        let me = std::env::current_exe().context("finding the ballbot executable")?;
+        let proxy =
+            [me.display().to_string(), "remote-proxy".into(), "--listen".into(), locator.into()];
+        scenario.controller.exec = Some(proxy.to_vec());
+        scenario.controller.fmu = None;
+        println!("listening for the remote controller at {locator}; run key {}", key.hex());
+    } else {
+        println!(
+            "listening for remote standby controllers at {locator}; run key {}",
+            key.hex()
+        );
+    }
     Ok(())
 }
 
 /// Runs `ballbot run`.
 pub fn run(args: &RunArgs) -> Result<Summary> {
     let mut scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
-    if let Some(locator) = &args.listen {
-        listen_for_remote(&mut scenario, locator)?;
+    match &args.listen {
+        Some(locator) => listen_for_remote(&mut scenario, locator)?,
+        None if scenario.controller.remote => anyhow::bail!(
+            "{}: [controller] remote = true needs `ballbot run --listen tcp/ADDR:PORT`, where \
+             the remote controller joins",
+            args.scenario.display()
+        ),
+        None => {}
     }
     if args.in_process
         && let Some(command) = scenario.external_controller()
@@ -302,8 +317,23 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         bus::termination_requested();
         run_in_process_with(&scenario, source, &mut sinks).map_err(anyhow::Error::from)
     } else {
-        let options = CoSimOptions { realtime: args.realtime, run_id: args.run_id.clone() };
-        run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)
+        // Without `remote = true`, remotes join as standbys, through proxies attached to the run.
+        let standby = args.listen.as_ref().filter(|_| !scenario.controller.remote);
+        let run_id = match (&args.run_id, standby) {
+            (Some(id), _) => Some(id.clone()),
+            (None, Some(_)) => Some(bus::RunId::generate().to_string()),
+            (None, None) => None,
+        };
+        let proxies = match (standby, &run_id) {
+            (Some(locator), Some(id)) => {
+                Some(super::remote::StandbyProxies::start(locator, &bus::RunId::new(id)?)?)
+            }
+            _ => None,
+        };
+        let options = CoSimOptions { realtime: args.realtime, run_id };
+        let result = run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options);
+        proxies.map(super::remote::StandbyProxies::stop);
+        result
     };
     let summary = match result {
         Ok(summary) => before_run.added_to(summary),

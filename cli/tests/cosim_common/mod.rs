@@ -263,6 +263,21 @@ pub fn bits(m: &Message) -> Vec<(String, Vec<u64>)> {
         .collect()
 }
 
+/// `ballbot ps <run>` as `(role, instance, state, controller)` rows.
+pub fn ps(run_id: &str) -> Vec<(String, u64, String, String)> {
+    let listed = run(&["ps", run_id]);
+    listed.assert_ok("ballbot ps");
+    listed
+        .stdout
+        .lines()
+        .skip(1)
+        .map(|line| {
+            let f: Vec<&str> = line.split('\t').collect();
+            (f[0].to_owned(), f[1].parse().unwrap(), f[3].to_owned(), f[4].to_owned())
+        })
+        .collect()
+}
+
 /// A `ballbot` process running in the background, its stderr read line by line.
 pub struct Live {
     /// The process.
