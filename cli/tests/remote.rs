@@ -179,13 +179,18 @@ fn remote_standby(run_id: &str, seen: &[u64], timeout: Duration) -> (String, u64
 }
 
 /// The instance active at each stretch of the run (from `/tick`'s `active_controller`), after
-/// checking that every step's command is the active instance's.
+/// checking that every step's command (a step the fallback commanded has none) is the active
+/// instance's.
 fn active_stretches(log: &Log) -> Vec<u64> {
+    let senders: std::collections::BTreeMap<u64, u64> = (log.of("/command").iter())
+        .map(|c| (c.step().unwrap(), c.u64("sender").unwrap()))
+        .collect();
     let mut actives: Vec<u64> = Vec::new();
-    for (t, c) in log.of("/tick").iter().zip(log.of("/command")) {
-        let now = t.u64("active_controller").unwrap();
-        let sender = c.u64("sender").unwrap();
-        assert!(sender == now || sender == 0, "step {:?}: command of {sender}, {now} active", t.step());
+    for t in log.of("/tick") {
+        let (step, now) = (t.step().unwrap(), t.u64("active_controller").unwrap());
+        if let Some(sender) = senders.get(&step) {
+            assert_eq!(*sender, now, "step {step}: the command is the active instance's");
+        }
         if actives.last() != Some(&now) {
             actives.push(now);
         }
@@ -277,14 +282,15 @@ fn a_python_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
 }
 
 #[test]
-fn a_wrong_run_key_is_refused_on_both_sides_and_in_the_log() {
+fn a_wrong_run_key_is_refused_on_both_sides_and_in_the_log_and_ps_lists_the_right_one() {
     let _turn = serial();
     let exe = rust_example();
     let dir = TestDir::new("remote-wrong-key");
     let short = short_scenario(&dir, "short.toml", 5.0, true);
     let host = OtherHost::create("key");
-    let at = locator(1);
-    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11), &[]);
+    let (at, run_id) = (locator(1), format!("remote-key-{}", std::process::id()));
+    let extra = ["--realtime", "2", "--run-id", &run_id];
+    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11), &extra);
     let wrong = finished(
         host.start(&exe, &["--connect", &at, "--key", &key(0x22)]),
         Duration::from_secs(40),
@@ -294,6 +300,13 @@ fn a_wrong_run_key_is_refused_on_both_sides_and_in_the_log() {
     assert!(wrong_err.contains("the run key was refused"), "remote side: {wrong_err}");
     // The run still takes the controller with the right key, and completes.
     let right = host.start(&exe, &["--connect", &at, "--key", &key(0x11)]);
+    // With `remote = true` it is the run's first controller, and `ps` says what it is.
+    let remote = format!("remote: lqr-example (Rust) via {at}");
+    let end = Instant::now() + Duration::from_secs(20);
+    while !ps(&run_id).iter().any(|r| r.1 == 100 && r.2 == "active" && r.3 == remote) {
+        assert!(Instant::now() < end, "ps never listed {remote:?}: {:?}", ps(&run_id));
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let (status, stderr) = live.finish(Duration::from_secs(120));
     assert!(status.success(), "the run failed:\n{stderr}");
     let refused = stderr.lines().find(|l| l.contains("refused a remote controller"));
@@ -312,7 +325,7 @@ fn a_wrong_run_key_is_refused_on_both_sides_and_in_the_log() {
 }
 
 #[test]
-fn listen_in_process_and_remote_without_listen_are_refused() {
+fn listen_in_process_remote_without_listen_and_remote_with_exec_are_refused() {
     let dir = TestDir::new("remote-refused-flags");
     let out = dir.join("out");
     let listen = ["--in-process", "--listen", "tcp/127.0.0.1:7447"];
@@ -327,78 +340,102 @@ fn listen_in_process_and_remote_without_listen_are_refused() {
         "{}",
         refused.stderr
     );
+    let both = scenario_variant(&dir, "both.toml", "rest_to_rest", |t| {
+        set(t, "controller", "remote", true);
+        set(t, "controller", "exec", toml::Value::Array(vec!["python3".into()]));
+    });
+    let refused = run_scenario(&both, &out, &["--listen", "tcp/127.0.0.1:7447"]);
+    assert!(!refused.status.success(), "remote = true with exec ran");
+    assert!(refused.stderr.contains("set it or `exec`/`fmu`, not both"), "{}", refused.stderr);
     assert!(!out.join("run.mcap").exists(), "nothing was started or written");
+}
+
+/// A run of scenario 1 without `remote = true`, `seconds` long and paced at `realtime`,
+/// listening for standbys at `locator(port)`, and the Rust example started on the other host
+/// with the run key.
+struct StandbyRun {
+    dir: TestDir,
+    host: OtherHost,
+    at: String,
+    run_id: String,
+    live: Live,
+    remote: Child,
+}
+
+impl StandbyRun {
+    fn start(tag: &str, port: u16, seconds: f64, realtime: &str) -> Self {
+        let exe = rust_example();
+        let dir = TestDir::new(&format!("remote-{tag}"));
+        let scenario = short_scenario(&dir, "standby.toml", seconds, false);
+        let host = OtherHost::create(tag);
+        let (at, run_key) = (locator(port), key(0x33));
+        let run_id = format!("remote-{tag}-{}", std::process::id());
+        let extra = ["--realtime", realtime, "--run-id", &run_id];
+        let live = listening_run(&scenario, &dir.join("run"), &at, &run_key, &extra);
+        let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
+        Self { dir, host, at, run_id, live, remote }
+    }
+
+    /// `ballbot swap <run> --to <instance>`, which must succeed.
+    fn swap_to(&self, instance: u64) {
+        run(&["swap", &self.run_id, "--to", &instance.to_string()]).assert_ok("ballbot swap --to");
+    }
+
+    /// Waits for the run and the remote to end, both successfully, with nothing left on either
+    /// host; the run's log.
+    fn finish(self) -> Log {
+        let (status, stderr) = self.live.finish(Duration::from_secs(60));
+        assert!(status.success(), "the run failed:\n{stderr}");
+        let done = finished(self.remote, Duration::from_secs(30));
+        assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+        assert_eq!(self.host.processes().trim(), "", "nothing left on the controller's host");
+        assert_eq!(proxies_at(&self.at), Vec::<u32>::new(), "no proxy left on the run's host");
+        Log::read(&self.dir.join("run/run.mcap"))
+    }
 }
 
 #[test]
 fn without_remote_true_a_remote_is_a_standby_that_ps_lists_and_swap_to_makes_active() {
     let _turn = serial();
-    let exe = rust_example();
-    let dir = TestDir::new("remote-standby");
-    let scenario = short_scenario(&dir, "standby.toml", 6.0, false);
-    let host = OtherHost::create("sb");
-    let (at, run_key, run_id) = (locator(4), key(0x33), format!("remote-sb-{}", std::process::id()));
-    let extra = ["--realtime", "2", "--run-id", &run_id];
-    let live = listening_run(&scenario, &dir.join("run"), &at, &run_key, &extra);
-    let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
-    let standby = remote_standby(&run_id, &[], Duration::from_secs(20));
-    assert_eq!(standby.3, format!("attached: remote: lqr-example (Rust) via {at}"), "{standby:?}");
-    let rows = ps(&run_id);
+    let run = StandbyRun::start("sb", 4, 6.0, "2");
+    let standby = remote_standby(&run.run_id, &[], Duration::from_secs(20));
+    let listed = format!("attached: remote: lqr-example (Rust) via {}", run.at);
+    assert_eq!(standby.3, listed, "{standby:?}");
+    let rows = ps(&run.run_id);
     let first = rows.iter().find(|r| r.0 == "controller" && r.2 == "active");
     assert_eq!(first.map(|r| r.1), Some(100), "the scenario's own controller is active: {rows:?}");
-    run(&["swap", &run_id, "--to", &standby.1.to_string()]).assert_ok("ballbot swap --to");
-    let rows = ps(&run_id);
+    run.swap_to(standby.1);
+    let rows = ps(&run.run_id);
     assert!(rows.iter().any(|r| r.1 == standby.1 && r.2 == "active"), "{rows:?}");
-    let (status, stderr) = live.finish(Duration::from_secs(60));
-    assert!(status.success(), "{stderr}");
-    let done = finished(remote, Duration::from_secs(30));
-    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
-
-    let log = Log::read(&dir.join("run/run.mcap"));
+    let log = run.finish();
     assert_eq!(log.of("/truth").len(), 6_001, "the whole run");
     assert!(log.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
     assert_eq!(active_stretches(&log), vec![100, standby.1], "local, then the remote");
-    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
-    assert_eq!(proxies_at(&at), Vec::<u32>::new(), "no proxy left on the supervisor's host");
 }
 
 #[test]
 fn after_a_link_cut_the_run_falls_back_and_the_rejoined_remote_takes_over_after_swap_to() {
     let _turn = serial();
-    let exe = rust_example();
-    let dir = TestDir::new("remote-cut");
-    let scenario = short_scenario(&dir, "cut.toml", 10.0, false);
-    let host = OtherHost::create("cut");
-    let (at, run_key, run_id) = (locator(3), key(0x44), format!("remote-cut-{}", std::process::id()));
-    let extra = ["--realtime", "1", "--run-id", &run_id];
-    let live = listening_run(&scenario, &dir.join("run"), &at, &run_key, &extra);
-    let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
-    let first = remote_standby(&run_id, &[], Duration::from_secs(20)).1;
-    run(&["swap", &run_id, "--to", &first.to_string()]).assert_ok("ballbot swap --to");
+    let run = StandbyRun::start("cut", 3, 10.0, "1");
+    let first = remote_standby(&run.run_id, &[], Duration::from_secs(20)).1;
+    run.swap_to(first);
     std::thread::sleep(Duration::from_millis(500));
-    ip(&["link", "set", &host.veth, "down"]);
+    ip(&["link", "set", &run.host.veth, "down"]);
     std::thread::sleep(Duration::from_secs(1));
-    ip(&["link", "set", &host.veth, "up"]);
-    let again = remote_standby(&run_id, &[first], Duration::from_secs(20)).1;
-    run(&["swap", &run_id, "--to", &again.to_string()]).assert_ok("ballbot swap --to again");
-    let (status, stderr) = live.finish(Duration::from_secs(60));
-    assert!(status.success(), "the cut ended the run:\n{stderr}");
-    let done = finished(remote, Duration::from_secs(30));
-    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
-
-    let log = Log::read(&dir.join("run/run.mcap"));
-    assert_eq!(log.of("/truth").len(), 10_001, "the whole run");
+    ip(&["link", "set", &run.host.veth, "up"]);
+    let again = remote_standby(&run.run_id, &[first], Duration::from_secs(20)).1;
+    run.swap_to(again);
+    let log = run.finish();
+    assert_eq!(log.of("/truth").len(), 10_001, "the cut did not end the run");
     let fallbacks = log.events_of(bus::samples::EventKind::Fallback);
     assert!(!fallbacks.is_empty(), "the cut's steps fell back");
     let faults = log.events_of(bus::samples::EventKind::ComponentFault);
     assert!(faults.iter().any(|e| e.2 == first), "the cut remote's fault: {faults:?}");
+    // The remote, the scenario's controller restarted in its place, the rejoined remote.
     let actives = active_stretches(&log);
-    assert_eq!(actives.first(), Some(&100), "{actives:?}");
-    assert_eq!(actives[1], first, "{actives:?}");
-    assert_eq!(actives.last(), Some(&again), "the rejoined remote commands the end: {actives:?}");
+    assert_eq!(actives, vec![100, first, 101, again], "{actives:?}");
     let last = log.of("/command").last().unwrap().u64("sender").unwrap();
     assert_eq!(last, again, "the last command is the rejoined remote's");
-    assert!(log.steps("/command").len() >= 9_000, "the remote and the local controller command");
-    assert_eq!(host.processes().trim(), "", "nothing left on the controller's host");
-    assert_eq!(proxies_at(&at), Vec::<u32>::new(), "no proxy left on the supervisor's host");
+    let commanded = log.steps("/command").len() + fallbacks.len();
+    assert_eq!(commanded, 10_000, "every step commanded by a controller or the fallback");
 }

@@ -198,8 +198,12 @@ impl<'de, K: DeserializeSeed<'de>> Visitor<'de> for KeySeed<K> {
             return Ok(Key::Remote(self.seed));
         }
         if !self.fields.is_empty() && !self.fields.contains(&key) {
-            let expected: Vec<String> =
-                self.fields.iter().chain([&EXEC, &FMU, &REMOTE]).map(|f| format!("`{f}`")).collect();
+            let expected: Vec<String> = self
+                .fields
+                .iter()
+                .chain([&EXEC, &FMU, &REMOTE])
+                .map(|f| format!("`{f}`"))
+                .collect();
             return Err(E::custom(format!(
                 "unknown field `{key}`, expected one of {}",
                 expected.join(", ")

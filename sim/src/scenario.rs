@@ -286,7 +286,8 @@ impl Scenario {
             }
             crate::fmu_controller::validate("controller.fmu", fmu)?;
         }
-        if self.controller.remote && (self.controller.exec.is_some() || self.controller.fmu.is_some())
+        if self.controller.remote
+            && (self.controller.exec.is_some() || self.controller.fmu.is_some())
         {
             return Err("controller: `remote = true` makes the remote controller the first one; \
                         set it or `exec`/`fmu`, not both"

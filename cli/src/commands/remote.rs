@@ -10,6 +10,7 @@
 //! deadline is the supervisor's business (fallback or hold). Every refused remote is reported
 //! on stderr and as an `Info` event in the run's log.
 
+use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -124,7 +125,12 @@ impl RunLog {
         );
         let reason = refusal.reason.split(':').next().unwrap_or_default();
         let text = format!("refused remote session {}: {reason}", refusal.session);
-        let event = Event::new(Header { sender: self.me, ..Header::default() }, EventKind::Info, self.me, &text);
+        let event = Event::new(
+            Header { sender: self.me, ..Header::default() },
+            EventKind::Info,
+            self.me,
+            &text,
+        );
         if let Err(e) = self.events.publish(&event) {
             eprintln!("ballbot: could not log the refusal in the run: {e}");
         }
@@ -158,7 +164,9 @@ impl StandbyProxies {
         let me = std::env::current_exe().context("finding the ballbot executable")?;
         let mut proxy = Command::new(me);
         proxy.args(["remote-proxy", "--listen", locator, "--run", run.as_str()]);
-        proxy.stdin(Stdio::null());
+        // In a process group of its own, as any attached controller: the supervisor may kill
+        // it when it hangs (a cut link), which it does not do to a process of its own group.
+        proxy.stdin(Stdio::null()).process_group(0);
         let stop = Arc::new(AtomicBool::new(false));
         let (flag, run) = (stop.clone(), run.clone());
         let keeper = std::thread::spawn(move || keep(&mut proxy, &run, &flag));

@@ -260,10 +260,7 @@ fn listen_for_remote(scenario: &mut Scenario, locator: &str) -> Result<()> {
         scenario.controller.fmu = None;
         println!("listening for the remote controller at {locator}; run key {}", key.hex());
     } else {
-        println!(
-            "listening for remote standby controllers at {locator}; run key {}",
-            key.hex()
-        );
+        println!("listening for remote standby controllers at {locator}; run key {}", key.hex());
     }
     Ok(())
 }

@@ -87,6 +87,7 @@ pub struct Controllers {
     retiring: Vec<InstanceId>,
     retired: Vec<InstanceId>,
     scheduled: VecDeque<(u64, ControllerSpec)>,
+    said: Vec<(InstanceId, String)>,
 }
 
 impl Controllers {
@@ -105,6 +106,7 @@ impl Controllers {
             retiring: Vec::new(),
             retired: Vec::new(),
             scheduled: schedule.into(),
+            said: Vec::new(),
         }
     }
 
@@ -155,15 +157,37 @@ impl Controllers {
 
     /// What instance `id` is (a law name or command line), as far as this run knows.
     pub fn describe(&self, id: InstanceId) -> String {
+        self.kind_of(id).map_or_else(String::new, Kind::describe)
+    }
+
+    /// Records what admitted instance `id` said it is at its join.
+    pub fn said(&mut self, id: InstanceId, describe: &str) {
+        self.said.retain(|(i, _)| *i != id);
+        self.said.push((id, describe.to_owned()));
+    }
+
+    /// What `ballbot ps` shows of instance `id`: for a program the supervisor started
+    /// (`exec`), what it said it is at its join (the proxy of a remote controller says
+    /// `remote: <what the remote is> via <locator>`); else [`Self::describe`].
+    pub fn listed(&self, id: InstanceId) -> String {
+        let said = self.said.iter().find(|(i, _)| *i == id).map(|(_, s)| s.clone());
+        match (self.kind_of(id), said) {
+            (Some(Kind::Spawned(ControllerSpec::Exec(_))), Some(said)) => said,
+            _ => self.describe(id),
+        }
+    }
+
+    /// The kind of instance `id`, if it is active, pending or a standby.
+    fn kind_of(&self, id: InstanceId) -> Option<&Kind> {
         if id == self.active {
-            return self.active_kind.describe();
+            return Some(&self.active_kind);
         }
         self.pending
             .iter()
             .map(|p| (p.instance, &p.kind))
             .chain(self.standby.iter().map(|(i, k)| (*i, k)))
             .find(|(i, _)| *i == id)
-            .map_or_else(String::new, |(_, k)| k.describe())
+            .map(|(_, k)| k)
     }
 
     /// Whether `id` was retired by a swap (it exits when told).
@@ -297,6 +321,7 @@ impl Controllers {
 mod tests {
     use super::*;
     use controller::Law;
+    use sim::scenario::ExecSpec;
 
     #[test]
     fn swaps_switch_one_instance_per_step_and_retire_the_old_one() {
@@ -373,5 +398,19 @@ mod tests {
         let (old, next) = c.activate(4, |_| true).expect("ready");
         assert_eq!((old, next.instance), (InstanceId::FIRST_CONTROLLER, attached));
         assert_eq!(c.replacement(), first, "an attached controller cannot be restarted");
+    }
+
+    #[test]
+    fn ps_lists_an_exec_controller_as_it_said_it_is_at_its_join() {
+        let proxy = ExecSpec { argv: vec!["ballbot".into(), "remote-proxy".into()], cwd: None };
+        let mut c = Controllers::new(ControllerSpec::Exec(proxy), Vec::new());
+        let first = InstanceId::FIRST_CONTROLLER;
+        assert_eq!(c.listed(first), "ballbot remote-proxy", "not joined yet");
+        c.said(first, "remote: lqr-example (Rust) via tcp/10.0.0.1:7447");
+        assert_eq!(c.listed(first), "remote: lqr-example (Rust) via tcp/10.0.0.1:7447");
+        assert_eq!(c.describe(first), "ballbot remote-proxy", "the log keeps the command line");
+        let mut law = Controllers::new(ControllerSpec::Law(Law::HsmcEso), Vec::new());
+        law.said(first, "something else");
+        assert_eq!(law.listed(first), law.describe(first), "a built-in law is its name");
     }
 }

@@ -92,7 +92,10 @@ impl<S: SampleSink> Supervisor<'_, S> {
         }
         let retired = self.controllers.is_retired(id);
         let refusal = match join_answer(join.protocol_version, id, known, retired) {
-            JoinAnswer::Admit => None,
+            JoinAnswer::Admit => {
+                self.controllers.said(id, join.text());
+                None
+            }
             JoinAnswer::Attach => {
                 self.controllers.attach(id, join.text());
                 self.procs.attach(id, origin);
@@ -212,7 +215,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
             });
             let state = process_state(controller, ready);
             let what = match role {
-                Role::Controller => self.controllers.describe(id),
+                Role::Controller => self.controllers.listed(id),
                 _ => String::new(),
             };
             lines.push(format!("{}\t{id}\t{pid}\t{state}\t{what}", role.name()));
