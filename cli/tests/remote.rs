@@ -350,10 +350,10 @@ fn listen_in_process_remote_without_listen_and_remote_with_exec_are_refused() {
     assert!(!out.join("run.mcap").exists(), "nothing was started or written");
 }
 
-/// A run of scenario 1 without `remote = true`, `seconds` long and paced at `realtime`,
-/// listening for standbys at `locator(port)`, and the Rust example started on the other host
-/// with the run key.
-struct StandbyRun {
+/// A run of scenario 1, `seconds` long and paced at `realtime`, listening at `locator(port)`
+/// (for its first controller when `remote`, else for standbys), and the Rust example started
+/// on the other host with the run key.
+struct ListeningRun {
     dir: TestDir,
     host: OtherHost,
     at: String,
@@ -362,11 +362,11 @@ struct StandbyRun {
     remote: Child,
 }
 
-impl StandbyRun {
-    fn start(tag: &str, port: u16, seconds: f64, realtime: &str) -> Self {
+impl ListeningRun {
+    fn start(tag: &str, port: u16, seconds: f64, realtime: &str, remote: bool) -> Self {
         let exe = rust_example();
         let dir = TestDir::new(&format!("remote-{tag}"));
-        let scenario = short_scenario(&dir, "standby.toml", seconds, false);
+        let scenario = short_scenario(&dir, "listening.toml", seconds, remote);
         let host = OtherHost::create(tag);
         let (at, run_key) = (locator(port), key(0x33));
         let run_id = format!("remote-{tag}-{}", std::process::id());
@@ -379,6 +379,13 @@ impl StandbyRun {
     /// `ballbot swap <run> --to <instance>`, which must succeed.
     fn swap_to(&self, instance: u64) {
         run(&["swap", &self.run_id, "--to", &instance.to_string()]).assert_ok("ballbot swap --to");
+    }
+
+    /// Cuts the link for one second: the supervisor's end of the veth pair down, then up.
+    fn cut_link(&self) {
+        ip(&["link", "set", &self.host.veth, "down"]);
+        std::thread::sleep(Duration::from_secs(1));
+        ip(&["link", "set", &self.host.veth, "up"]);
     }
 
     /// Waits for the run and the remote to end, both successfully, with nothing left on either
@@ -397,7 +404,7 @@ impl StandbyRun {
 #[test]
 fn without_remote_true_a_remote_is_a_standby_that_ps_lists_and_swap_to_makes_active() {
     let _turn = serial();
-    let run = StandbyRun::start("sb", 4, 6.0, "2");
+    let run = ListeningRun::start("sb", 4, 6.0, "2", false);
     let standby = remote_standby(&run.run_id, &[], Duration::from_secs(20));
     let listed = format!("attached: remote: lqr-example (Rust) via {}", run.at);
     assert_eq!(standby.3, listed, "{standby:?}");
@@ -416,13 +423,11 @@ fn without_remote_true_a_remote_is_a_standby_that_ps_lists_and_swap_to_makes_act
 #[test]
 fn after_a_link_cut_the_run_falls_back_and_the_rejoined_remote_takes_over_after_swap_to() {
     let _turn = serial();
-    let run = StandbyRun::start("cut", 3, 10.0, "1");
+    let run = ListeningRun::start("cut", 3, 10.0, "1", false);
     let first = remote_standby(&run.run_id, &[], Duration::from_secs(20)).1;
     run.swap_to(first);
     std::thread::sleep(Duration::from_millis(500));
-    ip(&["link", "set", &run.host.veth, "down"]);
-    std::thread::sleep(Duration::from_secs(1));
-    ip(&["link", "set", &run.host.veth, "up"]);
+    run.cut_link();
     let again = remote_standby(&run.run_id, &[first], Duration::from_secs(20)).1;
     run.swap_to(again);
     let log = run.finish();
@@ -438,4 +443,31 @@ fn after_a_link_cut_the_run_falls_back_and_the_rejoined_remote_takes_over_after_
     assert_eq!(last, again, "the last command is the rejoined remote's");
     let commanded = log.steps("/command").len() + fallbacks.len();
     assert_eq!(commanded, 10_000, "every step commanded by a controller or the fallback");
+}
+
+#[test]
+fn with_remote_true_a_link_cut_restarts_the_proxy_and_the_remote_takes_over_again_by_itself() {
+    let _turn = serial();
+    let run = ListeningRun::start("rcut", 5, 10.0, "1", true);
+    let remote = format!("remote: lqr-example (Rust) via {}", run.at);
+    let active = |instance: u64| {
+        let end = Instant::now() + Duration::from_secs(20);
+        while !ps(&run.run_id).iter().any(|r| r.1 == instance && r.2 == "active" && r.3 == remote) {
+            assert!(Instant::now() < end, "{instance} never active: {:?}", ps(&run.run_id));
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    active(100);
+    std::thread::sleep(Duration::from_millis(500));
+    run.cut_link();
+    active(101);
+    let log = run.finish();
+    assert_eq!(log.of("/truth").len(), 10_001, "the cut did not end the run");
+    let fallbacks = log.events_of(bus::samples::EventKind::Fallback);
+    assert!(!fallbacks.is_empty(), "the cut's steps fell back");
+    let faults = log.events_of(bus::samples::EventKind::ComponentFault);
+    assert!(faults.iter().any(|e| e.2 == 100), "the cut proxy's fault: {faults:?}");
+    assert_eq!(active_stretches(&log), vec![100, 101], "the remote, then its restarted proxy");
+    let commanded = log.steps("/command").len() + fallbacks.len();
+    assert_eq!(commanded, 10_000, "every step commanded by the remote or the fallback");
 }
