@@ -28,27 +28,33 @@ fn key() -> String {
     "5a".repeat(32)
 }
 
-/// Scenario 1 with `[controller] exec = [lqr]`, written into `dir`.
-fn local_scenario(dir: &Path, lqr: &str) -> PathBuf {
+/// Scenario 1 with `[controller] key = value`, written into `dir` as `name`.
+fn scenario_with(dir: &Path, name: &str, key: &str, value: toml::Value) -> PathBuf {
     let text = std::fs::read_to_string(root().join("scenarios/rest_to_rest.toml")).unwrap();
     let mut table: toml::Table = toml::from_str(&text).unwrap();
     let controller = table.entry("controller").or_insert(toml::Value::Table(Default::default()));
-    let exec = toml::Value::Array(vec![lqr.into()]);
-    controller.as_table_mut().unwrap().insert("exec".into(), exec);
-    let path = dir.join("local.toml");
+    controller.as_table_mut().unwrap().insert(key.into(), value);
+    let path = dir.join(name);
     std::fs::write(&path, toml::to_string(&table).unwrap()).unwrap();
     path
 }
 
-/// Microseconds per step of scenario 1 with `lqr` joined from across `locator`.
-fn remote_us_per_step(lqr: &str, locator: &str, out: &Path) -> f64 {
+/// Scenario 1 with `[controller] exec = [lqr]`, written into `dir`.
+fn local_scenario(dir: &Path, lqr: &str) -> PathBuf {
+    scenario_with(dir, "local.toml", "exec", toml::Value::Array(vec![lqr.into()]))
+}
+
+/// Microseconds per step of scenario 1 (`[controller] remote = true`, written into `dir`) with
+/// `lqr` joined from across `locator`.
+fn remote_us_per_step(dir: &Path, lqr: &str, locator: &str, out: &Path) -> f64 {
     let mut remote = Command::new(lqr)
         .args(["--connect", locator, "--key", &key()])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .expect("start lqr-example --connect");
-    let scenario = "scenarios/rest_to_rest.toml";
+    let scenario = scenario_with(dir, "remote.toml", "remote", true.into());
+    let scenario = scenario.to_str().unwrap();
     // SAFETY: no other thread reads or writes the environment while this one sets it.
     unsafe { std::env::set_var(link::KEY_ENV, key()) };
     let us = us_per_step(&[scenario, "--listen", locator], out);
@@ -128,7 +134,7 @@ fn main() {
     for repetition in 0..repetitions {
         let locator = format!("tcp/127.0.0.1:{}", port + 2 * repetition as u16);
         local_us.push(us_per_step(&[local.to_str().unwrap()], &dir.join("out")));
-        remote_us.push(remote_us_per_step(&lqr, &locator, &dir.join("out")));
+        remote_us.push(remote_us_per_step(&dir, &lqr, &locator, &dir.join("out")));
         let trips = round_trips(&format!("tcp/127.0.0.1:{}", port + 2 * repetition as u16 + 1));
         p50.push(quantile(trips.clone(), 0.5));
         p99.push(quantile(trips, 0.99));

@@ -329,7 +329,9 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         };
         let options = CoSimOptions { realtime: args.realtime, run_id };
         let result = run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options);
-        proxies.map(super::remote::StandbyProxies::stop);
+        if let Some(proxies) = proxies {
+            proxies.stop();
+        }
         result
     };
     let summary = match result {
