@@ -3,15 +3,17 @@
 //! tmpfs over `/dev/shm` and iceoryx2's folder, so nothing can pass through shared memory),
 //! zenoh over TCP between them. The run with the controller across the link is bit-identical
 //! to the run with the same controller (Rust, or Python through `ballbot.run(connect=...)`) on
-//! the supervisor's host; a wrong run key is refused
-//! with a message on both sides.
+//! the supervisor's host; without `[controller] remote = true` a remote is a standby that
+//! `ballbot ps` lists and `ballbot swap --to` makes active; a link cut mid-run falls back and
+//! the remote rejoins and takes over again; a wrong run key is refused with a message on both
+//! sides and an event in the run's log.
 
 mod cosim_common;
 
 use cosim_common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The supervisor's address on its side of the veth pair, and the controller host's.
 const SUPERVISOR_ADDR: &str = "10.77.0.1";
@@ -124,10 +126,11 @@ fn locator(tag: u16) -> String {
     format!("tcp/{SUPERVISOR_ADDR}:{}", 20_000 + (std::process::id() % 20_000) as u16 + tag)
 }
 
-/// `ballbot run scenario --listen locator` with run key `key`, in the background.
-fn listening_run(scenario: &Path, out: &Path, locator: &str, key: &str) -> Live {
+/// `ballbot run scenario --listen locator extra...` with run key `key`, in the background.
+fn listening_run(scenario: &Path, out: &Path, locator: &str, key: &str, extra: &[&str]) -> Live {
     let (scenario, out) = (scenario.to_str().unwrap(), out.to_str().unwrap());
-    let args = ["run", scenario, "--out", out, "--rerun", "off", "--listen", locator];
+    let mut args = vec!["run", scenario, "--out", out, "--rerun", "off", "--listen", locator];
+    args.extend(extra);
     let mut live = Live::start_with_env(&args, &[(link::KEY_ENV, key)]);
     live.wait_for("waits for a remote controller", Duration::from_secs(60));
     live
@@ -149,11 +152,64 @@ fn finished(child: Child, timeout: Duration) -> Output {
     }
 }
 
-/// Scenario 1, five seconds.
-fn short_scenario(dir: &TestDir) -> PathBuf {
-    scenario_variant(dir, "short.toml", "rest_to_rest", |t| {
-        t.insert("duration_s".into(), 5.0.into());
+/// Scenario 1, `seconds` long, as `name`; its first controller the first remote one that joins
+/// when `remote` (`[controller] remote = true`), else the scenario's own.
+fn short_scenario(dir: &TestDir, name: &str, seconds: f64, remote: bool) -> PathBuf {
+    scenario_variant(dir, name, "rest_to_rest", |t| {
+        t.insert("duration_s".into(), seconds.into());
+        if remote {
+            set(t, "controller", "remote", true);
+        }
     })
+}
+
+/// Waits up to `timeout` until `ballbot ps` lists a standby controller of run `run_id` that is
+/// a remote one and not one of `seen`; its row.
+fn remote_standby(run_id: &str, seen: &[u64], timeout: Duration) -> (String, u64, String, String) {
+    let end = Instant::now() + timeout;
+    loop {
+        let rows = ps(run_id);
+        let found = rows.iter().find(|r| r.3.contains("remote: ") && !seen.contains(&r.1));
+        if let Some(row) = found.filter(|r| r.2 == "standby") {
+            return row.clone();
+        }
+        assert!(Instant::now() < end, "no new remote standby within {timeout:?}: {rows:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The instance active at each stretch of the run (from `/tick`'s `active_controller`), after
+/// checking that every step's command (a step the fallback commanded has none) is the active
+/// instance's.
+fn active_stretches(log: &Log) -> Vec<u64> {
+    let senders: std::collections::BTreeMap<u64, u64> = (log.of("/command").iter())
+        .map(|c| (c.step().unwrap(), c.u64("sender").unwrap()))
+        .collect();
+    let mut actives: Vec<u64> = Vec::new();
+    for t in log.of("/tick") {
+        let (step, now) = (t.step().unwrap(), t.u64("active_controller").unwrap());
+        if let Some(sender) = senders.get(&step) {
+            assert_eq!(*sender, now, "step {step}: the command is the active instance's");
+        }
+        if actives.last() != Some(&now) {
+            actives.push(now);
+        }
+    }
+    actives
+}
+
+/// The pids of this host's `ballbot remote-proxy` processes listening at `locator`.
+fn proxies_at(locator: &str) -> Vec<u32> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        if cmdline.contains("remote-proxy") && cmdline.contains(locator) {
+            found.push(pid);
+        }
+    }
+    found
 }
 
 /// Runs scenario 1 (five seconds) with `exec` as its local controller, then again with
@@ -169,7 +225,7 @@ fn assert_remote_repeats_local(
     remote: impl Fn(&str, &str) -> Vec<String>,
 ) -> (String, String) {
     let dir = TestDir::new(&format!("remote-{tag}"));
-    let short = short_scenario(&dir);
+    let short = short_scenario(&dir, "short.toml", 5.0, true);
     let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
         t.insert("duration_s".into(), 5.0.into());
         let exec = exec.iter().map(|a| toml::Value::from(*a)).collect();
@@ -179,7 +235,7 @@ fn assert_remote_repeats_local(
 
     let host = OtherHost::create(tag);
     let (at, run_key) = (locator(port), key(0x5a));
-    let live = listening_run(&short, &dir.join("remote"), &at, &run_key);
+    let live = listening_run(&short, &dir.join("remote"), &at, &run_key, &[]);
     let command = remote(&at, &run_key);
     let args: Vec<&str> = command[1..].iter().map(String::as_str).collect();
     let started = host.start(Path::new(&command[0]), &args);
@@ -226,14 +282,15 @@ fn a_python_controller_across_the_link_repeats_the_local_run_bit_for_bit() {
 }
 
 #[test]
-fn a_wrong_run_key_is_refused_on_both_sides() {
+fn a_wrong_run_key_is_refused_on_both_sides_and_in_the_log_and_ps_lists_the_right_one() {
     let _turn = serial();
     let exe = rust_example();
     let dir = TestDir::new("remote-wrong-key");
-    let short = short_scenario(&dir);
+    let short = short_scenario(&dir, "short.toml", 5.0, true);
     let host = OtherHost::create("key");
-    let at = locator(1);
-    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11));
+    let (at, run_id) = (locator(1), format!("remote-key-{}", std::process::id()));
+    let extra = ["--realtime", "2", "--run-id", &run_id];
+    let live = listening_run(&short, &dir.join("run"), &at, &key(0x11), &extra);
     let wrong = finished(
         host.start(&exe, &["--connect", &at, "--key", &key(0x22)]),
         Duration::from_secs(40),
@@ -243,9 +300,174 @@ fn a_wrong_run_key_is_refused_on_both_sides() {
     assert!(wrong_err.contains("the run key was refused"), "remote side: {wrong_err}");
     // The run still takes the controller with the right key, and completes.
     let right = host.start(&exe, &["--connect", &at, "--key", &key(0x11)]);
+    // With `remote = true` it is the run's first controller, and `ps` says what it is.
+    let remote = format!("remote: lqr-example (Rust) via {at}");
+    let end = Instant::now() + Duration::from_secs(20);
+    while !ps(&run_id).iter().any(|r| r.1 == 100 && r.2 == "active" && r.3 == remote) {
+        assert!(Instant::now() < end, "ps never listed {remote:?}: {:?}", ps(&run_id));
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let (status, stderr) = live.finish(Duration::from_secs(120));
     assert!(status.success(), "the run failed:\n{stderr}");
-    assert!(stderr.contains("refused a remote controller"), "supervisor side: {stderr}");
-    assert!(stderr.contains("the run key was refused"), "supervisor side: {stderr}");
+    let refused = stderr.lines().find(|l| l.contains("refused a remote controller"));
+    let refused = refused.unwrap_or_else(|| panic!("supervisor side: {stderr}"));
+    assert!(refused.contains("the run key was refused"), "supervisor side: {refused}");
     assert!(finished(right, Duration::from_secs(30)).status.success());
+    // The run's log names the refused remote by its session, as stderr does.
+    let session = refused.split("(session ").nth(1).and_then(|r| r.split(',').next()).unwrap();
+    assert_eq!(session.len(), 2 * link::wire::SESSION_BYTES, "{refused}");
+    let log = Log::read(&dir.join("run/run.mcap"));
+    let events = log.events_of(bus::samples::EventKind::Info);
+    let logged = events.iter().find(|e| e.3.contains(&format!("refused remote session {session}")));
+    let logged = logged.unwrap_or_else(|| panic!("no refusal of {session} in the log: {events:?}"));
+    assert!(logged.3.contains("the run key was refused"), "{logged:?}");
+    assert_eq!(log.of("/truth").len(), 5_001, "the refusal did not cost the run a step");
+}
+
+#[test]
+fn listen_in_process_remote_without_listen_and_remote_with_exec_are_refused() {
+    let dir = TestDir::new("remote-refused-flags");
+    let out = dir.join("out");
+    let listen = ["--in-process", "--listen", "tcp/127.0.0.1:7447"];
+    let refused = run_scenario(&scenario("rest_to_rest"), &out, &listen);
+    assert!(!refused.status.success(), "--listen with --in-process ran");
+    assert!(refused.stderr.contains("--listen"), "{}", refused.stderr);
+    let remote = short_scenario(&dir, "remote.toml", 1.0, true);
+    let refused = run_scenario(&remote, &out, &[]);
+    assert!(!refused.status.success(), "remote = true without --listen ran");
+    assert!(
+        refused.stderr.contains("[controller] remote = true needs `ballbot run --listen"),
+        "{}",
+        refused.stderr
+    );
+    let both = scenario_variant(&dir, "both.toml", "rest_to_rest", |t| {
+        set(t, "controller", "remote", true);
+        set(t, "controller", "exec", toml::Value::Array(vec!["python3".into()]));
+    });
+    let refused = run_scenario(&both, &out, &["--listen", "tcp/127.0.0.1:7447"]);
+    assert!(!refused.status.success(), "remote = true with exec ran");
+    assert!(refused.stderr.contains("set it or `exec`/`fmu`, not both"), "{}", refused.stderr);
+    assert!(!out.join("run.mcap").exists(), "nothing was started or written");
+}
+
+/// A run of scenario 1, `seconds` long and paced at `realtime`, listening at `locator(port)`
+/// (for its first controller when `remote`, else for standbys), and the Rust example started
+/// on the other host with the run key.
+struct ListeningRun {
+    dir: TestDir,
+    host: OtherHost,
+    at: String,
+    run_id: String,
+    live: Live,
+    remote: Child,
+}
+
+impl ListeningRun {
+    fn start(tag: &str, port: u16, seconds: f64, realtime: &str, remote: bool) -> Self {
+        let exe = rust_example();
+        let dir = TestDir::new(&format!("remote-{tag}"));
+        let scenario = short_scenario(&dir, "listening.toml", seconds, remote);
+        let host = OtherHost::create(tag);
+        let (at, run_key) = (locator(port), key(0x33));
+        let run_id = format!("remote-{tag}-{}", std::process::id());
+        let extra = ["--realtime", realtime, "--run-id", &run_id];
+        let live = listening_run(&scenario, &dir.join("run"), &at, &run_key, &extra);
+        let remote = host.start(&exe, &["--connect", &at, "--key", &run_key]);
+        Self { dir, host, at, run_id, live, remote }
+    }
+
+    /// `ballbot swap <run> --to <instance>`, which must succeed.
+    fn swap_to(&self, instance: u64) {
+        run(&["swap", &self.run_id, "--to", &instance.to_string()]).assert_ok("ballbot swap --to");
+    }
+
+    /// Cuts the link for one second: the supervisor's end of the veth pair down, then up.
+    fn cut_link(&self) {
+        ip(&["link", "set", &self.host.veth, "down"]);
+        std::thread::sleep(Duration::from_secs(1));
+        ip(&["link", "set", &self.host.veth, "up"]);
+    }
+
+    /// Waits for the run and the remote to end, both successfully, with nothing left on either
+    /// host; the run's log.
+    fn finish(self) -> Log {
+        let (status, stderr) = self.live.finish(Duration::from_secs(60));
+        assert!(status.success(), "the run failed:\n{stderr}");
+        let done = finished(self.remote, Duration::from_secs(30));
+        assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+        assert_eq!(self.host.processes().trim(), "", "nothing left on the controller's host");
+        assert_eq!(proxies_at(&self.at), Vec::<u32>::new(), "no proxy left on the run's host");
+        Log::read(&self.dir.join("run/run.mcap"))
+    }
+}
+
+#[test]
+fn without_remote_true_a_remote_is_a_standby_that_ps_lists_and_swap_to_makes_active() {
+    let _turn = serial();
+    let run = ListeningRun::start("sb", 4, 6.0, "2", false);
+    let standby = remote_standby(&run.run_id, &[], Duration::from_secs(20));
+    let listed = format!("attached: remote: lqr-example (Rust) via {}", run.at);
+    assert_eq!(standby.3, listed, "{standby:?}");
+    let rows = ps(&run.run_id);
+    let first = rows.iter().find(|r| r.0 == "controller" && r.2 == "active");
+    assert_eq!(first.map(|r| r.1), Some(100), "the scenario's own controller is active: {rows:?}");
+    run.swap_to(standby.1);
+    let rows = ps(&run.run_id);
+    assert!(rows.iter().any(|r| r.1 == standby.1 && r.2 == "active"), "{rows:?}");
+    let log = run.finish();
+    assert_eq!(log.of("/truth").len(), 6_001, "the whole run");
+    assert!(log.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
+    assert_eq!(active_stretches(&log), vec![100, standby.1], "local, then the remote");
+}
+
+#[test]
+fn after_a_link_cut_the_run_falls_back_and_the_rejoined_remote_takes_over_after_swap_to() {
+    let _turn = serial();
+    let run = ListeningRun::start("cut", 3, 10.0, "1", false);
+    let first = remote_standby(&run.run_id, &[], Duration::from_secs(20)).1;
+    run.swap_to(first);
+    std::thread::sleep(Duration::from_millis(500));
+    run.cut_link();
+    let again = remote_standby(&run.run_id, &[first], Duration::from_secs(20)).1;
+    run.swap_to(again);
+    let log = run.finish();
+    assert_eq!(log.of("/truth").len(), 10_001, "the cut did not end the run");
+    let fallbacks = log.events_of(bus::samples::EventKind::Fallback);
+    assert!(!fallbacks.is_empty(), "the cut's steps fell back");
+    let faults = log.events_of(bus::samples::EventKind::ComponentFault);
+    assert!(faults.iter().any(|e| e.2 == first), "the cut remote's fault: {faults:?}");
+    // The remote, the scenario's controller restarted in its place, the rejoined remote.
+    let actives = active_stretches(&log);
+    assert_eq!(actives, vec![100, first, 101, again], "{actives:?}");
+    let last = log.of("/command").last().unwrap().u64("sender").unwrap();
+    assert_eq!(last, again, "the last command is the rejoined remote's");
+    let commanded = log.steps("/command").len() + fallbacks.len();
+    assert_eq!(commanded, 10_000, "every step commanded by a controller or the fallback");
+}
+
+#[test]
+fn with_remote_true_a_link_cut_restarts_the_proxy_and_the_remote_takes_over_again_by_itself() {
+    let _turn = serial();
+    let run = ListeningRun::start("rcut", 5, 10.0, "1", true);
+    let remote = format!("remote: lqr-example (Rust) via {}", run.at);
+    let active = |instance: u64| {
+        let end = Instant::now() + Duration::from_secs(20);
+        while !ps(&run.run_id).iter().any(|r| r.1 == instance && r.2 == "active" && r.3 == remote) {
+            assert!(Instant::now() < end, "{instance} never active: {:?}", ps(&run.run_id));
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    active(100);
+    std::thread::sleep(Duration::from_millis(500));
+    run.cut_link();
+    active(101);
+    let log = run.finish();
+    assert_eq!(log.of("/truth").len(), 10_001, "the cut did not end the run");
+    let fallbacks = log.events_of(bus::samples::EventKind::Fallback);
+    assert!(!fallbacks.is_empty(), "the cut's steps fell back");
+    let faults = log.events_of(bus::samples::EventKind::ComponentFault);
+    assert!(faults.iter().any(|e| e.2 == 100), "the cut proxy's fault: {faults:?}");
+    assert_eq!(active_stretches(&log), vec![100, 101], "the remote, then its restarted proxy");
+    let commanded = log.steps("/command").len() + fallbacks.len();
+    assert_eq!(commanded, 10_000, "every step commanded by the remote or the fallback");
 }
