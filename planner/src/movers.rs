@@ -139,6 +139,24 @@ impl MoverSpec {
             }
         }
     }
+
+    /// The prediction `tau` seconds after the state `now` of this mover: at `now`'s velocity,
+    /// reflected at the map's walls as a bouncing mover is (a person walks round, not through,
+    /// a wall). Exact for a bouncing mover; for one on waypoints it misses the turns.
+    pub fn predicted(&self, now: &MoverState, tau: f64, map: &MapBounds) -> MoverState {
+        let axis = |i: usize, range: (f64, f64)| {
+            let (c, v) = (now.centre[i], now.velocity[i]);
+            // A waypoint mover may stand outside the walls: it goes straight on there.
+            if (range.0..=range.1).contains(&c) {
+                reflected(c, v, tau, range)
+            } else {
+                (c + v * tau, v)
+            }
+        };
+        let [x, y] = walls(map, self.radius);
+        let ((cx, vx), (cy, vy)) = (axis(0, x), axis(1, y));
+        MoverState { centre: [cx, cy], velocity: [vx, vy] }
+    }
 }
 
 /// The range of a disc's centre of radius `r` in the map, per axis.
@@ -206,6 +224,21 @@ mod tests {
             let c = m.at(k as f64 * 0.01, &MAP).centre;
             assert!((0.5..=3.5).contains(&c[0]) && (0.5..=1.5).contains(&c[1]), "{c:?}");
         }
+    }
+
+    #[test]
+    fn a_prediction_goes_on_at_the_velocity_and_turns_at_the_walls_like_the_mover() {
+        let m = MoverSpec {
+            radius: 0.5,
+            motion: Motion::Bouncing { start: [1.0, 1.0], velocity: [1.0, 0.25] },
+        };
+        // From its state at 1 s, 2 s on: the wall at x = 3.5 turned it at 2.5 s.
+        let now = m.at(1.0, &MAP);
+        assert_eq!(m.predicted(&now, 2.0, &MAP), m.at(3.0, &MAP));
+        // A waypoint mover outside the walls goes straight on.
+        let outside = MoverState { centre: [-1.0, 1.0], velocity: [-1.0, 0.0] };
+        let ahead = m.predicted(&outside, 1.0, &MAP);
+        assert_eq!((ahead.centre[0], ahead.velocity[0]), (-2.0, -1.0));
     }
 
     #[test]

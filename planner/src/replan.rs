@@ -45,6 +45,11 @@ use std::time::{Duration, Instant};
 /// change while it is predicted to keep it.
 pub const MOVER_GROWTH_M_PER_S: f64 = 0.1;
 
+/// How much longer than the horizon a robot ahead of a mover keeps out of its path \[s\]: longer
+/// than the in-loop barrier's look-ahead (`controller::io::ESCAPE_S`), so that the reference has
+/// stepped aside before the barrier asks the robot to.
+const LOOKAHEAD_S: f64 = 1.0;
+
 /// Weight of the snap energy `h sum snap^2` against the squared tracking error of the knots.
 const SNAP_WEIGHT: f64 = 1e-4;
 
@@ -61,6 +66,10 @@ const MAX_ITERATIONS: u32 = 100;
 
 /// How far ahead of the current progress the route is searched for the closest point \[s\].
 const PROGRESS_WINDOW_S: f64 = 1.0;
+
+/// How fast the progress may advance \[s of the static plan per s of the run\]: faster than the
+/// plan itself, to catch up after stepping aside, but no jump across a partition.
+const PROGRESS_RATE: f64 = 2.0;
 
 /// Steps of that search \[s\].
 const PROGRESS_STEP_S: f64 = 0.02;
@@ -137,6 +146,8 @@ pub struct Replanner {
     route: Trajectory,
     polygons: Vec<ConvexPolygon>,
     clearance: f64,
+    /// The footprint radius \[m\].
+    footprint: f64,
     movers: Vec<MoverSpec>,
     map: MapBounds,
     mover_clearance: f64,
@@ -159,6 +170,10 @@ pub struct Replanner {
     progress_s: f64,
     counts: ReplanCounts,
     last_solve: Duration,
+    /// `P` of every cycle's objective ([`Self::hessian`]).
+    hessian: CscMatrix<f64>,
+    /// `q` of the newest cycle's objective ([`Self::slope`]), rewritten in place.
+    q: Vec<f64>,
 }
 
 /// Why replanning cannot be set up.
@@ -196,12 +211,13 @@ impl Replanner {
         // The flat state at rest at the start: p = pos, derivatives zero.
         let state = [[start.x, 0.0, 0.0, 0.0], [start.y, 0.0, 0.0, 0.0]];
         let free = config.free_bounds();
-        Ok(Self {
+        let mut replanner = Self {
             planes,
             route: route.clone(),
             // A validated configuration's obstacles are valid polygons.
             polygons: config.polygons().unwrap_or_default(),
             clearance: config.obstacle_clearance(),
+            footprint: config.footprint_radius,
             movers: config.movers.clone(),
             map: config.map,
             mover_clearance: config.obstacle_clearance(),
@@ -217,7 +233,12 @@ impl Replanner {
             progress_s: 0.0,
             counts: ReplanCounts::default(),
             last_solve: Duration::ZERO,
-        })
+            hessian: CscMatrix::zeros((0, 0)),
+            q: Vec::new(),
+        };
+        replanner.hessian = replanner.hessian();
+        replanner.q = vec![0.0; replanner.variables()];
+        Ok(replanner)
     }
 
     /// The counts of the cycles run so far.
@@ -291,21 +312,31 @@ impl Replanner {
         std::array::from_fn(|a| self.position(a, &self.state[a]))
     }
 
-    /// The route's time closest to the current position, searched forward from the progress.
+    /// The route's time closest to the current position, searched forward from the progress,
+    /// at most [`PROGRESS_RATE`] cycles ahead per cycle and only among the route's points seen
+    /// from the current position (the segment to them keeps the footprint off every obstacle):
+    /// a reference pushed below a partition by a person keeps aiming at the route's side of it,
+    /// never at the far side, whose every later point is behind the wall.
     fn progress(&self) -> f64 {
         let here = self.current();
         let end = self.route.duration();
-        let steps = (PROGRESS_WINDOW_S / PROGRESS_STEP_S) as usize;
+        let reach = PROGRESS_WINDOW_S.min(PROGRESS_RATE * self.step_s);
+        let steps = (reach / PROGRESS_STEP_S).round() as usize;
         let mut best = (f64::INFINITY, self.progress_s);
         for i in 0..=steps {
             let s = (self.progress_s + i as f64 * PROGRESS_STEP_S).min(end);
             let p = self.route.sample(s);
             let d = (p.x - here[0]).hypot(p.y - here[1]);
-            if d < best.0 {
+            if d < best.0 && self.seen(here, [p.x, p.y]) {
                 best = (d, s);
             }
         }
         best.1
+    }
+
+    /// Whether the segment from `a` to `b` keeps the footprint off every obstacle.
+    fn seen(&self, a: Point, b: Point) -> bool {
+        self.polygons.iter().all(|poly| poly.segment_distance(a, b) >= self.footprint)
     }
 
     /// The positions of the knots `0..=N` this cycle's half-planes are linearised around: the
@@ -353,13 +384,14 @@ impl Replanner {
         }
         let tau_mid = (k as f64 + 0.5) * h;
         for (i, m) in self.movers.iter().enumerate() {
-            let now = m.at(t, &self.map);
+            let now = m.predicted(&m.at(t, &self.map), tau_mid, &self.map);
             let speed = now.velocity[0].hypot(now.velocity[1]);
-            let centre: Point = std::array::from_fn(|i| now.centre[i] + now.velocity[i] * tau_mid);
+            let centre = now.centre;
             let base = m.radius + self.mover_clearance + speed * h / 2.0;
             let away = [mid[0] - centre[0], mid[1] - centre[1]];
             let horizon = self.segments as f64 * h;
-            let (normal, ahead) = separating_normal(away, now.velocity, base + speed * horizon);
+            let (normal, ahead) =
+                separating_normal(away, now.velocity, base + speed * (horizon + LOOKAHEAD_S));
             // The disc grows with the prediction time of the segment, or, for a row across the
             // mover's path, with the time at which the mover comes level with the robot.
             let predicted = match ahead {
@@ -377,11 +409,11 @@ impl Replanner {
     }
 
     /// Solves the cycle's program at time `t`; `None` if it is infeasible or fails.
-    fn solve(&self, t: f64, guess: &[Point]) -> Option<Solution> {
+    fn solve(&mut self, t: f64, guess: &[Point]) -> Option<Solution> {
         let (n, h) = (self.segments, self.step_s);
         let slack = 2 * (KNOT * (n + 1) + n);
         // One slack per mover and segment, so that relaxing a far segment relaxes no other.
-        let n_var = slack + self.movers.len() * n;
+        let n_var = self.variables();
         let (mut eq, mut ineq) = (Rows::default(), Rows::default());
         for a in 0..2 {
             // Start at the reference's state, end at rest.
@@ -439,8 +471,8 @@ impl Replanner {
         for c in slack..n_var {
             ineq.push([(c, -1.0)], 0.0);
         }
-        let (p_mat, mut q) = self.objective(n_var);
-        q[slack..].fill(SLACK_WEIGHT);
+        let mut q = std::mem::take(&mut self.q);
+        self.slope(&mut q);
         let (a_mat, rhs, m_eq) = stack(eq, ineq, n_var);
         let m = rhs.len();
         let cones = [ZeroConeT(m_eq), NonnegativeConeT(m - m_eq)];
@@ -449,7 +481,9 @@ impl Replanner {
             .max_iter(MAX_ITERATIONS)
             .build()
             .expect("clarabel's settings are valid");
-        let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &rhs, &cones, settings).ok()?;
+        let solver = DefaultSolver::new(&self.hessian, &q, &a_mat, &rhs, &cones, settings);
+        self.q = q;
+        let mut solver = solver.ok()?;
         solver.solve();
         if solver.solution.status != SolverStatus::Solved {
             return None;
@@ -464,20 +498,23 @@ impl Replanner {
         })
     }
 
-    /// `P` (upper triangle) and `q` of `sum_k |pos_k - route(progress + k h)|^2 + w h sum
-    /// snap^2` (clarabel minimises `x' P x / 2 + q' x`).
-    fn objective(&self, n_var: usize) -> (CscMatrix<f64>, Vec<f64>) {
+    /// The number of variables of a cycle's program: both axes' knots and snaps, then one
+    /// slack per mover and segment.
+    fn variables(&self) -> usize {
+        2 * (KNOT * (self.segments + 1) + self.segments) + self.movers.len() * self.segments
+    }
+
+    /// `P` (upper triangle) of `sum_k |pos_k - g_k|^2 + w h sum snap^2` (clarabel minimises
+    /// `x' P x / 2 + q' x`): the same every cycle, so built once, in [`Self::new`].
+    fn hessian(&self) -> CscMatrix<f64> {
         let (n, h) = (self.segments, self.step_s);
-        let mut q = vec![0.0; n_var];
         let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
         let mut entry = |i: usize, j: usize, v: f64| {
-            let (r, c) = (i.min(j), i.max(j));
-            rows.push(r);
-            cols.push(c);
+            rows.push(i.min(j));
+            cols.push(i.max(j));
             vals.push(v);
         };
         for k in 1..=n {
-            let target = self.route.sample(self.progress_s + k as f64 * h);
             for a in 0..2 {
                 let c = self.planes[a].c;
                 let (p, pdd) = (self.col(a, k, 0), self.col(a, k, 2));
@@ -485,9 +522,6 @@ impl Replanner {
                 entry(p, p, 2.0);
                 entry(pdd, pdd, 2.0 * c * c);
                 entry(p, pdd, -2.0 * c);
-                let g = [target.x, target.y][a];
-                q[p] -= 2.0 * g;
-                q[pdd] += 2.0 * c * g;
             }
         }
         for k in 0..n {
@@ -496,6 +530,25 @@ impl Replanner {
                 entry(u, u, 2.0 * SNAP_WEIGHT * h);
             }
         }
-        (CscMatrix::new_from_triplets(n_var, n_var, rows, cols, vals), q)
+        let n_var = self.variables();
+        CscMatrix::new_from_triplets(n_var, n_var, rows, cols, vals)
+    }
+
+    /// `q` of the objective of [`Self::hessian`] for this cycle's targets `g_k`, the route at
+    /// the progress plus `k h`, and of the movers' slacks ([`SLACK_WEIGHT`]), written over
+    /// `q` in place.
+    fn slope(&self, q: &mut [f64]) {
+        let (n, h) = (self.segments, self.step_s);
+        let slack = 2 * (KNOT * (n + 1) + n);
+        q[..slack].fill(0.0);
+        q[slack..].fill(SLACK_WEIGHT);
+        for k in 1..=n {
+            let target = self.route.sample(self.progress_s + k as f64 * h);
+            for (a, g) in [target.x, target.y].into_iter().enumerate() {
+                let (p, pdd) = (self.col(a, k, 0), self.col(a, k, 2));
+                q[p] = -2.0 * g;
+                q[pdd] = 2.0 * self.planes[a].c * g;
+            }
+        }
     }
 }

@@ -363,6 +363,7 @@ pub fn run_hosting<S: SampleSink>(
     summary.real_time_factor = summary.sim_time_s / summary.wall_time_s.max(1e-9);
     summary.max_tilt_rad = metrics.max_tilt();
     summary.time_to_goal_s = metrics.time_to_goal();
+    summary.reached_goal_s = metrics.reached_goal();
     summary.peak_torque_nm = metrics.peak_torque();
     summary.rms_torque_nm = metrics.rms_torque();
     summary.min_clearance_m = metrics.min_clearance();

@@ -33,6 +33,7 @@ pub struct MetricsAccumulator {
     criteria: [Criteria; 5],
     max_tilt: f64,
     arrived_at: Option<f64>,
+    reached_at: Option<f64>,
     peak_torque: f64,
     torque_square_sum: f64,
     samples: u64,
@@ -70,6 +71,7 @@ impl MetricsAccumulator {
             criteria: [Criteria::default(); 5],
             max_tilt: 0.0,
             arrived_at: None,
+            reached_at: None,
             peak_torque: 0.0,
             torque_square_sum: 0.0,
             samples: 0,
@@ -122,6 +124,9 @@ impl MetricsAccumulator {
             (false, Some(_)) => self.arrived_at = None,
             _ => {}
         }
+        if distance <= self.goal_tolerance && self.reached_at.is_none() {
+            self.reached_at = Some(t);
+        }
         let ball = [truth.q[0], truth.q[1]];
         let least = self
             .obstacles
@@ -148,6 +153,12 @@ impl MetricsAccumulator {
     /// First time after which the ball stayed within the tolerance of the goal \[s\].
     pub fn time_to_goal(&self) -> Option<f64> {
         self.arrived_at
+    }
+
+    /// First time the ball came within the tolerance of the goal, whether or not it stayed
+    /// (a robot that has arrived and then steps aside for a person has reached the goal) \[s\].
+    pub fn reached_goal(&self) -> Option<f64> {
+        self.reached_at
     }
 
     /// The least distance of the ball's centre from an obstacle or a mover's disc, less the
@@ -195,6 +206,9 @@ pub struct Summary {
     pub max_tilt_rad: f64,
     /// Arrival time at the goal (within 5 cm, staying), if reached \[s\].
     pub time_to_goal_s: Option<f64>,
+    /// First time the ball came within 5 cm of the goal, staying or not, if it did \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reached_goal_s: Option<f64>,
     /// Peak wheel torque \[N m\].
     pub peak_torque_nm: f64,
     /// RMS wheel torque \[N m\].
@@ -361,5 +375,19 @@ mod tests {
             },
         ];
         check_all("e = a t", &accumulate(|t| a * t), unit);
+    }
+
+    #[test]
+    fn the_goal_reached_counts_the_first_arrival_the_time_to_goal_the_last() {
+        let mut acc = MetricsAccumulator::new(0.5, [1.0, 0.0], 0.05);
+        // At the goal at 0.5 s, stepped aside at 1 s, back at 1.5 s.
+        for (k, x) in [0.0, 1.0, 0.8, 1.0].into_iter().enumerate() {
+            let header = Header { step: k as u64, sim_time: k as f64 * 0.5, ..Header::default() };
+            let truth = PlantTruth { header, q: [x, 0.0, 0.0, 0.0, 0.0], ..PlantTruth::default() };
+            acc.add(&truth, &Reference { header, ..Reference::default() });
+            let expected = (k >= 1).then_some(0.5);
+            assert_eq!(acc.reached_goal(), expected, "step {k}");
+        }
+        assert_eq!(acc.time_to_goal(), Some(1.5));
     }
 }

@@ -141,6 +141,9 @@ pub struct RunResult {
     pub max_tilt_rad: f64,
     /// Arrival at the goal \[s\], if reached.
     pub time_to_goal_s: Option<f64>,
+    /// First time within the goal's tolerance, staying or not \[s\], if ever.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reached_goal_s: Option<f64>,
     /// Peak wheel torque \[N m\].
     pub peak_torque_nm: f64,
     /// RMS wheel torque \[N m\].
@@ -169,6 +172,7 @@ impl From<&Summary> for RunResult {
         Self {
             max_tilt_rad: s.max_tilt_rad,
             time_to_goal_s: s.time_to_goal_s,
+            reached_goal_s: s.reached_goal_s,
             peak_torque_nm: s.peak_torque_nm,
             rms_torque_nm: s.rms_torque_nm,
             faults: s.faults,
@@ -251,6 +255,7 @@ pub fn metric_values(r: &RunResult) -> Vec<(String, Option<f64>)> {
     let mut out = vec![
         ("max_tilt_rad".to_string(), Some(r.max_tilt_rad)),
         ("time_to_goal_s".to_string(), r.time_to_goal_s),
+        ("reached_goal_s".to_string(), r.reached_goal_s),
         ("peak_torque_nm".to_string(), Some(r.peak_torque_nm)),
         ("rms_torque_nm".to_string(), Some(r.rms_torque_nm)),
         ("min_clearance_m".to_string(), r.min_clearance_m),

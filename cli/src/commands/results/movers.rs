@@ -289,7 +289,7 @@ fn sweep_figures(result: &SweepResult, names: &[[&'static str; 5]; 3]) -> Result
             clear.to_string(),
             (runs.len() - clear).to_string(),
             metres(clearances.iter().copied().fold(f64::INFINITY, f64::min)),
-            runs.iter().filter(|r| r.time_to_goal_s.is_some()).count().to_string(),
+            runs.iter().filter(|r| r.reached_goal_s.is_some()).count().to_string(),
             runs.iter().filter(|r| r.qp_fallbacks > 0).count().to_string(),
         ];
         out.extend(names.iter().copied().zip(values));

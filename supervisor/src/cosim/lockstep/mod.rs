@@ -264,6 +264,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         s.real_time_factor = s.sim_time_s / s.wall_time_s.max(1e-9);
         s.max_tilt_rad = self.metrics.max_tilt();
         s.time_to_goal_s = self.metrics.time_to_goal();
+        s.reached_goal_s = self.metrics.reached_goal();
         s.peak_torque_nm = self.metrics.peak_torque();
         s.rms_torque_nm = self.metrics.rms_torque();
         s.min_clearance_m = self.metrics.min_clearance();
