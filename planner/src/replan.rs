@@ -45,11 +45,6 @@ use std::time::{Duration, Instant};
 /// change while it is predicted to keep it.
 pub const MOVER_GROWTH_M_PER_S: f64 = 0.1;
 
-/// How much longer than the horizon a robot ahead of a mover keeps out of its path \[s\]: longer
-/// than the in-loop barrier's look-ahead (`controller::io::ESCAPE_S`), so that the reference has
-/// stepped aside before the barrier asks the robot to.
-const LOOKAHEAD_S: f64 = 1.0;
-
 /// Weight of the snap energy `h sum snap^2` against the squared tracking error of the knots.
 const SNAP_WEIGHT: f64 = 1e-4;
 
@@ -66,10 +61,6 @@ const MAX_ITERATIONS: u32 = 100;
 
 /// How far ahead of the current progress the route is searched for the closest point \[s\].
 const PROGRESS_WINDOW_S: f64 = 1.0;
-
-/// How fast the progress may advance \[s of the static plan per s of the run\]: faster than the
-/// plan itself, to catch up after stepping aside, but no jump across a partition.
-const PROGRESS_RATE: f64 = 2.0;
 
 /// Steps of that search \[s\].
 const PROGRESS_STEP_S: f64 = 0.02;
@@ -312,16 +303,17 @@ impl Replanner {
         std::array::from_fn(|a| self.position(a, &self.state[a]))
     }
 
-    /// The route's time closest to the current position, searched forward from the progress,
-    /// at most [`PROGRESS_RATE`] cycles ahead per cycle and only among the route's points seen
-    /// from the current position (the segment to them keeps the footprint off every obstacle):
-    /// a reference pushed below a partition by a person keeps aiming at the route's side of it,
-    /// never at the far side, whose every later point is behind the wall.
+    /// The route's time closest to the current position, searched forward from the progress
+    /// over [`PROGRESS_WINDOW_S`] and only among the route's points seen from the current
+    /// position (the segment to them keeps the footprint off every obstacle): a reference
+    /// pushed below a partition by a person keeps aiming at the route's side of it, never at
+    /// the far side, whose every later point is behind the wall. (A cap on the advance per
+    /// cycle would stall the progress where the route's end curls round the goal: its closest
+    /// point within a short window stays behind.)
     fn progress(&self) -> f64 {
         let here = self.current();
         let end = self.route.duration();
-        let reach = PROGRESS_WINDOW_S.min(PROGRESS_RATE * self.step_s);
-        let steps = (reach / PROGRESS_STEP_S).round() as usize;
+        let steps = (PROGRESS_WINDOW_S / PROGRESS_STEP_S).round() as usize;
         let mut best = (f64::INFINITY, self.progress_s);
         for i in 0..=steps {
             let s = (self.progress_s + i as f64 * PROGRESS_STEP_S).min(end);
@@ -390,8 +382,7 @@ impl Replanner {
             let base = m.radius + self.mover_clearance + speed * h / 2.0;
             let away = [mid[0] - centre[0], mid[1] - centre[1]];
             let horizon = self.segments as f64 * h;
-            let (normal, ahead) =
-                separating_normal(away, now.velocity, base + speed * (horizon + LOOKAHEAD_S));
+            let (normal, ahead) = separating_normal(away, now.velocity, base + speed * horizon);
             // The disc grows with the prediction time of the segment, or, for a row across the
             // mover's path, with the time at which the mover comes level with the robot.
             let predicted = match ahead {
@@ -476,9 +467,12 @@ impl Replanner {
         let (a_mat, rhs, m_eq) = stack(eq, ineq, n_var);
         let m = rhs.len();
         let cones = [ZeroConeT(m_eq), NonnegativeConeT(m - m_eq)];
+        // Without iterative refinement of the KKT solves, like the static plan's programs
+        // (`crate::lp`): it costs much of each solve and changes no status here.
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(MAX_ITERATIONS)
+            .iterative_refinement_enable(false)
             .build()
             .expect("clarabel's settings are valid");
         let solver = DefaultSolver::new(&self.hessian, &q, &a_mat, &rhs, &cones, settings);
