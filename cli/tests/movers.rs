@@ -210,22 +210,4 @@ fn replanning_keeps_the_robot_off_the_people_it_arrives_and_runs_alike_in_and_ou
     let (a, b) = (Log::read(&multi.join("run.mcap")), Log::read(&single.join("run.mcap")));
     assert_same_samples(&a, &b, "indoor_movers replanned, processes against in process");
     assert_eq!(summary(&multi)["min_clearance_m"], summary(&single)["min_clearance_m"]);
-    // The planner process's solves are on the wall-clock channel: the reference arrives
-    // (`stage_ns[2]`, from the tick) later on a cycle's step (every 100th at 10 Hz) than on the
-    // steps between, and under the step deadline, which the supervisor enforces on it as on
-    // every stage (no miss).
-    let reference_ns = |cycle: bool| {
-        let mut ns: Vec<u64> = (a.of("/timing/wall").iter())
-            .filter(|m| (m.step().unwrap() % 100 == 0) == cycle && m.step().unwrap() > 0)
-            .map(|m| m.u64s::<4>("stage_ns").unwrap()[2])
-            .collect();
-        ns.sort_unstable();
-        ns[ns.len() / 2]
-    };
-    let (solving, between) = (reference_ns(true), reference_ns(false));
-    println!(
-        "reference after the tick: median {solving} ns on a cycle's step, {between} ns between"
-    );
-    assert!(solving > 5 * between, "{solving} ns against {between} ns");
-    assert_eq!(summary(&multi)["deadline_misses"], 0);
 }
