@@ -61,48 +61,16 @@ impl HalfPlane {
     /// The half-plane separating the point `p` from the disc `disc`: normal
     /// `n = (c - p) / |c - p|`, offset `n . c - radius`, rate `n . v` (the normal held over the
     /// step); `None` at the disc's centre, where no normal is defined.
-    ///
-    /// A point ahead of a moving disc, closer along its path than the disc closes in
-    /// [`ESCAPE_S`] (its radius included), is kept out of the disc's path instead: `n` across
-    /// the path, from `p`'s side towards it (rate 0), so that the barrier steps the robot out
-    /// of the way of a person walking at it, which it cannot outrun along their path (the
-    /// robot's speed bound may be below theirs).
     pub fn separating(disc: &Disc, p: [f64; 2]) -> Option<Self> {
         let to = [disc.centre[0] - p[0], disc.centre[1] - p[1]];
         let d = to[0].hypot(to[1]);
-        let speed = disc.velocity[0].hypot(disc.velocity[1]);
-        let normal = if speed > 1e-9 {
-            let ahead = [disc.velocity[0] / speed, disc.velocity[1] / speed];
-            let along = -(to[0] * ahead[0] + to[1] * ahead[1]);
-            let closing = disc.radius + speed * ESCAPE_S;
-            if along > 0.0 && along < closing {
-                // From p to the path's line, perpendicular to the path; on the path itself the
-                // disc's left side.
-                let lateral = [to[0] + along * ahead[0], to[1] + along * ahead[1]];
-                let l = lateral[0].hypot(lateral[1]);
-                if l > 1e-9 { [lateral[0] / l, lateral[1] / l] } else { [ahead[1], -ahead[0]] }
-            } else if d > 0.0 {
-                [to[0] / d, to[1] / d]
-            } else {
-                return None;
-            }
-        } else if d > 0.0 {
-            [to[0] / d, to[1] / d]
-        } else {
-            return None;
-        };
-        let dot = |v: [f64; 2]| normal[0] * v[0] + normal[1] * v[1];
-        Some(HalfPlane {
-            normal,
-            offset: dot(disc.centre) - disc.radius,
-            speed: dot(disc.velocity),
+        (d > 0.0).then(|| {
+            let normal = [to[0] / d, to[1] / d];
+            let dot = |v: [f64; 2]| normal[0] * v[0] + normal[1] * v[1];
+            HalfPlane { normal, offset: dot(disc.centre) - disc.radius, speed: dot(disc.velocity) }
         })
     }
 }
-
-/// How long ahead a moving disc's path is kept clear of the robot \[s\]
-/// ([`HalfPlane::separating`]).
-pub const ESCAPE_S: f64 = 2.0;
 
 /// A moving obstacle's disc, its radius grown by the footprint: the flat output must keep out
 /// of it.

@@ -98,13 +98,12 @@ mod tests {
     use super::*;
     use planner::movers::Motion;
 
-    /// A room with a square at x in [2, 3] and a person walking towards -y at 0.5 m/s, at
-    /// (0, 3) at t = 2 s.
+    /// A room with a square at x in [2, 3] and a person walking towards -y at 0.5 m/s.
     fn room() -> NearestObstacles {
         let square = ConvexPolygon::rectangle([2.5, 0.0], [1.0, 1.0], 0.0).unwrap();
         let walker = MoverSpec {
             radius: 0.3,
-            motion: Motion::Waypoints(vec![[0.0, 0.0, 4.0], [8.0, 0.0, 0.0]]),
+            motion: Motion::Waypoints(vec![[0.0, 0.0, 2.0], [4.0, 0.0, 0.0]]),
         };
         NearestObstacles::new(&Params::default(), vec![square], 0.2)
             .with_movers(vec![walker], MapBounds::default())
@@ -114,39 +113,20 @@ mod tests {
     fn a_movers_row_separates_its_disc_and_moves_with_it() {
         let (rows, discs, count) = room().at([0.0, 0.0], 2.0);
         assert_eq!(count, 2);
-        // The square 1.5 m away, then the walker at (0, 3), 2.7 m off its disc and farther
-        // than it closes in ESCAPE_S: the row through its disc's nearest point.
-        assert_eq!((rows[0].normal, rows[0].offset, discs[0]), ([1.0, 0.0], 1.8, None));
-        let walker = rows[1];
+        // The walker at (0, 1), 0.7 m off the disc: nearest, then the square 1.5 m away.
+        let walker = rows[0];
         assert_eq!(walker.normal, [0.0, 1.0]);
-        assert!((walker.offset - (3.0 - 0.3 - 0.2)).abs() < 1e-12);
+        assert!((walker.offset - (1.0 - 0.3 - 0.2)).abs() < 1e-12);
         assert!((walker.speed + 0.5).abs() < 1e-12, "coming at the robot: d' = n . v < 0");
-        assert_eq!(discs[1], Some(Disc { centre: [0.0, 3.0], radius: 0.5, velocity: [0.0, -0.5] }));
-    }
-
-    #[test]
-    fn a_robot_close_ahead_of_a_mover_is_kept_out_of_its_path_and_behind_it_off_its_disc() {
-        let (_, discs, _) = room().at([0.0, 0.0], 2.0);
-        let disc = discs[1].unwrap();
-        // 1.2 m ahead of it (it closes 0.5 + 0.5 ESCAPE_S = 1.5 m): out of the path's strip,
-        // whose edge does not move, so the robot steps aside 0.4 m rather than run ahead.
-        let ahead = HalfPlane::separating(&disc, [0.1, 1.8]).unwrap();
-        let near = |a: f64, b: f64| (a - b).abs() < 1e-12;
-        assert!(near(ahead.normal[0], -1.0) && near(ahead.normal[1], 0.0), "{ahead:?}");
-        assert!(near(ahead.offset, -0.5) && near(ahead.speed, 0.0), "{ahead:?}");
-        assert!((ahead.margin([0.1, 1.8]) + 0.4).abs() < 1e-12);
-        // Behind it: off its disc, which walks away (d' > 0).
-        let behind = HalfPlane::separating(&disc, [0.0, 3.5]).unwrap();
-        assert_eq!((behind.normal, behind.speed), ([0.0, -1.0], 0.5));
-        assert!((behind.margin([0.0, 3.5]) - 0.0).abs() < 1e-12);
+        assert_eq!(discs[0], Some(Disc { centre: [0.0, 1.0], radius: 0.5, velocity: [0.0, -0.5] }));
+        assert_eq!((rows[1].normal, rows[1].offset, discs[1]), ([1.0, 0.0], 1.8, None));
     }
 
     #[test]
     fn the_filter_takes_a_movers_row_again_at_the_robot_not_at_the_reference() {
-        // The reference is past the walker (at (0, 3.2), behind it); the robot stays at the
-        // origin, far ahead: its row must keep it below the walker, whatever side the
-        // reference is.
-        let (obstacles, discs, count) = room().at([0.0, 3.2], 2.0);
+        // The reference runs through the walker (at its centre side, (0, 1.2)); the robot stays
+        // at the origin: its row must keep it below the walker, whatever side the reference is.
+        let (obstacles, discs, count) = room().at([0.0, 1.2], 2.0);
         assert_eq!(obstacles[0].normal, [0.0, -1.0], "from the reference the disc is below");
         let reference = controller::Reference {
             obstacles,
@@ -157,7 +137,7 @@ mod tests {
         let (rows, n) = reference.obstacles_at([0.0, 0.0]);
         assert_eq!(n, count);
         assert_eq!(rows[0].normal, [0.0, 1.0]);
-        assert!((rows[0].margin([0.0, 0.0]) - 2.5).abs() < 1e-12, "2.5 m of clearance left");
+        assert!((rows[0].margin([0.0, 0.0]) - 0.5).abs() < 1e-12, "0.5 m of clearance left");
         assert_eq!(rows[1], obstacles[1], "a static row is kept as it came");
     }
 }
