@@ -83,9 +83,11 @@ fn the_movers_figure_shows_the_paths_and_the_movers(png: &std::path::Path) {
     assert_eq!((w, h), (pw, 3 * ph + 2 * 30 + 10), "three panels under a two-line title");
     let pixels =
         |c: report::plot::Rgb| rgb.chunks_exact(3).filter(|p| *p == [c.0, c.1, c.2]).count();
+    // PD-ESO's and LQR-3D's paths nearly coincide, and the later law is drawn over the
+    // earlier, so a law's own pixels are those of a line where the other's leaves it.
     for law in controller::Law::ALL {
         let n = pixels(run_color(report::Variant::of(law)));
-        assert!(n > 3000, "{}: {n} pixels of its colour", law.label());
+        assert!(n > 1000, "{}: {n} pixels of its colour", law.label());
     }
     let movers = pixels(MOVER_COLOR);
     assert!(movers > 1000, "the movers' tracks: {movers} pixels");
