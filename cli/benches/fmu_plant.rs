@@ -28,8 +28,7 @@ fn with_fmu_plant(dir: &Path, fmu: &Path) -> PathBuf {
 }
 
 fn main() {
-    let repetitions: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(9).max(1);
+    let repetitions = common::repetitions(9);
     let dir = std::env::temp_dir().join(format!("ballbot-bench-fmu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let fmu = dir.join("plant.fmu");

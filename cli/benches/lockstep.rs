@@ -72,8 +72,7 @@ fn main() {
     if ring::serve_if_relay() {
         return;
     }
-    let repetitions: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(15).max(1);
+    let repetitions = common::repetitions(15);
     let out = std::env::temp_dir().join(format!("ballbot-bench-{}", std::process::id()));
     let (mut times, mut waits) = (vec![Vec::new(); CONFIGS.len()], vec![0; CONFIGS.len()]);
     let mut startups = vec![vec![Vec::new(); 6]; CONFIGS.len()];

@@ -87,13 +87,10 @@ fn python3() -> String {
 }
 
 fn main() {
-    let repetitions: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
+    let repetitions = common::repetitions(5);
     let dir = std::env::temp_dir().join(format!("ballbot-bench-own-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let lqr = root().join("target/release/lqr-example");
-    assert!(lqr.exists(), "cargo build --release -p lqr-example first");
-    let lqr = lqr.to_str().unwrap().to_owned();
+    let lqr = common::lqr_example();
     let interpreter = python3();
     let python = [interpreter.as_str(), "examples/python/pd_eso.py"];
     let configs: Vec<(&str, PathBuf)> = vec![

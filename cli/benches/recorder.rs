@@ -32,8 +32,7 @@ impl SampleSink for Collect {
 }
 
 fn main() {
-    let repetitions: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(3).max(1);
+    let repetitions = common::repetitions(3);
     let scenario = Scenario::load(&root().join("scenarios/rest_to_rest.toml")).expect("scenario");
     let mut samples = Collect(Vec::new());
     run_in_process(&scenario, &mut samples).expect("run");

@@ -121,13 +121,10 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
 }
 
 fn main() {
-    let repetitions: usize =
-        std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(5).max(1);
+    let repetitions = common::repetitions(5);
     let dir = std::env::temp_dir().join(format!("ballbot-bench-remote-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let lqr = root().join("target/release/lqr-example");
-    assert!(lqr.exists(), "cargo build --release -p lqr-example first");
-    let lqr = lqr.to_str().unwrap().to_owned();
+    let lqr = common::lqr_example();
     let local = local_scenario(&dir, &lqr);
     let port = 30_000 + (std::process::id() % 20_000) as u16;
     let (mut local_us, mut remote_us, mut p50, mut p99) = (vec![], vec![], vec![], vec![]);

@@ -63,3 +63,17 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     let n = v.len();
     if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
 }
+
+/// The bench's repetitions: its first numeric argument (`cargo bench ... -- N`), else
+/// `default`; at least 1.
+pub fn repetitions(default: usize) -> usize {
+    std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(default).max(1)
+}
+
+/// The path of the release build of the Rust LQR example (`examples/rust-lqr`), which the
+/// benches run as an `exec` or remote controller; panics naming the build command if absent.
+pub fn lqr_example() -> String {
+    let lqr = root().join("target/release/lqr-example");
+    assert!(lqr.exists(), "cargo build --release -p lqr-example first");
+    lqr.to_str().unwrap().to_owned()
+}
