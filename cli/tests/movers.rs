@@ -169,6 +169,34 @@ fn a_sweep_adds_seeded_movers_that_the_clearance_counts() {
     assert!(closer >= 4, "two people in the room come closer than the furniture in most runs");
 }
 
+/// `ballbot sweep --write-scenarios`: a sweep run's written scenario, run with `ballbot run`,
+/// is that run again (a push, varied masses and two people): its summary's numbers are the
+/// sweep's, bit for bit, so a failing seed can be looked at with its MCAP and Rerun logs.
+#[test]
+fn a_sweep_run_repeats_from_its_written_scenario() {
+    let _turn = serial();
+    let dir = TestDir::new("movers-replay");
+    let path = scenario_variant(&dir, "cone.toml", "indoor_rrt_cone", |t| {
+        set(t, "safety", "filter", "tilt+obstacles");
+    });
+    let out = dir.join("sweep");
+    let (path_arg, out_arg) = (path.to_str().unwrap(), out.to_str().unwrap());
+    let args = ["sweep", path_arg, "--seeds", "1", "--first-seed", "42", "--movers", "2"];
+    let rest = ["--duration", "12", "--controllers", "pd-eso", "--write-scenarios", "--out"];
+    run(&[&args[..], &rest[..], &[out_arg]].concat()).assert_ok("the sweep");
+    let text = std::fs::read_to_string(out.join("sweep.json")).expect("sweep.json");
+    let swept: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let written = out.join("scenarios").join("seed-42-pd-eso.toml");
+    let replay = dir.join("replay");
+    run_scenario(&written, &replay, &["--in-process"]).assert_ok("the written scenario");
+    let (swept, replayed) = (&swept["runs"][0]["result"], summary(&replay));
+    for key in ["min_clearance_m", "max_tilt_rad", "peak_torque_nm", "rms_torque_nm"] {
+        let (a, b) = (swept[key].as_f64(), replayed[key].as_f64());
+        assert!(a.is_some() && a == b, "{key}: sweep {a:?}, replayed {b:?}");
+    }
+    assert_eq!(swept["metrics"], replayed["metrics"], "the ISE/ITSE/IAE/ITAE of every output");
+}
+
 /// `indoor_movers.toml` with `[planner] replan = true`, written into `dir`.
 fn replanning_scenario(dir: &TestDir) -> std::path::PathBuf {
     let text = std::fs::read_to_string(scenario("indoor_movers")).unwrap();

@@ -132,6 +132,11 @@ pub struct SweepArgs {
     /// Write a Slurm job array of K shards and its merge job into --out instead of running.
     #[arg(long, value_name = "K")]
     pub slurm: Option<u64>,
+    /// Also write every run's scenario, varied and with its law, to
+    /// `<out>/scenarios/seed-<seed>-<law>.toml`: `ballbot run` of one repeats that run with its
+    /// logs (the MCAP and Rerun recordings a sweep does not keep).
+    #[arg(long)]
+    pub write_scenarios: bool,
 }
 
 /// What one run reports in a sweep (the summary without its wall-clock fields).
@@ -636,6 +641,7 @@ impl SweepArgs {
         args.extend(self.duration.map(|d| format!("--duration={d}")));
         args.extend(self.noise.then(|| "--noise".to_owned()));
         args.push(format!("--movers={}", self.movers));
+        args.extend(self.write_scenarios.then(|| "--write-scenarios".to_owned()));
         Ok(args)
     }
 }
@@ -676,6 +682,9 @@ pub fn run(args: &SweepArgs) -> Result<Option<SweepResult>> {
         return Ok(None);
     }
     let shard = args.shard.unwrap_or(Shard::WHOLE);
+    if args.write_scenarios {
+        write_scenarios(&definition, shard, &out.join("scenarios"))?;
+    }
     let started = std::time::Instant::now();
     let bar = progress_bar(0, "sweep", "runs");
     let folder = run_shard(&definition, shard, &out, args.resume, threads, &bar)?;
@@ -700,6 +709,22 @@ pub fn run(args: &SweepArgs) -> Result<Option<SweepResult>> {
         out.display()
     );
     Ok(Some(result))
+}
+
+/// Writes the scenario of every run of `shard` into `dir` as `seed-<seed>-<law>.toml`: the
+/// varied scenario with the law set, as the sweep runs it in process.
+fn write_scenarios(definition: &Definition, shard: Shard, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for law in parse_laws(&definition.controllers)? {
+        for index in shard.indices(definition.seeds) {
+            let variation = definition.variation(index);
+            let scenario = with_law(&variation.apply(&definition.scenario), law);
+            let path = dir.join(format!("seed-{}-{}.toml", variation.seed, law.name()));
+            let text = toml::to_string(&scenario).context("serialising the scenario")?;
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// Writes `sweep.md` and `sweep.json` into `out`; returns the Markdown.
