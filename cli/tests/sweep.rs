@@ -27,6 +27,7 @@ fn args(out: PathBuf, first_seed: u64, seeds: u64, threads: usize) -> SweepArgs 
         shard: None,
         resume: false,
         slurm: None,
+        write_scenarios: false,
     }
 }
 
