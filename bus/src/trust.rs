@@ -40,7 +40,7 @@ pub fn publishers(topic: Topic) -> Publishers {
         }
         Topic::Tick | Topic::Measurement | Topic::Truth => Publishers::Role("plant"),
         Topic::Estimate => Publishers::Role("estimator"),
-        Topic::Reference => Publishers::Role("planner"),
+        Topic::Reference | Topic::PlannerTiming => Publishers::Role("planner"),
         Topic::Command => Publishers::Role("controller"),
         Topic::Event => Publishers::Members,
         Topic::Control | Topic::Join => Publishers::Anyone,

@@ -232,6 +232,11 @@ impl Replanner {
         Ok(replanner)
     }
 
+    /// Control steps per cycle: cycle `c` starts at step `c * steps_per_cycle()`.
+    pub fn steps_per_cycle(&self) -> u64 {
+        self.steps_per_cycle
+    }
+
     /// The counts of the cycles run so far.
     pub fn counts(&self) -> ReplanCounts {
         self.counts
@@ -245,9 +250,21 @@ impl Replanner {
     /// The reference at control step `k` (period `control_period`), running the cycles up to
     /// it first if they have not run yet.
     pub fn at_step(&mut self, k: u64, control_period: f64) -> TrajectorySample {
+        self.at_step_timed(k, control_period, |_, _| {})
+    }
+
+    /// [`Self::at_step`], calling `solved` with the index and the solve's wall time
+    /// ([`Self::last_solve`]) of each cycle it runs, in order (for the timing channels).
+    pub fn at_step_timed(
+        &mut self,
+        k: u64,
+        control_period: f64,
+        mut solved: impl FnMut(u64, Duration),
+    ) -> TrajectorySample {
         let cycle = (k / self.steps_per_cycle) as usize;
         while self.executed.len() <= cycle {
             self.cycle();
+            solved(self.executed.len() as u64 - 1, self.last_solve);
         }
         let (knots, snap) = &self.executed[cycle];
         let tau = (k % self.steps_per_cycle) as f64 * control_period;

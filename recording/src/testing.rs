@@ -7,7 +7,8 @@ use std::process::Command as Process;
 
 use samples::{
     Admission, Command, ControlKind, ControlRequest, Estimate, Event, EventKind, Go, Header,
-    InstanceId, JoinRequest, Measurement, PlantTruth, Reference, StepTiming, Stop, Tick,
+    InstanceId, JoinRequest, Measurement, PlannerTiming, PlantTruth, Reference, StepTiming, Stop,
+    Tick,
 };
 
 use crate::Sample;
@@ -106,6 +107,8 @@ pub fn samples_of_step(k: u64) -> Vec<Sample> {
             .into(),
     ];
     if k.is_multiple_of(10) {
+        let solve_ns = u64::MAX - 3 * k;
+        samples.push(PlannerTiming { header: header(k, 5), cycle: k / 10, solve_ns }.into());
         let text = format!("step {k}: deadline missed by the estimator (ä)");
         samples
             .push(Event::new(header(k, 1), EventKind::DeadlineMiss, InstanceId(4), &text).into());

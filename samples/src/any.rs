@@ -4,7 +4,7 @@
 use crate::topic::Topic;
 use crate::{
     Admission, Command, ControlRequest, Estimate, Event, Go, Header, JoinRequest, Measurement,
-    PlantTruth, Record, Reference, StepTiming, Stop, Tick, Value,
+    PlannerTiming, PlantTruth, Record, Reference, StepTiming, Stop, Tick, Value,
 };
 
 macro_rules! any_sample {
@@ -83,6 +83,7 @@ any_sample!(
     Command(Command) in Command,
     Event(Event) in Event,
     Timing(StepTiming) in StepTiming,
+    PlannerTiming(PlannerTiming) in PlannerTiming,
     Control(ControlRequest) in Box<ControlRequest>,
     Stop(Stop) in Stop,
     Join(JoinRequest) in JoinRequest,

@@ -9,8 +9,9 @@
 //! (feature `zero-copy`) derives `ZeroCopySend` so iceoryx2 can hand it across processes
 //! without copying. Each sample
 //! starts with a [`Header`] that names the lockstep step it belongs to and the instance that sent
-//! it. Wall-clock measurements never go into these samples: they live on [`StepTiming`], a
-//! channel of its own, so that all other samples are bit-identical between runs.
+//! it. Wall-clock measurements never go into these samples: they live on [`StepTiming`] and
+//! [`PlannerTiming`], channels of their own, so that all other samples are bit-identical
+//! between runs.
 //!
 //! [`Record`] describes a sample's fields by name so that loggers (MCAP schemas) and viewers can
 //! treat every type generically.
@@ -549,6 +550,20 @@ pub struct StepTiming {
     pub step_ns: u64,
 }
 
+/// Planner: the wall-clock cost of one online replanning cycle (`[planner] replan = true`).
+/// Not deterministic by nature, so kept apart from every other sample, like [`StepTiming`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "zero-copy", derive(ZeroCopySend))]
+pub struct PlannerTiming {
+    /// The cycle's first step and sender (the planner).
+    pub header: Header,
+    /// The cycle's index (cycle `c` starts at step `c` times the control steps per cycle).
+    pub cycle: u64,
+    /// Wall time of the cycle's solve: its linearisation and its convex program \[ns\].
+    pub solve_ns: u64,
+}
+
 /// One field value of a sample, as seen by [`Record::visit`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Value<'a> {
@@ -621,6 +636,7 @@ record!(Command, "ballbot.Command", {
     obstacle_multiplier: F64s, obstacle_margin: F64s
 });
 record!(StepTiming, "ballbot.StepTiming", { stage_ns: U64s, step_ns: U64 });
+record!(PlannerTiming, "ballbot.PlannerTiming", { cycle: U64, solve_ns: U64 });
 record!(Stop, "ballbot.Stop", { target: Id });
 
 impl Record for Event {

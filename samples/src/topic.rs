@@ -20,7 +20,7 @@ impl<T> Transfer for T {}
 
 use crate::{
     Admission, Command, ControlRequest, Estimate, Event, Go, Header, JoinRequest, Measurement,
-    PlantTruth, Record, Reference, StepTiming, Stop, Tick,
+    PlannerTiming, PlantTruth, Record, Reference, StepTiming, Stop, Tick,
 };
 
 /// The log channel of the events that depend on the wall clock
@@ -48,6 +48,8 @@ pub enum Topic {
     Event,
     /// [`StepTiming`]: supervisor's wall-clock timings.
     Timing,
+    /// [`PlannerTiming`]: the planner's wall-clock cost of each replanning cycle.
+    PlannerTiming,
     /// [`ControlRequest`]: any process -> supervisor (hot-swap requests).
     Control,
     /// [`Stop`]: supervisor -> nodes.
@@ -60,7 +62,7 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 13] = [
+    pub const ALL: [Topic; 14] = [
         Topic::Tick,
         Topic::Go,
         Topic::Measurement,
@@ -70,6 +72,7 @@ impl Topic {
         Topic::Command,
         Topic::Event,
         Topic::Timing,
+        Topic::PlannerTiming,
         Topic::Control,
         Topic::Stop,
         Topic::Join,
@@ -88,6 +91,7 @@ impl Topic {
             Topic::Command => "command",
             Topic::Event => "event",
             Topic::Timing => "timing",
+            Topic::PlannerTiming => "planner_timing",
             Topic::Control => "control",
             Topic::Stop => "stop",
             Topic::Join => "join",
@@ -96,7 +100,8 @@ impl Topic {
     }
 
     /// The topic's channel name in run logs (MCAP), e.g. `/truth`. The channels whose content
-    /// depends on the wall clock end in `/wall`: the timings, the go-aheads (whether a step's
+    /// depends on the wall clock end in `/wall`: the timings (the supervisor's
+    /// steps and the planner's replanning cycles), the go-aheads (whether a step's
     /// was decided ahead depends on how the processes raced), the controller handshake (a
     /// controller joins at whatever step the lockstep has reached, and says its pid), and the
     /// wall-clock events ([`WALL_EVENT_CHANNEL`]); every other channel repeats bit for bit.
@@ -111,6 +116,7 @@ impl Topic {
             Topic::Command => "/command",
             Topic::Event => "/event",
             Topic::Timing => "/timing/wall",
+            Topic::PlannerTiming => "/timing/planner/wall",
             Topic::Control => "/control",
             Topic::Stop => "/stop",
             Topic::Join => "/join/wall",
@@ -167,6 +173,7 @@ sample!(
     Command => Command,
     Event => Event,
     StepTiming => Timing,
+    PlannerTiming => PlannerTiming,
     ControlRequest => Control,
     Stop => Stop,
     JoinRequest => Join,

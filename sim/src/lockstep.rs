@@ -267,6 +267,9 @@ pub fn run_hosting<S: SampleSink>(
             let estimate: Estimate = estimator.on_measurement(&measurement).map_err(at(k))?;
             sink.record(&estimate);
             let reference: Reference = planner.on_tick(&t);
+            for timing in planner.take_timings() {
+                sink.record(&timing);
+            }
             sink.record(&reference);
             metrics.add(&truth, &reference);
             if k == steps {

@@ -18,7 +18,9 @@ use model::eom::{Dynamics, State, Terms};
 use model::planar::{PlanarModel, Plane};
 use nalgebra::{Vector3, Vector5};
 use plant::{Plant, PlantConfig};
-use samples::{Command, Estimate, Header, InstanceId, Measurement, PlantTruth, Reference, Tick};
+use samples::{
+    Command, Estimate, Header, InstanceId, Measurement, PlannerTiming, PlantTruth, Reference, Tick,
+};
 
 /// A stage could not produce its output.
 #[derive(Debug, thiserror::Error)]
@@ -186,6 +188,8 @@ pub struct PlannerStage {
     replanner: Option<planner::replan::Replanner>,
     obstacles: Option<NearestObstacles>,
     period: f64,
+    /// The wall-clock timings of the replanning cycles run since [`Self::take_timings`].
+    timings: Vec<PlannerTiming>,
 }
 
 impl PlannerStage {
@@ -214,7 +218,8 @@ impl PlannerStage {
             ),
             _ => None,
         };
-        Ok(Self { source, replanner, obstacles, period: scenario.control_period_s })
+        let period = scenario.control_period_s;
+        Ok(Self { source, replanner, obstacles, period, timings: Vec::new() })
     }
 
     /// The reference source (for viewers: obstacles, tree, waypoints).
@@ -232,12 +237,29 @@ impl PlannerStage {
         self.replanner.as_ref().map(planner::replan::Replanner::counts)
     }
 
+    /// The wall-clock timings of the replanning cycles the steps since the last call ran, in
+    /// cycle order, stamped as the planner's (none without replanning).
+    pub fn take_timings(&mut self) -> Vec<PlannerTiming> {
+        std::mem::take(&mut self.timings)
+    }
+
     /// The reference of step `k` (it depends on nothing but `k`: the replanner's cycles run on
-    /// simulated time only).
+    /// simulated time only; their solve times go to [`Self::take_timings`], never into it).
     pub fn at_step(&mut self, k: u64) -> Reference {
+        let (period, timings) = (self.period, &mut self.timings);
         let r = match &mut self.replanner {
-            Some(replanner) => crate::reference::of_sample(&replanner.at_step(k, self.period)),
-            None => self.source.at(k as f64 * self.period),
+            Some(replanner) => {
+                let per_cycle = replanner.steps_per_cycle();
+                let sample = replanner.at_step_timed(k, period, |cycle, solve| {
+                    timings.push(PlannerTiming {
+                        header: header(cycle * per_cycle, period, InstanceId::PLANNER),
+                        cycle,
+                        solve_ns: solve.as_nanos() as u64,
+                    });
+                });
+                crate::reference::of_sample(&sample)
+            }
+            None => self.source.at(k as f64 * period),
         };
         let mut reference = Reference {
             header: header(k, self.period, InstanceId::PLANNER),

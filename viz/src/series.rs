@@ -41,6 +41,7 @@ pub const SERIES: &[(&str, &[&str])] = &[
         "plots/timing/wall",
         &["measurement [ms]", "estimate [ms]", "reference [ms]", "command [ms]", "step [ms]"],
     ),
+    ("plots/timing/planner", &["replanning solve [ms]"]),
     ("plots/deadline_misses/count", &["deadline misses"]),
 ];
 

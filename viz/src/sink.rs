@@ -10,7 +10,8 @@
 //!   `world/ballbot/body` (rotation `R`, body box, `com` point, `wheels`),
 //!   `world/ballbot/push` (push force arrow);
 //! - `plots/<group>/<source>` scalar series (groups `position`, `tilt`, `yaw`, `velocity`,
-//!   `torque`, `disturbance`, `safety`, `energy`, `deadline_misses`, `timing`), shown in the
+//!   `torque`, `disturbance`, `safety`, `energy`, `deadline_misses`, `timing`: the step's
+//!   `plots/timing/wall` and the replanning cycles' `plots/timing/planner`), shown in the
 //!   tabs of [`crate::layout::TABS`]; `events` text log.
 //!
 //! Timelines: `step` (sequence) and `sim_time` (duration); the wall-clock `log_time` timeline
@@ -300,6 +301,7 @@ impl VizSink {
             Topic::Command if plot => self.command(msg),
             Topic::Tick if plot => self.tick(msg),
             Topic::Timing if plot => self.timing(msg),
+            Topic::PlannerTiming if plot => self.planner_timing(msg),
             Topic::Event => self.event(msg),
             _ => Ok(()),
         }
@@ -444,6 +446,11 @@ impl VizSink {
         let ms = |ns: u64| ns as f64 * 1e-6;
         let values = [stages.map(ms).as_slice(), &[ms(msg.u64("step_ns")?)]].concat();
         self.scalars("plots/timing/wall", &values)
+    }
+
+    /// The solve time of a replanning cycle, beside the step timings.
+    fn planner_timing(&mut self, msg: &Message) -> Result<(), VizError> {
+        self.scalars("plots/timing/planner", &[msg.u64("solve_ns")? as f64 * 1e-6])
     }
 
     fn event(&mut self, msg: &Message) -> Result<(), VizError> {

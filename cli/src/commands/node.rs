@@ -34,9 +34,11 @@ use crate::fmi_import::controller::FmuController;
 use crate::fmi_import::plant::FmuPlantStage;
 use anyhow::{Context, Result, bail};
 use bus::samples::{
-    Estimate, InstanceId, Measurement, PROTOCOL_VERSION, PlantTruth, Reference, Tick,
+    Estimate, InstanceId, Measurement, PROTOCOL_VERSION, PlannerTiming, PlantTruth, Reference, Tick,
 };
-use bus::{Bus, BusError, Component, Inputs, Lookahead, RunId, Trust, run_ahead, run_node_with};
+use bus::{
+    Bus, BusError, Component, Inputs, Lookahead, Publisher, RunId, Trust, run_ahead, run_node_with,
+};
 use protocol::{Controller, Input, Join, Output};
 use sim::Scenario;
 use sim::arbiter::Arbiter;
@@ -163,11 +165,15 @@ struct EstimatorNode {
     stage: EstimatorStage,
     faults: Faults,
 }
+/// The planner stage as a node, publishing the wall-clock timing of each replanning cycle it
+/// runs beside the references.
 struct PlannerNode {
     stage: PlannerStage,
     /// The active controller of the newest tick.
     active: Option<InstanceId>,
     faults: Faults,
+    timings: Publisher<PlannerTiming>,
+    instance: InstanceId,
 }
 
 /// A built-in law as a controller of the protocol, with the scenario's injected faults.
@@ -209,7 +215,13 @@ impl Lookahead for PlannerNode {
     type Error = RoleError;
     fn at_step(&mut self, step: u64) -> Result<Reference, RoleError> {
         self.faults.slow_down(step);
-        Ok(self.stage.at_step(step))
+        let reference = self.stage.at_step(step);
+        // Before the reference: a cycle's timing is in when the supervisor has its reference.
+        for mut timing in self.stage.take_timings() {
+            timing.header.sender = self.instance;
+            self.timings.publish(&timing)?;
+        }
+        Ok(reference)
     }
     fn rewinds(&mut self, tick: &Tick) -> bool {
         self.active.replace(tick.active_controller).is_some_and(|a| a != tick.active_controller)
@@ -331,7 +343,8 @@ pub fn run(args: &NodeArgs) -> Result<()> {
             let stage = planner_stage(&scenario, args.plan_on_stdin)?;
             // Off the lockstep, so not on its core.
             let bus = open()?;
-            let mut node = PlannerNode { stage, active: None, faults };
+            let (timings, instance) = (bus.publisher()?, args.instance);
+            let mut node = PlannerNode { stage, active: None, faults, timings, instance };
             run_ahead(&bus, &mut node, PLANNER_LEAD, PLANNER_POLL)?
         }
         Role::Controller if args.fmu.is_some() => {

@@ -67,6 +67,8 @@ impl Standby {
     /// The reference of step `k`, sent as the supervisor.
     pub fn reference(&mut self, k: u64) -> Reference {
         let r = self.planner.at_step(k);
+        // Its replanning cycles catch up on the planner process's, whose timings are logged.
+        self.planner.take_timings();
         Reference { header: from_supervisor(r.header), ..r }
     }
 

@@ -27,7 +27,7 @@ use crate::role::Role;
 use anyhow::{Result, anyhow, bail};
 use bus::samples::{
     Admission, Command, ControlRequest, Estimate, Event, EventKind, Go, Header, JoinRequest,
-    Measurement, PlantTruth, Reference, StepTiming, Stop, Tick,
+    Measurement, PlannerTiming, PlantTruth, Reference, StepTiming, Stop, Tick,
 };
 use bus::{Bus, Publisher, Subscriber, Trust, Waiter, Wakeable};
 use sim::InstanceId;
@@ -53,6 +53,7 @@ pub struct Ports {
     truths: Subscriber<PlantTruth>,
     estimates: Subscriber<Estimate>,
     references: Subscriber<Reference>,
+    planner_timings: Subscriber<PlannerTiming>,
     /// Commands: the supervisor sleeps on these under `--realtime` (each step waits for its
     /// decision there; otherwise it looks at them every [`POLL`](super::POLL)) ...
     pub commands: Subscriber<Command>,
@@ -67,9 +68,18 @@ pub struct Ports {
 
 impl Ports {
     /// The subscribers whose publishers the run's trust restricts.
-    fn guarded(&self) -> [&dyn Wakeable; 7] {
+    fn guarded(&self) -> [&dyn Wakeable; 8] {
         let p = self;
-        [&p.ticks, &p.measurements, &p.truths, &p.estimates, &p.references, &p.commands, &p.events]
+        [
+            &p.ticks,
+            &p.measurements,
+            &p.truths,
+            &p.estimates,
+            &p.references,
+            &p.planner_timings,
+            &p.commands,
+            &p.events,
+        ]
     }
 
     /// Opens every port (before any component starts: there is no history).
@@ -84,6 +94,7 @@ impl Ports {
             truths: bus.subscriber()?,
             estimates: bus.subscriber()?,
             references: bus.subscriber()?,
+            planner_timings: bus.subscriber()?,
             commands: bus.subscriber()?,
             events: bus.subscriber()?,
             control: bus.subscriber()?,
@@ -139,6 +150,11 @@ pub struct Supervisor<'a, S: SampleSink> {
     early: Early,
     /// Events of the nodes about steps not collected yet, logged when their step is.
     early_events: Vec<Event>,
+    /// The planner's replanning timings of steps not collected yet, likewise.
+    early_planner_timings: Vec<PlannerTiming>,
+    /// The first replanning cycle whose timing is not logged yet (a restarted planner runs
+    /// the earlier ones again).
+    next_planner_cycle: u64,
     /// The newest step whose [`Go`] is out since the last decided one.
     go_out: Option<u64>,
     /// Whether the command of the step being collected passed the gate (the plant then runs
@@ -215,6 +231,8 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             startup_deadline: sim::scenario::ms_duration(scenario.timing.startup_deadline_ms)?,
             early: Early::default(),
             early_events: Vec::new(),
+            early_planner_timings: Vec::new(),
+            next_planner_cycle: 0,
             go_out: None,
             command_taken: false,
             plant_resumes: 0,
@@ -335,6 +353,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             None => self.standby.estimate(k).map_err(|e| anyhow!("standby estimator: {e}"))?,
         };
         let reference = slots.reference.unwrap_or_else(|| self.standby.reference(k));
+        self.record_planner_timings(k)?;
         self.sink.record(&estimate);
         self.sink.record(&reference);
         self.metrics.add(&truth, &reference);
@@ -397,6 +416,20 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             }
         }
         self.summary.steps = k + 1;
+        Ok(())
+    }
+
+    /// Logs the planner's replanning timings of the steps up to `k` (the planner runs ahead,
+    /// so those of later cycles wait for their step).
+    fn record_planner_timings(&mut self, k: u64) -> Result<()> {
+        let (early, next) = (&mut self.early_planner_timings, &mut self.next_planner_cycle);
+        self.ports.planner_timings.drain(|t| early.push(t))?;
+        for timing in early.extract_if(.., |t| t.header.step <= k) {
+            if timing.cycle >= *next {
+                *next = timing.cycle + 1;
+                self.sink.record(&timing);
+            }
+        }
         Ok(())
     }
 
