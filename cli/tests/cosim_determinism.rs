@@ -1,8 +1,8 @@
 //! The multi-process run and the in-process run give the same
 //! messages, bit for bit, on every channel but the wall-clock ones (`/timing/wall`,
-//! `/event/wall`, `/join/wall`, `/admission/wall`), `/event` included, for every step; two
-//! multi-process runs likewise. The scenario swaps controllers half-way, so that `/event` has
-//! something to agree on.
+//! `/timing/planner/wall`, `/event/wall`, `/join/wall`, `/admission/wall`), `/event` included,
+//! for every step; two multi-process runs likewise. The scenario swaps controllers half-way, so
+//! that `/event` has something to agree on.
 
 mod cosim_common;
 

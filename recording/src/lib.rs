@@ -5,7 +5,8 @@
 //!
 //! One channel per service (topic = service name, see [`Topic`]): `/tick`, `/measurement`,
 //! `/truth`, `/estimate`, `/reference`, `/command`, `/event`; the channels whose content depends
-//! on the wall clock end in `/wall`: the timings (`/timing/wall`), the events of that kind
+//! on the wall clock end in `/wall`: the timings (`/timing/wall`, and the planner's replanning
+//! cycles' `/timing/planner/wall`), the events of that kind
 //! (`/event/wall`, see `samples::EventKind::is_wall_clock`), and the controller handshake
 //! (`/join/wall`, `/admission/wall`). Each channel has a
 //! self-describing schema: encoding `protobuf`, schema data a serialized
