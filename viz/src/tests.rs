@@ -299,6 +299,7 @@ fn saved_rrd_verifies_and_holds_every_entity() {
         "plots/torque/wheels",
         "plots/deadline_misses/count",
         "plots/timing/wall",
+        "plots/timing/planner",
         "events",
     ] {
         assert!(entities.contains(expected), "{expected} missing from {entities:?}");
