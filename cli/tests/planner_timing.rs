@@ -30,7 +30,6 @@ fn replanning(dir: &TestDir, file: &str, duration: f64, faults: Vec<toml::Value>
     })
 }
 
-
 /// What `read_planner_timing.py` reads from `/timing/planner/wall` of `mcap`.
 fn planner_channel(mcap: &Path) -> serde_json::Value {
     let script = root().join("cli/tests/planner_timing/read_planner_timing.py");
@@ -100,7 +99,11 @@ fn every_replanning_cycle_has_its_solve_time_on_the_wall_clock_channels_in_and_o
         let solves = assert_one_timing_per_cycle(&channel, 3000, what);
         let mut sorted = solves.clone();
         sorted.sort_unstable();
-        println!("{what}: {} cycles, median solve {:.2} ms", solves.len(), sorted[15] as f64 * 1e-6);
+        println!(
+            "{what}: {} cycles, median solve {:.2} ms",
+            solves.len(),
+            sorted[sorted.len() / 2] as f64 * 1e-6
+        );
         if let Some(rows) = rerun_planner_rows(&out.join("run.rrd")) {
             assert_eq!(rows, solves.len(), "{what}: plots/timing/planner, a point per cycle");
         }
