@@ -59,10 +59,9 @@ pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
             Value::F64s(v) => {
                 put_key(tag, WireType::LengthDelimited, buf);
                 put_varint(8 * v.len() as u64, buf);
-                let start = buf.len();
-                buf.resize(start + 8 * v.len(), 0);
-                for (bytes, x) in buf[start..].chunks_exact_mut(8).zip(v) {
-                    bytes.copy_from_slice(&x.to_le_bytes());
+                buf.reserve(8 * v.len());
+                for x in v {
+                    buf.extend_from_slice(&x.to_le_bytes());
                 }
             }
             Value::U64s(v) => encoding::uint64::encode_packed(tag, v, buf),

@@ -15,7 +15,8 @@
 //! protobuf-aware MCAP reader decodes it without this project's code. Log time and publish time
 //! are the simulated time in nanoseconds, so the samples are bit-identical between runs. The file
 //! is chunked (about 256 KiB per chunk), uncompressed unless zstd is asked for
-//! ([`writer::ChunkCompression`]), and its first record is a metadata record `ballbot` with the
+//! ([`writer::ChunkCompression`]), without chunk CRCs but with the data section's CRC over
+//! every chunk byte ([`data_crc`]), and its first record is a metadata record `ballbot` with the
 //! scenario text and the software version. Channels derived from the samples on the writer
 //! thread may sit beside ours ([`derived`]: a run writes Foxglove's `/tf`, `/scene`, `/pose`,
 //! `/log`); the reader passes over channels that are not ours.
@@ -49,9 +50,11 @@
 //!
 //! [`sample`] names the channels and holds the owned [`Message`] form of a sample, [`schema`]
 //! builds and parses the protobuf descriptors, [`codec`] encodes and decodes the wire format,
-//! [`writer`] is the background [`Recorder`], and [`reader`] replays a file, also a truncated one.
+//! [`writer`] is the background [`Recorder`], [`data_crc`] the finished file's data section
+//! CRC, and [`reader`] replays a file, also a truncated one.
 
 pub mod codec;
+pub mod data_crc;
 pub mod derived;
 pub mod reader;
 pub mod sample;

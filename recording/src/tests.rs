@@ -300,13 +300,9 @@ print(json.dumps(out))
 /// the values we wrote.
 #[test]
 fn python_mcap_protobuf_decodes_every_message() {
-    let ok = Process::new("python3")
-        .args(["-c", "import mcap, mcap_protobuf, google.protobuf"])
-        .output()
-        .is_ok_and(|o| o.status.success());
     let tool = "python3 with the PyPI packages mcap, mcap-protobuf-support and protobuf \
                 (pip install mcap mcap-protobuf-support protobuf)";
-    if !require_tool(tool, ok) {
+    if !python_imports("mcap, mcap_protobuf, google.protobuf", tool) {
         return;
     }
     let dir = TestDir::new("python");
@@ -347,6 +343,77 @@ fn python_mcap_protobuf_decodes_every_message() {
     }
     assert_eq!(json["metadata"]["ballbot"]["seed"], "42");
     assert_eq!(json["counts"]["/timing/wall"], 30);
+}
+
+/// Whether `python3` imports `modules`; when it does not, the test is skipped, or fails under
+/// `CI` ([`require_tool`], naming `tool`).
+fn python_imports(modules: &str, tool: &str) -> bool {
+    let ok = Process::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    require_tool(tool, ok)
+}
+
+/// Reads a file with PyPI `mcap`'s `StreamReader`, CRCs validated: first its records as they
+/// are in the file (the data section's CRC checked over the chunks as stored), then, if that
+/// passed, every message (the chunks opened, their CRCs checked where computed). Prints the CRC
+/// error if any, the chunks' and the data section's CRCs and the messages read.
+const PY_VALIDATE: &str = r#"
+import json, sys
+from mcap.records import Chunk, DataEnd, Message
+from mcap.stream_reader import CRCValidationError, StreamReader
+out = {"messages": 0, "error": None, "chunk_crcs": [], "data_section_crc": None}
+try:
+    for record in StreamReader(sys.argv[1], emit_chunks=True, validate_crcs=True).records:
+        if isinstance(record, Chunk):
+            out["chunk_crcs"].append(record.uncompressed_crc)
+        elif isinstance(record, DataEnd):
+            out["data_section_crc"] = record.data_section_crc
+    for record in StreamReader(sys.argv[1], validate_crcs=True).records:
+        out["messages"] += isinstance(record, Message)
+except CRCValidationError as e:
+    out["error"] = str(e)
+print(json.dumps(out))
+"#;
+
+/// The chunks carry no CRC of their own (0, "not computed"), but the data section's CRC covers
+/// every chunk byte: PyPI `mcap` validates the file, and finds a byte changed in a chunk.
+#[test]
+fn the_data_section_crc_covers_the_chunks_and_a_damaged_byte_is_found() {
+    if !python_imports("mcap", "python3 with the PyPI package mcap (pip install mcap)") {
+        return;
+    }
+    let validate = |path: &Path| {
+        let output = Process::new("python3").args(["-c", PY_VALIDATE]).arg(path).output().unwrap();
+        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        serde_json::from_slice::<serde_json::Value>(&output.stdout).unwrap()
+    };
+    let dir = TestDir::new("data-crc");
+    for compression in [ChunkCompression::None, ChunkCompression::Zstd(1)] {
+        let path = dir.join("run.mcap");
+        let config = RecorderConfig { chunk_size: 16 * 1024, compression, ..scenario_config() };
+        let (written, _) = record(&path, 300, config);
+        let good = validate(&path);
+        assert_eq!(good["error"], serde_json::Value::Null, "{compression:?}: {good}");
+        assert_eq!(good["messages"].as_u64(), Some(written.len() as u64));
+        let chunk_crcs = good["chunk_crcs"].as_array().unwrap();
+        assert!(chunk_crcs.len() > 5, "{compression:?}: several chunks: {good}");
+        assert!(chunk_crcs.iter().all(|crc| crc == 0), "{compression:?}: {good}");
+        assert!(good["data_section_crc"].as_u64().is_some_and(|crc| crc != 0), "{good}");
+
+        // The last byte of a middle chunk (uncompressed: the payload of its last message): the
+        // file's records still parse, and the data section's CRC tells.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+        let chunk = &summary.chunk_indexes[summary.chunk_indexes.len() / 2];
+        bytes[(chunk.chunk_start_offset + chunk.chunk_length - 1) as usize] ^= 0x10;
+        let damaged = dir.join("damaged.mcap");
+        std::fs::write(&damaged, &bytes).unwrap();
+        let bad = validate(&damaged);
+        let error = bad["error"].as_str().unwrap_or_else(|| panic!("{compression:?}: {bad}"));
+        assert!(error.contains("DataEnd"), "{compression:?}: {error}");
+    }
 }
 
 /// `rerun mcap info` and `rerun mcap check` accept the file, and `rerun mcap convert` turns each

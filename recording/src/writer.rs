@@ -7,6 +7,14 @@
 //! file, and hands that event back so the caller can show and count it. Chunks are closed at
 //! about [`RecorderConfig::chunk_size`] bytes and at least every
 //! [`RecorderConfig::flush_interval`], so a crash loses at most the last open chunk.
+//!
+//! The chunks carry no CRC of their own (`uncompressed_crc` 0, "not computed" in the MCAP
+//! specification): each message's small writes then skip the two CRC writers the `mcap` crate
+//! puts around a chunk, a quarter of the writer thread's instructions. The data section's CRC
+//! covers every chunk byte instead, computed over the finished file ([`crate::data_crc`]). The
+//! trade: a reader finds a damaged chunk by reading the data section from the file's start, not
+//! by reading that chunk alone, and a file cut short by a crash (no `DataEnd` record) has no CRC
+//! at all.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -23,6 +31,7 @@ use samples::topic::WALL_EVENT_CHANNEL;
 use samples::{Event, EventKind, Header, InstanceId};
 
 use super::codec::{self, TimeError};
+use super::data_crc::write_data_section_crc;
 use super::derived::{DerivedChannels, Emit};
 use super::sample::{Sample, Topic};
 use super::schema::{ENCODING, MessageLayout};
@@ -238,12 +247,22 @@ impl Recorder {
         let io = |source| RecorderError::Io { path: path.clone(), source };
         let mc = |source| RecorderError::Mcap { path: path.clone(), source };
         let remover = set_aside(&path);
-        let file = File::create(&path).map_err(io)?;
+        // Read back once finished, for the data section's CRC.
+        let file = File::options()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&path)
+            .map_err(io)?;
         let options = mcap::WriteOptions::new()
             .compression(compression)
             .chunk_size(Some(config.chunk_size))
             .compression_threads(0)
             .compression_level(level)
+            // The data section's CRC, not a CRC per chunk, covers the chunks' bytes (see
+            // `crate::data_crc`): each message's writes then skip two CRC writers.
+            .calculate_chunk_crcs(false)
             .library(format!("ballbot {}", env!("CARGO_PKG_VERSION")));
         // The file is written a chunk at a time (the default 8 KiB buffer made a write call,
         // and the file system's work around it, every 8 KiB of an uncompressed chunk).
@@ -551,10 +570,12 @@ fn write_loop(
             *stats.messages.entry(*topic).or_default() += count;
         }
     }
-    let file = writer
+    let mut file = writer
         .into_inner()
         .into_inner()
         .map_err(|e| RecorderError::Io { path: path.clone(), source: e.into_error() })?;
+    write_data_section_crc(&mut file)
+        .map_err(|source| RecorderError::Io { path: path.clone(), source })?;
     file.sync_all().map_err(|source| RecorderError::Io { path: path.clone(), source })?;
     stats.writer_cpu = thread_cpu_time();
     stats.file_bytes =
