@@ -41,8 +41,7 @@ pub fn check_sim_time(header: &Header) -> Result<(), TimeError> {
 ///
 /// The writer thread encodes every logged sample, so the common fields take a short path:
 /// a key or a varint below 128 is one byte (every field number here is below 16, and so are
-/// most integers), and a float array is its length and its bytes, written in one pass over
-/// room made once.
+/// most integers), and a float array is its length and its bytes, copied in one piece.
 pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
     let mut tag = 0u32;
     sample.visit(&mut |_, value| {
@@ -59,9 +58,11 @@ pub fn encode(sample: &Sample, buf: &mut Vec<u8>) {
             Value::F64s(v) => {
                 put_key(tag, WireType::LengthDelimited, buf);
                 put_varint(8 * v.len() as u64, buf);
-                buf.reserve(8 * v.len());
-                for x in v {
-                    buf.extend_from_slice(&x.to_le_bytes());
+                if cfg!(target_endian = "little") {
+                    // The array's bytes in memory are its little-endian encoding: one copy.
+                    buf.extend_from_slice(bytemuck::cast_slice(v));
+                } else {
+                    v.iter().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
                 }
             }
             Value::U64s(v) => encoding::uint64::encode_packed(tag, v, buf),
