@@ -171,7 +171,8 @@ impl RecordReader {
     fn handle(&mut self, record: Record<'_>) -> Result<(), String> {
         match record {
             Record::Chunk { header, data } if self.decode_chunks => {
-                // Only a chunk that reads completely (CRC included) reaches the output.
+                // Only a chunk that reads completely reaches the output (its CRC checked where it
+                // has one; the recorder's chunks have none, see `crate::data_crc`).
                 let mut decoded = Vec::new();
                 for inner in
                     mcap::read::ChunkReader::new(header, &data).map_err(|e| describe(&e))?
