@@ -18,6 +18,7 @@ pub mod plan;
 pub mod plot;
 pub mod point_grid;
 pub mod replan;
+pub mod reroute;
 pub mod rrt;
 pub mod search;
 pub mod sides;

@@ -24,6 +24,12 @@
 //!   route at the same progress (the route's time closest to the current position, moving
 //!   forward only) plus a small snap energy.
 //!
+//! When the programs have been infeasible for [`STALL_S`] in a row, or the progress along the
+//! route has stalled that long with a person standing near (in the gap the route takes), the
+//! route is rebuilt
+//! around the movers where they stand ([`crate::reroute`]) and tracked from then on. A stall
+//! behind a person walking by is waited out: the route is free again once they have passed.
+//!
 //! Only the first segment of each solution is executed. An infeasible (or failed) program keeps
 //! the previous solution in force: its next segment is executed, so the reference brakes to rest
 //! along it. The outputs depend on the cycle index only (no wall clock), so every process that
@@ -34,6 +40,7 @@ use crate::config::{MapBounds, PlannerConfig};
 use crate::flat_chain::{LOCAL, PlaneConsts, Quantity, evaluate, factorial};
 use crate::geometry::{ConvexPolygon, Point, separating_halfplane};
 use crate::movers::MoverSpec;
+use crate::reroute::{REBUILD_EVERY_S, RebuildSpace, Route};
 use crate::trajectory::{Trajectory, TrajectorySample};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -65,6 +72,19 @@ const PROGRESS_WINDOW_S: f64 = 1.0;
 /// Steps of that search \[s\].
 const PROGRESS_STEP_S: f64 = 0.02;
 
+/// How long the progress may stay within [`STALL_ADVANCE_S`] of where it was, short of the
+/// route's end, before the route counts as blocked and is rebuilt \[s\].
+pub const STALL_S: f64 = 2.0;
+
+/// Advance of the progress that ends a stall \[s of route\].
+const STALL_ADVANCE_S: f64 = 0.2;
+
+/// A mover slower than this stands \[m/s\].
+const STANDING_M_PER_S: f64 = 0.05;
+
+/// How near a standing mover's disc must be to the reference to block a stalled route \[m\].
+const BLOCKING_M: f64 = 1.0;
+
 /// Variables of one axis of a knot: `[p, p', p'', p''']`.
 const KNOT: usize = 4;
 
@@ -86,6 +106,10 @@ pub struct ReplanCounts {
     pub fallbacks: u64,
     /// Cycles solved only with a mover's rows relaxed (by more than 1 um).
     pub relaxed: u64,
+    /// Routes rebuilt around the movers ([`crate::reroute`]).
+    pub rebuilds: u64,
+    /// Rebuilds that found no route (the route in force was kept).
+    pub rebuild_failures: u64,
 }
 
 /// One solution over the horizon: knot states and snaps per axis.
@@ -134,7 +158,15 @@ fn separating_normal(away: Point, velocity: Point, closing: f64) -> (Point, Opti
 #[derive(Clone, Debug)]
 pub struct Replanner {
     planes: [PlaneConsts; 2],
-    route: Trajectory,
+    route: Route,
+    /// What a rebuild of the route plans in.
+    rebuild: RebuildSpace,
+    /// The cycle of the newest rebuild.
+    rebuilt_at: Option<usize>,
+    /// The cycle and progress a stall is measured from.
+    stall_mark: (usize, f64),
+    /// Infeasible cycles in a row.
+    infeasible_run: usize,
     polygons: Vec<ConvexPolygon>,
     clearance: f64,
     /// The footprint radius \[m\].
@@ -202,9 +234,22 @@ impl Replanner {
         // The flat state at rest at the start: p = pos, derivatives zero.
         let state = [[start.x, 0.0, 0.0, 0.0], [start.y, 0.0, 0.0, 0.0]];
         let free = config.free_bounds();
+        let rebuild = RebuildSpace {
+            polygons: config.polygons().unwrap_or_default(),
+            clearance: config.obstacle_clearance(),
+            bounds: free,
+            map: config.map,
+            rrt: config.rrt.clone(),
+            goal: config.goal,
+            speed: config.v_max,
+        };
         let mut replanner = Self {
             planes,
-            route: route.clone(),
+            route: Route::Plan(route.clone()),
+            rebuild,
+            rebuilt_at: None,
+            stall_mark: (0, 0.0),
+            infeasible_run: 0,
             // A validated configuration's obstacles are valid polygons.
             polygons: config.polygons().unwrap_or_default(),
             clearance: config.obstacle_clearance(),
@@ -280,8 +325,11 @@ impl Replanner {
         self.progress_s = self.progress();
         let guess = self.guess();
         let solved = self.solve(t, &guess);
-        self.last_solve = asked.elapsed();
         self.counts.cycles += 1;
+        self.infeasible_run = if solved.is_none() { self.infeasible_run + 1 } else { 0 };
+        let stall_cycles = (STALL_S / self.step_s).round() as usize;
+        let blocked =
+            self.infeasible_run >= stall_cycles || (self.stalled() && self.standing_near(t));
         let (outcome, snap) = match solved {
             Some(sol) => {
                 let snap = sol.snaps[0];
@@ -301,6 +349,10 @@ impl Replanner {
                 (CycleOutcome::Fallback, snap)
             }
         };
+        if blocked {
+            self.reroute(t);
+        }
+        self.last_solve = asked.elapsed();
         let start = self.state;
         self.executed.push((start, snap));
         self.state = std::array::from_fn(|a| {
@@ -308,6 +360,54 @@ impl Replanner {
             [next[0], next[1], next[2], next[3]]
         });
         outcome
+    }
+
+    /// Whether the progress has stayed within [`STALL_ADVANCE_S`] of its mark for [`STALL_S`]
+    /// short of the route's end (then the mark moves to now).
+    fn stalled(&mut self) -> bool {
+        let cycle = self.executed.len();
+        let (since, from) = self.stall_mark;
+        let at_end = self.progress_s >= self.route.duration() - STALL_ADVANCE_S;
+        if at_end || self.progress_s - from >= STALL_ADVANCE_S {
+            self.stall_mark = (cycle, self.progress_s);
+            return false;
+        }
+        let stalled = (cycle - since) as f64 * self.step_s >= STALL_S;
+        if stalled {
+            self.stall_mark = (cycle, self.progress_s);
+        }
+        stalled
+    }
+
+    /// Whether a mover stands at time `t` within [`BLOCKING_M`] of the reference's footprint.
+    fn standing_near(&self, t: f64) -> bool {
+        let here = self.current();
+        self.movers.iter().any(|m| {
+            let s = m.at(t, &self.map);
+            let gap = (s.centre[0] - here[0]).hypot(s.centre[1] - here[1]) - m.radius;
+            s.velocity[0].hypot(s.velocity[1]) < STANDING_M_PER_S
+                && gap - self.footprint < BLOCKING_M
+        })
+    }
+
+    /// Rebuilds the route around the movers at time `t` from the current position, unless one
+    /// was rebuilt within [`REBUILD_EVERY_S`]; tracked from its start on.
+    fn reroute(&mut self, t: f64) {
+        let cycle = self.executed.len();
+        let every = (REBUILD_EVERY_S / self.step_s).round() as usize;
+        if self.rebuilt_at.is_some_and(|c| cycle < c + every) {
+            return;
+        }
+        self.rebuilt_at = Some(cycle);
+        self.counts.rebuilds += 1;
+        match self.rebuild.rebuild(self.current(), t, &self.movers) {
+            Some(path) => {
+                self.route = Route::Rebuilt(path);
+                self.progress_s = 0.0;
+                self.stall_mark = (cycle, 0.0);
+            }
+            None => self.counts.rebuild_failures += 1,
+        }
     }
 
     /// The position (Eq. 90) of axis `a` at a knot state.
@@ -334,9 +434,9 @@ impl Replanner {
         let mut best = (f64::INFINITY, self.progress_s);
         for i in 0..=steps {
             let s = (self.progress_s + i as f64 * PROGRESS_STEP_S).min(end);
-            let p = self.route.sample(s);
-            let d = (p.x - here[0]).hypot(p.y - here[1]);
-            if d < best.0 && self.seen(here, [p.x, p.y]) {
+            let p = self.route.at(s);
+            let d = (p[0] - here[0]).hypot(p[1] - here[1]);
+            if d < best.0 && self.seen(here, p) {
                 best = (d, s);
             }
         }
@@ -358,10 +458,7 @@ impl Replanner {
                     let z = &sol.knots[(k + age + 1).min(self.segments)];
                     std::array::from_fn(|a| self.position(a, &z[a]))
                 }
-                None => {
-                    let s = self.route.sample(self.progress_s + k as f64 * self.step_s);
-                    [s.x, s.y]
-                }
+                None => self.route.at(self.progress_s + k as f64 * self.step_s),
             })
             .collect()
     }
@@ -554,8 +651,8 @@ impl Replanner {
         q[..slack].fill(0.0);
         q[slack..].fill(SLACK_WEIGHT);
         for k in 1..=n {
-            let target = self.route.sample(self.progress_s + k as f64 * h);
-            for (a, g) in [target.x, target.y].into_iter().enumerate() {
+            let target = self.route.at(self.progress_s + k as f64 * h);
+            for (a, g) in target.into_iter().enumerate() {
                 let (p, pdd) = (self.col(a, k, 0), self.col(a, k, 2));
                 q[p] = -2.0 * g;
                 q[pdd] = 2.0 * self.planes[a].c * g;
