@@ -5,7 +5,8 @@
 //! to the run with the same controller (Rust, or Python through `ballbot.run(connect=...)`) on
 //! the supervisor's host; without `[controller] remote = true` a remote is a standby that
 //! `ballbot ps` lists and `ballbot swap --to` makes active; a link cut mid-run falls back and
-//! the remote rejoins and takes over again; a wrong run key is refused with a message on both
+//! the remote rejoins and takes over again; several remotes join one run, each its own standby,
+//! and `swap --to` makes each active in turn; a wrong run key is refused with a message on both
 //! sides and an event in the run's log.
 
 mod cosim_common;
@@ -198,14 +199,15 @@ fn active_stretches(log: &Log) -> Vec<u64> {
     actives
 }
 
-/// The pids of this host's `ballbot remote-proxy` processes listening at `locator`.
-fn proxies_at(locator: &str) -> Vec<u32> {
+/// The pids of this host's `ballbot remote-proxy` processes of run `run_id` (their gate's
+/// socket is named after the run).
+fn proxies_of(run_id: &str) -> Vec<u32> {
     let mut found = Vec::new();
     for entry in std::fs::read_dir("/proc").unwrap().flatten() {
         let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
         let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
         let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
-        if cmdline.contains("remote-proxy") && cmdline.contains(locator) {
+        if cmdline.contains("remote-proxy") && cmdline.contains(run_id) {
             found.push(pid);
         }
     }
@@ -396,7 +398,7 @@ impl ListeningRun {
         let done = finished(self.remote, Duration::from_secs(30));
         assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
         assert_eq!(self.host.processes().trim(), "", "nothing left on the controller's host");
-        assert_eq!(proxies_at(&self.at), Vec::<u32>::new(), "no proxy left on the run's host");
+        assert_eq!(proxies_of(&self.run_id), Vec::<u32>::new(), "no proxy left on the run's host");
         Log::read(&self.dir.join("run/run.mcap"))
     }
 }
@@ -470,4 +472,92 @@ fn with_remote_true_a_link_cut_restarts_the_proxy_and_the_remote_takes_over_agai
     assert_eq!(active_stretches(&log), vec![100, 101], "the remote, then its restarted proxy");
     let commanded = log.steps("/command").len() + fallbacks.len();
     assert_eq!(commanded, 10_000, "every step commanded by the remote or the fallback");
+}
+
+/// The samples of `topic` as bits, without the instance ids (`sender`, `active_controller`,
+/// the tick's `source`), which differ between an attached standby and a controller the
+/// supervisor started.
+fn physics_without_instances(log: &Log, topic: &str) -> Vec<Vec<(String, Vec<u64>)>> {
+    let instance = |name: &str| ["sender", "active_controller", "source"].contains(&name);
+    let bits = |m| bits(m).into_iter().filter(|(name, _)| !instance(name)).collect();
+    log.of(topic).iter().map(bits).collect()
+}
+
+/// The first step at which `instance` is the active one (`/tick`).
+fn first_active_step(log: &Log, instance: u64) -> u64 {
+    let tick =
+        log.of("/tick").into_iter().find(|t| t.u64("active_controller").ok() == Some(instance));
+    tick.and_then(|t| t.step().ok()).unwrap_or_else(|| panic!("{instance} was never active"))
+}
+
+#[test]
+fn two_remotes_join_one_run_as_standbys_and_each_commands_after_its_swap_to() {
+    let _turn = serial();
+    let run = ListeningRun::start("two", 6, 10.0, "1", false);
+    let script = "cli/tests/python/remote_pd_eso.py";
+    let python =
+        run.host.start(Path::new("/usr/bin/env"), &["python3", script, &run.at, &key(0x33)]);
+    let rust = remote_standby(&run.run_id, &[], Duration::from_secs(20));
+    let py = remote_standby(&run.run_id, &[rust.1], Duration::from_secs(20));
+    let (rust, py) = if rust.3.contains("Rust") { (rust, py) } else { (py, rust) };
+    assert!(rust.3.contains("lqr-example (Rust)") && !py.3.contains("Rust"), "{rust:?} {py:?}");
+    let rows = ps(&run.run_id);
+    let standbys =
+        rows.iter().filter(|r| r.3.starts_with("attached: remote: ") && r.2 == "standby");
+    assert_eq!(standbys.count(), 2, "ps lists both remotes: {rows:?}");
+    run.swap_to(rust.1);
+    std::thread::sleep(Duration::from_secs(1));
+    run.swap_to(py.1);
+    std::thread::sleep(Duration::from_millis(500));
+    // The Rust remote, a standby now, exits (killed): the active Python one does not notice.
+    let mut rust_remote = run.remote;
+    rust_remote.kill().unwrap();
+    rust_remote.wait().unwrap();
+    let ListeningRun { dir, host, run_id, live, .. } = run;
+    let (status, stderr) = live.finish(Duration::from_secs(60));
+    assert!(status.success(), "the run failed:\n{stderr}");
+    let done = finished(python, Duration::from_secs(30));
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+    assert_eq!(host.processes().trim(), "", "nothing left on the controllers' host");
+    assert_eq!(proxies_of(&run_id), Vec::<u32>::new(), "no proxy left on the run's host");
+    assert!(stderr.matches("remote controller ").count() >= 2, "{stderr}");
+
+    let log = Log::read(&dir.join("run/run.mcap"));
+    assert_eq!(log.of("/truth").len(), 10_001, "the whole run");
+    assert!(log.events_of(bus::samples::EventKind::Fallback).is_empty(), "no step fell back");
+    assert_eq!(active_stretches(&log), vec![100, rust.1, py.1], "local, Rust, Python");
+    // The same run on one host, the two controllers swapped in by the scenario at the same
+    // steps: the physical channels are the same bits, so each remote commanded what its law
+    // computes.
+    let (to_rust, to_py) = (first_active_step(&log, rust.1), first_active_step(&log, py.1));
+    let exe = rust_example();
+    let local = scenario_variant(&dir, "local.toml", "rest_to_rest", |t| {
+        t.insert("duration_s".into(), 10.0.into());
+        let swap = |step: u64, exec: &[&str]| {
+            let mut event = toml::Table::new();
+            event.insert("at".into(), (step as f64 * 1e-3).into());
+            let exec = exec.iter().map(|a| toml::Value::from(*a)).collect();
+            event.insert("exec".into(), toml::Value::Array(exec));
+            toml::Value::Table(event)
+        };
+        let events = [
+            swap(to_rust, &[exe.to_str().unwrap()]),
+            swap(to_py, &["python3", "examples/python/pd_eso.py"]),
+        ];
+        t.insert("events".into(), toml::Value::Array(events.to_vec()));
+    });
+    run_scenario(&local, &dir.join("local"), &[]).assert_ok("the local run with the swaps");
+    let reference = Log::read(&dir.join("local/run.mcap"));
+    assert_eq!(active_stretches(&reference).len(), 3, "the scenario's controller and two swaps");
+    for topic in PHYSICAL {
+        let (a, b) =
+            (physics_without_instances(&log, topic), physics_without_instances(&reference, topic));
+        assert_eq!(a.len(), b.len(), "{topic}: sample count");
+        let differs = a.iter().zip(&b).position(|(x, y)| x != y);
+
+        assert_eq!(
+            differs, None,
+            "{topic} differs from the local run (swaps at {to_rust}, {to_py})"
+        );
+    }
 }

@@ -1,6 +1,7 @@
 //! `ballbot run <scenario.toml>`: one run, as separate processes (default) or in one process,
 //! recorded to MCAP, shown in Rerun, summarised on the terminal and in `summary.json`.
 
+use super::remote::Gate;
 use anyhow::{Context, Result};
 use bus::Sample as BusSample;
 use recording::{ChunkCompression, Recorder, RecorderConfig, RecorderStats};
@@ -244,39 +245,47 @@ pub fn viewable_recorder(path: &Path, config: RecorderConfig, scene: &Scene) -> 
     Ok(recorder)
 }
 
-/// Prints the run key of `ballbot run --listen <locator>` and hands it to the processes the run
-/// starts; with `[controller] remote = true` makes the run's first controller the remote one
-/// that joins at `locator` (its proxy, `ballbot remote-proxy`).
-fn listen_for_remote(scenario: &mut Scenario, locator: &str) -> Result<()> {
+/// Opens the gate of `ballbot run --listen <locator>` for run `run` and prints its run key;
+/// with `[controller] remote = true` makes the run's first controller the proxy of the first
+/// remote that joins (`ballbot remote-proxy --gate <socket>`).
+fn listen_for_remote(scenario: &mut Scenario, locator: &str, run: &bus::RunId) -> Result<Gate> {
     let key = super::remote::run_key()?;
-    // SAFETY: `ballbot run` has started no thread yet (the scenario is loaded, nothing else),
-    // so nothing reads the environment while it changes; the processes it starts inherit it.
-    unsafe { std::env::set_var(link::KEY_ENV, key.hex()) };
+    let hex = key.hex();
+    let gate = Gate::open(locator, key, run, scenario.controller.remote)?;
     if scenario.controller.remote {
         let me = std::env::current_exe().context("finding the ballbot executable")?;
-        let proxy =
-            [me.display().to_string(), "remote-proxy".into(), "--listen".into(), locator.into()];
+        let socket = gate.socket().display().to_string();
+        let proxy = [me.display().to_string(), "remote-proxy".into(), "--gate".into(), socket];
         scenario.controller.exec = Some(proxy.to_vec());
         scenario.controller.fmu = None;
-        println!("listening for the remote controller at {locator}; run key {}", key.hex());
+        println!("listening for the remote controller at {locator}; run key {hex}");
     } else {
-        println!("listening for remote standby controllers at {locator}; run key {}", key.hex());
+        println!("listening for remote standby controllers at {locator}; run key {hex}");
     }
-    Ok(())
+    Ok(gate)
 }
 
 /// Runs `ballbot run`.
 pub fn run(args: &RunArgs) -> Result<Summary> {
     let mut scenario = load_scenario(&args.scenario, args.duration, args.controller.as_deref())?;
-    match &args.listen {
-        Some(locator) => listen_for_remote(&mut scenario, locator)?,
-        None if scenario.controller.remote => anyhow::bail!(
+    // A run that listens for remotes needs its id before it starts (its gate and proxies).
+    let run_id = match (&args.run_id, &args.listen) {
+        (Some(id), _) => Some(id.clone()),
+        (None, Some(_)) => Some(bus::RunId::generate().to_string()),
+        (None, None) => None,
+    };
+    // Held until the run is over: dropped, it ends the remotes' proxies and tells the remotes.
+    let _gate = match (&args.listen, &run_id) {
+        (Some(locator), Some(id)) => {
+            Some(listen_for_remote(&mut scenario, locator, &bus::RunId::new(id)?)?)
+        }
+        _ if scenario.controller.remote => anyhow::bail!(
             "{}: [controller] remote = true needs `ballbot run --listen tcp/ADDR:PORT`, where \
              the remote controller joins",
             args.scenario.display()
         ),
-        None => {}
-    }
+        _ => None,
+    };
     if args.in_process
         && let Some(command) = scenario.external_controller()
     {
@@ -314,25 +323,8 @@ pub fn run(args: &RunArgs) -> Result<Summary> {
         bus::termination_requested();
         run_in_process_with(&scenario, source, &mut sinks).map_err(anyhow::Error::from)
     } else {
-        // Without `remote = true`, remotes join as standbys, through proxies attached to the run.
-        let standby = args.listen.as_ref().filter(|_| !scenario.controller.remote);
-        let run_id = match (&args.run_id, standby) {
-            (Some(id), _) => Some(id.clone()),
-            (None, Some(_)) => Some(bus::RunId::generate().to_string()),
-            (None, None) => None,
-        };
-        let proxies = match (standby, &run_id) {
-            (Some(locator), Some(id)) => {
-                Some(super::remote::StandbyProxies::start(locator, &bus::RunId::new(id)?)?)
-            }
-            _ => None,
-        };
         let options = CoSimOptions { realtime: args.realtime, run_id };
-        let result = run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options);
-        if let Some(proxies) = proxies {
-            proxies.stop();
-        }
-        result
+        run_multi_process(&args.scenario, &scenario, source, &mut sinks, &options)
     };
     let summary = match result {
         Ok(summary) => before_run.added_to(summary),

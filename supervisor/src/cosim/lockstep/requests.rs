@@ -23,8 +23,10 @@ impl<S: SampleSink> Supervisor<'_, S> {
     /// control requests.
     pub(super) fn drain_events(&mut self) -> Result<()> {
         let (mut events, me) = (Vec::new(), std::process::id());
+        // The supervisor's own events are recorded as it emits them; another node of its
+        // process (the remote controllers' gate of `ballbot run --listen`) is heard.
         self.ports.events.drain_from(|e, origin| {
-            if origin != me {
+            if origin != me || e.header.sender != InstanceId::SUPERVISOR {
                 events.push((e, origin));
             }
         })?;
