@@ -561,3 +561,42 @@ fn two_remotes_join_one_run_as_standbys_and_each_commands_after_its_swap_to() {
         );
     }
 }
+
+#[test]
+fn with_remote_true_a_remote_that_never_rejoins_leaves_the_run_to_the_policy_to_its_end() {
+    let _turn = serial();
+    let mut run = ListeningRun::start("gone", 7, 8.0, "1", true);
+    let remote = format!("remote: lqr-example (Rust) via {}", run.at);
+    let end = Instant::now() + Duration::from_secs(20);
+    while !ps(&run.run_id).iter().any(|r| r.1 == 100 && r.2 == "active" && r.3 == remote) {
+        assert!(Instant::now() < end, "the remote never active: {:?}", ps(&run.run_id));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    // The link is cut, and the remote dies meanwhile: nothing will rejoin.
+    ip(&["link", "set", &run.host.veth, "down"]);
+    run.remote.kill().unwrap();
+    run.remote.wait().unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    ip(&["link", "set", &run.host.veth, "up"]);
+    let (status, stderr) = run.live.finish(Duration::from_secs(90));
+    assert!(status.success(), "the run failed:\n{stderr}");
+    assert!(stderr.contains("the steps go on under the timing policy"), "{stderr}");
+    let summary = std::fs::read_to_string(run.dir.join("run/summary.json")).expect("a summary");
+    assert!(summary.contains("\"faults\""), "{summary}");
+    assert_eq!(run.host.processes().trim(), "", "nothing left on the controller's host");
+    assert_eq!(proxies_of(&run.run_id), Vec::<u32>::new(), "no proxy left on the run's host");
+
+    let log = Log::read(&run.dir.join("run/run.mcap"));
+    assert_eq!(log.of("/truth").len(), 8_001, "the whole run, to its end time");
+    let fallbacks = log.events_of(bus::samples::EventKind::Fallback);
+    let commanded = log.steps("/command").len() + fallbacks.len();
+    assert_eq!(commanded, 8_000, "every step commanded by the remote or the fallback");
+    // The restarted proxy never joined: from the cut on, the fallback commanded every step.
+    let last_command = *log.steps("/command").last().unwrap();
+    assert!(fallbacks.len() as u64 >= 8_000 - last_command - 1, "{} fallbacks", fallbacks.len());
+    assert!(last_command < 4_000, "the remote commanded until the cut only: {last_command}");
+    let infos = log.events_of(bus::samples::EventKind::Info);
+    let told = infos.iter().find(|e| e.3.contains("the steps go on under the timing policy"));
+    assert!(told.is_some_and(|e| e.2 == 101), "the event names the restarted proxy: {infos:?}");
+}

@@ -52,6 +52,18 @@ impl<S: SampleSink> Supervisor<'_, S> {
             .chain(std::iter::once(self.controllers.active()))
             .chain(self.controllers.due_by(step))
             .filter(|id| self.procs.is_running(*id) && !self.procs.is_ready(*id))
+            .filter(|id| !self.given_up_on(*id))
+    }
+
+    /// Whether the steps go on without `id`, a restarted active controller not ready within
+    /// the start-up deadline that has still not joined.
+    pub(super) fn given_up_on(&self, id: InstanceId) -> bool {
+        self.unawaited == Some(id) && !self.procs.is_ready(id)
+    }
+
+    /// Whether the steps go on without a controller (see [`Self::given_up_on`]).
+    pub(super) fn without_controller(&self) -> bool {
+        self.unawaited.is_some_and(|id| self.given_up_on(id))
     }
 
     /// Waits (simulated time standing still) until [`Self::unready`] is empty, restarting what
@@ -78,6 +90,22 @@ impl<S: SampleSink> Supervisor<'_, S> {
             let late = self
                 .unready(step)
                 .find(|id| self.procs.age(*id).is_some_and(|a| a > self.startup_deadline));
+            let restarted =
+                |id| self.controllers.pending(id).is_some_and(|p| matches!(p.why, Why::Restart));
+            if let Some(late) = late
+                && self.running
+                && restarted(late)
+            {
+                self.unawaited = Some(late);
+                let text = format!(
+                    "controller {late} not ready within {:?} (timing.startup_deadline_ms): the \
+                     steps go on under the timing policy until it joins",
+                    self.startup_deadline
+                );
+                self.emit(self.current, EventKind::Info, late, &text)?;
+                eprintln!("warning: {text}");
+                continue;
+            }
             if let Some(late) = late {
                 let role = self.procs.role_of(late).map_or("?", Role::name);
                 bail!(

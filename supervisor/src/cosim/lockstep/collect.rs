@@ -83,8 +83,11 @@ impl<S: SampleSink> Supervisor<'_, S> {
             if slots.complete() {
                 return Ok(());
             }
+            // Nothing to wait for from a process that has ended, or from a controller the
+            // steps go on without (the policy commands the step at once).
             if let Some(culprit) = slots.culprit()
-                && self.has_ended(culprit)
+                && (self.has_ended(culprit)
+                    || (culprit == Role::Controller && self.without_controller()))
             {
                 return Ok(());
             }

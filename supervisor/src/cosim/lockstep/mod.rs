@@ -158,6 +158,10 @@ pub struct Supervisor<'a, S: SampleSink> {
     silent: PerRole<u32>,
     /// The lockstep has started (a process that ends before is a start-up error).
     running: bool,
+    /// A restarted active controller that was not ready within the start-up deadline mid-run
+    /// (a remote that does not rejoin its proxy): until it joins, the steps go on under the
+    /// timing policy without waiting for it, and its silence is not taken for a hang.
+    unawaited: Option<InstanceId>,
     /// The step being collected and decided.
     current: u64,
     run_start: Instant,
@@ -223,6 +227,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             echo: FaultEcho::default(),
             silent: PerRole::default(),
             running: false,
+            unawaited: None,
             current: 0,
             run_start: now,
             pacing_origin: now,

@@ -27,7 +27,8 @@ impl<S: SampleSink> Supervisor<'_, S> {
         let culprit = slots.culprit();
         for role in CHAIN[1..].iter().copied() {
             let id = self.instance_of(role);
-            let blamed = culprit == Some(role) && self.procs.is_running(id);
+            let blamed =
+                culprit == Some(role) && self.procs.is_running(id) && !self.given_up_on(id);
             let (silent, hung) = after_deadline(self.silent[role], blamed && !slots.heard[role]);
             self.silent[role] = if hung { 0 } else { silent };
             if hung && let Some(exit) = self.procs.end_hung(id, REPORT_GRACE) {
