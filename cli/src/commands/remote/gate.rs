@@ -157,13 +157,7 @@ fn keep(shared: &Arc<Shared>, key: RunKey, proxies: UnixListener) {
 /// Once the run's supervisor is live: listens at the locator and admits remotes until the run
 /// is over; the listener, kept open until every remote has been told.
 fn listen(shared: &Shared, key: RunKey) -> Result<Option<Listener>> {
-    while !shared.stopped() && bus::supervisor_of(&shared.run).is_err() {
-        std::thread::sleep(LOOK_EVERY);
-    }
-    if shared.stopped() {
-        return Ok(None);
-    }
-    let log = RunLog::open(&shared.run)?;
+    let Some(log) = run_log(shared)? else { return Ok(None) };
     let listener = Listener::open(&shared.locator, key, shared.run.as_str(), PROTOCOL_VERSION)?;
     eprintln!("ballbot: run {} waits for a remote controller at {}", shared.run, shared.locator);
     while !shared.stopped() {
@@ -175,6 +169,21 @@ fn listen(shared: &Shared, key: RunKey) -> Result<Option<Listener>> {
         shared.lock().children.retain_mut(|child| matches!(child.try_wait(), Ok(None)));
     }
     Ok(Some(listener))
+}
+
+/// The run's log, as soon as its supervisor has set the run up (its node is listed a little
+/// before its doorbell page exists); `None` if the run is over first.
+fn run_log(shared: &Shared) -> Result<Option<RunLog>> {
+    loop {
+        let opened = bus::supervisor_of(&shared.run)
+            .map_err(anyhow::Error::from)
+            .and_then(|_| RunLog::open(&shared.run));
+        match opened {
+            Ok(log) => return Ok(Some(log)),
+            Err(e) if shared.stopped() => return Err(e),
+            Err(_) => std::thread::sleep(LOOK_EVERY),
+        }
+    }
 }
 
 /// Serves each proxy that connects, on a thread of its own, until the run is over; each
