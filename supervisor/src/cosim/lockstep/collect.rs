@@ -95,7 +95,9 @@ impl<S: SampleSink> Supervisor<'_, S> {
             if now >= deadline {
                 return Ok(());
             }
-            match w.wait(wait_slice(deadline - now, self.options.realtime.is_some()))? {
+            // Commands wake it under `--realtime`: without a controller nothing would.
+            let woken = self.options.realtime.is_some() && !self.without_controller();
+            match w.wait(wait_slice(deadline - now, woken))? {
                 Wake::Terminate => bail!("{TERMINATED} at step {}", slots.step),
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
