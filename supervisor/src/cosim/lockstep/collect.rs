@@ -83,8 +83,11 @@ impl<S: SampleSink> Supervisor<'_, S> {
             if slots.complete() {
                 return Ok(());
             }
+            // Nothing to wait for from a process that has ended, or from a controller the
+            // steps go on without (the policy commands the step at once).
             if let Some(culprit) = slots.culprit()
-                && self.has_ended(culprit)
+                && (self.has_ended(culprit)
+                    || (culprit == Role::Controller && self.without_controller()))
             {
                 return Ok(());
             }
@@ -92,7 +95,9 @@ impl<S: SampleSink> Supervisor<'_, S> {
             if now >= deadline {
                 return Ok(());
             }
-            match w.wait(wait_slice(deadline - now, self.options.realtime.is_some()))? {
+            // Commands wake it under `--realtime`: without a controller nothing would.
+            let woken = self.options.realtime.is_some() && !self.without_controller();
+            match w.wait(wait_slice(deadline - now, woken))? {
                 Wake::Terminate => bail!("{TERMINATED} at step {}", slots.step),
                 Wake::Timeout => self.poll_exits(),
                 Wake::Notified => {}
