@@ -155,6 +155,8 @@ pub struct Supervisor<'a, S: SampleSink> {
     /// The first replanning cycle whose timing is not logged yet (a restarted planner runs
     /// the earlier ones again).
     next_planner_cycle: u64,
+    /// The run replans (`[planner] replan`): only then does the planner publish timings.
+    replans: bool,
     /// The newest step whose [`Go`] is out since the last decided one.
     go_out: Option<u64>,
     /// Whether the command of the step being collected passed the gate (the plant then runs
@@ -237,6 +239,7 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
             early_events: Vec::new(),
             early_planner_timings: Vec::new(),
             next_planner_cycle: 0,
+            replans: scenario.planner.as_ref().is_some_and(|p| p.replan),
             go_out: None,
             command_taken: false,
             plant_resumes: 0,
@@ -425,8 +428,12 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
     }
 
     /// Logs the planner's replanning timings of the steps up to `k` (the planner runs ahead,
-    /// so those of later cycles wait for their step).
+    /// so those of later cycles wait for their step); nothing to look at in a run that does
+    /// not replan.
     fn record_planner_timings(&mut self, k: u64) -> Result<()> {
+        if !self.replans {
+            return Ok(());
+        }
         let (early, next) = (&mut self.early_planner_timings, &mut self.next_planner_cycle);
         self.ports.planner_timings.drain(|t| early.push(t))?;
         for timing in early.extract_if(.., |t| t.header.step <= k) {
