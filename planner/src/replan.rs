@@ -235,11 +235,8 @@ impl Replanner {
         let state = [[start.x, 0.0, 0.0, 0.0], [start.y, 0.0, 0.0, 0.0]];
         let free = config.free_bounds();
         let rebuild = RebuildSpace {
-            polygons: config.polygons().unwrap_or_default(),
-            clearance: config.obstacle_clearance(),
             bounds: free,
-            map: config.map,
-            rrt: config.rrt.clone(),
+            rrt: config.rrt,
             goal: config.goal,
             speed: config.v_max,
         };
@@ -400,7 +397,8 @@ impl Replanner {
         }
         self.rebuilt_at = Some(cycle);
         self.counts.rebuilds += 1;
-        match self.rebuild.rebuild(self.current(), t, &self.movers) {
+        let people = self.movers.iter().map(|m| (m.at(t, &self.map).centre, m.radius));
+        match self.rebuild.rebuild(&self.polygons, self.clearance, people, self.current()) {
             Some(path) => {
                 self.route = Route::Rebuilt(path);
                 self.progress_s = 0.0;

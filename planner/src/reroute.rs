@@ -14,7 +14,6 @@
 
 use crate::config::{MapBounds, RrtConfig};
 use crate::geometry::{ConvexPolygon, Point, distance};
-use crate::movers::MoverSpec;
 use crate::rrt::{Workspace, rrt_star, shortcut};
 use crate::trajectory::Trajectory;
 
@@ -92,18 +91,12 @@ impl TimedPath {
     }
 }
 
-/// What a rebuild plans in: the furniture, the robot's clearance from it, the map and the
-/// search's settings.
+/// The settings of a rebuild: where the robot may go, the search, the goal and the speed (the
+/// furniture and the clearance are the replanner's own, [`RebuildSpace::rebuild`]'s arguments).
 #[derive(Clone, Debug)]
 pub struct RebuildSpace {
-    /// The furniture (not inflated).
-    pub polygons: Vec<ConvexPolygon>,
-    /// The centre's distance from every obstacle: footprint and tracking tube \[m\].
-    pub clearance: f64,
     /// Where the robot's centre may be (the map minus the footprint radius).
     pub bounds: MapBounds,
-    /// The map the movers bounce in.
-    pub map: MapBounds,
     /// RRT*'s seed and budget.
     pub rrt: RrtConfig,
     /// The goal.
@@ -113,21 +106,26 @@ pub struct RebuildSpace {
 }
 
 impl RebuildSpace {
-    /// The route from `from` to the goal at simulated time `t` around the furniture and
-    /// `movers` where they stand then; `None` when RRT* finds none within its budget. A
-    /// mover closer to `from` than the clearance is taken as a disc that just reaches the
-    /// clearance (the local program is keeping the robot off it): the route leads away.
-    pub fn rebuild(&self, from: Point, t: f64, movers: &[MoverSpec]) -> Option<TimedPath> {
-        let mut polygons = self.polygons.clone();
-        for m in movers {
-            let centre = m.at(t, &self.map).centre;
-            let room = distance(centre, from) - self.clearance - 1e-3;
-            let radius = m.radius.min(room);
+    /// The route from `from` to the goal keeping `clearance` \[m\] from the `furniture` and
+    /// from the `people` (discs: centre, radius) where they stand; `None` when RRT* finds
+    /// none within its budget. A person closer to `from` than the clearance is taken as a
+    /// disc that just reaches the clearance (the local program is keeping the robot off
+    /// them): the route leads away.
+    pub fn rebuild(
+        &self,
+        furniture: &[ConvexPolygon],
+        clearance: f64,
+        people: impl Iterator<Item = (Point, f64)>,
+        from: Point,
+    ) -> Option<TimedPath> {
+        let mut polygons = furniture.to_vec();
+        for (centre, radius) in people {
+            let radius = radius.min(distance(centre, from) - clearance - 1e-3);
             if radius > 1e-3 {
                 polygons.extend(disc_polygon(centre, radius));
             }
         }
-        let ws = Workspace { polygons: &polygons, radius: self.clearance, bounds: self.bounds };
+        let ws = Workspace { polygons: &polygons, radius: clearance, bounds: self.bounds };
         let found = rrt_star(from, self.goal, &ws, &self.rrt).ok()?;
         Some(TimedPath::new(shortcut(&found.path, &ws), self.speed))
     }
@@ -149,7 +147,6 @@ fn disc_polygon(centre: Point, radius: f64) -> Option<ConvexPolygon> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::movers::Motion;
 
     #[test]
     fn a_timed_path_is_walked_at_its_speed_and_held_at_its_ends() {
@@ -163,18 +160,14 @@ mod tests {
 
     #[test]
     fn a_rebuilt_route_goes_round_a_person_standing_in_the_way() {
-        let map = MapBounds { x_min: -1.0, x_max: 7.0, y_min: -3.0, y_max: 3.0 };
         let space = RebuildSpace {
-            polygons: Vec::new(),
-            clearance: 0.26,
             bounds: MapBounds { x_min: -0.8, x_max: 6.8, y_min: -2.8, y_max: 2.8 },
-            map,
             rrt: RrtConfig { seed: 7, max_iterations: 3000, ..RrtConfig::default() },
             goal: [6.0, 0.0],
             speed: 0.3,
         };
-        let standing = MoverSpec { radius: 0.25, motion: Motion::Waypoints(vec![[0.0, 3.0, 0.0]]) };
-        let route = space.rebuild([0.0, 0.0], 5.0, &[standing]).expect("a way round");
+        let standing = std::iter::once(([3.0, 0.0], 0.25));
+        let route = space.rebuild(&[], 0.26, standing, [0.0, 0.0]).expect("a way round");
         let steps = (route.duration() / 0.01) as usize;
         let nearest = (0..=steps)
             .map(|i| distance(route.at(i as f64 * 0.01), [3.0, 0.0]))
