@@ -52,8 +52,9 @@ fn the_planners_reference_keeps_its_own_obstacle_barrier() {
     }
     println!("the reference's flat output keeps h >= {least:.4} m over {rows} rows");
     assert!(rows > scenario.steps() as usize, "every step has obstacles near");
-    // The tube (0.06 m) less l_F times the reference's tilt (<= 0.06 rad in planning).
-    assert!(least >= 0.06 - 0.546 * 0.06 - 1e-6, "h = {least}");
+    // The tube (0.06 m) less l_F times the reference's tilt (<= 0.06 rad in planning) and the
+    // rows' allowance for the ball's lead.
+    assert!(least >= 0.06 - 0.546 * 0.06 - sim::obstacles::BALL_LEAD - 1e-6, "h = {least}");
 }
 
 /// Scenario 3 with `law` and `filter`, pushed for 0.1 s with `force` \[N\] towards the nearest
@@ -86,7 +87,9 @@ fn a_10_n_push_towards_the_nearest_obstacle_keeps_the_footprint_clear_with_the_b
     let clearance = |filter| pushed(Law::HsmcEso, filter, 10.0).summary.min_clearance_m.unwrap();
     let (without, with) = (clearance(SafetyMode::Tilt), clearance(SafetyMode::TiltObstacles));
     assert!(with >= 0.0, "the barrier keeps the footprint clear: {with} m");
-    assert!(with > without + 0.01, "and keeps more than without it: {with} against {without} m");
+    // Without the barrier the ball touches (-0.00001 m); with it 7.9 mm stay (16 mm before the
+    // rows' allowance for the ball's lead, `sim::obstacles::BALL_LEAD`, moved them out).
+    assert!(with > without + 0.005, "and keeps more than without it: {with} against {without} m");
 }
 
 /// A 40 N push for 0.1 s leaves the robot at about 1 m/s towards the obstacle, 0.02 m away at

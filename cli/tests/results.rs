@@ -44,7 +44,7 @@ fn the_published_results_are_what_the_code_produces() {
         figures[name].as_str().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{name}"))
     };
     assert!(metres("push10_with") >= 0.0, "10 N: the footprint stays clear");
-    assert!(metres("push10_with") > metres("push10_without") + 0.01, "10 N: the barrier helps");
+    assert!(metres("push10_with") > metres("push10_without") + 0.005, "10 N: the barrier helps");
     assert!(metres("braking_distance") > metres("push40_gap"), "40 N cannot be braked in time");
     assert!(metres("push40_with") < 0.0 && count("push40_relaxed") > 0, "40 N: it gives, flagged");
     // The movers (README, "People walking through the room"): the barrier keeps the robot off
@@ -52,9 +52,9 @@ fn the_published_results_are_what_the_code_produces() {
     assert!(metres("movers_tilt_people") < 0.0, "without the barrier the robot walks into them");
     assert!(metres("movers_guarded") >= 0.0 && metres("movers_replan") >= 0.0, "kept clear");
     // The movers sweeps (README, "The movers sweeps"; their first seeds re-run bit for bit by
-    // the check above): no run of either has a QP fallback step, and replanning leaves every
-    // law fewer runs that collide with a mover and a larger least clearance than the static
-    // plan. (Not yet: `min_clearance_m >= 0` in every replanned run, 95 % arriving.)
+    // the check above): no run of either has a QP fallback step; replanned, every run of every
+    // law keeps `min_clearance_m >= 0` and at least 95 % reach the goal, and the static plan
+    // collides in some runs and keeps less clearance.
     let seeds = count("sweep_movers_seeds");
     assert_eq!((seeds, figures["sweep_movers"].as_str()), (50, Some("1-3")));
     for law in ["hsmc", "pd", "lqr"] {
@@ -63,7 +63,8 @@ fn the_published_results_are_what_the_code_produces() {
         assert_eq!(replanned("clear") + replanned("touch"), seeds, "{law}");
         assert_eq!(fixed("clear") + fixed("touch"), seeds, "{law}");
         assert_eq!((replanned("fallback_runs"), fixed("fallback_runs")), (0, 0), "{law}");
-        assert!(replanned("touch") < fixed("touch"), "{law}: replanning collides less");
+        assert_eq!(replanned("touch"), 0, "{law}: every replanned run keeps clear");
+        assert!(20 * replanned("arrived") >= 19 * seeds, "{law}: 95 % of the runs arrive");
         assert!(fixed("touch") > 0, "{law}: the static plan collides with a mover in some run");
         let least = |v: &str| metres(&format!("sweep_{v}_{law}_least"));
         assert!(least("replan") > least("static"), "{law}: replanning keeps more clearance");

@@ -7,7 +7,7 @@ use crate::ControlError;
 use crate::config::{ControllerConfig, EcbfConfig, SafetyConfig, SafetyMode};
 use crate::ecbf::obstacle::ObstacleBarrier;
 use crate::ecbf::{BarrierRow, Ecbf};
-use crate::io::{Estimate, HalfPlane, OBSTACLE_ROWS, Reference, flags};
+use crate::io::{Disc, Estimate, HalfPlane, OBSTACLE_ROWS, Reference, flags};
 use crate::qp::{FilterOutcome, SafetyFilter};
 use crate::torque::TorqueMap;
 use model::Params;
@@ -110,7 +110,8 @@ impl TiltFilter {
     }
 
     /// [`TiltFilter::filter_command`] against the obstacles of `reference` at the estimate
-    /// `est`: a mover's half-plane taken again at the estimate's flat output
+    /// `est`: a mover's row on the distance to its disc (`crate::ecbf::obstacle`), its
+    /// margin that of the half-plane taken again at the estimate's flat output
     /// ([`Reference::obstacles_at`]), the rest as they came.
     pub fn filter_reference_command(
         &mut self,
@@ -122,18 +123,29 @@ impl TiltFilter {
             Some(barrier) => reference.obstacles_at(barrier.flat_output(est)),
             None => (reference.obstacles, reference.obstacles().len()),
         };
-        self.filter_command(est, &obstacles[..count], tau_v)
+        self.filter_rows(est, &obstacles[..count], &reference.discs[..count], tau_v)
     }
 
     /// The run's `[safety]` filter applied to a controller's command `tau_v` at the estimate
-    /// the command was computed from and the obstacle half-planes of its reference.
+    /// the command was computed from and the (static) obstacle half-planes of its reference.
     pub fn filter_command(
         &mut self,
         est: &Estimate,
         obstacles: &[HalfPlane],
         tau_v: &[f64; 3],
     ) -> SafeCommand {
-        let projected = self.project_with(est, obstacles, tau_v);
+        self.filter_rows(est, obstacles, &[], tau_v)
+    }
+
+    /// [`TiltFilter::filter_command`] with the movers' discs `discs` beside their rows.
+    fn filter_rows(
+        &mut self,
+        est: &Estimate,
+        obstacles: &[HalfPlane],
+        discs: &[Option<Disc>],
+        tau_v: &[f64; 3],
+    ) -> SafeCommand {
+        let projected = self.project_with(est, obstacles, discs, tau_v);
         let mut bits = projected.flags & (flags::QP_FALLBACK | flags::OBSTACLE_RELAXED);
         if projected.flags & flags::QP_ACTIVE != 0 {
             bits |= flags::SAFETY_FILTERED;
@@ -176,22 +188,24 @@ impl TiltFilter {
     /// The safe command closest to `nominal` at the estimate `est` (the tilt rows only: a
     /// law's own filter).
     pub fn project(&mut self, est: &Estimate, nominal: &[f64; 3]) -> Projected {
-        self.project_with(est, &[], nominal)
+        self.project_with(est, &[], &[], nominal)
     }
 
     /// The safe command closest to `nominal` at the estimate `est` with the obstacle rows of
-    /// `obstacles` (ignored without the obstacle barrier).
+    /// `obstacles` and the movers' discs `discs` beside them (ignored without the obstacle
+    /// barrier).
     fn project_with(
         &mut self,
         est: &Estimate,
         obstacles: &[HalfPlane],
+        discs: &[Option<Disc>],
         nominal: &[f64; 3],
     ) -> Projected {
         let tilt_rows = self.ecbf.row_count();
         let (tilt, obstacle) = self.rows.split_at_mut(tilt_rows);
         self.ecbf.rows(est, nominal, tilt);
         if let Some(barrier) = &self.obstacles {
-            barrier.rows(est, obstacles, obstacle);
+            barrier.rows(est, obstacles, discs, obstacle);
         }
         let filtered = self.qp.filter(nominal, &self.rows);
         let mut bits = 0;

@@ -234,12 +234,8 @@ impl Replanner {
         // The flat state at rest at the start: p = pos, derivatives zero.
         let state = [[start.x, 0.0, 0.0, 0.0], [start.y, 0.0, 0.0, 0.0]];
         let free = config.free_bounds();
-        let rebuild = RebuildSpace {
-            bounds: free,
-            rrt: config.rrt,
-            goal: config.goal,
-            speed: config.v_max,
-        };
+        let rebuild =
+            RebuildSpace { bounds: free, rrt: config.rrt, goal: config.goal, speed: config.v_max };
         let mut replanner = Self {
             planes,
             route: Route::Plan(route.clone()),

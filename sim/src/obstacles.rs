@@ -14,7 +14,11 @@
 //! separating half-plane with `n = (c - p) / |c - p|` through the disc's nearest point
 //! `b = c - R n`: `n . z <= n . c - R - r`. Its offset moves at `d' = n . v` (the normal held
 //! over the step), the rate term of the barrier's `h'` (`controller::ecbf::obstacle`), so the
-//! row brakes for a mover coming at the robot before the offset has reached it.
+//! row brakes for a mover coming at the robot before the offset has reached it; the filter
+//! takes a mover's row on the distance to its disc instead (`controller::ecbf::obstacle`).
+//!
+//! Every row keeps the flat output [`BALL_LEAD`] further off than the footprint: the barrier
+//! holds `p_F`, and the ball runs ahead of it by `l_F theta`.
 
 use controller::io::{Disc, HalfPlane, OBSTACLE_ROWS};
 use model::Params;
@@ -23,6 +27,20 @@ use model::planar::Plane;
 use planner::config::MapBounds;
 use planner::geometry::{ConvexPolygon, distance};
 use planner::movers::MoverSpec;
+
+/// How much further than the footprint every row keeps the flat output from the obstacle
+/// \[m\]. The ball is at `p_F - l_F theta`: while the body leans back to brake, the ball runs
+/// ahead of the flat output the barrier holds, by 5.5 cm at the tilt bound of 0.1 rad
+/// (`l_F` = 0.546 m). With the rows moved out by `BALL_LEAD`, the footprint around the ball
+/// keeps clear for a lean of up to `BALL_LEAD / l_F` = 0.018 rad away from the obstacle. The
+/// planner's tube leaves the room: the reference's flat output keeps at least
+/// `tracking_margin - l_F theta_r` = 0.027 m of every untightened row
+/// (`cli/tests/obstacle_barrier.rs`), so it keeps the tightened rows too. Measured on the
+/// movers sweeps of scenario 3 (`ballbot results --sweeps`): without it, HSMC-ESO grazed the
+/// sofa by 6.5 mm on seed 24 (its flat output 2.4 cm off, the ball 3.1 cm ahead); with 1 cm
+/// every replanned run keeps clear. 2 cm cleared more there but let the 10 N push of
+/// `cli/tests/obstacle_barrier.rs` touch (-1.2 mm; 1 cm: 7.9 mm of clearance left).
+pub const BALL_LEAD: f64 = 0.01;
 
 /// The rows of [`NearestObstacles::at`]: half-planes, the movers' discs beside them, how many.
 pub type Rows = ([HalfPlane; OBSTACLE_ROWS], [Option<Disc>; OBSTACLE_ROWS], usize);
@@ -70,12 +88,15 @@ impl NearestObstacles {
             let d = distance(b, p);
             // The disc of radius 0 at b: its separating half-plane is the supporting line.
             let row = HalfPlane::separating(&Disc { centre: b, ..Disc::default() }, p);
-            (d, row.map(|r| HalfPlane { offset: r.offset - self.footprint, ..r }), None)
+            (d, row.map(|r| HalfPlane { offset: r.offset - self.footprint - BALL_LEAD, ..r }), None)
         });
         let movers = self.movers.iter().map(|m| {
             let s = m.at(t, &self.map);
-            let disc =
-                Disc { centre: s.centre, radius: m.radius + self.footprint, velocity: s.velocity };
+            let disc = Disc {
+                centre: s.centre,
+                radius: m.radius + self.footprint + BALL_LEAD,
+                velocity: s.velocity,
+            };
             (distance(s.centre, p) - m.radius, HalfPlane::separating(&disc, p), Some(disc))
         });
         let mut near: Vec<(f64, usize, HalfPlane, Option<Disc>)> = obstacles
@@ -116,10 +137,13 @@ mod tests {
         // The walker at (0, 1), 0.7 m off the disc: nearest, then the square 1.5 m away.
         let walker = rows[0];
         assert_eq!(walker.normal, [0.0, 1.0]);
-        assert!((walker.offset - (1.0 - 0.3 - 0.2)).abs() < 1e-12);
+        assert!((walker.offset - (1.0 - 0.3 - 0.2 - BALL_LEAD)).abs() < 1e-12);
         assert!((walker.speed + 0.5).abs() < 1e-12, "coming at the robot: d' = n . v < 0");
-        assert_eq!(discs[0], Some(Disc { centre: [0.0, 1.0], radius: 0.5, velocity: [0.0, -0.5] }));
-        assert_eq!((rows[1].normal, rows[1].offset, discs[1]), ([1.0, 0.0], 1.8, None));
+        assert_eq!(
+            discs[0],
+            Some(Disc { centre: [0.0, 1.0], radius: 0.5 + BALL_LEAD, velocity: [0.0, -0.5] })
+        );
+        assert_eq!((rows[1].normal, rows[1].offset, discs[1]), ([1.0, 0.0], 1.8 - BALL_LEAD, None));
     }
 
     #[test]
@@ -137,7 +161,10 @@ mod tests {
         let (rows, n) = reference.obstacles_at([0.0, 0.0]);
         assert_eq!(n, count);
         assert_eq!(rows[0].normal, [0.0, 1.0]);
-        assert!((rows[0].margin([0.0, 0.0]) - 0.5).abs() < 1e-12, "0.5 m of clearance left");
+        assert!(
+            (rows[0].margin([0.0, 0.0]) - (0.5 - BALL_LEAD)).abs() < 1e-12,
+            "0.5 m less the lead"
+        );
         assert_eq!(rows[1], obstacles[1], "a static row is kept as it came");
     }
 }

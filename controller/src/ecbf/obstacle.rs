@@ -33,6 +33,19 @@
 //! `a . tau_v >= c` of the safety filter's QP beside the tilt rows. Keeping the rows from a
 //! state where `h` and its first three `psi` stages are non-negative keeps `h >= 0`.
 //!
+//! **A mover's disc.** A person (`[[planner.movers]]`) is a disc of centre `c` moving at the
+//! constant velocity `v` and radius `R` (its own and the footprint). Its half-plane with the
+//! normal held fixed bounds the distance from below but gives no credit for moving past the
+//! disc: it is kept only by backing away along the normal, and a person walking at the robot
+//! at 0.5 m/s outwalks that. Its row is instead the same exponential CBF on the distance
+//! itself, `h = |r| - R` with `r = c + v t - p_F`, whose second derivative holds the
+//! centripetal term `|r'_perp|^2 / |r|` (moving sideways opens the distance). The derivatives
+//! come from the Taylor coefficients `r_k = r^(k) / k!` (`r_1 = v - p_F'`, `r_2 = -p_F''/2`,
+//! ..., `r_4` with the input): those of `s = r . r` are `s_k = sum_j r_j . r_(k-j)`, those of
+//! `sqrt(s)` follow from `q_0 = |r|`, `q_k = (s_k - sum_(j=1)^(k-1) q_j q_(k-j)) / (2 q_0)`,
+//! and `h^(k) = k! q_k`. The input enters through `s_4`'s term `2 r_0 . r_4` only, so the row's
+//! input coefficient is the half-plane's with `n = r_0 / |r_0|`.
+//!
 //! **What it keeps for the ball.** The ball is at `pos = p_F - l_F theta`, so with the tilt
 //! inside its bound `h >= 0` keeps the ball's clearance above `-l_F theta_max` (the ball runs
 //! ahead of `p_F` while the body leans back to brake). The planner's tube
@@ -47,7 +60,7 @@
 //! `ObstacleRelaxed` event.
 
 use super::BarrierRow;
-use crate::io::{Estimate, HalfPlane};
+use crate::io::{Disc, Estimate, HalfPlane};
 use crate::plane::{PLANES, PlaneIndex};
 use model::Params;
 use model::flat::FlatMaps;
@@ -133,29 +146,93 @@ impl ObstacleBarrier {
     }
 
     /// The rows `psi >= 0` of the half-planes `obstacles` at the estimate, written into
-    /// `out[..obstacles.len()]`; the rest of `out` gets rows that always hold.
-    pub fn rows(&self, est: &Estimate, obstacles: &[HalfPlane], out: &mut [BarrierRow]) {
+    /// `out[..obstacles.len()]`, a row with a mover's disc in `discs` (same index) taken on the
+    /// distance to the disc ([`ObstacleBarrier::disc_row`]); the rest of `out` gets rows that
+    /// always hold.
+    pub fn rows(
+        &self,
+        est: &Estimate,
+        obstacles: &[HalfPlane],
+        discs: &[Option<Disc>],
+        out: &mut [BarrierRow],
+    ) {
         let axes = self.axes(est);
-        let l = self.lambda;
         for (k, row) in out.iter_mut().enumerate() {
-            let Some(o) = obstacles.get(k) else {
-                *row = BarrierRow { a: [0.0; 3], c: -1.0 };
-                continue;
+            *row = match obstacles.get(k) {
+                None => BarrierRow { a: [0.0; 3], c: -1.0 },
+                Some(o) => discs
+                    .get(k)
+                    .copied()
+                    .flatten()
+                    .and_then(|d| self.disc_row(&axes, &d))
+                    .unwrap_or_else(|| self.plane_row(&axes, o)),
             };
-            let dot =
-                |f: fn(&FlatAxis) -> f64| o.normal[0] * f(&axes[0]) + o.normal[1] * f(&axes[1]);
-            let h = o.margin([axes[0].p, axes[1].p]);
-            let dh = o.speed - dot(|a| a.dp);
-            let ddh = -dot(|a| a.ddp);
-            let dddh = -dot(|a| a.dddp);
-            let mut a = [0.0; 3];
-            for (n, axis) in o.normal.iter().zip(&axes) {
-                a[axis.torque] = -n * axis.gain4;
-            }
-            let rest = 4.0 * l * dddh + 6.0 * l * l * ddh + 4.0 * l.powi(3) * dh + l.powi(4) * h;
-            *row = BarrierRow { a, c: dot(|a| a.drift4) - rest };
         }
     }
+
+    /// `psi >= 0` for the half-plane `o` (its normal fixed, its offset moving at `d'`).
+    fn plane_row(&self, axes: &[FlatAxis; 2], o: &HalfPlane) -> BarrierRow {
+        let dot = |f: fn(&FlatAxis) -> f64| o.normal[0] * f(&axes[0]) + o.normal[1] * f(&axes[1]);
+        let h = o.margin([axes[0].p, axes[1].p]);
+        let derivatives = [h, o.speed - dot(|a| a.dp), -dot(|a| a.ddp), -dot(|a| a.dddp)];
+        self.row(axes, o.normal, -dot(|a| a.drift4), derivatives)
+    }
+
+    /// `psi >= 0` for the distance `h = |c + v t - p_F| - R` to the disc `disc` (see the
+    /// module's doc); `None` at the disc's centre, where the distance has no derivative.
+    fn disc_row(&self, axes: &[FlatAxis; 2], disc: &Disc) -> Option<BarrierRow> {
+        let (normal, [h, dh, ddh, dddh, drift4]) = distance_derivatives(axes, disc)?;
+        Some(self.row(axes, normal, drift4, [h, dh, ddh, dddh]))
+    }
+
+    /// The row `a . tau_v >= c` of `psi = h'''' + 4 lambda h''' + 6 lambda^2 h'' +
+    /// 4 lambda^3 h' + lambda^4 h >= 0` from `[h, h', h'', h''']` and `h''''` without the input
+    /// (`drift4`); the input moves `h''''` by `-n . (g_eff g_theta u)` along `normal`.
+    fn row(
+        &self,
+        axes: &[FlatAxis; 2],
+        normal: [f64; 2],
+        drift4: f64,
+        [h, dh, ddh, dddh]: [f64; 4],
+    ) -> BarrierRow {
+        let l = self.lambda;
+        let mut a = [0.0; 3];
+        for (n, axis) in normal.iter().zip(axes) {
+            a[axis.torque] = -n * axis.gain4;
+        }
+        let rest = 4.0 * l * dddh + 6.0 * l * l * ddh + 4.0 * l.powi(3) * dh + l.powi(4) * h;
+        BarrierRow { a, c: -drift4 - rest }
+    }
+}
+
+/// The unit normal `n = r / |r|` from the flat output towards the disc's centre and the
+/// distance's `[h, h', h'', h''', h'''']` (`h''''` without the input) by the Taylor
+/// recurrences of the module's doc; `None` at the centre.
+fn distance_derivatives(axes: &[FlatAxis; 2], disc: &Disc) -> Option<([f64; 2], [f64; 5])> {
+    // Per axis the Taylor coefficients r_0..r_4 of r = c + v t - p_F (r_4 without input).
+    let r = |j: usize| {
+        let a = &axes[j];
+        [
+            disc.centre[j] - a.p,
+            disc.velocity[j] - a.dp,
+            -a.ddp / 2.0,
+            -a.dddp / 6.0,
+            -a.drift4 / 24.0,
+        ]
+    };
+    let (x, y) = (r(0), r(1));
+    let s = |k: usize| (0..=k).map(|j| x[j] * x[k - j] + y[j] * y[k - j]).sum::<f64>();
+    let q0 = s(0).sqrt();
+    if q0 == 0.0 {
+        return None;
+    }
+    let mut q = [q0, 0.0, 0.0, 0.0, 0.0];
+    for k in 1..=4 {
+        let cross: f64 = (1..k).map(|j| q[j] * q[k - j]).sum();
+        q[k] = (s(k) - cross) / (2.0 * q0);
+    }
+    let normal = [x[0] / q0, y[0] / q0];
+    Some((normal, [q0 - disc.radius, q[1], 2.0 * q[2], 6.0 * q[3], 24.0 * q[4]]))
 }
 
 #[cfg(test)]
@@ -188,7 +265,7 @@ mod tests {
         let wall = HalfPlane { normal: [1.0, 0.0], offset: 1.0, speed: 0.0 };
         let mut rows = [BarrierRow::default(); 2];
         let rest = Estimate::default();
-        barrier.rows(&rest, &[wall], &mut rows);
+        barrier.rows(&rest, &[wall], &[], &mut rows);
         assert!(rows[0].holds(&[0.0; 3]), "{:?}", rows[0]);
         assert!(rows[1].holds(&[0.0; 3]) && rows[1].a == [0.0; 3], "an unused row always holds");
         // Moving at the wall at 1 m/s, 0.2 m from it: zero torque breaks the row, and the row
@@ -197,7 +274,7 @@ mod tests {
         let mut moving = Estimate::default();
         moving.q[0] = 0.8;
         moving.dq[0] = 1.0;
-        barrier.rows(&moving, &[wall], &mut rows);
+        barrier.rows(&moving, &[wall], &[], &mut rows);
         assert!(!rows[0].holds(&[0.0; 3]));
         let g = PlanarModel::at(&Params::default(), Plane::Xz, 0.0, 0.0).input_gain()[1];
         let brake = [0.0, -g.signum(), 0.0];
@@ -207,7 +284,79 @@ mod tests {
         let mut tilted = Estimate::default();
         tilted.q[2] = 0.05; // phi_x > 0 leans towards -y: p_F moves to -y
         assert!(barrier.flat_output(&tilted)[1] < 0.0);
-        barrier.rows(&tilted, &[side], &mut rows);
+        barrier.rows(&tilted, &[side], &[], &mut rows);
         assert!(rows[0].a[0] != 0.0 && rows[0].a[1] == 0.0, "{:?}", rows[0]);
+    }
+
+    /// Flat axes with the given `[p, p', p'', p''', p'''']` per axis (no input gain).
+    fn axes_of(x: [f64; 5], y: [f64; 5]) -> [FlatAxis; 2] {
+        let axis = |v: [f64; 5], torque| FlatAxis {
+            p: v[0],
+            dp: v[1],
+            ddp: v[2],
+            dddp: v[3],
+            drift4: v[4],
+            gain4: 1.0,
+            torque,
+        };
+        [axis(x, 1), axis(y, 0)]
+    }
+
+    #[test]
+    fn a_discs_distance_derivatives_are_those_of_the_distance_along_the_path() {
+        // p_F(t) the quartic with these derivatives, the disc's centre moving at constant
+        // velocity: the recurrences must give the derivatives of |c + v t - p_F(t)| - R, checked
+        // against central differences of that function.
+        let (x, y) = ([0.3, 0.4, -0.7, 1.1, -2.0], [-0.2, -0.3, 0.5, 0.9, 3.0]);
+        let disc = Disc { centre: [1.2, 0.6], radius: 0.45, velocity: [-0.4, 0.1] };
+        let (normal, d) = distance_derivatives(&axes_of(x, y), &disc).unwrap();
+        let at = |v: &[f64; 5], t: f64| {
+            v[0] + v[1] * t + v[2] * t * t / 2.0 + v[3] * t.powi(3) / 6.0 + v[4] * t.powi(4) / 24.0
+        };
+        let h = |t: f64| {
+            let rx = disc.centre[0] + disc.velocity[0] * t - at(&x, t);
+            let ry = disc.centre[1] + disc.velocity[1] * t - at(&y, t);
+            rx.hypot(ry) - disc.radius
+        };
+        let e = 1e-2;
+        let fd = [
+            h(0.0),
+            (h(e) - h(-e)) / (2.0 * e),
+            (h(e) - 2.0 * h(0.0) + h(-e)) / (e * e),
+            (h(2.0 * e) - 2.0 * h(e) + 2.0 * h(-e) - h(-2.0 * e)) / (2.0 * e.powi(3)),
+            (h(2.0 * e) - 4.0 * h(e) + 6.0 * h(0.0) - 4.0 * h(-e) + h(-2.0 * e)) / e.powi(4),
+        ];
+        for (k, (exact, approx)) in d.iter().zip(fd).enumerate() {
+            assert!(
+                (exact - approx).abs() < 2e-3 * (1.0 + exact.abs()),
+                "h^({k}): {exact} vs {approx}"
+            );
+        }
+        let r: [f64; 2] = [1.2 - 0.3, 0.6 + 0.2];
+        let len = r[0].hypot(r[1]);
+        assert!((normal[0] - r[0] / len).abs() < 1e-12 && (normal[1] - r[1] / len).abs() < 1e-12);
+    }
+
+    #[test]
+    fn moving_straight_at_a_disc_its_row_is_the_half_planes_and_moving_past_it_asks_less() {
+        let barrier = ObstacleBarrier::new(&Params::default(), 2.0);
+        let disc = Disc { centre: [1.0, 0.0], radius: 0.5, velocity: [0.0, 0.0] };
+        let plane = HalfPlane::separating(&disc, [0.0, 0.0]).unwrap();
+        let rows = |dq: [f64; 2]| {
+            let mut est = Estimate::default();
+            (est.dq[0], est.dq[1]) = (dq[0], dq[1]);
+            let (mut by_disc, mut by_plane) = ([BarrierRow::default()], [BarrierRow::default()]);
+            barrier.rows(&est, &[plane], &[Some(disc)], &mut by_disc);
+            barrier.rows(&est, &[plane], &[], &mut by_plane);
+            (by_disc[0], by_plane[0])
+        };
+        let (disc_row, plane_row) = rows([0.4, 0.0]);
+        assert_eq!(disc_row.a, plane_row.a);
+        assert!((disc_row.c - plane_row.c).abs() < 1e-12, "{disc_row:?} {plane_row:?}");
+        // Passing it sideways: the centripetal term |v|^2 / |r| opens the distance.
+        let (disc_row, plane_row) = rows([0.0, 0.4]);
+        assert_eq!(disc_row.a, plane_row.a);
+        let credit = 6.0 * 4.0 * 0.4f64.powi(2) / 1.0;
+        assert!(disc_row.c < plane_row.c - 0.9 * credit, "{disc_row:?} {plane_row:?}");
     }
 }
