@@ -51,7 +51,9 @@
 //! ahead of `p_F` while the body leans back to brake). The planner's tube
 //! (`[planner] tracking_margin`, 0.06 m) covers the reference: its ball position keeps the
 //! margin, so its `p_F` keeps `h >= margin - l_F |theta_r| > 0` for every reference tilt
-//! below `margin / l_F` = 0.11 rad (`cli/tests/obstacle_barrier.rs`).
+//! below `margin / l_F` = 0.11 rad (`cli/tests/obstacle_barrier.rs`). The planner's stage moves
+//! every row out by 1 cm more than the footprint for that lead (`sim::obstacles::BALL_LEAD`),
+//! within what the tube leaves the reference.
 //!
 //! **When it has to give.** The tilt rows and the torque limit bound the braking deceleration
 //! of `p_F` (`g_eff` times the polygon's tilt), so a robot pushed towards an obstacle faster
@@ -147,7 +149,7 @@ impl ObstacleBarrier {
 
     /// The rows `psi >= 0` of the half-planes `obstacles` at the estimate, written into
     /// `out[..obstacles.len()]`, a row with a mover's disc in `discs` (same index) taken on the
-    /// distance to the disc ([`ObstacleBarrier::disc_row`]); the rest of `out` gets rows that
+    /// distance to the disc (the module's "A mover's disc"); the rest of `out` gets rows that
     /// always hold.
     pub fn rows(
         &self,
