@@ -63,7 +63,7 @@ impl<S: SampleSink> Supervisor<'_, S> {
 
     /// Whether the steps go on without a controller (see [`Self::given_up_on`]).
     pub(super) fn without_controller(&self) -> bool {
-        self.unawaited.is_some_and(|id| self.given_up_on(id))
+        self.unawaited.is_some_and(|id| !self.procs.is_ready(id))
     }
 
     /// Waits (simulated time standing still) until [`Self::unready`] is empty, restarting what
