@@ -122,14 +122,23 @@ pub struct Subscriber<T: Sample> {
     trust: Option<Arc<Trust>>,
     /// Each publisher seen so far, by the id of the connection its samples come through.
     verdicts: RefCell<HashMap<UniquePublisherId, Verdict>>,
+    /// The publisher of the last sample and its verdict: most samples come from the publisher
+    /// of the one before, whose verdict is then one comparison away (not a hash of its id).
+    last_verdict: Cell<Option<(UniquePublisherId, Verdict)>>,
     /// Publishers refused since the last [`Subscriber::take_foreign`].
     foreign: RefCell<Vec<Foreign>>,
     refused: Cell<u64>,
     /// The topic's count of published samples when the queue was last found empty: while the
     /// count stays there, nothing new can be in it (from a publisher that rings this run).
     drained_at: Cell<Option<u64>>,
-    /// Calls answered from `drained_at` without looking since the queue was last looked at.
+    /// Samples taken from the queue since `drained_at` was set: once they are as many as the
+    /// topic's count has moved since, the queue is known empty again without asking iceoryx2.
+    taken_since: Cell<u64>,
+    /// Calls answered from `drained_at` without looking, or marked drained by the count,
+    /// since the queue was last found empty.
     skipped: Cell<u32>,
+    /// Times iceoryx2 was asked for a sample.
+    looks: Cell<u64>,
 }
 
 /// What a subscriber decided about one publisher, from iceoryx2's record of it.
@@ -141,9 +150,10 @@ struct Verdict {
     pid: u32,
 }
 
-/// How many calls of [`Subscriber::receive`] in a row may skip looking at the queue (see
-/// there): a sample from a process that does not ring this run's doorbells is seen after at
-/// most this many, so that it is refused and reported soon.
+/// How many calls of [`Subscriber::receive`] in a row may skip looking at the queue, or stop
+/// looking before the queue is empty (see there): a sample from a process that does not ring
+/// this run's doorbells is seen after at most this many, so that it is refused and reported
+/// soon.
 const SKIPS: u32 = 1024;
 
 impl<T: Sample> std::fmt::Debug for Subscriber<T> {
@@ -174,18 +184,22 @@ impl<T: Sample> Subscriber<T> {
             name: name.to_owned(),
             trust,
             verdicts: RefCell::default(),
+            last_verdict: Cell::new(None),
             foreign: RefCell::default(),
             refused: Cell::new(0),
             drained_at: Cell::new(None),
+            taken_since: Cell::new(0),
             skipped: Cell::new(0),
+            looks: Cell::new(0),
         })
     }
 
     /// The oldest sample not yet received from an allowed publisher, copied out of shared
     /// memory, or `None`. Samples of other publishers are dropped and counted. While no
     /// [`Publisher`] of the run has published on the topic since the queue was last found
-    /// empty, the queue is looked at only every [`SKIPS`] calls (a sample sent around the
-    /// run's doorbells, by a foreign process, waits until then).
+    /// empty, or since as many samples as it published were taken, the queue is looked at
+    /// only every [`SKIPS`] calls (a sample sent around the run's doorbells, by a foreign
+    /// process, waits until then).
     pub fn receive(&self) -> Result<Option<T>, BusError> {
         Ok(self.receive_from()?.map(|(sample, _)| sample))
     }
@@ -203,22 +217,66 @@ impl<T: Sample> Subscriber<T> {
             self.skipped.set(self.skipped.get() + 1);
             return Ok(None);
         }
-        self.skipped.set(0);
         loop {
+            self.looks.set(self.looks.get() + 1);
             let Some(sample) = self.data.receive().map_err(ipc("receive", &self.name))? else {
                 self.drained_at.set(Some(published));
+                self.taken_since.set(0);
+                self.skipped.set(0);
                 return Ok(None);
             };
             let verdict = self.verdict(sample.origin());
             if verdict.taken {
+                if counted {
+                    self.count_taken(published);
+                }
                 return Ok(Some((*sample.payload(), verdict.pid)));
             }
             self.refused.set(self.refused.get() + 1);
         }
     }
 
+    /// Counts a sample taken while the topic's count was `published`. When the samples taken
+    /// since the queue was last found empty are as many as the count has moved since, every
+    /// counted sample is out of the queue: the queue is marked drained at `published`, and the
+    /// next call does not ask iceoryx2 for the sample that is not there (half of a subscriber's
+    /// iceoryx2 calls when a sample comes a step). A sample taken before its publisher rang
+    /// (it rings right after sending) can leave a counted one in the queue: that ring moves the
+    /// count past `published`, and wakes any waiter, so the next call looks again. A sample
+    /// that no ring counts (a foreign process's) can be left too: such a mark counts as a
+    /// skipped call, so at most [`SKIPS`] calls go by before one looks until the queue is empty.
+    fn count_taken(&self, published: u64) {
+        let Some(drained) = self.drained_at.get() else { return };
+        let taken = self.taken_since.get() + 1;
+        if drained.wrapping_add(taken) == published && self.skipped.get() < SKIPS {
+            self.drained_at.set(Some(published));
+            self.taken_since.set(0);
+            self.skipped.set(self.skipped.get() + 1);
+        } else {
+            self.taken_since.set(taken);
+        }
+    }
+
+    /// How many times this subscriber has asked iceoryx2 for a sample (calls answered from
+    /// the topic's count do not ask).
+    pub fn looks(&self) -> u64 {
+        self.looks.get()
+    }
+
     /// What this subscriber decided about `publisher` (decided once per publisher).
     fn verdict(&self, publisher: UniquePublisherId) -> Verdict {
+        if let Some((last, verdict)) = self.last_verdict.get()
+            && last == publisher
+        {
+            return verdict;
+        }
+        let verdict = self.decide(publisher);
+        self.last_verdict.set(Some((publisher, verdict)));
+        verdict
+    }
+
+    /// What this subscriber decided about `publisher`, deciding it on its first sample.
+    fn decide(&self, publisher: UniquePublisherId) -> Verdict {
         if let Some(verdict) = self.verdicts.borrow().get(&publisher) {
             return *verdict;
         }

@@ -45,6 +45,9 @@ fn ping_pong_delivers_every_step_once_and_in_order() {
             assert_eq!(m.y, [value, -value, 0.5, k as f64, 0.0]);
             assert_eq!(meas.receive().unwrap(), None, "exactly one measurement for step {k}");
         }
+        // A sample a step costs one look at the queue: the count of the topic's samples tells
+        // that the queue is empty again once that sample is taken (two looks before).
+        assert!(meas.looks() <= STEPS + STEPS / 10, "{} looks for {STEPS} samples", meas.looks());
     })
     .unwrap();
     stop.publish(&Stop { header: header(STEPS), target: Stop::ALL }).unwrap();

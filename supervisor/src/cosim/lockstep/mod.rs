@@ -257,7 +257,9 @@ impl<'a, S: SampleSink> Supervisor<'a, S> {
         })
     }
 
-    /// Waits for every process, runs every step, and returns the summary.
+    /// Waits for every process, runs every step, and returns the summary. Never inlined, so
+    /// that profilers (`scripts/callgrind_breakdown.sh`) find the supervisor's lockstep loop.
+    #[inline(never)]
     pub fn run(&mut self, w: &mut Waiter<'_>) -> Result<Summary> {
         self.await_ready(w, 0)?;
         eprintln!("all components ready; running {} steps", self.steps);
