@@ -78,8 +78,9 @@ pub enum BusError {
     },
 }
 
-/// Maps an iceoryx2 error value to [`BusError::Ipc`] for `action` on `target`.
+/// Maps an iceoryx2 error value to [`BusError::Ipc`] for `action` on `target`. The map is
+/// built on every send and receive, so it copies `target` only when there is an error (a copy
+/// each time was two allocations a published sample and one a received one).
 pub(crate) fn ipc<E: Debug>(action: &'static str, target: &str) -> impl FnOnce(E) -> BusError {
-    let target = target.to_owned();
-    move |e| BusError::Ipc { action, target, detail: format!("{e:?}") }
+    move |e| BusError::Ipc { action, target: target.to_owned(), detail: format!("{e:?}") }
 }

@@ -10,7 +10,7 @@ use bus::samples::{
     Command, Estimate, Event, Header, InstanceId, Measurement, Reference, Stop, Tick,
 };
 use bus::{Bus, SUPERVISOR_ROLE, with_waiter};
-use common::{Echo, PATIENCE, await_ready, fresh_run, recv};
+use common::{Echo, PATIENCE, PlantEcho, await_ready, fresh_run, recv};
 
 const STEPS: u64 = 500;
 
@@ -24,23 +24,17 @@ fn tick(step: u64, value: f64) -> Tick {
 
 #[test]
 fn ping_pong_delivers_every_step_once_and_in_order() {
-    let run = fresh_run("pp");
-    let sup = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
-    let ticks = sup.publisher::<Tick>().unwrap();
-    let stop = sup.publisher::<Stop>().unwrap();
-    let meas = sup.subscriber::<Measurement>().unwrap();
-    let events = sup.subscriber::<Event>().unwrap();
-    let mut echo = Echo::spawn(&run, InstanceId(7), "plant");
-
-    with_waiter(&[&meas, &events], |w| {
-        await_ready(w, &events, &[InstanceId(7)]);
+    let pp = PlantEcho::start("pp");
+    let (ticks, meas) = (&pp.ticks, &pp.meas);
+    with_waiter(&[meas, &pp.events], |w| {
+        await_ready(w, &pp.events, &[PlantEcho::PLANT]);
         for k in 0..STEPS {
             let value = 0.25 * k as f64;
             assert_eq!(ticks.publish(&tick(k, value)).unwrap(), 1, "the plant receives tick {k}");
-            let m = recv(w, &meas, PATIENCE).unwrap_or_else(|| panic!("measurement {k}"));
+            let m = recv(w, meas, PATIENCE).unwrap_or_else(|| panic!("measurement {k}"));
             assert_eq!(
                 m.header,
-                Header { step: k, sim_time: k as f64 * 1e-3, sender: InstanceId(7) }
+                Header { step: k, sim_time: k as f64 * 1e-3, sender: PlantEcho::PLANT }
             );
             assert_eq!(m.y, [value, -value, 0.5, k as f64, 0.0]);
             assert_eq!(meas.receive().unwrap(), None, "exactly one measurement for step {k}");
@@ -50,10 +44,7 @@ fn ping_pong_delivers_every_step_once_and_in_order() {
         assert!(meas.looks() <= STEPS + STEPS / 10, "{} looks for {STEPS} samples", meas.looks());
     })
     .unwrap();
-    stop.publish(&Stop { header: header(STEPS), target: Stop::ALL }).unwrap();
-    let (status, out, _) = echo.finish(PATIENCE).expect("the node exits after the stop");
-    assert!(status.success());
-    assert_eq!(out.trim(), "exit: Stopped");
+    pp.stop(header(STEPS));
 }
 
 #[test]

@@ -11,35 +11,23 @@ use controller::io::HalfPlane;
 use controller::safety::TiltFilter;
 use controller::{Controller, ControllerConfig, Estimate, Law, Reference, flags};
 use model::Params;
-use std::alloc::{GlobalAlloc, Layout, System};
+use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
+use std::alloc::System;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The system allocator, counting every allocation and reallocation.
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// Held by each test while it counts: the count is the whole process's, and tests run on
 /// threads of their own.
 static COUNTING: Mutex<()> = Mutex::new(());
 
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
+/// Allocations and reallocations since `region` began.
+fn allocated(region: &Region<'_, System>) -> u64 {
+    let change = region.change();
+    (change.allocations + change.reallocations) as u64
 }
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 /// Allocations made by 1,000 steps of HSMC-ESO at `est`, and whether its QP was active.
 fn allocations(est: &Estimate) -> (u64, bool) {
@@ -47,11 +35,11 @@ fn allocations(est: &Estimate) -> (u64, bool) {
     let mut c = Controller::new(&Params::default(), &config, 1e-3).expect("controller");
     let reference = Reference::default();
     let first = c.step(est, &reference).expect("step");
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let region = Region::new(GLOBAL);
     for _ in 0..1000 {
         std::hint::black_box(c.step(std::hint::black_box(est), &reference).expect("step"));
     }
-    (ALLOCATIONS.load(Ordering::Relaxed) - before, first.flags & flags::QP_ACTIVE != 0)
+    (allocated(&region), first.flags & flags::QP_ACTIVE != 0)
 }
 
 #[test]
@@ -96,9 +84,9 @@ fn a_thousand_steps_under_the_tilt_and_obstacle_filter_allocate_nothing() {
     let first = step();
     assert!(first.flags & flags::SAFETY_FILTERED != 0, "{first:?}");
     assert!(first.rows.mask >> 32 != 0, "an obstacle row binds: {:?}", first.rows);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let region = Region::new(GLOBAL);
     for _ in 0..1000 {
         std::hint::black_box(step());
     }
-    assert_eq!(ALLOCATIONS.load(Ordering::Relaxed) - before, 0, "allocations over 1,000 steps");
+    assert_eq!(allocated(&region), 0, "allocations over 1,000 steps");
 }

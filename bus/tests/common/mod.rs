@@ -7,8 +7,8 @@ use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use bus::samples::{Event, EventKind, InstanceId};
-use bus::{Bus, BusError, RunId, Sample, Subscriber, Waiter, Wake};
+use bus::samples::{Event, EventKind, Header, InstanceId, Measurement, Stop, Tick};
+use bus::{Bus, BusError, Publisher, RunId, SUPERVISOR_ROLE, Sample, Subscriber, Waiter, Wake};
 
 /// Generous bound for a process to start, or a sample to arrive, on a loaded 2-core machine.
 pub const PATIENCE: Duration = Duration::from_secs(10);
@@ -81,6 +81,50 @@ impl Echo {
 impl Drop for Echo {
     fn drop(&mut self) {
         self.kill();
+    }
+}
+
+/// A supervisor's end of a run with one echoing plant process (instance 7): it publishes ticks
+/// and receives the plant's measurements.
+pub struct PlantEcho {
+    /// The supervisor's membership (instance 99).
+    pub bus: Bus,
+    /// Ticks to the plant.
+    pub ticks: Publisher<Tick>,
+    /// Stops.
+    pub stop: Publisher<Stop>,
+    /// The plant's measurements.
+    pub meas: Subscriber<Measurement>,
+    /// Events (the plant's ready event).
+    pub events: Subscriber<Event>,
+    /// The plant process.
+    pub echo: Echo,
+}
+
+impl PlantEcho {
+    /// The echoing plant's instance.
+    pub const PLANT: InstanceId = InstanceId(7);
+
+    /// Opens a fresh run tagged `tag` as its supervisor and starts the plant.
+    pub fn start(tag: &str) -> Self {
+        let run = fresh_run(tag);
+        let bus = Bus::open(&run, SUPERVISOR_ROLE, InstanceId(99)).unwrap();
+        Self {
+            ticks: bus.publisher().unwrap(),
+            stop: bus.publisher().unwrap(),
+            meas: bus.subscriber().unwrap(),
+            events: bus.subscriber().unwrap(),
+            echo: Echo::spawn(&run, Self::PLANT, "plant"),
+            bus,
+        }
+    }
+
+    /// Stops the plant after step `last` and checks that it exited cleanly.
+    pub fn stop(mut self, last: Header) {
+        self.stop.publish(&Stop { header: last, target: Stop::ALL }).unwrap();
+        let (status, out, _) = self.echo.finish(PATIENCE).expect("the node exits after the stop");
+        assert!(status.success());
+        assert_eq!(out.trim(), "exit: Stopped");
     }
 }
 
