@@ -139,8 +139,11 @@ impl<S: SampleSink> Supervisor<'_, S> {
         take_into(&p.references, &mut early.references, &mut heard.planner, k)?;
         let at = self.step_start.elapsed().as_nanos() as u64;
         slots.fill_from(early, at);
-        let mut commands = std::mem::take(&mut early.commands);
-        let (procs, mut forged) = (&self.procs, Vec::new());
+        // The commands of later steps stay where they are: a new one joins them, and only
+        // those of the step (or stale) come out to be judged, in the order they arrived (the
+        // plant may run up to GO_AHEAD steps ahead, so moving the kept ones out and back on
+        // every drain cost an allocation and two copies of each, every time).
+        let (procs, commands, mut forged) = (&self.procs, &mut early.commands, Vec::new());
         p.commands.drain_from(|c, origin| {
             let (step, sender) = (c.header.step, c.header.sender);
             if procs.is_running(sender) && !procs.owns(sender, origin) {
@@ -156,24 +159,23 @@ impl<S: SampleSink> Supervisor<'_, S> {
             self.emit(k, EventKind::Foreign, InstanceId::NONE, &why)?;
         }
         let active = self.controllers.active();
-        let mut refused = Vec::new();
-        for c in commands {
+        let controllers = &self.controllers;
+        let mut active_heard = false;
+        let due = self.early.commands.extract_if(.., |c| {
             let sender = c.header.sender;
-            if sender == active {
-                slots.heard.controller = true;
-            }
-            let known = self.controllers.is_known(sender);
-            if kept_for_later(c.header.step, k, known) {
-                self.early.commands.push(c);
-                continue;
-            }
-            match judge(&c, k, active, |id| self.controllers.is_known(id), slots.command.is_some())
-            {
+            active_heard |= sender == active;
+            !kept_for_later(c.header.step, k, controllers.is_known(sender))
+        });
+        let mut refused = Vec::new();
+        for c in due {
+            let sender = c.header.sender;
+            match judge(&c, k, active, |id| controllers.is_known(id), slots.command.is_some()) {
                 Verdict::Accept => slots.put_command(c, at),
                 Verdict::Ignore => {}
                 Verdict::Refuse(reason) => refused.push((sender, reason)),
             }
         }
+        slots.heard.controller |= active_heard;
         for (sender, reason) in refused {
             self.summary.faults += 1;
             self.emit(k, EventKind::CommandRefused, sender, &reason)?;
